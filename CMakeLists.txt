@@ -1,0 +1,35 @@
+# SPDX-License-Identifier: MIT
+cmake_minimum_required(VERSION 3.25)
+project(glossy VERSION 0.1.0 LANGUAGES C CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(GLOSSY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(GLOSSY_WERROR "Treat compiler warnings as errors" OFF)
+option(GLOSSY_BENCH "Build the Google Benchmark suites into `glossy bench`" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(GlossyWarnings)
+include(GlossySanitizers)
+include(GlossyDependencies)
+include(GlossyEmbed)
+include(GlossyTesting)
+
+# Where tests find ../shared/data (absent is fine: those tests skip with a message).
+set(GLOSSY_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Public reference data used by external checks")
+
+enable_testing()
+
+add_subdirectory(alloc)
+add_subdirectory(config)
+add_subdirectory(firmware_app)
+add_subdirectory(tools)
+add_subdirectory(tests)

@@ -1,0 +1,83 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <cstddef>
+#include <deque>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "alloc/arena.hpp"
+#include "alloc/status.hpp"
+
+namespace glossy::alloc {
+
+/// One line of the memory plan's report.
+struct MemoryPlanLine {
+  std::string name;       ///< Sub-arena name, "queue.sonar".
+  std::string basis;      ///< How its size follows from the configuration.
+  std::size_t bytes = 0;  ///< Capacity.
+  std::size_t used = 0;
+  std::size_t high_water = 0;
+  std::uint64_t failures = 0;  ///< Allocations the sub-arena refused.
+};
+
+/// The process's whole working memory: named sub-arenas whose sizes derive from the
+/// configuration's capacities, carved from one region reserved at start. It refuses to start
+/// when the plan exceeds the budget. Protocol: Add… → Reserve → Get (init components) → Seal.
+class MemoryPlan {
+ public:
+  /// Every sub-arena starts on this boundary (a cache line).
+  static constexpr std::size_t kAlignment = 64;
+
+  MemoryPlan() = default;
+  MemoryPlan(const MemoryPlan&) = delete;
+  MemoryPlan& operator=(const MemoryPlan&) = delete;
+  ~MemoryPlan();
+
+  /// Plans a sub-arena of `bytes` named `name` (unique); `basis` explains its size.
+  [[nodiscard]] Status Add(std::string_view name, std::size_t bytes, std::string_view basis);
+
+  /// Bytes the plan needs, sub-arenas rounded up to kAlignment.
+  [[nodiscard]] std::size_t TotalBytes() const noexcept;
+
+  /// Reserves the region and carves the sub-arenas. Fails, reserving nothing, when the plan
+  /// exceeds `budget_bytes` (the message gives the plan's size and its largest consumers) or
+  /// the operating system refuses the memory. `prefault` touches every page now so that no page
+  /// fault happens later.
+  [[nodiscard]] Status Reserve(std::size_t budget_bytes, bool prefault);
+
+  /// The sub-arena named `name`, or nullptr when there is none or the plan is not reserved.
+  [[nodiscard]] Arena* Get(std::string_view name) noexcept;
+
+  /// Ends start-up: no more sub-arenas, and heap allocations from now on are counted as
+  /// post-seal allocations (see allocation_counter.hpp).
+  void Seal() noexcept;
+
+  [[nodiscard]] bool reserved() const noexcept { return region_ != nullptr; }
+  [[nodiscard]] bool sealed() const noexcept { return sealed_; }
+
+  /// One line per sub-arena, in the order added.
+  [[nodiscard]] std::vector<MemoryPlanLine> Report() const;
+
+  /// The report as an aligned text table with a total line.
+  [[nodiscard]] std::string FormatTable() const;
+
+ private:
+  struct Entry {
+    std::string name;
+    std::string basis;
+    std::size_t bytes = 0;
+    Arena arena;
+  };
+
+  std::deque<Entry> entries_;
+  std::byte* region_ = nullptr;
+  std::size_t region_bytes_ = 0;
+  bool sealed_ = false;
+};
+
+/// Formats `bytes` for people: "512 B", "3.2 KiB", "21.97 MiB".
+[[nodiscard]] std::string FormatBytes(std::size_t bytes);
+
+}  // namespace glossy::alloc

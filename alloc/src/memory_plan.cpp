@@ -1,0 +1,156 @@
+// SPDX-License-Identifier: MIT
+#include "alloc/memory_plan.hpp"
+
+#include <sys/mman.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+
+#include "alloc/allocation_counter.hpp"
+
+namespace glossy::alloc {
+namespace {
+
+constexpr std::size_t RoundUp(std::size_t n, std::size_t a) { return (n + a - 1) / a * a; }
+
+}  // namespace
+
+MemoryPlan::~MemoryPlan() {
+  if (region_ != nullptr) munmap(region_, region_bytes_);
+}
+
+Status MemoryPlan::Add(std::string_view name, std::size_t bytes, std::string_view basis) {
+  if (sealed_ || region_ != nullptr) {
+    return Status::Error(ErrorCode::kFailedPrecondition,
+                         "memory plan: cannot add '%.*s' after Reserve", static_cast<int>(name.size()),
+                         name.data());
+  }
+  if (name.empty()) {
+    return Status::Error(ErrorCode::kInvalidArgument, "memory plan: empty sub-arena name");
+  }
+  for (const Entry& e : entries_) {
+    if (e.name == name) {
+      return Status::Error(ErrorCode::kInvalidArgument, "memory plan: '%.*s' planned twice",
+                           static_cast<int>(name.size()), name.data());
+    }
+  }
+  if (bytes > SIZE_MAX / 4) {
+    return Status::Error(ErrorCode::kOutOfRange, "memory plan: '%.*s' asks for %zu bytes",
+                         static_cast<int>(name.size()), name.data(), bytes);
+  }
+  Entry& e = entries_.emplace_back();
+  e.name = name;
+  e.basis = basis;
+  e.bytes = bytes;
+  return Status::Ok();
+}
+
+std::size_t MemoryPlan::TotalBytes() const noexcept {
+  std::size_t total = 0;
+  for (const Entry& e : entries_) total += RoundUp(e.bytes, kAlignment);
+  return total;
+}
+
+Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
+  if (region_ != nullptr) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "memory plan: reserved twice");
+  }
+  const std::size_t total = TotalBytes();
+  if (total > budget_bytes) {
+    std::vector<const Entry*> by_size;
+    for (const Entry& e : entries_) by_size.push_back(&e);
+    std::sort(by_size.begin(), by_size.end(),
+              [](const Entry* a, const Entry* b) { return a->bytes > b->bytes; });
+    std::string largest;
+    for (std::size_t i = 0; i < by_size.size() && i < 3; ++i) {
+      if (i > 0) largest += ", ";
+      largest += by_size[i]->name + " " + FormatBytes(by_size[i]->bytes);
+    }
+    return Status::Error(ErrorCode::kOutOfMemory,
+                         "memory plan needs %zu bytes (%s) but memory.budget_bytes is %zu; "
+                         "largest: %s",
+                         total, FormatBytes(total).c_str(), budget_bytes, largest.c_str());
+  }
+  const std::size_t bytes = std::max<std::size_t>(total, kAlignment);
+  int flags = MAP_PRIVATE | MAP_ANONYMOUS;
+  if (prefault) flags |= MAP_POPULATE;
+  void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, flags, -1, 0);
+  if (p == MAP_FAILED) {
+    return Status::Error(ErrorCode::kOutOfMemory, "memory plan: reserving %zu bytes failed: %s",
+                         bytes, std::strerror(errno));
+  }
+  region_ = static_cast<std::byte*>(p);
+  region_bytes_ = bytes;
+  std::size_t offset = 0;
+  for (Entry& e : entries_) {
+    e.arena.Init(std::span<std::byte>(region_ + offset, e.bytes));
+    offset += RoundUp(e.bytes, kAlignment);
+  }
+  return Status::Ok();
+}
+
+Arena* MemoryPlan::Get(std::string_view name) noexcept {
+  if (region_ == nullptr) return nullptr;
+  for (Entry& e : entries_) {
+    if (e.name == name) return &e.arena;
+  }
+  return nullptr;
+}
+
+void MemoryPlan::Seal() noexcept {
+  sealed_ = true;
+  SealHeap();
+}
+
+std::vector<MemoryPlanLine> MemoryPlan::Report() const {
+  std::vector<MemoryPlanLine> lines;
+  lines.reserve(entries_.size());
+  for (const Entry& e : entries_) {
+    lines.push_back({e.name, e.basis, e.bytes, e.arena.used(), e.arena.high_water(),
+                     e.arena.failures()});
+  }
+  return lines;
+}
+
+std::string MemoryPlan::FormatTable() const {
+  std::size_t name_width = 5;
+  for (const Entry& e : entries_) name_width = std::max(name_width, e.name.size());
+  std::string out;
+  char line[512];
+  std::snprintf(line, sizeof line, "%-*s %12s %12s %12s %8s  %s\n", static_cast<int>(name_width),
+                "arena", "bytes", "used", "high-water", "refused", "sized by");
+  out += line;
+  std::size_t used = 0;
+  for (const Entry& e : entries_) {
+    std::snprintf(line, sizeof line, "%-*s %12zu %12zu %12zu %8llu  %s\n",
+                  static_cast<int>(name_width), e.name.c_str(), e.bytes, e.arena.used(),
+                  e.arena.high_water(), static_cast<unsigned long long>(e.arena.failures()),
+                  e.basis.c_str());
+    out += line;
+    used += e.arena.used();
+  }
+  std::snprintf(line, sizeof line, "%-*s %12zu %12zu  (%s planned, %s)\n",
+                static_cast<int>(name_width), "total", TotalBytes(), used,
+                FormatBytes(TotalBytes()).c_str(), region_ ? "reserved" : "not reserved");
+  out += line;
+  return out;
+}
+
+std::string FormatBytes(std::size_t bytes) {
+  char buf[32];
+  if (bytes < 1024) {
+    std::snprintf(buf, sizeof buf, "%zu B", bytes);
+  } else if (bytes < 1024 * 1024) {
+    std::snprintf(buf, sizeof buf, "%.1f KiB", static_cast<double>(bytes) / 1024.0);
+  } else if (bytes < 1024ull * 1024 * 1024) {
+    std::snprintf(buf, sizeof buf, "%.2f MiB", static_cast<double>(bytes) / (1024.0 * 1024.0));
+  } else {
+    std::snprintf(buf, sizeof buf, "%.2f GiB",
+                  static_cast<double>(bytes) / (1024.0 * 1024.0 * 1024.0));
+  }
+  return buf;
+}
+
+}  // namespace glossy::alloc

@@ -1,0 +1,172 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace glossy::config {
+
+/// Three doubles: a position, a size or a diagonal, units in the field's name.
+using Vec3 = std::array<double, 3>;
+
+/// memory: the budget MemoryPlan must fit.
+struct MemoryConfig {
+  std::uint64_t budget_bytes = 0;  ///< The plan may not exceed this.
+  bool prefault = true;            ///< Touch every page of the plan at start.
+};
+
+/// capacities: the sizes every fixed container is built with.
+struct CapacityConfig {
+  std::uint64_t max_submaps = 0;
+  std::uint64_t scans_per_submap = 0;  ///< Table III "submap size" (100 scans).
+  std::uint64_t beams_per_scan = 0;    ///< Profiling sonar beams (96).
+  std::uint64_t max_factors = 0;       ///< Pose-graph factors of all kinds.
+  std::uint64_t max_loop_closures = 0;
+  std::uint64_t max_keypoints_per_submap = 0;
+  std::uint64_t rrt_max_nodes = 0;
+};
+
+/// queues: depth of each bounded queue between threads.
+struct QueueConfig {
+  std::uint64_t dvl_depth = 0;
+  std::uint64_t attitude_depth = 0;
+  std::uint64_t depth_depth = 0;
+  std::uint64_t sonar_depth = 0;
+  std::uint64_t command_depth = 0;
+  std::uint64_t submap_depth = 0;
+};
+
+/// map: Table III's OctoMap volume, initial free space and voxel resolution.
+struct MapConfig {
+  Vec3 volume_min_m{};          ///< World-frame corner of the 10 × 10 × 3.75 m volume.
+  Vec3 volume_max_m{};
+  Vec3 initial_free_space_m{};  ///< Box (3 × 3 × 4 m) around the start taken as free.
+  double voxel_resolution_m = 0;
+};
+
+/// slam: noise of the pose-graph factors (Table III).
+struct SlamConfig {
+  Vec3 odometry_xyh_variance{};   ///< Ψ diagonal: m², m², rad² per submap.
+  Vec3 absolute_zpr_variance{};   ///< Φ diagonal: m², rad², rad².
+  double prior_position_variance_m2 = 0;   ///< Σ_0 translation block.
+  double prior_rotation_variance_rad2 = 0;  ///< Σ_0 rotation block.
+};
+
+/// saliency: the bag of 3D words.
+struct SaliencyConfig {
+  std::uint64_t dictionary_size = 0;  ///< Table III (50 words).
+};
+
+/// planner: next-best-view RRT and revisit paths.
+struct PlannerConfig {
+  double rrt_extension_m = 0;       ///< Table III (1.5 m).
+  double virtual_velocity_mps = 0;  ///< Table III (0.5 m/s), scales virtual odometry noise.
+  Vec3 vehicle_box_m{};             ///< Collision box of the HAUV.
+};
+
+/// Which of the paper's methods runs.
+enum class PolicyMethod : std::uint8_t { kGlossy, kNoRevisits, kRandomRevisits, kDeadReckoning };
+
+/// policy: Algorithm 1.
+struct PolicyConfig {
+  PolicyMethod method = PolicyMethod::kGlossy;
+  std::uint64_t revisit_candidates = 0;  ///< Table III N (3).
+  double allowed_d_opt = 0;  ///< D(Σ_allow) of Eq. 5; Table III's "U_r threshold" (10⁻¹).
+  double alpha = 0;          ///< Eq. 6 weighting α (0.6).
+};
+
+/// Where sensor samples come from.
+enum class HalBackend : std::uint8_t { kSim, kReplay, kDds };
+
+/// hal: the sensor and command backend.
+struct HalConfig {
+  HalBackend backend = HalBackend::kSim;
+  std::string world_file;  ///< Simulator world (relative to the working directory).
+  std::uint64_t seed = 0;
+  std::string replay_file;
+  std::string dds_config_file;  ///< Cyclone DDS configuration (loopback only).
+  std::uint64_t dds_domain_id = 0;
+};
+
+/// web: the read-only status endpoint.
+struct WebConfig {
+  bool enabled = true;
+  std::string bind_address;  ///< An IP literal; 127.0.0.1 by default.
+  std::uint64_t port = 0;    ///< 0 lets the system pick a free port.
+  std::uint64_t threads = 0;
+};
+
+/// The whole configuration of glossyd and the tools.
+struct Config {
+  MemoryConfig memory;
+  CapacityConfig capacities;
+  QueueConfig queues;
+  MapConfig map;
+  SlamConfig slam;
+  SaliencyConfig saliency;
+  PlannerConfig planner;
+  PolicyConfig policy;
+  HalConfig hal;
+  WebConfig web;
+};
+
+/// One bad field: its JSON path ("map.volume_min_m[2]") and what is wrong with it.
+struct ConfigError {
+  std::string path;
+  std::string message;
+};
+
+/// A loaded configuration, or every error found (never both).
+struct LoadResult {
+  std::optional<Config> config;
+  std::vector<ConfigError> errors;
+
+  [[nodiscard]] bool ok() const noexcept { return config.has_value(); }
+  /// All errors, one per line, each starting with its path.
+  [[nodiscard]] std::string Message() const;
+};
+
+/// What to load: the embedded default, then `file` (if not empty) merged over it, then each
+/// "path=value" override in order. Values of overrides are JSON; anything that does not parse
+/// as JSON is taken as a string.
+struct LoadOptions {
+  std::string file;
+  std::vector<std::string> overrides;
+};
+
+/// Loads and validates a configuration. Unknown keys, wrong types, out-of-range values and
+/// inconsistent fields are all reported, each with its path and the source of its value.
+[[nodiscard]] LoadResult LoadConfig(const LoadOptions& options);
+
+/// The embedded config/default.json text.
+[[nodiscard]] std::string_view DefaultConfigJson() noexcept;
+
+/// Every field path the configuration has, in declaration order.
+[[nodiscard]] std::vector<std::string> FieldPaths();
+
+/// One field of the schema: its path, JSON type and admissible values.
+struct FieldInfo {
+  std::string path;
+  std::string type;     ///< "integer", "number", "array[3]", "boolean", "string", "choice"
+  std::string allowed;  ///< "[1, 65536]", "glossy | no_revisits | …", "" for free strings
+};
+
+/// The schema, in declaration order (what `glossy config schema` prints).
+[[nodiscard]] std::vector<FieldInfo> Schema();
+
+/// The configuration as indented JSON (a complete, loadable file).
+[[nodiscard]] std::string ToJsonString(const Config& config, int indent = 2);
+
+/// FNV-1a 64-bit hash of the configuration's compact JSON form (log headers use it).
+[[nodiscard]] std::uint64_t ConfigHash(const Config& config);
+
+/// Name of a policy method as written in the configuration ("glossy").
+[[nodiscard]] std::string_view PolicyMethodName(PolicyMethod m) noexcept;
+/// Name of a HAL backend as written in the configuration ("sim").
+[[nodiscard]] std::string_view HalBackendName(HalBackend b) noexcept;
+
+}  // namespace glossy::config

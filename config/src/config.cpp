@@ -1,0 +1,510 @@
+// SPDX-License-Identifier: MIT
+#include "config/config.hpp"
+
+#include <arpa/inet.h>
+
+#include <array>
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+extern "C" const unsigned char glossy_default_config_json[];
+extern "C" const unsigned long glossy_default_config_json_size;
+
+namespace glossy::config {
+namespace {
+
+using nlohmann::json;
+
+constexpr std::array<std::string_view, 4> kPolicyNames = {"glossy", "no_revisits",
+                                                          "random_revisits", "dead_reckoning"};
+constexpr std::array<std::string_view, 3> kBackendNames = {"sim", "replay", "dds"};
+
+// Visits every field with its path and admissible range. One list drives reading, writing,
+// the set of known keys and the documentation of ranges, so they cannot drift apart.
+template <class Config_, class V>
+void VisitFields(Config_& c, V& v) {
+  v.Integer("memory.budget_bytes", c.memory.budget_bytes, 1, 64ull << 30);
+  v.Boolean("memory.prefault", c.memory.prefault);
+
+  v.Integer("capacities.max_submaps", c.capacities.max_submaps, 1, 100000);
+  v.Integer("capacities.scans_per_submap", c.capacities.scans_per_submap, 1, 10000);
+  v.Integer("capacities.beams_per_scan", c.capacities.beams_per_scan, 1, 96);
+  v.Integer("capacities.max_factors", c.capacities.max_factors, 1, 1000000);
+  v.Integer("capacities.max_loop_closures", c.capacities.max_loop_closures, 0, 1000000);
+  v.Integer("capacities.max_keypoints_per_submap", c.capacities.max_keypoints_per_submap, 1,
+            100000);
+  v.Integer("capacities.rrt_max_nodes", c.capacities.rrt_max_nodes, 2, 1000000);
+
+  v.Integer("queues.dvl_depth", c.queues.dvl_depth, 1, 65536);
+  v.Integer("queues.attitude_depth", c.queues.attitude_depth, 1, 65536);
+  v.Integer("queues.depth_depth", c.queues.depth_depth, 1, 65536);
+  v.Integer("queues.sonar_depth", c.queues.sonar_depth, 1, 65536);
+  v.Integer("queues.command_depth", c.queues.command_depth, 1, 65536);
+  v.Integer("queues.submap_depth", c.queues.submap_depth, 1, 65536);
+
+  v.Vector("map.volume_min_m", c.map.volume_min_m, -1.0e4, 1.0e4);
+  v.Vector("map.volume_max_m", c.map.volume_max_m, -1.0e4, 1.0e4);
+  v.Vector("map.initial_free_space_m", c.map.initial_free_space_m, 0.0, 1.0e3);
+  v.Real("map.voxel_resolution_m", c.map.voxel_resolution_m, 0.01, 5.0);
+
+  v.Vector("slam.odometry_xyh_variance", c.slam.odometry_xyh_variance, 1e-15, 1e3);
+  v.Vector("slam.absolute_zpr_variance", c.slam.absolute_zpr_variance, 1e-15, 1e3);
+  v.Real("slam.prior_position_variance_m2", c.slam.prior_position_variance_m2, 1e-15, 1e3);
+  v.Real("slam.prior_rotation_variance_rad2", c.slam.prior_rotation_variance_rad2, 1e-15, 1e3);
+
+  v.Integer("saliency.dictionary_size", c.saliency.dictionary_size, 2, 4096);
+
+  v.Real("planner.rrt_extension_m", c.planner.rrt_extension_m, 0.05, 100.0);
+  v.Real("planner.virtual_velocity_mps", c.planner.virtual_velocity_mps, 0.01, 10.0);
+  v.Vector("planner.vehicle_box_m", c.planner.vehicle_box_m, 0.01, 10.0);
+
+  v.Choice("policy.method", c.policy.method, kPolicyNames);
+  v.Integer("policy.revisit_candidates", c.policy.revisit_candidates, 1, 64);
+  v.Real("policy.allowed_d_opt", c.policy.allowed_d_opt, 1e-12, 1e6);
+  v.Real("policy.alpha", c.policy.alpha, 0.0, 1.0);
+
+  v.Choice("hal.backend", c.hal.backend, kBackendNames);
+  v.Text("hal.world_file", c.hal.world_file);
+  v.Integer("hal.seed", c.hal.seed, 0, std::numeric_limits<std::int64_t>::max());
+  v.Text("hal.replay_file", c.hal.replay_file);
+  v.Text("hal.dds_config_file", c.hal.dds_config_file);
+  v.Integer("hal.dds_domain_id", c.hal.dds_domain_id, 0, 232);
+
+  v.Boolean("web.enabled", c.web.enabled);
+  v.Text("web.bind_address", c.web.bind_address);
+  v.Integer("web.port", c.web.port, 0, 65535);
+  v.Integer("web.threads", c.web.threads, 1, 16);
+}
+
+std::vector<std::string> Split(std::string_view path) {
+  std::vector<std::string> parts;
+  std::size_t start = 0;
+  for (;;) {
+    const std::size_t dot = path.find('.', start);
+    parts.emplace_back(path.substr(start, dot - start));
+    if (dot == std::string_view::npos) break;
+    start = dot + 1;
+  }
+  return parts;
+}
+
+const json* Find(const json& root, std::string_view path) {
+  const json* node = &root;
+  for (const std::string& key : Split(path)) {
+    if (!node->is_object()) return nullptr;
+    auto it = node->find(key);
+    if (it == node->end()) return nullptr;
+    node = &*it;
+  }
+  return node;
+}
+
+std::string Describe(const json& j) {
+  std::string text = j.dump();
+  if (text.size() > 40) text = text.substr(0, 37) + "...";
+  const char* type = j.type_name();
+  return std::string(type) + " " + text;
+}
+
+std::string FormatNumber(double x) {
+  std::ostringstream os;
+  os.precision(10);
+  os << x;
+  return os.str();
+}
+
+// Collects the paths of all fields.
+struct PathCollector {
+  std::vector<std::string> paths;
+  void Integer(const char* p, const std::uint64_t&, std::uint64_t, std::uint64_t) { paths.emplace_back(p); }
+  void Real(const char* p, const double&, double, double) { paths.emplace_back(p); }
+  void Vector(const char* p, const Vec3&, double, double) { paths.emplace_back(p); }
+  void Boolean(const char* p, const bool&) { paths.emplace_back(p); }
+  void Text(const char* p, const std::string&) { paths.emplace_back(p); }
+  template <class E, std::size_t N>
+  void Choice(const char* p, const E&, const std::array<std::string_view, N>&) { paths.emplace_back(p); }
+};
+
+// Describes fields for the schema listing.
+struct Describer {
+  std::vector<FieldInfo> fields;
+  void Integer(const char* p, const std::uint64_t&, std::uint64_t lo, std::uint64_t hi) {
+    fields.push_back({p, "integer", "[" + std::to_string(lo) + ", " + std::to_string(hi) + "]"});
+  }
+  void Real(const char* p, const double&, double lo, double hi) {
+    fields.push_back({p, "number", "[" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]"});
+  }
+  void Vector(const char* p, const Vec3&, double lo, double hi) {
+    fields.push_back({p, "array[3]", "each in [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]"});
+  }
+  void Boolean(const char* p, const bool&) { fields.push_back({p, "boolean", "true | false"}); }
+  void Text(const char* p, const std::string&) { fields.push_back({p, "string", ""}); }
+  template <class E, std::size_t N>
+  void Choice(const char* p, const E&, const std::array<std::string_view, N>& names) {
+    std::string allowed;
+    for (std::string_view n : names) allowed += (allowed.empty() ? "" : " | ") + std::string(n);
+    fields.push_back({p, "choice", allowed});
+  }
+};
+
+// Writes fields into a JSON tree.
+struct Writer {
+  nlohmann::ordered_json root = nlohmann::ordered_json::object();
+  nlohmann::ordered_json& At(const char* path) {
+    nlohmann::ordered_json* node = &root;
+    for (const std::string& key : Split(path)) node = &(*node)[key];
+    return *node;
+  }
+  void Integer(const char* p, const std::uint64_t& v, std::uint64_t, std::uint64_t) { At(p) = v; }
+  void Real(const char* p, const double& v, double, double) { At(p) = v; }
+  void Vector(const char* p, const Vec3& v, double, double) { At(p) = nlohmann::ordered_json::array({v[0], v[1], v[2]}); }
+  void Boolean(const char* p, const bool& v) { At(p) = v; }
+  void Text(const char* p, const std::string& v) { At(p) = v; }
+  template <class E, std::size_t N>
+  void Choice(const char* p, const E& v, const std::array<std::string_view, N>& names) {
+    At(p) = std::string(names[static_cast<std::size_t>(v)]);
+  }
+};
+
+// Reads fields from a merged JSON tree, checking type and range; `origin` names the source
+// (default, file or --set) of each leaf for the messages.
+struct Reader {
+  const json& root;
+  const std::map<std::string, std::string>& origin;
+  std::vector<ConfigError>& errors;
+
+  const json* Get(const char* path) {
+    const json* j = Find(root, path);
+    if (j == nullptr) errors.push_back({path, "missing"});
+    return j;
+  }
+  void Fail(const std::string& path, const std::string& what) {
+    auto it = origin.find(path);
+    std::string where = it != origin.end() ? " (from " + it->second + ")" : "";
+    errors.push_back({path, what + where});
+  }
+  void Integer(const char* p, std::uint64_t& out, std::uint64_t lo, std::uint64_t hi) {
+    const json* j = Get(p);
+    if (j == nullptr) return;
+    std::uint64_t v = 0;
+    if (j->is_number_unsigned()) {
+      v = j->get<std::uint64_t>();
+    } else if (j->is_number_integer()) {
+      Fail(p, "must be at least " + std::to_string(lo) + ", got " + j->dump());
+      return;
+    } else if (j->is_number_float() && std::floor(j->get<double>()) == j->get<double>() &&
+               j->get<double>() >= 0 && j->get<double>() < 1.8e19) {
+      v = static_cast<std::uint64_t>(j->get<double>());
+    } else {
+      Fail(p, "expected a non-negative integer, got " + Describe(*j));
+      return;
+    }
+    if (v < lo || v > hi) {
+      Fail(p, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]: " +
+                  std::to_string(v));
+      return;
+    }
+    out = v;
+  }
+  bool ReadReal(const std::string& p, const json& j, double lo, double hi, double& out) {
+    if (!j.is_number()) {
+      Fail(p, "expected a number, got " + Describe(j));
+      return false;
+    }
+    const double v = j.get<double>();
+    if (!std::isfinite(v) || v < lo || v > hi) {
+      Fail(p, "out of range [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]: " +
+                  FormatNumber(v));
+      return false;
+    }
+    out = v;
+    return true;
+  }
+  void Real(const char* p, double& out, double lo, double hi) {
+    if (const json* j = Get(p)) ReadReal(p, *j, lo, hi, out);
+  }
+  void Vector(const char* p, Vec3& out, double lo, double hi) {
+    const json* j = Get(p);
+    if (j == nullptr) return;
+    if (!j->is_array() || j->size() != 3) {
+      Fail(p, "expected an array of 3 numbers, got " + Describe(*j));
+      return;
+    }
+    for (std::size_t i = 0; i < 3; ++i) {
+      ReadReal(std::string(p) + "[" + std::to_string(i) + "]", (*j)[i], lo, hi, out[i]);
+    }
+  }
+  void Boolean(const char* p, bool& out) {
+    const json* j = Get(p);
+    if (j == nullptr) return;
+    if (!j->is_boolean()) {
+      Fail(p, "expected true or false, got " + Describe(*j));
+      return;
+    }
+    out = j->get<bool>();
+  }
+  void Text(const char* p, std::string& out) {
+    const json* j = Get(p);
+    if (j == nullptr) return;
+    if (!j->is_string()) {
+      Fail(p, "expected a string, got " + Describe(*j));
+      return;
+    }
+    out = j->get<std::string>();
+  }
+  template <class E, std::size_t N>
+  void Choice(const char* p, E& out, const std::array<std::string_view, N>& names) {
+    const json* j = Get(p);
+    if (j == nullptr) return;
+    std::string allowed;
+    for (std::string_view n : names) allowed += (allowed.empty() ? "" : ", ") + std::string(n);
+    if (j->is_string()) {
+      const std::string s = j->get<std::string>();
+      for (std::size_t i = 0; i < N; ++i) {
+        if (names[i] == s) {
+          out = static_cast<E>(i);
+          return;
+        }
+      }
+    }
+    Fail(p, "expected one of " + allowed + ", got " + Describe(*j));
+  }
+};
+
+// The paths of all fields, and of the objects that hold them.
+const std::set<std::string>& KnownSections() {
+  static const std::set<std::string> sections = [] {
+    std::set<std::string> s;
+    for (const std::string& path : FieldPaths()) {
+      for (std::size_t dot = path.find('.'); dot != std::string::npos;
+           dot = path.find('.', dot + 1)) {
+        s.insert(path.substr(0, dot));
+      }
+    }
+    return s;
+  }();
+  return sections;
+}
+
+bool IsField(const std::string& path) {
+  static const std::set<std::string> fields = [] {
+    std::vector<std::string> v = FieldPaths();
+    return std::set<std::string>(v.begin(), v.end());
+  }();
+  return fields.count(path) != 0;
+}
+
+// Reports keys of `node` (at `prefix`) that are neither fields nor sections; records the
+// origin of every field found.
+void CheckKeys(const json& node, const std::string& prefix, const std::string& source,
+               std::map<std::string, std::string>& origin, std::vector<ConfigError>& errors) {
+  for (auto it = node.begin(); it != node.end(); ++it) {
+    const std::string path = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (IsField(path)) {
+      origin[path] = source;
+    } else if (KnownSections().count(path) != 0) {
+      if (it->is_object()) {
+        CheckKeys(*it, path, source, origin, errors);
+      } else {
+        errors.push_back({path, "expected an object, got " + Describe(*it) + " (from " + source + ")"});
+      }
+    } else {
+      errors.push_back({path, "unknown key (from " + source + ")"});
+    }
+  }
+}
+
+// Recursively replaces `base`'s leaves by those of `patch` (objects merge, all else replaces).
+void Merge(json& base, const json& patch) {
+  for (auto it = patch.begin(); it != patch.end(); ++it) {
+    if (it->is_object() && base.contains(it.key()) && base[it.key()].is_object()) {
+      Merge(base[it.key()], *it);
+    } else {
+      base[it.key()] = *it;
+    }
+  }
+}
+
+// Turns a byte offset of `text` into "line:column" (both 1-based).
+std::string LineColumn(std::string_view text, std::size_t byte) {
+  std::size_t line = 1, column = 1;
+  for (std::size_t i = 0; i < byte && i < text.size(); ++i) {
+    if (text[i] == '\n') {
+      ++line;
+      column = 1;
+    } else {
+      ++column;
+    }
+  }
+  return std::to_string(line) + ":" + std::to_string(column);
+}
+
+bool ParseDocument(std::string_view text, const std::string& source, json& out,
+                   std::vector<ConfigError>& errors) {
+  try {
+    out = json::parse(text.begin(), text.end());
+  } catch (const json::parse_error& e) {
+    // nlohmann's byte is 1-based and points just past the offending character.
+    const std::size_t byte = e.byte > 0 ? e.byte - 1 : 0;
+    std::string what = e.what();
+    const std::size_t cut = what.find("parse error");
+    if (cut != std::string::npos) what = what.substr(cut);
+    errors.push_back({source + ":" + LineColumn(text, byte), "invalid JSON: " + what});
+    return false;
+  }
+  if (!out.is_object()) {
+    errors.push_back({source, "the top level must be a JSON object, got " + Describe(out)});
+    return false;
+  }
+  return true;
+}
+
+void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
+  for (int i = 0; i < 3; ++i) {
+    if (!(c.map.volume_min_m[i] < c.map.volume_max_m[i])) {
+      errors.push_back({"map.volume_max_m[" + std::to_string(i) + "]",
+                        "must exceed map.volume_min_m[" + std::to_string(i) + "] (" +
+                            FormatNumber(c.map.volume_min_m[i]) + ")"});
+    } else if (c.map.voxel_resolution_m > c.map.volume_max_m[i] - c.map.volume_min_m[i]) {
+      errors.push_back({"map.voxel_resolution_m", "larger than the map volume along axis " +
+                                                      std::to_string(i)});
+    }
+  }
+  // Each submap brings one odometry and one ZPR factor; the first pose also has a prior.
+  const std::uint64_t needed = 2 * c.capacities.max_submaps + 1;
+  if (c.capacities.max_factors < needed) {
+    errors.push_back({"capacities.max_factors",
+                      std::to_string(c.capacities.max_factors) + " is fewer than the " +
+                          std::to_string(needed) +
+                          " that capacities.max_submaps needs (2 per submap + prior)"});
+  }
+  if (c.policy.revisit_candidates > c.capacities.max_submaps) {
+    errors.push_back({"policy.revisit_candidates", "exceeds capacities.max_submaps"});
+  }
+  if (c.hal.backend == HalBackend::kReplay && c.hal.replay_file.empty()) {
+    errors.push_back({"hal.replay_file", "must name a log when hal.backend is \"replay\""});
+  }
+  unsigned char buf[16];
+  if (inet_pton(AF_INET, c.web.bind_address.c_str(), buf) != 1 &&
+      inet_pton(AF_INET6, c.web.bind_address.c_str(), buf) != 1) {
+    errors.push_back({"web.bind_address", "\"" + c.web.bind_address +
+                                              "\" is not an IPv4 or IPv6 address literal"});
+  }
+}
+
+}  // namespace
+
+std::string LoadResult::Message() const {
+  std::string out;
+  for (const ConfigError& e : errors) {
+    if (!out.empty()) out += '\n';
+    out += e.path + ": " + e.message;
+  }
+  return out;
+}
+
+std::string_view DefaultConfigJson() noexcept {
+  return {reinterpret_cast<const char*>(glossy_default_config_json),
+          static_cast<std::size_t>(glossy_default_config_json_size)};
+}
+
+std::vector<std::string> FieldPaths() {
+  PathCollector collector;
+  const Config c;
+  VisitFields(c, collector);
+  return collector.paths;
+}
+
+std::vector<FieldInfo> Schema() {
+  Describer describer;
+  const Config c;
+  VisitFields(c, describer);
+  return describer.fields;
+}
+
+LoadResult LoadConfig(const LoadOptions& options) {
+  LoadResult result;
+  std::vector<ConfigError>& errors = result.errors;
+  std::map<std::string, std::string> origin;
+
+  json merged;
+  if (!ParseDocument(DefaultConfigJson(), "default.json", merged, errors)) return result;
+  CheckKeys(merged, "", "the embedded default", origin, errors);
+
+  if (!options.file.empty()) {
+    std::ifstream in(options.file, std::ios::binary);
+    if (!in) {
+      errors.push_back({options.file, "cannot open the configuration file"});
+      return result;
+    }
+    std::ostringstream text;
+    text << in.rdbuf();
+    if (in.bad()) {
+      errors.push_back({options.file, "read error"});
+      return result;
+    }
+    json file_json;
+    if (!ParseDocument(text.str(), options.file, file_json, errors)) return result;
+    const std::size_t before = errors.size();
+    CheckKeys(file_json, "", options.file, origin, errors);
+    if (errors.size() == before) Merge(merged, file_json);
+  }
+
+  for (const std::string& item : options.overrides) {
+    const std::size_t eq = item.find('=');
+    if (eq == std::string::npos || eq == 0) {
+      errors.push_back({item, "--set expects path=value"});
+      continue;
+    }
+    const std::string path = item.substr(0, eq);
+    const std::string text = item.substr(eq + 1);
+    if (!IsField(path)) {
+      errors.push_back({path, "unknown key (from --set)"});
+      continue;
+    }
+    json value = json::parse(text, nullptr, /*allow_exceptions=*/false);
+    if (value.is_discarded()) value = text;  // a bare word is a string
+    json* node = &merged;
+    for (const std::string& key : Split(path)) node = &(*node)[key];
+    *node = value;
+    origin[path] = "--set";
+  }
+
+  Config config;
+  Reader reader{merged, origin, errors};
+  VisitFields(config, reader);
+  if (errors.empty()) CheckConsistency(config, errors);
+  if (errors.empty()) result.config = std::move(config);
+  return result;
+}
+
+std::string ToJsonString(const Config& config, int indent) {
+  Writer writer;
+  VisitFields(config, writer);
+  return writer.root.dump(indent);
+}
+
+std::uint64_t ConfigHash(const Config& config) {
+  const std::string text = ToJsonString(config, -1);
+  std::uint64_t h = 0xcbf29ce484222325ull;
+  for (unsigned char ch : text) {
+    h ^= ch;
+    h *= 0x100000001b3ull;
+  }
+  return h;
+}
+
+std::string_view PolicyMethodName(PolicyMethod m) noexcept {
+  return kPolicyNames[static_cast<std::size_t>(m)];
+}
+
+std::string_view HalBackendName(HalBackend b) noexcept {
+  return kBackendNames[static_cast<std::size_t>(b)];
+}
+
+}  // namespace glossy::config

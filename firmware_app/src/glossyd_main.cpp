@@ -1,0 +1,73 @@
+// SPDX-License-Identifier: MIT
+// glossyd: the onboard active-SLAM module. It loads the configuration, reserves its memory
+// plan, and (until the mission pipeline lands) prints the plan and exits.
+#include <cinttypes>
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "alloc/allocation_counter.hpp"
+#include "alloc/memory_plan.hpp"
+#include "app/startup.hpp"
+#include "config/config.hpp"
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: glossyd [--config FILE] [--set path=value]... [--print-config] [--help]\n"
+    "\n"
+    "Starts Glossy on the embedded default configuration, overridden by FILE and by each\n"
+    "--set (for example --set memory.budget_bytes=1000000). Prints the memory plan.\n"
+    "  --print-config  print the effective configuration as JSON and exit\n";
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace glossy;
+  app::ConfigArgs config_args;
+  bool print_config = false;
+  for (int i = 1; i < argc; ++i) {
+    std::string error;
+    if (config_args.Consume(argc, argv, i, error)) {
+      if (!error.empty()) {
+        std::fprintf(stderr, "glossyd: %s\n%s", error.c_str(), kUsage);
+        return app::kExitUsage;
+      }
+    } else if (std::strcmp(argv[i], "--print-config") == 0) {
+      print_config = true;
+    } else if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+      std::fputs(kUsage, stdout);
+      return app::kExitOk;
+    } else {
+      std::fprintf(stderr, "glossyd: unknown argument '%s'\n%s", argv[i], kUsage);
+      return app::kExitUsage;
+    }
+  }
+
+  config::Config config;
+  if (!app::LoadOrReport("glossyd", config_args, config)) return app::kExitFailure;
+  if (print_config) {
+    std::printf("%s\n", config::ToJsonString(config).c_str());
+    return app::kExitOk;
+  }
+
+  alloc::MemoryPlan plan;
+  if (!app::ReserveOrReport("glossyd", config, plan)) return app::kExitFailure;
+  // Start-up ends here: the report is composed first, since composing it allocates.
+  const std::string report = plan.FormatTable();
+  const std::string budget = alloc::FormatBytes(config.memory.budget_bytes);
+  const std::uint64_t hash = config::ConfigHash(config);
+  plan.Seal();
+
+  std::fprintf(stderr, "glossyd: configuration %016" PRIx64 ", memory plan reserved and sealed\n",
+               hash);
+  std::printf("memory plan (budget %llu bytes = %s):\n%s",
+              static_cast<unsigned long long>(config.memory.budget_bytes), budget.c_str(),
+              report.c_str());
+  std::fflush(stdout);
+  std::fprintf(stderr,
+               "glossyd: the mission pipeline is not in this build; exiting "
+               "(heap allocations after seal: %" PRIu64 ")\n",
+               alloc::PostSealAllocations());
+  return app::kExitOk;
+}

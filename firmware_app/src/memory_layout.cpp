@@ -1,0 +1,99 @@
+// SPDX-License-Identifier: MIT
+#include "app/memory_layout.hpp"
+
+#include <cstdint>
+#include <string>
+
+
+namespace glossy::app {
+namespace {
+
+// Per-item sizes of state whose owning component is not yet in the tree. Each is an upper
+// bound for the record it names; the component, when it lands, replaces its line here with
+// its own RequiredBytes(capacity).
+constexpr std::size_t kDvlSampleBytes = 64;       // stamp, 3 velocities, altitude, flags
+constexpr std::size_t kAttitudeSampleBytes = 64;  // stamp, roll/pitch/yaw and their rates
+constexpr std::size_t kDepthSampleBytes = 32;     // stamp, depth, pressure
+constexpr std::size_t kScanHeaderBytes = 128;     // stamp, fan description, mount pose
+constexpr std::size_t kBeamBytes = 8;             // range_m and intensity as float
+constexpr std::size_t kTrajectoryBytes = 64 * 32; // up to 64 waypoints (x, y, z, yaw)
+constexpr std::size_t kPointBytes = 12;           // float x, y, z
+constexpr std::size_t kScanPoseBytes = 56;        // stamp + 6 doubles
+constexpr std::size_t kNormalBytes = 16;          // float nx, ny, nz, curvature
+constexpr std::size_t kKdNodeBytes = 20;          // per point: index plus node share
+constexpr std::size_t kShotBytes = 352 * 4;       // SHOT352 as float
+constexpr std::size_t kPoseBytes = 96;            // SE(3) estimate + linearisation point
+constexpr std::size_t kFactorBytes = 384;         // measurement, square-root information, keys
+constexpr std::size_t kHessianBlockBytes = 36 * 8;
+constexpr std::size_t kCholeskyFill = 4;          // fill-in allowance of the sparse factor
+constexpr std::size_t kRrtNodeBytes = 96;         // pose, parent, gain, value, children link
+
+// Bytes of a queue of `depth` items of `item_bytes` each, with per-slot sequence numbers.
+std::size_t QueueBytes(std::uint64_t depth, std::size_t item_bytes) {
+  return depth * (item_bytes + sizeof(std::uint64_t)) + 64;
+}
+
+// "count x N B": the basis column of the report.
+std::string Per(const std::string& count, std::size_t item_bytes) {
+  return count + " x " + std::to_string(item_bytes) + " B";
+}
+
+}  // namespace
+
+Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
+  const auto& cap = c.capacities;
+  const auto& q = c.queues;
+  const std::size_t scan_bytes = kScanHeaderBytes + cap.beams_per_scan * kBeamBytes;
+  const std::size_t points = cap.scans_per_submap * cap.beams_per_scan;  // per submap
+  const std::size_t word_bytes = (c.saliency.dictionary_size + 63) / 64 * 8;
+  const std::size_t slot = sizeof(std::uint64_t);  // queue sequence number per item
+  const std::size_t feature_point_bytes = kNormalBytes + kKdNodeBytes;
+  const std::size_t icp_point_bytes = 2 * kPointBytes + 4;  // point, normal-less match, weight
+  const std::size_t solver_blocks = cap.max_submaps + 2 * cap.max_factors;
+
+  struct Line {
+    const char* name;
+    std::size_t bytes;
+    std::string basis;
+  };
+  const Line lines[] = {
+      {"queue.dvl", QueueBytes(q.dvl_depth, kDvlSampleBytes),
+       Per("queues.dvl_depth", kDvlSampleBytes + slot)},
+      {"queue.attitude", QueueBytes(q.attitude_depth, kAttitudeSampleBytes),
+       Per("queues.attitude_depth", kAttitudeSampleBytes + slot)},
+      {"queue.depth", QueueBytes(q.depth_depth, kDepthSampleBytes),
+       Per("queues.depth_depth", kDepthSampleBytes + slot)},
+      {"queue.sonar", QueueBytes(q.sonar_depth, scan_bytes),
+       Per("queues.sonar_depth", scan_bytes + slot)},
+      {"queue.commands", QueueBytes(q.command_depth, kTrajectoryBytes),
+       Per("queues.command_depth", kTrajectoryBytes + slot)},
+      {"queue.submaps", QueueBytes(q.submap_depth, sizeof(std::uint32_t)),
+       Per("queues.submap_depth", sizeof(std::uint32_t) + slot)},
+      {"submap.points", cap.max_submaps * points * kPointBytes,
+       Per("max_submaps x scans_per_submap x beams_per_scan", kPointBytes)},
+      {"submap.scan_poses", cap.max_submaps * cap.scans_per_submap * kScanPoseBytes,
+       Per("max_submaps x scans_per_submap", kScanPoseBytes)},
+      {"submap.words", cap.max_submaps * word_bytes, Per("max_submaps", word_bytes)},
+      {"features.scratch", points * feature_point_bytes + cap.max_keypoints_per_submap * kShotBytes,
+       Per("scans_per_submap x beams_per_scan", feature_point_bytes) + " + " +
+           Per("max_keypoints_per_submap", kShotBytes)},
+      {"saliency.index",
+       c.saliency.dictionary_size * cap.max_submaps * sizeof(std::uint32_t) + cap.max_submaps * 16,
+       Per("dictionary_size x max_submaps", sizeof(std::uint32_t)) + " + " +
+           Per("max_submaps", 16)},
+      {"registration.scratch", 2 * points * icp_point_bytes,
+       Per("2 x scans_per_submap x beams_per_scan", icp_point_bytes)},
+      {"slam.graph", cap.max_submaps * kPoseBytes + cap.max_factors * kFactorBytes,
+       Per("max_submaps", kPoseBytes) + " + " + Per("max_factors", kFactorBytes)},
+      {"slam.solver", solver_blocks * kHessianBlockBytes * kCholeskyFill,
+       Per("(max_submaps + 2 x max_factors) x fill " + std::to_string(kCholeskyFill),
+           kHessianBlockBytes)},
+      {"planner.rrt", cap.rrt_max_nodes * kRrtNodeBytes, Per("rrt_max_nodes", kRrtNodeBytes)},
+  };
+  for (const Line& line : lines) {
+    GLOSSY_RETURN_IF_ERROR(plan.Add(line.name, line.bytes, line.basis));
+  }
+  return Status::Ok();
+}
+
+}  // namespace glossy::app

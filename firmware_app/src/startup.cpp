@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: MIT
+#include "app/startup.hpp"
+
+#include <cstdio>
+#include <cstring>
+
+#include "app/memory_layout.hpp"
+
+namespace glossy::app {
+
+bool ConfigArgs::Consume(int argc, char** argv, int& i, std::string& error) {
+  const char* arg = argv[i];
+  const bool is_config = std::strcmp(arg, "--config") == 0;
+  const bool is_set = std::strcmp(arg, "--set") == 0;
+  if (!is_config && !is_set) return false;
+  if (i + 1 >= argc) {
+    error = std::string(arg) + " needs a value";
+    return true;
+  }
+  const char* value = argv[++i];
+  if (is_config) {
+    load.file = value;
+  } else {
+    load.overrides.emplace_back(value);
+  }
+  return true;
+}
+
+bool LoadOrReport(const char* program, const ConfigArgs& args, config::Config& out) {
+  config::LoadResult result = config::LoadConfig(args.load);
+  if (!result.ok()) {
+    const std::string source = args.load.file.empty() ? "the configuration" : args.load.file;
+    std::fprintf(stderr, "%s: %s is invalid (%zu error%s):\n", program, source.c_str(),
+                 result.errors.size(), result.errors.size() == 1 ? "" : "s");
+    std::fprintf(stderr, "%s\n", result.Message().c_str());
+    return false;
+  }
+  out = *result.config;
+  return true;
+}
+
+bool ReserveOrReport(const char* program, const config::Config& config,
+                     alloc::MemoryPlan& plan) {
+  Status status = PlanMemory(config, plan);
+  if (status.ok()) status = plan.Reserve(config.memory.budget_bytes, config.memory.prefault);
+  if (!status.ok()) {
+    std::fprintf(stderr, "%s: refusing to start: %.*s\n", program,
+                 static_cast<int>(status.message().size()), status.message().data());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace glossy::app

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Configures and builds Glossy. Usage: scripts/build.sh [--sanitize]
+# Build directory: build/ (or build-asan/ with --sanitize). -Werror is on when CI is set.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+build_dir=build
+extra=()
+if [ "${1:-}" = "--sanitize" ]; then
+  build_dir=build-asan
+  extra+=(-DGLOSSY_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo)
+fi
+werror=OFF
+if [ -n "${CI:-}" ]; then werror=ON; fi
+
+cmake -S . -B "$build_dir" -DGLOSSY_WERROR="$werror" "${extra[@]}" >/dev/null
+cmake --build "$build_dir" -j "$(nproc)"

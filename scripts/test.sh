@@ -1,0 +1,17 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# Installs dependencies, builds, and runs every test through CTest.
+# Usage: scripts/test.sh [--sanitize] [extra ctest arguments]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+bash scripts/setup.sh
+
+build_dir=build
+if [ "${1:-}" = "--sanitize" ]; then
+  build_dir=build-asan
+  bash scripts/build.sh --sanitize
+  shift
+else
+  bash scripts/build.sh
+fi
+ctest --test-dir "$build_dir" --output-on-failure -j "$(nproc)" "$@"

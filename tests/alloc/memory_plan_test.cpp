@@ -1,0 +1,122 @@
+// SPDX-License-Identifier: MIT
+#include "alloc/memory_plan.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdint>
+#include <cstring>
+
+#include "alloc/allocation_counter.hpp"
+
+namespace glossy::alloc {
+namespace {
+
+TEST(MemoryPlan, CarvesAlignedDisjointSubArenas) {
+  MemoryPlan plan;
+  ASSERT_TRUE(plan.Add("a", 100, "test").ok());
+  ASSERT_TRUE(plan.Add("b", 64, "test").ok());
+  ASSERT_TRUE(plan.Add("c", 1, "test").ok());
+  EXPECT_EQ(plan.TotalBytes(), 128u + 64u + 64u);
+  ASSERT_TRUE(plan.Reserve(1 << 20, /*prefault=*/true).ok());
+  Arena* a = plan.Get("a");
+  Arena* b = plan.Get("b");
+  Arena* c = plan.Get("c");
+  ASSERT_TRUE(a && b && c);
+  EXPECT_EQ(plan.Get("d"), nullptr);
+  EXPECT_EQ(a->capacity(), 100u);
+  auto pa = a->Allocate(100, 1);
+  auto pb = b->Allocate(64, 1);
+  auto pc = c->Allocate(1, 1);
+  ASSERT_TRUE(pa.ok() && pb.ok() && pc.ok());
+  for (void* p : {pa.value(), pb.value(), pc.value()}) {
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p) % MemoryPlan::kAlignment, 0u);
+  }
+  // Writing every byte of each sub-arena must not disturb the others.
+  std::memset(pa.value(), 1, 100);
+  std::memset(pb.value(), 2, 64);
+  std::memset(pc.value(), 3, 1);
+  EXPECT_EQ(static_cast<unsigned char*>(pa.value())[99], 1);
+  EXPECT_EQ(static_cast<unsigned char*>(pb.value())[0], 2);
+  EXPECT_FALSE(a->Allocate(1, 1).ok()) << "sub-arenas are bounded by their planned size";
+}
+
+TEST(MemoryPlan, RefusesAPlanOverBudgetNamingTheLargest) {
+  MemoryPlan plan;
+  ASSERT_TRUE(plan.Add("small", 1000, "x").ok());
+  ASSERT_TRUE(plan.Add("huge", 5000000, "x").ok());
+  ASSERT_TRUE(plan.Add("medium", 200000, "x").ok());
+  ASSERT_TRUE(plan.Add("tiny", 10, "x").ok());
+  const Status s = plan.Reserve(100000, false);
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.code(), ErrorCode::kOutOfMemory);
+  const std::string m(s.message());
+  EXPECT_NE(m.find(std::to_string(plan.TotalBytes()) + " bytes"), std::string::npos) << m;
+  EXPECT_NE(m.find("budget_bytes is 100000"), std::string::npos) << m;
+  const auto huge = m.find("huge"), medium = m.find("medium"), small = m.find("small");
+  ASSERT_NE(huge, std::string::npos) << m;
+  ASSERT_NE(medium, std::string::npos) << m;
+  ASSERT_NE(small, std::string::npos) << m;
+  EXPECT_LT(huge, medium);
+  EXPECT_LT(medium, small);
+  EXPECT_EQ(m.find("tiny"), std::string::npos) << "only the three largest are named";
+  EXPECT_FALSE(plan.reserved());
+  EXPECT_EQ(plan.Get("huge"), nullptr);
+}
+
+TEST(MemoryPlan, RejectsDuplicatesAndLateAdditions) {
+  MemoryPlan plan;
+  ASSERT_TRUE(plan.Add("a", 10, "x").ok());
+  EXPECT_FALSE(plan.Add("a", 10, "x").ok());
+  EXPECT_FALSE(plan.Add("", 10, "x").ok());
+  ASSERT_TRUE(plan.Reserve(1000, false).ok());
+  EXPECT_FALSE(plan.Add("b", 10, "x").ok()) << "the plan is fixed once reserved";
+  EXPECT_FALSE(plan.Reserve(1000, false).ok());
+}
+
+TEST(MemoryPlan, ReportShowsUseAndHighWater) {
+  MemoryPlan plan;
+  ASSERT_TRUE(plan.Add("scratch", 1024, "1 KiB").ok());
+  ASSERT_TRUE(plan.Reserve(4096, false).ok());
+  Arena* arena = plan.Get("scratch");
+  const Arena::Mark mark = arena->GetMark();
+  ASSERT_TRUE(arena->Allocate(600, 8).ok());
+  ASSERT_TRUE(arena->Rewind(mark).ok());
+  ASSERT_TRUE(arena->Allocate(100, 8).ok());
+  EXPECT_FALSE(arena->Allocate(2000, 8).ok());
+  const auto lines = plan.Report();
+  ASSERT_EQ(lines.size(), 1u);
+  EXPECT_EQ(lines[0].name, "scratch");
+  EXPECT_EQ(lines[0].bytes, 1024u);
+  EXPECT_EQ(lines[0].used, 100u);
+  EXPECT_EQ(lines[0].high_water, 600u);
+  EXPECT_EQ(lines[0].failures, 1u);
+  const std::string table = plan.FormatTable();
+  EXPECT_NE(table.find("scratch"), std::string::npos);
+  EXPECT_NE(table.find("1 KiB"), std::string::npos);
+  EXPECT_NE(table.find("total"), std::string::npos);
+}
+
+TEST(MemoryPlan, SealMarksTheHeapSealed) {
+  // Sealing is process-wide and permanent, so this runs in a child process.
+  EXPECT_EXIT(
+      {
+        MemoryPlan plan;
+        if (!plan.Add("a", 10, "x").ok() || !plan.Reserve(100, false).ok()) std::exit(3);
+        plan.Seal();
+        if (!plan.sealed() || !HeapSealed()) std::exit(4);
+        const std::uint64_t before = PostSealAllocations();
+        auto* volatile p = new int(1);
+        delete p;
+        std::exit(PostSealAllocations() == before + 1 ? 0 : 5);
+      },
+      ::testing::ExitedWithCode(0), "");
+}
+
+TEST(FormatBytes, PicksAUnit) {
+  EXPECT_EQ(FormatBytes(512), "512 B");
+  EXPECT_EQ(FormatBytes(2048), "2.0 KiB");
+  EXPECT_EQ(FormatBytes(3 * 1024 * 1024), "3.00 MiB");
+}
+
+}  // namespace
+}  // namespace glossy::alloc

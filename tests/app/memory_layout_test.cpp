@@ -1,0 +1,47 @@
+// SPDX-License-Identifier: MIT
+#include "app/memory_layout.hpp"
+
+#include <gtest/gtest.h>
+
+namespace glossy::app {
+namespace {
+
+config::Config Default(std::vector<std::string> sets = {}) {
+  config::LoadResult r = config::LoadConfig({"", std::move(sets)});
+  EXPECT_TRUE(r.ok()) << r.Message();
+  return *r.config;
+}
+
+std::size_t Bytes(const alloc::MemoryPlan& plan, const std::string& name) {
+  for (const auto& line : plan.Report()) {
+    if (line.name == name) return line.bytes;
+  }
+  ADD_FAILURE() << "no sub-arena " << name;
+  return 0;
+}
+
+TEST(MemoryLayout, DefaultPlanFitsItsBudgetAndReserves) {
+  const config::Config c = Default();
+  alloc::MemoryPlan plan;
+  ASSERT_TRUE(PlanMemory(c, plan).ok());
+  EXPECT_LE(plan.TotalBytes(), c.memory.budget_bytes);
+  ASSERT_TRUE(plan.Reserve(c.memory.budget_bytes, false).ok());
+  EXPECT_NE(plan.Get("queue.sonar"), nullptr);
+  EXPECT_NE(plan.Get("slam.graph"), nullptr);
+}
+
+TEST(MemoryLayout, SizesFollowTheCapacities) {
+  alloc::MemoryPlan small, large;
+  ASSERT_TRUE(PlanMemory(Default({"capacities.max_submaps=10"}), small).ok());
+  ASSERT_TRUE(PlanMemory(Default({"capacities.max_submaps=20"}), large).ok());
+  EXPECT_EQ(Bytes(large, "submap.points"), 2 * Bytes(small, "submap.points"));
+  EXPECT_EQ(Bytes(small, "submap.points"), 10u * 100u * 96u * 12u);
+  alloc::MemoryPlan deep;
+  ASSERT_TRUE(PlanMemory(Default({"queues.sonar_depth=64"}), deep).ok());
+  alloc::MemoryPlan shallow;
+  ASSERT_TRUE(PlanMemory(Default({"queues.sonar_depth=32"}), shallow).ok());
+  EXPECT_GT(Bytes(deep, "queue.sonar"), Bytes(shallow, "queue.sonar"));
+}
+
+}  // namespace
+}  // namespace glossy::app

@@ -1,0 +1,15 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include "app/startup.hpp"
+
+namespace glossy::tools {
+
+/// `glossy config check|print [--config FILE] [--set path=value]...`
+int RunConfig(int argc, char** argv);
+
+/// `glossy bench [SUITE] [Google Benchmark options]`: runs the suites whose name starts with
+/// SUITE ("alloc"), or all of them.
+int RunBench(int argc, char** argv);
+
+}  // namespace glossy::tools

@@ -1,0 +1,45 @@
+// SPDX-License-Identifier: MIT
+// glossy: the command-line tools. Each verb prints one JSON summary line on stdout and human
+// messages on stderr; exit 0 on success, 1 on a runtime failure, 2 on a usage error.
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "tools/verbs.hpp"
+
+namespace {
+
+struct Verb {
+  const char* name;
+  int (*run)(int argc, char** argv);
+  const char* summary;
+};
+
+constexpr Verb kVerbs[] = {
+    {"config", glossy::tools::RunConfig, "check or print a configuration"},
+    {"bench", glossy::tools::RunBench, "run the Google Benchmark suites"},
+};
+
+void PrintUsage(std::FILE* out) {
+  std::fputs("usage: glossy <verb> [options]   (glossy <verb> --help for each)\n\nverbs:\n", out);
+  for (const Verb& v : kVerbs) std::fprintf(out, "  %-8s %s\n", v.name, v.summary);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    PrintUsage(stderr);
+    return glossy::app::kExitUsage;
+  }
+  if (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
+    PrintUsage(stdout);
+    return glossy::app::kExitOk;
+  }
+  for (const Verb& v : kVerbs) {
+    if (std::strcmp(argv[1], v.name) == 0) return v.run(argc - 1, argv + 1);
+  }
+  std::fprintf(stderr, "glossy: unknown verb '%s'\n", argv[1]);
+  PrintUsage(stderr);
+  return glossy::app::kExitUsage;
+}
