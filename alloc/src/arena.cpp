@@ -12,26 +12,15 @@ void Arena::Init(std::span<std::byte> region) noexcept {
   failures_ = 0;
 }
 
-Result<void*> Arena::Allocate(std::size_t bytes, std::size_t align) noexcept {
+Status Arena::Refuse(std::size_t bytes, std::size_t align) noexcept {
+  ++failures_;
   if (align == 0 || !std::has_single_bit(align)) {
-    ++failures_;
     return Status::Error(ErrorCode::kInvalidArgument,
                          "arena: alignment %zu is not a power of two", align);
   }
-  const auto base = reinterpret_cast<std::uintptr_t>(region_.data());
-  const std::uintptr_t cursor = base + used_;
-  const std::uintptr_t aligned = (cursor + (align - 1)) & ~(static_cast<std::uintptr_t>(align) - 1);
-  const std::size_t padding = aligned - cursor;
-  const std::size_t available = region_.size() - used_;
-  if (aligned < cursor || padding > available || bytes > available - padding) {
-    ++failures_;
-    return Status::Error(ErrorCode::kOutOfMemory,
-                         "arena exhausted: %zu bytes (align %zu) requested, %zu of %zu free",
-                         bytes, align, available, region_.size());
-  }
-  used_ += padding + bytes;
-  if (used_ > high_water_) high_water_ = used_;
-  return reinterpret_cast<void*>(aligned);
+  return Status::Error(ErrorCode::kOutOfMemory,
+                       "arena exhausted: %zu bytes (align %zu) requested, %zu of %zu free", bytes,
+                       align, region_.size() - used_, region_.size());
 }
 
 Status Arena::Rewind(Mark mark) noexcept {

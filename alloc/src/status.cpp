@@ -32,9 +32,8 @@ Status Status::Error(ErrorCode code, const char* format, ...) noexcept {
   va_start(args, format);
   const int n = std::vsnprintf(s.message_, sizeof(s.message_), format, args);
   va_end(args);
-  if (n < 0) {
+  if (n <= 0) {
     s.length_ = 0;
-    s.message_[0] = '\0';
   } else if (static_cast<std::size_t>(n) > kMaxMessage) {
     // Mark the truncation so nobody mistakes a cut message for the whole one.
     s.message_[kMaxMessage - 3] = '.';

@@ -44,8 +44,7 @@ bool ReserveOrReport(const char* program, const config::Config& config,
   Status status = PlanMemory(config, plan);
   if (status.ok()) status = plan.Reserve(config.memory.budget_bytes, config.memory.prefault);
   if (!status.ok()) {
-    std::fprintf(stderr, "%s: refusing to start: %.*s\n", program,
-                 static_cast<int>(status.message().size()), status.message().data());
+    std::fprintf(stderr, "%s: refusing to start: %s\n", program, status.c_str());
     return false;
   }
   return true;

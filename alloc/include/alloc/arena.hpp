@@ -33,7 +33,21 @@ class Arena {
 
   /// Returns `bytes` bytes aligned to `align` (a power of two), or an error on exhaustion or a
   /// bad alignment. Zero bytes gives a valid, unique-enough aligned pointer.
-  [[nodiscard]] Result<void*> Allocate(std::size_t bytes, std::size_t align) noexcept;
+  [[nodiscard]] Result<void*> Allocate(std::size_t bytes, std::size_t align) noexcept {
+    const auto base = reinterpret_cast<std::uintptr_t>(region_.data());
+    const std::uintptr_t cursor = base + used_;
+    const std::uintptr_t aligned = (cursor + (align - 1)) & ~(std::uintptr_t{align} - 1);
+    const std::size_t padding = aligned - cursor;
+    const std::size_t available = region_.size() - used_;
+    // One test covers a bad alignment (not a power of two), wrap-around and exhaustion.
+    if ((align & (align - 1)) != 0 || align == 0 || aligned < cursor || padding > available ||
+        bytes > available - padding) [[unlikely]] {
+      return Refuse(bytes, align);
+    }
+    used_ += padding + bytes;
+    if (used_ > high_water_) high_water_ = used_;
+    return reinterpret_cast<void*>(aligned);
+  }
 
   /// Returns `count` value-initialised T. T must be trivially destructible: arenas never run
   /// destructors.
@@ -76,6 +90,9 @@ class Arena {
   [[nodiscard]] bool Owns(const void* p) const noexcept;
 
  private:
+  // Counts a refused allocation and says why.
+  Status Refuse(std::size_t bytes, std::size_t align) noexcept;
+
   std::span<std::byte> region_;
   std::size_t used_ = 0;
   std::size_t high_water_ = 0;

@@ -156,9 +156,14 @@ class SpscQueue {
     slot.value = item;
     slot.seq.store(Holding(pos), std::memory_order_release);
     head_.store(pos + 1, std::memory_order_release);
-    const std::uint64_t size = pos + 1 - tail_.load(std::memory_order_relaxed);
-    if (size > high_water_.load(std::memory_order_relaxed)) {
-      high_water_.store(size, std::memory_order_relaxed);
+    // High-water without reading the consumer's cache line on every push: the size computed
+    // from a stale read position can only be too large, so the position is re-read only when
+    // that estimate would raise the mark.
+    const std::uint64_t mark = high_water_.load(std::memory_order_relaxed);
+    if (pos + 1 - cached_tail_ > mark) {
+      cached_tail_ = tail_.load(std::memory_order_relaxed);
+      const std::uint64_t size = pos + 1 - cached_tail_;
+      if (size > mark) high_water_.store(size, std::memory_order_relaxed);
     }
   }
 
@@ -178,6 +183,7 @@ class SpscQueue {
   std::span<Slot> slots_;
   std::size_t mask_ = 0;
   alignas(64) std::atomic<std::uint64_t> head_{0};  // written by the producer only
+  std::uint64_t cached_tail_ = 0;                    // producer's last read of tail_
   alignas(64) std::atomic<std::uint64_t> tail_{0};  // claimed by CAS (consumer; producer on drop)
   alignas(64) std::atomic<std::uint64_t> high_water_{0};
   std::atomic<std::uint64_t> dropped_{0};

@@ -53,12 +53,18 @@ class [[nodiscard]] Status {
   /// The error code (kOk on success).
   [[nodiscard]] constexpr ErrorCode code() const noexcept { return code_; }
   /// The message ("" on success).
-  [[nodiscard]] std::string_view message() const noexcept { return {message_, length_}; }
+  [[nodiscard]] std::string_view message() const noexcept {
+    return length_ == 0 ? std::string_view() : std::string_view(message_, length_);
+  }
+  /// The message as a NUL-terminated string ("" on success).
+  [[nodiscard]] const char* c_str() const noexcept { return length_ == 0 ? "" : message_; }
 
  private:
   ErrorCode code_ = ErrorCode::kOk;
   std::uint8_t length_ = 0;
-  char message_[kMaxMessage + 1] = {};
+  // Only the first length_ bytes are meaningful; left uninitialised so that the success
+  // value costs two stores, not a 200-byte clear.
+  char message_[kMaxMessage + 1];
 };
 
 /// Either a value of T or an error Status; never both. Holds the value inline (no heap).
@@ -105,15 +111,15 @@ class [[nodiscard]] Result {
   [[nodiscard]] const Status& status() const noexcept { return status_; }
   /// The value; must be ok().
   [[nodiscard]] T& value() & noexcept {
-    GLOSSY_ASSERT(has_value_, "value() of a failed Result: %s", status_.message().data());
+    GLOSSY_ASSERT(has_value_, "value() of a failed Result: %s", status_.c_str());
     return *ptr();
   }
   [[nodiscard]] const T& value() const& noexcept {
-    GLOSSY_ASSERT(has_value_, "value() of a failed Result: %s", status_.message().data());
+    GLOSSY_ASSERT(has_value_, "value() of a failed Result: %s", status_.c_str());
     return *ptr();
   }
   [[nodiscard]] T&& value() && noexcept {
-    GLOSSY_ASSERT(has_value_, "value() of a failed Result: %s", status_.message().data());
+    GLOSSY_ASSERT(has_value_, "value() of a failed Result: %s", status_.c_str());
     return std::move(*ptr());
   }
   T* operator->() noexcept { return &value(); }
