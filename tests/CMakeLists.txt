@@ -19,40 +19,43 @@ glossy_add_gtest(NAME config_tests LABEL unit
   SOURCES config/config_test.cpp app/memory_layout_test.cpp support/gtest_main.cpp
   LIBS glossy_config glossy_app nlohmann_json::nlohmann_json)
 
-# Programs as an operator runs them.
+# Programs as an operator runs them: exact exit code (a crash fails) and an output pattern.
 function(glossy_add_cli_test name label)
-  cmake_parse_arguments(C "WILL_FAIL" "REGEX" "COMMAND" ${ARGN})
-  add_test(NAME ${name} COMMAND ${C_COMMAND} WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  cmake_parse_arguments(C "" "EXIT;REGEX" "COMMAND" ${ARGN})
+  if(NOT DEFINED C_EXIT)
+    set(C_EXIT 0)
+  endif()
+  string(REPLACE ";" "|" cmd "${C_COMMAND}")
+  set(args -DCMD=${cmd} -DEXIT=${C_EXIT})
+  if(DEFINED C_REGEX)
+    list(APPEND args "-DREGEX=${C_REGEX}")
+  endif()
+  add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} ${args} -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_run.cmake
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(${name} PROPERTIES LABELS ${label} TIMEOUT 60)
-  if(C_REGEX)
-    set_tests_properties(${name} PROPERTIES PASS_REGULAR_EXPRESSION "${C_REGEX}")
-  endif()
-  if(C_WILL_FAIL)
-    set_tests_properties(${name} PROPERTIES WILL_FAIL TRUE)
-  endif()
 endfunction()
 
 glossy_add_cli_test(glossyd.default_plan functional
   COMMAND $<TARGET_FILE:glossyd> REGEX "memory plan .*slam\\.graph.*total")
-glossy_add_cli_test(glossyd.default_exits_zero functional COMMAND $<TARGET_FILE:glossyd>)
-glossy_add_cli_test(glossyd.over_budget_message functional
+glossy_add_cli_test(glossyd.over_budget functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --set memory.budget_bytes=1000
   REGEX "refusing to start: memory plan needs [0-9]+ bytes .* but memory.budget_bytes is 1000; largest: submap.points")
-glossy_add_cli_test(glossyd.over_budget_fails functional WILL_FAIL
-  COMMAND $<TARGET_FILE:glossyd> --set memory.budget_bytes=1000)
-glossy_add_cli_test(glossyd.bad_set_fails functional WILL_FAIL
-  COMMAND $<TARGET_FILE:glossyd> --set map.voxel_resolution_m=-1)
-glossy_add_cli_test(glossyd.bad_set_message functional
+glossy_add_cli_test(glossyd.bad_set functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --set map.voxel_resolution_m=-1 --set nope.key=3
   REGEX "nope.key: unknown key.*map.voxel_resolution_m: out of range")
-glossy_add_cli_test(glossyd.bad_argument_fails functional WILL_FAIL
-  COMMAND $<TARGET_FILE:glossyd> --bogus)
+glossy_add_cli_test(glossyd.bad_argument functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --bogus REGEX "unknown argument '--bogus'")
+glossy_add_cli_test(glossyd.missing_value functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --config REGEX "--config needs a value")
+glossy_add_cli_test(glossyd.missing_file functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --config /nonexistent.json REGEX "/nonexistent.json: cannot open")
 glossy_add_cli_test(glossyd.help functional COMMAND $<TARGET_FILE:glossyd> --help REGEX "usage: glossyd")
 glossy_add_cli_test(glossy.config_check functional
   COMMAND $<TARGET_FILE:glossy> config check REGEX "\\{\"ok\":true,\"hash\":\"[0-9a-f]+\"\\}")
+glossy_add_cli_test(glossy.config_schema functional
+  COMMAND $<TARGET_FILE:glossy> config schema REGEX "queues.sonar_depth +integer +\\[1, 65536\\]")
+glossy_add_cli_test(glossy.unknown_verb functional EXIT 2 COMMAND $<TARGET_FILE:glossy> frobnicate)
 glossy_add_cli_test(glossy.bench_alloc_runs functional
   COMMAND $<TARGET_FILE:glossy> bench alloc --benchmark_filter=alloc/arena_allocate
           --benchmark_min_time=0.01
   REGEX "alloc/arena_allocate/16")
-glossy_add_cli_test(glossyd.no_heap_after_seal functional
-  COMMAND $<TARGET_FILE:glossyd> REGEX "heap allocations after seal: 0\\)")

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Replacement of the global allocation functions that counts every heap allocation (see
 // alloc/allocation_counter.hpp). Linked as an object library so that it always takes effect.
+#include <cstdint>
 #include <cstdlib>
 #include <new>
 
@@ -18,7 +19,8 @@ void* AllocateOrNull(std::size_t size) noexcept {
 
 void* AllocateAlignedOrNull(std::size_t size, std::align_val_t align) noexcept {
   const auto a = static_cast<std::size_t>(align);
-  std::size_t rounded = ((size == 0 ? 1 : size) + a - 1) / a * a;
+  if (size > SIZE_MAX - (a - 1)) return nullptr;  // rounding up would wrap
+  const std::size_t rounded = ((size == 0 ? 1 : size) + a - 1) / a * a;
   void* p = std::aligned_alloc(a, rounded);
   if (p != nullptr) counter::RecordAllocation(size);
   return p;

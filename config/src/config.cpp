@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <map>
@@ -104,8 +105,20 @@ const json* Find(const json& root, std::string_view path) {
   return node;
 }
 
+// JSON text of `j` for messages; invalid UTF-8 in strings is replaced, never thrown.
+std::string Dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+
+bool IsValidUtf8(const std::string& s) {
+  try {
+    (void)json(s).dump();
+    return true;
+  } catch (const json::exception&) {
+    return false;
+  }
+}
+
 std::string Describe(const json& j) {
-  std::string text = j.dump();
+  std::string text = Dump(j);
   if (text.size() > 40) text = text.substr(0, 37) + "...";
   const char* type = j.type_name();
   return std::string(type) + " " + text;
@@ -184,7 +197,7 @@ struct Reader {
     return j;
   }
   void Fail(const std::string& path, const std::string& what) {
-    auto it = origin.find(path);
+    auto it = origin.find(path.substr(0, path.find('[')));  // elements share their array's source
     std::string where = it != origin.end() ? " (from " + it->second + ")" : "";
     errors.push_back({path, what + where});
   }
@@ -195,7 +208,7 @@ struct Reader {
     if (j->is_number_unsigned()) {
       v = j->get<std::uint64_t>();
     } else if (j->is_number_integer()) {
-      Fail(p, "must be at least " + std::to_string(lo) + ", got " + j->dump());
+      Fail(p, "must be at least " + std::to_string(lo) + ", got " + Dump(*j));
       return;
     } else if (j->is_number_float() && std::floor(j->get<double>()) == j->get<double>() &&
                j->get<double>() >= 0 && j->get<double>() < 1.8e19) {
@@ -255,7 +268,12 @@ struct Reader {
       Fail(p, "expected a string, got " + Describe(*j));
       return;
     }
-    out = j->get<std::string>();
+    std::string text = j->get<std::string>();
+    if (!IsValidUtf8(text)) {
+      Fail(p, "is not valid UTF-8");
+      return;
+    }
+    out = std::move(text);
   }
   template <class E, std::size_t N>
   void Choice(const char* p, E& out, const std::array<std::string_view, N>& names) {
@@ -305,7 +323,10 @@ void CheckKeys(const json& node, const std::string& prefix, const std::string& s
                std::map<std::string, std::string>& origin, std::vector<ConfigError>& errors) {
   for (auto it = node.begin(); it != node.end(); ++it) {
     const std::string path = prefix.empty() ? it.key() : prefix + "." + it.key();
-    if (IsField(path)) {
+    if (it.key().find_first_of(".[]") != std::string::npos) {
+      errors.push_back({path, "a key may not contain '.', '[' or ']' (nest objects instead; from " +
+                                  source + ")"});
+    } else if (IsField(path)) {
       origin[path] = source;
     } else if (KnownSections().count(path) != 0) {
       if (it->is_object()) {
@@ -319,13 +340,16 @@ void CheckKeys(const json& node, const std::string& prefix, const std::string& s
   }
 }
 
-// Recursively replaces `base`'s leaves by those of `patch` (objects merge, all else replaces).
-void Merge(json& base, const json& patch) {
+// Replaces `base`'s fields by those of `patch` that are known fields; unknown keys and
+// sections that are not objects (already reported by CheckKeys) are skipped, so the values of
+// the known fields are still validated.
+void MergeKnown(json& base, const json& patch, const std::string& prefix) {
   for (auto it = patch.begin(); it != patch.end(); ++it) {
-    if (it->is_object() && base.contains(it.key()) && base[it.key()].is_object()) {
-      Merge(base[it.key()], *it);
-    } else {
+    const std::string path = prefix.empty() ? it.key() : prefix + "." + it.key();
+    if (IsField(path)) {
       base[it.key()] = *it;
+    } else if (KnownSections().count(path) != 0 && it->is_object()) {
+      MergeKnown(base[it.key()], *it, path);
     }
   }
 }
@@ -437,22 +461,24 @@ LoadResult LoadConfig(const LoadOptions& options) {
   CheckKeys(merged, "", "the embedded default", origin, errors);
 
   if (!options.file.empty()) {
-    std::ifstream in(options.file, std::ios::binary);
-    if (!in) {
-      errors.push_back({options.file, "cannot open the configuration file"});
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(options.file, ec)) {
+      errors.push_back({options.file, std::filesystem::exists(options.file, ec)
+                                          ? "not a regular file"
+                                          : "cannot open the configuration file (no such file)"});
       return result;
     }
+    std::ifstream in(options.file, std::ios::binary);
     std::ostringstream text;
-    text << in.rdbuf();
-    if (in.bad()) {
-      errors.push_back({options.file, "read error"});
+    if (!in || !(text << in.rdbuf())) {
+      // An empty file also lands here; it is not a configuration either.
+      errors.push_back({options.file, in ? "empty file" : "cannot open the configuration file"});
       return result;
     }
     json file_json;
     if (!ParseDocument(text.str(), options.file, file_json, errors)) return result;
-    const std::size_t before = errors.size();
     CheckKeys(file_json, "", options.file, origin, errors);
-    if (errors.size() == before) Merge(merged, file_json);
+    MergeKnown(merged, file_json, "");
   }
 
   for (const std::string& item : options.overrides) {
@@ -465,6 +491,10 @@ LoadResult LoadConfig(const LoadOptions& options) {
     const std::string text = item.substr(eq + 1);
     if (!IsField(path)) {
       errors.push_back({path, "unknown key (from --set)"});
+      continue;
+    }
+    if (!IsValidUtf8(text)) {
+      errors.push_back({path, "value is not valid UTF-8 (from --set)"});
       continue;
     }
     json value = json::parse(text, nullptr, /*allow_exceptions=*/false);
@@ -486,7 +516,7 @@ LoadResult LoadConfig(const LoadOptions& options) {
 std::string ToJsonString(const Config& config, int indent) {
   Writer writer;
   VisitFields(config, writer);
-  return writer.root.dump(indent);
+  return writer.root.dump(indent, ' ', false, nlohmann::ordered_json::error_handler_t::replace);
 }
 
 std::uint64_t ConfigHash(const Config& config) {

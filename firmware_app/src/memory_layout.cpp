@@ -28,11 +28,6 @@ constexpr std::size_t kHessianBlockBytes = 36 * 8;
 constexpr std::size_t kCholeskyFill = 4;          // fill-in allowance of the sparse factor
 constexpr std::size_t kRrtNodeBytes = 96;         // pose, parent, gain, value, children link
 
-// Bytes of a queue of `depth` items of `item_bytes` each, with per-slot sequence numbers.
-std::size_t QueueBytes(std::uint64_t depth, std::size_t item_bytes) {
-  return depth * (item_bytes + sizeof(std::uint64_t)) + 64;
-}
-
 // "count x N B": the basis column of the report.
 std::string Per(const std::string& count, std::size_t item_bytes) {
   return count + " x " + std::to_string(item_bytes) + " B";
@@ -40,13 +35,19 @@ std::string Per(const std::string& count, std::size_t item_bytes) {
 
 }  // namespace
 
+std::size_t QueueBytes(std::uint64_t depth, std::size_t item_bytes) {
+  // SpscQueue's slot: an 8-byte sequence number, then the item, padded to 8 bytes.
+  const std::size_t slot = (sizeof(std::uint64_t) + item_bytes + 7) / 8 * 8;
+  return depth * slot + 64;
+}
+
 Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   const auto& cap = c.capacities;
   const auto& q = c.queues;
   const std::size_t scan_bytes = kScanHeaderBytes + cap.beams_per_scan * kBeamBytes;
   const std::size_t points = cap.scans_per_submap * cap.beams_per_scan;  // per submap
   const std::size_t word_bytes = (c.saliency.dictionary_size + 63) / 64 * 8;
-  const std::size_t slot = sizeof(std::uint64_t);  // queue sequence number per item
+  auto slot_of = [](std::size_t item) { return QueueBytes(1, item) - 64; };
   const std::size_t feature_point_bytes = kNormalBytes + kKdNodeBytes;
   const std::size_t icp_point_bytes = 2 * kPointBytes + 4;  // point, normal-less match, weight
   const std::size_t solver_blocks = cap.max_submaps + 2 * cap.max_factors;
@@ -58,17 +59,17 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   };
   const Line lines[] = {
       {"queue.dvl", QueueBytes(q.dvl_depth, kDvlSampleBytes),
-       Per("queues.dvl_depth", kDvlSampleBytes + slot)},
+       Per("queues.dvl_depth", slot_of(kDvlSampleBytes))},
       {"queue.attitude", QueueBytes(q.attitude_depth, kAttitudeSampleBytes),
-       Per("queues.attitude_depth", kAttitudeSampleBytes + slot)},
+       Per("queues.attitude_depth", slot_of(kAttitudeSampleBytes))},
       {"queue.depth", QueueBytes(q.depth_depth, kDepthSampleBytes),
-       Per("queues.depth_depth", kDepthSampleBytes + slot)},
+       Per("queues.depth_depth", slot_of(kDepthSampleBytes))},
       {"queue.sonar", QueueBytes(q.sonar_depth, scan_bytes),
-       Per("queues.sonar_depth", scan_bytes + slot)},
+       Per("queues.sonar_depth", slot_of(scan_bytes))},
       {"queue.commands", QueueBytes(q.command_depth, kTrajectoryBytes),
-       Per("queues.command_depth", kTrajectoryBytes + slot)},
+       Per("queues.command_depth", slot_of(kTrajectoryBytes))},
       {"queue.submaps", QueueBytes(q.submap_depth, sizeof(std::uint32_t)),
-       Per("queues.submap_depth", sizeof(std::uint32_t) + slot)},
+       Per("queues.submap_depth", slot_of(sizeof(std::uint32_t)))},
       {"submap.points", cap.max_submaps * points * kPointBytes,
        Per("max_submaps x scans_per_submap x beams_per_scan", kPointBytes)},
       {"submap.scan_poses", cap.max_submaps * cap.scans_per_submap * kScanPoseBytes,

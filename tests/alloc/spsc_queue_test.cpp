@@ -109,6 +109,7 @@ struct StressResult {
   std::vector<std::uint64_t> received;
   std::uint64_t producer_drops = 0;  // as counted by the producer itself
   std::uint64_t queue_dropped = 0;
+  std::uint64_t popped_while_producing = 0;  // shows the two threads really overlapped
   bool torn = false;
 };
 
@@ -118,12 +119,15 @@ StressResult Stress(OverflowPolicy policy, std::size_t capacity, std::uint64_t i
   StressResult r;
   r.received.reserve(items);
   std::atomic<bool> done{false};
+  std::atomic<bool> consumer_ready{false};
   std::thread consumer([&] {
     Item it;
+    consumer_ready.store(true, std::memory_order_release);
     for (;;) {
       if (q.TryPop(it)) {
         if (it.check != it.seq * kCheck) r.torn = true;
         r.received.push_back(it.seq);
+        if (!done.load(std::memory_order_relaxed)) ++r.popped_while_producing;
       } else if (done.load(std::memory_order_acquire)) {
         // Drain what the producer published before it finished.
         while (q.TryPop(it)) {
@@ -134,6 +138,7 @@ StressResult Stress(OverflowPolicy policy, std::size_t capacity, std::uint64_t i
       }
     }
   });
+  while (!consumer_ready.load(std::memory_order_acquire)) std::this_thread::yield();
   for (std::uint64_t i = 1; i <= items; ++i) {
     const Item it{i, i * kCheck};
     if (policy == OverflowPolicy::kRejectNew) {
@@ -154,6 +159,7 @@ TEST(SpscQueueStress, TryPushLosesNothingAndCountsRejectsExactly) {
   EXPECT_FALSE(r.torn);
   EXPECT_EQ(r.queue_dropped, r.producer_drops);
   EXPECT_EQ(r.received.size() + r.producer_drops, kItems) << "every item delivered or counted";
+  EXPECT_GT(r.popped_while_producing, 0u) << "the consumer never ran concurrently";
   for (std::size_t i = 1; i < r.received.size(); ++i) {
     ASSERT_LT(r.received[i - 1], r.received[i]) << "duplicate or reordering at " << i;
   }
@@ -173,6 +179,7 @@ TEST(SpscQueueStress, PushOverwriteDeliversAnIncreasingSubsequenceAndCountsDrops
   EXPECT_FALSE(r.torn);
   EXPECT_EQ(r.queue_dropped, r.producer_drops);
   EXPECT_EQ(r.received.size() + r.queue_dropped, kItems) << "every item delivered or counted";
+  EXPECT_GT(r.popped_while_producing, 0u) << "the consumer never ran concurrently";
   for (std::size_t i = 1; i < r.received.size(); ++i) {
     ASSERT_LT(r.received[i - 1], r.received[i]) << "not strictly increasing at " << i;
   }
@@ -182,6 +189,7 @@ TEST(SpscQueueStress, PushOverwriteDeliversAnIncreasingSubsequenceAndCountsDrops
 
 TEST(SpscQueueStress, TinyQueueUnderOverwrite) {
   // Capacity 1 makes producer and consumer meet on the same slot constantly.
+  // (Run with GLOSSY_SANITIZE=thread in CI, which checks these runs for data races.)
   constexpr std::uint64_t kItems = 1 << 18;
   const StressResult r = Stress(OverflowPolicy::kDropOldest, 1, kItems);
   EXPECT_FALSE(r.torn);

@@ -3,6 +3,11 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
+#include <vector>
+
+#include "alloc/spsc_queue.hpp"
+
 namespace glossy::app {
 namespace {
 
@@ -41,6 +46,25 @@ TEST(MemoryLayout, SizesFollowTheCapacities) {
   alloc::MemoryPlan shallow;
   ASSERT_TRUE(PlanMemory(Default({"queues.sonar_depth=32"}), shallow).ok());
   EXPECT_GT(Bytes(deep, "queue.sonar"), Bytes(shallow, "queue.sonar"));
+}
+
+// QueueBytes must cover what SpscQueue really takes, for small and large items.
+template <class T>
+void ExpectQueueFits(std::size_t depth) {
+  EXPECT_GE(QueueBytes(depth, sizeof(T)), alloc::SpscQueue<T>::RequiredBytes(depth));
+  std::vector<std::byte> region(QueueBytes(depth, sizeof(T)));
+  alloc::Arena arena(region);
+  alloc::SpscQueue<T> q;
+  EXPECT_TRUE(q.Init(arena, depth).ok()) << sizeof(T) << "-byte items, depth " << depth;
+}
+
+TEST(MemoryLayout, QueueLinesCoverTheQueuesRealSize) {
+  for (std::size_t depth : {1u, 2u, 15u, 64u, 1000u}) {
+    ExpectQueueFits<std::uint32_t>(depth);
+    ExpectQueueFits<std::uint64_t>(depth);
+    ExpectQueueFits<std::array<double, 8>>(depth);
+    ExpectQueueFits<std::array<char, 900>>(depth);
+  }
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <unistd.h>
 
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 namespace glossy::config {
@@ -103,11 +104,14 @@ TEST(Config, EveryBadFieldIsReportedWithItsPathInOneResult) {
   EXPECT_TRUE(HasError(r, "hal.seed", "at least 0")) << r.Message();
   EXPECT_TRUE(HasError(r, "bogus.field", "unknown key")) << r.Message();
   EXPECT_EQ(r.errors.size(), 9u) << r.Message();
-  // The message lists them all, each line starting with its path.
-  const std::string m = r.Message();
-  EXPECT_NE(m.find("policy.alpha: "), std::string::npos);
-  EXPECT_NE(m.find("\nbogus.field: ") == std::string::npos ? m.find("bogus.field: ") : 0,
-            std::string::npos);
+  // The message lists them all, one per line, each line starting with its path.
+  std::istringstream lines(r.Message());
+  std::size_t count = 0;
+  for (std::string line; std::getline(lines, line); ++count) {
+    ASSERT_LT(count, r.errors.size());
+    EXPECT_EQ(line.rfind(r.errors[count].path + ": ", 0), 0u) << line;
+  }
+  EXPECT_EQ(count, r.errors.size());
 }
 
 TEST(Config, FileIsMergedOverDefaultsAndUnknownKeysAreNamed) {
@@ -126,6 +130,38 @@ TEST(Config, FileIsMergedOverDefaultsAndUnknownKeysAreNamed) {
   EXPECT_TRUE(HasError(r, "hal.sead", "unknown key (from " + bad)) << r.Message();
   EXPECT_TRUE(HasError(r, "webb", "unknown key")) << r.Message();
   EXPECT_TRUE(HasError(r, "memory", "expected an object")) << r.Message();
+  EXPECT_TRUE(HasError(r, "map.voxel_resolution_m", "expected a number")) << r.Message()
+      << "\nkey errors must not hide value errors";
+}
+
+TEST(Config, DottedKeysInAFileAreRefused) {
+  const std::string bad = WriteTemp("dotted.json", R"({"memory.budget_bytes": 1, "hal": {"seed.x": 2}})");
+  const LoadResult r = Load({}, bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(HasError(r, "memory.budget_bytes", "may not contain '.'")) << r.Message();
+  EXPECT_TRUE(HasError(r, "hal.seed.x", "may not contain '.'")) << r.Message();
+}
+
+TEST(Config, InvalidUtf8IsAnErrorNotACrash) {
+  const LoadResult r = Load({"hal.world_file=\xff\xfe", "hal.seed=\xff"});
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(HasError(r, "hal.world_file", "not valid UTF-8")) << r.Message();
+  EXPECT_TRUE(HasError(r, "hal.seed", "not valid UTF-8")) << r.Message();
+  const std::string file = WriteTemp("utf8.json", "{\"hal\": {\"world_file\": \"\xff\"}}");
+  const LoadResult f = Load({}, file);
+  EXPECT_FALSE(f.ok()) << "nlohmann rejects invalid UTF-8 while parsing";
+}
+
+TEST(Config, ADirectoryIsNotAConfigFile) {
+  const LoadResult r = Load({}, std::filesystem::temp_directory_path().string());
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.Message().find("not a regular file"), std::string::npos) << r.Message();
+}
+
+TEST(Config, ArrayElementErrorsNameTheirSource) {
+  const LoadResult r = Load({"map.volume_min_m=[0, 1e9, 0]"});
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(HasError(r, "map.volume_min_m[1]", "(from --set)")) << r.Message();
 }
 
 TEST(Config, WrongTypeInAFileNamesFileAndPath) {

@@ -54,7 +54,7 @@ class Arena {
   template <class T>
   [[nodiscard]] Result<std::span<T>> AllocateArray(std::size_t count) noexcept {
     static_assert(std::is_trivially_destructible_v<T>, "arena memory is never destroyed");
-    static_assert(std::is_nothrow_default_constructible_v<T>);
+    static_assert(std::is_default_constructible_v<T>);
     if (count > SIZE_MAX / sizeof(T)) {
       ++failures_;
       return Status::Error(ErrorCode::kOutOfMemory, "arena: %zu elements of %zu bytes overflow",

@@ -61,11 +61,14 @@ class Pool {
     }
     const std::uint32_t index = free_head_;
     Block& block = blocks_[index];
-    free_head_ = block.next;
+    const std::uint32_t next = block.next;
+    // Construct first: if T's constructor throws, the block is still free.
+    T* object = new (block.storage) T(std::forward<Args>(args)...);
+    free_head_ = next;
     in_use_[index] = true;
     ++in_use_count_;
     if (in_use_count_ > high_water_) high_water_ = in_use_count_;
-    return new (block.storage) T(std::forward<Args>(args)...);
+    return object;
   }
 
   /// Destroys `object` and returns its block to the free list.

@@ -29,8 +29,10 @@ enum class OverflowPolicy : std::uint8_t {
 /// it. Every dropped or refused item is counted.
 ///
 /// TryPush and TryPop never wait. PushOverwrite waits only in one case: the queue is full and
-/// the consumer has claimed the oldest slot but not finished copying it out; the producer then
-/// spins for the length of that one copy.
+/// the consumer has claimed the oldest slot but not finished copying it out. The producer spins
+/// briefly, then yields the processor until the copy is done; if the consumer thread is
+/// preempted mid-copy the producer waits for it (give the consumer a priority no lower than
+/// the producer's).
 template <class T>
 class SpscQueue {
   static_assert(std::is_nothrow_default_constructible_v<T>);
@@ -60,7 +62,6 @@ class SpscQueue {
     slots_ = slots.value();
     for (std::size_t i = 0; i < capacity; ++i) slots_[i].seq.store(Free(i), std::memory_order_relaxed);
     mask_ = std::has_single_bit(capacity) ? capacity - 1 : 0;
-    std::atomic_thread_fence(std::memory_order_release);
     return Status::Ok();
   }
 
@@ -91,7 +92,13 @@ class SpscQueue {
         dropped = true;
       } else {
         // The consumer claimed it first and is copying it out; wait for the release.
-        while (slot.seq.load(std::memory_order_acquire) != Free(pos)) Relax();
+        for (int spins = 0; slot.seq.load(std::memory_order_acquire) != Free(pos); ++spins) {
+          if (spins < kSpinsBeforeYield) {
+            Relax();
+          } else {
+            std::this_thread::yield();
+          }
+        }
       }
     }
     Publish(slot, pos, item);
@@ -103,7 +110,13 @@ class SpscQueue {
     std::uint64_t pos = tail_.load(std::memory_order_acquire);
     for (;;) {
       Slot& slot = SlotAt(pos);
-      if (slot.seq.load(std::memory_order_acquire) != Holding(pos)) return false;
+      const std::uint64_t seq = slot.seq.load(std::memory_order_acquire);
+      if (seq != Holding(pos)) {
+        if (seq < Holding(pos)) return false;  // empty (or the item is still being written)
+        // The producer dropped item pos and reused its slot: start again from the new oldest.
+        pos = tail_.load(std::memory_order_acquire);
+        continue;
+      }
       if (tail_.compare_exchange_weak(pos, pos + 1, std::memory_order_acq_rel,
                                       std::memory_order_acquire)) {
         out = slot.value;
@@ -118,7 +131,8 @@ class SpscQueue {
   [[nodiscard]] std::size_t size() const noexcept {
     const std::uint64_t tail = tail_.load(std::memory_order_acquire);
     const std::uint64_t head = head_.load(std::memory_order_acquire);
-    return head > tail ? static_cast<std::size_t>(head - tail) : 0;
+    const std::uint64_t n = head > tail ? head - tail : 0;
+    return static_cast<std::size_t>(n < slots_.size() ? n : slots_.size());
   }
   /// Fixed capacity in items.
   [[nodiscard]] std::size_t capacity() const noexcept { return slots_.size(); }
@@ -171,6 +185,8 @@ class SpscQueue {
   void CountDrop() noexcept {
     dropped_.store(dropped_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
   }
+
+  static constexpr int kSpinsBeforeYield = 64;
 
   static void Relax() noexcept {
 #if defined(__x86_64__) || defined(__i386__)

@@ -40,6 +40,15 @@ class [[nodiscard]] Status {
 
   /// Creates the success value.
   constexpr Status() noexcept = default;
+  /// Copies only the meaningful part of the message.
+  Status(const Status& other) noexcept { *this = other; }
+  Status& operator=(const Status& other) noexcept {
+    code_ = other.code_;
+    length_ = other.length_;
+    for (std::size_t i = 0; i < length_; ++i) message_[i] = other.message_[i];
+    message_[length_] = '\0';
+    return *this;
+  }
 
   /// Returns the success value.
   static constexpr Status Ok() noexcept { return Status(); }
@@ -62,8 +71,8 @@ class [[nodiscard]] Status {
  private:
   ErrorCode code_ = ErrorCode::kOk;
   std::uint8_t length_ = 0;
-  // Only the first length_ bytes are meaningful; left uninitialised so that the success
-  // value costs two stores, not a 200-byte clear.
+  // Only the first length_ bytes (and a NUL) are meaningful and ever copied; the rest is left
+  // uninitialised so that the success value costs two stores, not a 200-byte clear.
   char message_[kMaxMessage + 1];
 };
 
@@ -89,12 +98,14 @@ class [[nodiscard]] Result {
   }
   Result& operator=(const Result& other) {
     if (this != &other) {
-      this->~Result();
-      new (this) Result(other);
+      Result copy(other);  // may throw; *this is untouched if it does
+      *this = std::move(copy);
     }
     return *this;
   }
-  Result& operator=(Result&& other) noexcept(std::is_nothrow_move_constructible_v<T>) {
+  Result& operator=(Result&& other) noexcept {
+    static_assert(std::is_nothrow_move_constructible_v<T>,
+                  "Result assignment needs a non-throwing move");
     if (this != &other) {
       this->~Result();
       new (this) Result(std::move(other));
