@@ -120,6 +120,7 @@ StressResult Stress(OverflowPolicy policy, std::size_t capacity, std::uint64_t i
   r.received.reserve(items);
   std::atomic<bool> done{false};
   std::atomic<bool> consumer_ready{false};
+  std::atomic<std::size_t> pops{0};
   std::thread consumer([&] {
     Item it;
     consumer_ready.store(true, std::memory_order_release);
@@ -128,6 +129,7 @@ StressResult Stress(OverflowPolicy policy, std::size_t capacity, std::uint64_t i
         if (it.check != it.seq * kCheck) r.torn = true;
         r.received.push_back(it.seq);
         if (!done.load(std::memory_order_relaxed)) ++r.popped_while_producing;
+        pops.store(r.received.size(), std::memory_order_release);
       } else if (done.load(std::memory_order_acquire)) {
         // Drain what the producer published before it finished.
         while (q.TryPop(it)) {
@@ -145,6 +147,13 @@ StressResult Stress(OverflowPolicy policy, std::size_t capacity, std::uint64_t i
       if (!q.TryPush(it)) ++r.producer_drops;
     } else {
       if (!q.PushOverwrite(it)) ++r.producer_drops;
+    }
+    // Once the queue has filled, wait for the consumer's first pop so that the threads are
+    // known to overlap even on a loaded machine; then give way now and then.
+    if (i == capacity) {
+      while (pops.load(std::memory_order_acquire) == 0) std::this_thread::yield();
+    } else if (i % 4096 == 0) {
+      std::this_thread::yield();
     }
   }
   done.store(true, std::memory_order_release);
