@@ -6,7 +6,7 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(GLOSSY_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+set(GLOSSY_SANITIZE OFF CACHE STRING "OFF, ON (ASan + UBSan) or thread (TSan)")
 option(GLOSSY_WERROR "Treat compiler warnings as errors" OFF)
 option(GLOSSY_BENCH "Build the Google Benchmark suites into `glossy bench`" ON)
 
@@ -30,6 +30,7 @@ enable_testing()
 
 add_subdirectory(alloc)
 add_subdirectory(config)
+add_subdirectory(algorithms)
 add_subdirectory(firmware_app)
 add_subdirectory(tools)
 add_subdirectory(tests)

@@ -59,3 +59,12 @@ glossy_add_cli_test(glossy.bench_alloc_runs functional
   COMMAND $<TARGET_FILE:glossy> bench alloc --benchmark_filter=alloc/arena_allocate
           --benchmark_min_time=0.01
   REGEX "alloc/arena_allocate/16")
+
+glossy_add_gtest(NAME geometry_tests LABEL unit
+  SOURCES algorithms/geometry/se3_test.cpp support/gtest_main.cpp
+  LIBS glossy_geometry)
+
+glossy_add_gtest(NAME slam_tests LABEL unit TIMEOUT 300
+  SOURCES algorithms/slam/factors_test.cpp algorithms/slam/solver_test.cpp
+          algorithms/slam/g2o_test.cpp support/gtest_main.cpp
+  LIBS glossy_slam)

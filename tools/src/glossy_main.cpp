@@ -17,12 +17,13 @@ struct Verb {
 
 constexpr Verb kVerbs[] = {
     {"config", glossy::tools::RunConfig, "check or print a configuration"},
+    {"posegraph", glossy::tools::RunPosegraph, "optimise a g2o pose graph, or print a marginal"},
     {"bench", glossy::tools::RunBench, "run the Google Benchmark suites"},
 };
 
 void PrintUsage(std::FILE* out) {
   std::fputs("usage: glossy <verb> [options]   (glossy <verb> --help for each)\n\nverbs:\n", out);
-  for (const Verb& v : kVerbs) std::fprintf(out, "  %-8s %s\n", v.name, v.summary);
+  for (const Verb& v : kVerbs) std::fprintf(out, "  %-10s %s\n", v.name, v.summary);
 }
 
 }  // namespace

@@ -8,6 +8,9 @@ namespace glossy::tools {
 /// `glossy config check|print [--config FILE] [--set path=value]...`
 int RunConfig(int argc, char** argv);
 
+/// `glossy posegraph optimize|marginals IN.g2o ...`
+int RunPosegraph(int argc, char** argv);
+
 /// `glossy bench [SUITE] [Google Benchmark options]`: runs the suites whose name starts with
 /// SUITE ("alloc"), or all of them.
 int RunBench(int argc, char** argv);

@@ -1,0 +1,138 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <utility>
+
+#include "alloc/arena.hpp"
+#include "alloc/status.hpp"
+#include "slam/block_cholesky.hpp"
+#include "slam/ordering.hpp"
+#include "slam/pose_graph.hpp"
+
+namespace glossy::slam {
+
+/// Batch optimisation settings.
+struct SolverOptions {
+  enum class Method : std::uint8_t { kGaussNewton, kLevenbergMarquardt };
+  Method method = Method::kLevenbergMarquardt;
+  int max_iterations = 100;
+  double relative_tolerance = 1e-12;  ///< Stop when χ² decreases by less than this fraction.
+  double step_tolerance = 1e-10;      ///< Stop when the largest step component is below this.
+  double initial_lambda = 1e-6;       ///< Levenberg–Marquardt damping, relative to diag(H).
+};
+
+/// What a batch optimisation did.
+struct SolveSummary {
+  double initial_chi2 = 0;
+  double final_chi2 = 0;
+  int iterations = 0;
+  bool converged = false;
+  std::size_t factor_blocks = 0;  ///< Off-diagonal 6 × 6 blocks of L (fill included).
+};
+
+/// Incremental update settings (iSAM-style).
+struct IncrementalOptions {
+  double relinearize_threshold = 1e-6;  ///< Relinearise a variable once its step exceeds this.
+  int max_iterations = 10;              ///< Gauss-Newton steps per update at most.
+  double step_tolerance = 1e-9;         ///< An update ends when its step is below this.
+  std::size_t batch_interval = 100;     ///< Reorder and relinearise everything every N updates.
+};
+
+/// What one incremental update did.
+struct UpdateSummary {
+  int iterations = 0;
+  std::size_t relinearized_factors = 0;
+  bool reordered = false;  ///< A batch step (new ordering, full relinearisation) ran.
+  bool reanalyzed = false; ///< The symbolic factorisation was recomputed.
+  double chi2 = 0;
+};
+
+/// Sparse Gauss-Newton / Levenberg–Marquardt on the pose graph with a block Cholesky factor,
+/// a minimum-degree ordering that keeps the newest variable last, incremental updates and
+/// marginal covariances from the factor (no dense inverse). All storage from an arena.
+class PoseGraphSolver {
+ public:
+  struct Capacities {
+    std::size_t max_variables = 0;
+    std::size_t max_factors = 0;
+    std::size_t max_factor_blocks = 0;  ///< Off-diagonal blocks of L, fill included.
+  };
+
+  PoseGraphSolver() = default;
+  PoseGraphSolver(const PoseGraphSolver&) = delete;
+  PoseGraphSolver& operator=(const PoseGraphSolver&) = delete;
+
+  /// Arena bytes Init takes.
+  static std::size_t RequiredBytes(const Capacities& c);
+
+  [[nodiscard]] Status Init(alloc::Arena& arena, const Capacities& c);
+
+  /// Batch optimisation of the whole graph from its current values (which it updates).
+  [[nodiscard]] Result<SolveSummary> Optimize(PoseGraph& graph, const SolverOptions& options);
+
+  /// Chordal initialisation for batch problems: rotations from the linear relaxation
+  /// min Σ κ‖R_j − R_i R̃_ij‖²_F projected onto SO(3), then translations by linear least squares
+  /// with those rotations (between-factors only; weights κ, τ from their information as in
+  /// SE-Sync). Fixed variables anchor the solution; without one, variable 0 does.
+  [[nodiscard]] Status InitializeChordal(PoseGraph& graph);
+
+  /// Incorporates the variables and factors added since the last call and takes Gauss-Newton
+  /// steps, relinearising only factors whose variables moved. The first call, a factor between
+  /// two old variables, or every `batch_interval` updates run a batch step instead.
+  [[nodiscard]] Result<UpdateSummary> Update(PoseGraph& graph, const IncrementalOptions& options);
+
+  /// Marginal covariance (6 × 6, tangent order [δt; δφ]) of variable `v` at the last
+  /// factorisation. O(1) for the newest variable (the factor's last block), otherwise one
+  /// sparse solve against the factor.
+  [[nodiscard]] Result<Mat6> Marginal(std::uint32_t v);
+
+  /// Joint marginal covariance of two variables, [[Σ_aa, Σ_ab], [Σ_ba, Σ_bb]].
+  [[nodiscard]] Result<Eigen::Matrix<double, 12, 12>> JointMarginal(std::uint32_t a,
+                                                                    std::uint32_t b);
+
+  /// Position of variable v in the elimination order (-1 when fixed or unknown).
+  [[nodiscard]] std::int32_t Position(std::uint32_t v) const;
+
+  /// The factor (for inspection and benchmarks).
+  [[nodiscard]] const BlockCholesky& factor() const { return chol_; }
+
+ private:
+  // Orders the free variables (newest last), analyses the pattern, maps factors to blocks.
+  Status Reorder(const PoseGraph& graph);
+  // Appends new free variables to the current order and re-analyses.
+  Status Extend(const PoseGraph& graph);
+  Status Analyze(const PoseGraph& graph);
+  // Linearises factor f at the linearisation points into lin_[f].
+  void Relinearize(const PoseGraph& graph, std::size_t f);
+  // H and b from the stored linearisations.
+  void Assemble(const PoseGraph& graph);
+  // One factorisation and solve; delta_ holds the step per position.
+  Status FactorizeAndSolve(double lambda);
+  // Values of the linearisation points moved by delta_ (into `out`).
+  void ApplyStep(const PoseGraph& graph, std::span<Pose3> out) const;
+  double MaxStep() const;
+
+  Capacities cap_;
+  BlockCholesky chol_;
+  MinimumDegreeOrdering ordering_;
+  std::span<std::int32_t> pos_of_var_;
+  std::span<std::uint32_t> var_of_pos_;
+  std::span<std::uint8_t> flags_;
+  std::span<std::pair<std::uint32_t, std::uint32_t>> pairs_;
+  std::span<std::int64_t> factor_slot_;
+  std::span<Linearization> lin_;
+  std::span<Pose3> lin_point_, candidate_;
+  std::span<Vec6> rhs_, delta_;
+  std::span<Mat6> columns_;
+  std::size_t num_free_ = 0;
+  std::size_t seen_variables_ = 0;
+  std::size_t seen_factors_ = 0;
+  std::size_t updates_since_batch_ = 0;
+  bool factorized_ = false;
+};
+
+}  // namespace glossy::slam

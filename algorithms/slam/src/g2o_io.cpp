@@ -1,0 +1,210 @@
+// SPDX-License-Identifier: MIT
+#include "slam/g2o_io.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <algorithm>
+#include <unordered_map>
+
+namespace glossy::slam {
+namespace {
+
+Status LineError(const std::string& path, std::size_t line, const std::string& what) {
+  return Status::Error(ErrorCode::kParseError, "%s:%zu: %s", path.c_str(), line, what.c_str());
+}
+
+// Reads `count` finite doubles from `in`; false when fewer are there or one is not finite.
+bool ReadNumbers(std::istringstream& in, double* out, int count, std::string* why) {
+  for (int i = 0; i < count; ++i) {
+    std::string token;
+    if (!(in >> token)) {
+      *why = "expected " + std::to_string(count) + " numbers, found " + std::to_string(i);
+      return false;
+    }
+    char* end = nullptr;
+    out[i] = std::strtod(token.c_str(), &end);
+    if (end == token.c_str() || *end != '\0') {
+      *why = "'" + token + "' is not a number";
+      return false;
+    }
+    if (!std::isfinite(out[i])) {
+      *why = "non-finite value '" + token + "'";
+      return false;
+    }
+  }
+  return true;
+}
+
+bool ReadId(std::istringstream& in, std::uint64_t* id) {
+  std::string token;
+  if (!(in >> token) || token.empty() || token[0] == '-') return false;
+  char* end = nullptr;
+  *id = std::strtoull(token.c_str(), &end, 10);
+  return *end == '\0';
+}
+
+Result<Pose3> PoseFrom(const double* v, const std::string& path, std::size_t line) {
+  const Eigen::Quaterniond q(v[6], v[3], v[4], v[5]);  // file order: qx qy qz qw
+  if (std::abs(q.norm() - 1.0) > 1e-3) {
+    return LineError(path, line, "quaternion norm " + std::to_string(q.norm()) + " is not 1");
+  }
+  return Pose3::FromQuaternion(q, Vec3(v[0], v[1], v[2]));
+}
+
+}  // namespace
+
+Result<G2oGraph> ReadG2o(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open", path.c_str());
+  G2oGraph g;
+  std::unordered_map<std::uint64_t, std::size_t> index;
+  std::string text;
+  std::size_t line = 0;
+  std::vector<std::pair<std::size_t, std::size_t>> edge_lines;
+  while (std::getline(in, text)) {
+    ++line;
+    std::istringstream ls(text);
+    std::string tag;
+    if (!(ls >> tag) || tag[0] == '#') continue;
+    std::string why;
+    if (tag == "VERTEX_SE3:QUAT") {
+      G2oGraph::Vertex v;
+      double x[7];
+      if (!ReadId(ls, &v.id)) return LineError(path, line, "bad vertex id");
+      if (!ReadNumbers(ls, x, 7, &why)) return LineError(path, line, why);
+      Result<Pose3> pose = PoseFrom(x, path, line);
+      if (!pose.ok()) return pose.status();
+      v.pose = *pose;
+      if (!index.emplace(v.id, g.vertices.size()).second) {
+        return LineError(path, line, "duplicate vertex " + std::to_string(v.id));
+      }
+      g.vertices.push_back(v);
+    } else if (tag == "EDGE_SE3:QUAT") {
+      G2oGraph::Edge e;
+      e.line = line;
+      double x[7], m[21];
+      if (!ReadId(ls, &e.from) || !ReadId(ls, &e.to)) return LineError(path, line, "bad edge ids");
+      if (e.from == e.to) return LineError(path, line, "edge from a vertex to itself");
+      if (!ReadNumbers(ls, x, 7, &why)) return LineError(path, line, why);
+      if (!ReadNumbers(ls, m, 21, &why)) return LineError(path, line, "information: " + why);
+      Result<Pose3> pose = PoseFrom(x, path, line);
+      if (!pose.ok()) return pose.status();
+      e.measured = *pose;
+      int k = 0;
+      for (int r = 0; r < 6; ++r) {
+        for (int c = r; c < 6; ++c) e.information(r, c) = e.information(c, r) = m[k++];
+      }
+      if (Eigen::LLT<Mat6>(e.information).info() != Eigen::Success ||
+          Eigen::LLT<Mat6>(e.information).matrixL().toDenseMatrix().diagonal().minCoeff() <= 0) {
+        return LineError(path, line, "information matrix is not positive definite");
+      }
+      g.edges.push_back(e);
+    } else if (tag == "FIX") {
+      std::uint64_t id;
+      while (ReadId(ls, &id)) g.fixed.push_back(id);
+    } else {
+      return LineError(path, line, "unknown tag '" + tag + "'");
+    }
+    std::string extra;
+    if (tag != "FIX" && (ls >> extra)) {
+      return LineError(path, line, "unexpected trailing '" + extra + "'");
+    }
+  }
+  for (const G2oGraph::Edge& e : g.edges) {
+    for (std::uint64_t id : {e.from, e.to}) {
+      if (index.count(id) == 0) {
+        return LineError(path, e.line, "edge to missing vertex " + std::to_string(id));
+      }
+    }
+  }
+  for (std::uint64_t id : g.fixed) {
+    if (index.count(id) == 0) {
+      return Status::Error(ErrorCode::kParseError, "%s: FIX of missing vertex %llu", path.c_str(),
+                           static_cast<unsigned long long>(id));
+    }
+  }
+  if (g.vertices.empty()) return Status::Error(ErrorCode::kParseError, "%s: no vertices", path.c_str());
+  return g;
+}
+
+Status BuildPoseGraph(const G2oGraph& g2o, bool fix_first, PoseGraph& graph) {
+  if (graph.num_variables() != 0) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "g2o: the pose graph is not empty");
+  }
+  std::unordered_map<std::uint64_t, std::uint32_t> var;
+  for (std::size_t i = 0; i < g2o.vertices.size(); ++i) {
+    const G2oGraph::Vertex& v = g2o.vertices[i];
+    const bool fixed = (fix_first && i == 0) ||
+                       std::find(g2o.fixed.begin(), g2o.fixed.end(), v.id) != g2o.fixed.end();
+    Result<std::uint32_t> id = graph.AddVariable(v.pose, fixed);
+    if (!id.ok()) return id.status();
+    var[v.id] = *id;
+  }
+  for (const G2oGraph::Edge& e : g2o.edges) {
+    Result<Factor> f = MakeBetween(var.at(e.from), var.at(e.to), e.measured, e.information);
+    if (!f.ok()) {
+      return Status::Error(ErrorCode::kInvalidArgument, "g2o edge of line %zu: %s", e.line,
+                           f.status().c_str());
+    }
+    GLOSSY_RETURN_IF_ERROR(graph.AddFactor(*f));
+  }
+  return Status::Ok();
+}
+
+G2oCapacities CapacitiesFor(const G2oGraph& g2o, std::size_t max_factor_blocks) {
+  G2oCapacities c;
+  c.variables = g2o.vertices.size();
+  c.factors = g2o.edges.size();
+  c.factor_blocks = max_factor_blocks != 0 ? max_factor_blocks : 40 * c.variables + 64;
+  return c;
+}
+
+Status WriteG2o(const std::string& path, const G2oGraph& graph, const std::vector<Pose3>& poses) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return Status::Error(ErrorCode::kIoError, "%s: cannot create", path.c_str());
+  auto write_pose = [f](const Pose3& p) {
+    const Eigen::Quaterniond q = p.Quaternion();
+    std::fprintf(f, " %.17g %.17g %.17g %.17g %.17g %.17g %.17g", p.t.x(), p.t.y(), p.t.z(),
+                 q.x(), q.y(), q.z(), q.w());
+  };
+  for (std::size_t i = 0; i < graph.vertices.size(); ++i) {
+    std::fprintf(f, "VERTEX_SE3:QUAT %llu", static_cast<unsigned long long>(graph.vertices[i].id));
+    write_pose(poses[i]);
+    std::fputc('\n', f);
+  }
+  for (const G2oGraph::Edge& e : graph.edges) {
+    std::fprintf(f, "EDGE_SE3:QUAT %llu %llu", static_cast<unsigned long long>(e.from),
+                 static_cast<unsigned long long>(e.to));
+    write_pose(e.measured);
+    for (int r = 0; r < 6; ++r) {
+      for (int c = r; c < 6; ++c) std::fprintf(f, " %.17g", e.information(r, c));
+    }
+    std::fputc('\n', f);
+  }
+  const bool ok = std::ferror(f) == 0;
+  if (std::fclose(f) != 0 || !ok) {
+    return Status::Error(ErrorCode::kIoError, "%s: write failed", path.c_str());
+  }
+  return Status::Ok();
+}
+
+double SeSyncObjective(const G2oGraph& graph, const std::vector<Pose3>& poses) {
+  std::unordered_map<std::uint64_t, std::size_t> index;
+  for (std::size_t i = 0; i < graph.vertices.size(); ++i) index[graph.vertices[i].id] = i;
+  double f = 0;
+  for (const G2oGraph::Edge& e : graph.edges) {
+    const Pose3& xi = poses[index[e.from]];
+    const Pose3& xj = poses[index[e.to]];
+    const double tau = 3.0 / e.information.topLeftCorner<3, 3>().inverse().trace();
+    const double kappa = 3.0 / (2.0 * e.information.bottomRightCorner<3, 3>().inverse().trace());
+    f += kappa * (xj.R - xi.R * e.measured.R).squaredNorm() +
+         tau * (xj.t - xi.t - xi.R * e.measured.t).squaredNorm();
+  }
+  return f;
+}
+
+}  // namespace glossy::slam

@@ -1,0 +1,473 @@
+// SPDX-License-Identifier: MIT
+#include "slam/solver.hpp"
+
+#include <algorithm>
+#include <Eigen/LU>
+#include <cmath>
+
+namespace glossy::slam {
+
+std::size_t PoseGraphSolver::RequiredBytes(const Capacities& c) {
+  const std::size_t n = c.max_variables, f = c.max_factors;
+  return BlockCholesky::RequiredBytes(n, c.max_factor_blocks, f) +
+         MinimumDegreeOrdering::RequiredBytes(n) + n * (4 + 4 + 1) +
+         f * (sizeof(std::pair<std::uint32_t, std::uint32_t>) + 8 + sizeof(Linearization)) +
+         n * (2 * sizeof(Pose3) + 2 * sizeof(Vec6) + sizeof(Mat6)) + 16 * 64;
+}
+
+Status PoseGraphSolver::Init(alloc::Arena& arena, const Capacities& c) {
+  if (!pos_of_var_.empty()) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "solver: Init twice");
+  }
+  cap_ = c;
+  GLOSSY_RETURN_IF_ERROR(chol_.Init(arena, c.max_variables, c.max_factor_blocks, c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(ordering_.Init(arena, c.max_variables));
+  auto take = [&arena](auto& out, std::size_t count) -> Status {
+    using T = typename std::remove_reference_t<decltype(out)>::element_type;
+    auto r = arena.AllocateArray<T>(count);
+    if (!r.ok()) return r.status();
+    out = r.value();
+    return Status::Ok();
+  };
+  GLOSSY_RETURN_IF_ERROR(take(pos_of_var_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(var_of_pos_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(flags_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(pairs_, c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(take(factor_slot_, c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(take(lin_, c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(take(lin_point_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(candidate_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(rhs_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(delta_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(columns_, c.max_variables));
+  return Status::Ok();
+}
+
+std::int32_t PoseGraphSolver::Position(std::uint32_t v) const {
+  return v < seen_variables_ ? pos_of_var_[v] : -1;
+}
+
+Status PoseGraphSolver::Reorder(const PoseGraph& graph) {
+  const std::size_t n = graph.num_variables();
+  // Compact indices of the free variables, in variable order.
+  num_free_ = 0;
+  std::uint32_t newest = 0;
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (graph.fixed(v)) {
+      pos_of_var_[v] = -1;
+    } else {
+      var_of_pos_[num_free_] = v;  // temporarily: compact index → variable
+      pos_of_var_[v] = static_cast<std::int32_t>(num_free_);
+      newest = static_cast<std::uint32_t>(num_free_);
+      ++num_free_;
+    }
+  }
+  std::size_t num_pairs = 0;
+  for (const Factor& f : graph.factors()) {
+    if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
+    pairs_[num_pairs++] = {static_cast<std::uint32_t>(pos_of_var_[f.a]),
+                           static_cast<std::uint32_t>(pos_of_var_[f.b])};
+  }
+  for (std::size_t i = 0; i < num_free_; ++i) flags_[i] = 0;
+  if (num_free_ > 0) flags_[newest] = 1;
+  // The order lands in rhs_-sized scratch: reuse factor_slot_ is too small; use candidate_?
+  // var_of_pos_ holds compact → variable; compute the order into a scratch of uint32.
+  std::span<std::uint32_t> order(reinterpret_cast<std::uint32_t*>(delta_.data()), num_free_);
+  static_assert(sizeof(Vec6) >= sizeof(std::uint32_t));
+  GLOSSY_RETURN_IF_ERROR(ordering_.Compute(num_free_, pairs_.first(num_pairs),
+                                           flags_.first(num_free_), order));
+  // order[position] = compact index; translate to variables.
+  for (std::size_t p = 0; p < num_free_; ++p) {
+    reinterpret_cast<std::uint32_t*>(rhs_.data())[p] = var_of_pos_[order[p]];
+  }
+  for (std::size_t p = 0; p < num_free_; ++p) {
+    var_of_pos_[p] = reinterpret_cast<std::uint32_t*>(rhs_.data())[p];
+    pos_of_var_[var_of_pos_[p]] = static_cast<std::int32_t>(p);
+  }
+  seen_variables_ = n;
+  return Analyze(graph);
+}
+
+Status PoseGraphSolver::Extend(const PoseGraph& graph) {
+  for (std::size_t v = seen_variables_; v < graph.num_variables(); ++v) {
+    if (graph.fixed(static_cast<std::uint32_t>(v))) {
+      pos_of_var_[v] = -1;
+    } else {
+      pos_of_var_[v] = static_cast<std::int32_t>(num_free_);
+      var_of_pos_[num_free_++] = static_cast<std::uint32_t>(v);
+    }
+  }
+  seen_variables_ = graph.num_variables();
+  return Analyze(graph);
+}
+
+Status PoseGraphSolver::Analyze(const PoseGraph& graph) {
+  std::size_t num_pairs = 0;
+  for (const Factor& f : graph.factors()) {
+    if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
+    const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
+    const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
+    pairs_[num_pairs++] = {std::max(pa, pb), std::min(pa, pb)};
+  }
+  GLOSSY_RETURN_IF_ERROR(chol_.Analyze(num_free_, pairs_.first(num_pairs)));
+  for (std::size_t i = 0; i < graph.num_factors(); ++i) {
+    const Factor& f = graph.factor(i);
+    factor_slot_[i] = -1;
+    if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
+    const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
+    const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
+    factor_slot_[i] = chol_.Find(std::max(pa, pb), std::min(pa, pb));
+    GLOSSY_ASSERT(factor_slot_[i] >= 0, "factor %zu has no block", i);
+  }
+  factorized_ = false;
+  return Status::Ok();
+}
+
+void PoseGraphSolver::Relinearize(const PoseGraph& graph, std::size_t i) {
+  const Factor& f = graph.factor(i);
+  Linearize(f, lin_point_[f.a], lin_point_[f.b], &lin_[i]);
+}
+
+void PoseGraphSolver::Assemble(const PoseGraph& graph) {
+  for (std::size_t p = 0; p < num_free_; ++p) {
+    chol_.HDiag(p).setZero();
+    rhs_[p].setZero();
+  }
+  for (std::size_t s = 0; s < chol_.num_blocks(); ++s) chol_.HOff(s).setZero();
+  for (std::size_t i = 0; i < graph.num_factors(); ++i) {
+    const Factor& f = graph.factor(i);
+    const Linearization& l = lin_[i];
+    const std::int32_t pa = pos_of_var_[f.a];
+    const std::int32_t pb = IsUnary(f.type) ? -1 : pos_of_var_[f.b];
+    if (pa >= 0) {
+      chol_.HDiag(static_cast<std::size_t>(pa)).noalias() += l.J_a.transpose() * l.J_a;
+      rhs_[static_cast<std::size_t>(pa)].noalias() += l.J_a.transpose() * l.error;
+    }
+    if (pb >= 0) {
+      chol_.HDiag(static_cast<std::size_t>(pb)).noalias() += l.J_b.transpose() * l.J_b;
+      rhs_[static_cast<std::size_t>(pb)].noalias() += l.J_b.transpose() * l.error;
+    }
+    if (pa >= 0 && pb >= 0) {
+      Mat6& H = chol_.HOff(static_cast<std::size_t>(factor_slot_[i]));
+      if (pa > pb) {
+        H.noalias() += l.J_a.transpose() * l.J_b;
+      } else {
+        H.noalias() += l.J_b.transpose() * l.J_a;
+      }
+    }
+  }
+}
+
+Status PoseGraphSolver::FactorizeAndSolve(double lambda) {
+  Result<std::size_t> r = chol_.Factorize(lambda, {});
+  if (!r.ok()) {
+    factorized_ = false;
+    return r.status();
+  }
+  factorized_ = lambda == 0;
+  for (std::size_t p = 0; p < num_free_; ++p) delta_[p] = -rhs_[p];
+  chol_.Solve(delta_.first(num_free_));
+  return Status::Ok();
+}
+
+void PoseGraphSolver::ApplyStep(const PoseGraph& graph, std::span<Pose3> out) const {
+  for (std::uint32_t v = 0; v < graph.num_variables(); ++v) {
+    const std::int32_t p = pos_of_var_[v];
+    out[v] = p >= 0 ? lin_point_[v].Retract(delta_[static_cast<std::size_t>(p)]) : lin_point_[v];
+  }
+}
+
+double PoseGraphSolver::MaxStep() const {
+  double m = 0;
+  for (std::size_t p = 0; p < num_free_; ++p) m = std::max(m, delta_[p].cwiseAbs().maxCoeff());
+  return m;
+}
+
+namespace {
+
+double Chi2At(const PoseGraph& graph, std::span<const Pose3> values) {
+  double chi2 = 0;
+  for (const Factor& f : graph.factors()) chi2 += FactorChi2(f, values[f.a], values[f.b]);
+  return chi2;
+}
+
+}  // namespace
+
+Result<SolveSummary> PoseGraphSolver::Optimize(PoseGraph& graph, const SolverOptions& options) {
+  if (graph.num_variables() > cap_.max_variables || graph.num_factors() > cap_.max_factors) {
+    return Status::Error(ErrorCode::kCapacityExceeded,
+                         "solver: graph of %zu variables and %zu factors exceeds capacity %zu/%zu",
+                         graph.num_variables(), graph.num_factors(), cap_.max_variables,
+                         cap_.max_factors);
+  }
+  for (std::uint32_t v = 0; v < graph.num_variables(); ++v) lin_point_[v] = graph.value(v);
+  GLOSSY_RETURN_IF_ERROR(Reorder(graph));
+  seen_factors_ = graph.num_factors();
+  updates_since_batch_ = 0;
+  for (std::size_t i = 0; i < graph.num_factors(); ++i) Relinearize(graph, i);
+  Assemble(graph);
+
+  SolveSummary summary;
+  summary.factor_blocks = chol_.num_blocks();
+  double chi2 = graph.Chi2();
+  summary.initial_chi2 = chi2;
+  const bool lm = options.method == SolverOptions::Method::kLevenbergMarquardt;
+  double lambda = lm ? options.initial_lambda : 0.0;
+  for (int iter = 0; iter < options.max_iterations; ++iter) {
+    summary.iterations = iter + 1;
+    Status s = FactorizeAndSolve(lambda);
+    if (!s.ok()) {
+      if (!lm) return s;
+      lambda = std::max(lambda * 10.0, 1e-9);
+      continue;
+    }
+    ApplyStep(graph, candidate_);
+    const double candidate_chi2 = Chi2At(graph, candidate_);
+    const double step = MaxStep();
+    if (!lm || candidate_chi2 < chi2) {
+      for (std::uint32_t v = 0; v < graph.num_variables(); ++v) lin_point_[v] = candidate_[v];
+      for (std::size_t i = 0; i < graph.num_factors(); ++i) Relinearize(graph, i);
+      Assemble(graph);
+      const double decrease = (chi2 - candidate_chi2) / std::max(chi2, 1e-300);
+      chi2 = candidate_chi2;
+      if (lm) lambda = std::max(lambda / 10.0, 1e-12);
+      if (std::abs(decrease) < options.relative_tolerance || step < options.step_tolerance) {
+        summary.converged = true;
+        break;
+      }
+    } else {
+      if (step < options.step_tolerance) {
+        summary.converged = true;
+        break;
+      }
+      lambda *= 10.0;
+      if (lambda > 1e12) break;
+    }
+  }
+  // Leave an undamped factor of the final estimate for marginals.
+  GLOSSY_RETURN_IF_ERROR(FactorizeAndSolve(0.0));
+  for (std::uint32_t v = 0; v < graph.num_variables(); ++v) graph.set_value(v, lin_point_[v]);
+  summary.final_chi2 = chi2;
+  return summary;
+}
+
+Result<UpdateSummary> PoseGraphSolver::Update(PoseGraph& graph, const IncrementalOptions& options) {
+  UpdateSummary summary;
+  if (graph.num_variables() > cap_.max_variables || graph.num_factors() > cap_.max_factors) {
+    return Status::Error(ErrorCode::kCapacityExceeded, "solver: graph exceeds capacity");
+  }
+  const bool batch = seen_variables_ == 0 ||
+                     (options.batch_interval > 0 && updates_since_batch_ + 1 >= options.batch_interval);
+  if (batch) {
+    SolverOptions o;
+    o.method = SolverOptions::Method::kGaussNewton;
+    o.max_iterations = std::max(options.max_iterations, 1);
+    o.step_tolerance = options.step_tolerance;
+    Result<SolveSummary> r = Optimize(graph, o);
+    if (!r.ok()) return r.status();
+    summary.iterations = r->iterations;
+    summary.reordered = summary.reanalyzed = true;
+    summary.relinearized_factors = graph.num_factors();
+    summary.chi2 = r->final_chi2;
+    return summary;
+  }
+  ++updates_since_batch_;
+
+  bool structure_changed = graph.num_variables() > seen_variables_;
+  for (std::size_t v = seen_variables_; v < graph.num_variables(); ++v) {
+    lin_point_[v] = graph.value(static_cast<std::uint32_t>(v));
+  }
+  if (!structure_changed) {
+    for (std::size_t i = seen_factors_; i < graph.num_factors(); ++i) {
+      const Factor& f = graph.factor(i);
+      if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
+      const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
+      const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
+      const std::int64_t slot = chol_.Find(std::max(pa, pb), std::min(pa, pb));
+      if (slot < 0) structure_changed = true;
+      factor_slot_[i] = slot;
+    }
+  }
+  if (structure_changed) {
+    GLOSSY_RETURN_IF_ERROR(Extend(graph));
+    summary.reanalyzed = true;
+  }
+  for (std::size_t i = seen_factors_; i < graph.num_factors(); ++i) Relinearize(graph, i);
+  summary.relinearized_factors = graph.num_factors() - seen_factors_;
+  seen_factors_ = graph.num_factors();
+
+  for (int iter = 0; iter < std::max(options.max_iterations, 1); ++iter) {
+    summary.iterations = iter + 1;
+    Assemble(graph);
+    GLOSSY_RETURN_IF_ERROR(FactorizeAndSolve(0.0));
+    // Variables that moved past the threshold get a new linearisation point.
+    bool any = false;
+    for (std::uint32_t v = 0; v < graph.num_variables(); ++v) {
+      const std::int32_t p = pos_of_var_[v];
+      flags_[v] = 0;
+      if (p >= 0 && delta_[static_cast<std::size_t>(p)].cwiseAbs().maxCoeff() >
+                        options.relinearize_threshold) {
+        flags_[v] = 1;
+        any = true;
+      }
+    }
+    if (!any) break;
+    for (std::uint32_t v = 0; v < graph.num_variables(); ++v) {
+      if (flags_[v]) {
+        lin_point_[v] = lin_point_[v].Retract(delta_[static_cast<std::size_t>(pos_of_var_[v])]);
+      }
+    }
+    for (std::size_t i = 0; i < graph.num_factors(); ++i) {
+      const Factor& f = graph.factor(i);
+      if (flags_[f.a] || flags_[f.b]) {
+        Relinearize(graph, i);
+        ++summary.relinearized_factors;
+      }
+    }
+    if (MaxStep() < options.step_tolerance) break;
+  }
+  // The estimate is the linearisation point moved by the last step.
+  ApplyStep(graph, candidate_);
+  for (std::uint32_t v = 0; v < graph.num_variables(); ++v) graph.set_value(v, candidate_[v]);
+  summary.chi2 = graph.Chi2();
+  return summary;
+}
+
+Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
+  const std::size_t n = graph.num_variables();
+  if (n > cap_.max_variables) {
+    return Status::Error(ErrorCode::kCapacityExceeded, "solver: graph exceeds capacity");
+  }
+  bool anchored = false;
+  for (std::uint32_t v = 0; v < n; ++v) anchored = anchored || graph.fixed(v);
+  GLOSSY_RETURN_IF_ERROR(Reorder(graph));
+  if (!anchored && n > 0) {
+    // Anchor variable 0: rebuild the order without it (it keeps its value).
+    return Status::Error(ErrorCode::kFailedPrecondition,
+                         "chordal initialisation needs a fixed variable as anchor");
+  }
+  // Both stages solve H X = G with 3 × 3 blocks padded to 6 × 6 (identity in the padding).
+  auto reset = [&] {
+    for (std::size_t p = 0; p < num_free_; ++p) {
+      chol_.HDiag(p).setZero();
+      chol_.HDiag(p).bottomRightCorner<3, 3>().setIdentity();
+      columns_[p].setZero();
+    }
+    for (std::size_t s = 0; s < chol_.num_blocks(); ++s) chol_.HOff(s).setZero();
+  };
+  // Adds weight·(J_aᵀJ_a, J_bᵀJ_b, cross) for the residual J_a X_a + J_b X_b + C, where a
+  // fixed side's term is moved into the constant C.
+  auto add = [&](std::size_t f, const Mat3& Ja, const Mat3& Jb, const Mat3& Xa_known,
+                 const Mat3& Xb_known, const Mat3& C0, double weight) {
+    const Factor& fac = graph.factor(f);
+    const std::int32_t pa = pos_of_var_[fac.a], pb = pos_of_var_[fac.b];
+    Mat3 C = C0;
+    if (pa < 0) C += Ja * Xa_known;
+    if (pb < 0) C += Jb * Xb_known;
+    if (pa >= 0) {
+      chol_.HDiag(static_cast<std::size_t>(pa)).topLeftCorner<3, 3>() += weight * Ja.transpose() * Ja;
+      columns_[static_cast<std::size_t>(pa)].topLeftCorner<3, 3>() -= weight * Ja.transpose() * C;
+    }
+    if (pb >= 0) {
+      chol_.HDiag(static_cast<std::size_t>(pb)).topLeftCorner<3, 3>() += weight * Jb.transpose() * Jb;
+      columns_[static_cast<std::size_t>(pb)].topLeftCorner<3, 3>() -= weight * Jb.transpose() * C;
+    }
+    if (pa >= 0 && pb >= 0) {
+      Mat6& H = chol_.HOff(static_cast<std::size_t>(factor_slot_[f]));
+      H.topLeftCorner<3, 3>() += weight * (pa > pb ? Mat3(Ja.transpose() * Jb) : Mat3(Jb.transpose() * Ja));
+    }
+  };
+  auto weights = [&](const Factor& f, double* kappa, double* tau) {
+    const Mat6 I = f.sqrt_information.transpose() * f.sqrt_information;
+    *tau = 3.0 / I.topLeftCorner<3, 3>().inverse().trace();
+    *kappa = 3.0 / (2.0 * I.bottomRightCorner<3, 3>().inverse().trace());
+  };
+  // Rotations: unknown X_v = R_vᵀ; residual (R_b − R_a R̃)ᵀ = −R̃ᵀ X_a + X_b.
+  reset();
+  for (std::size_t f = 0; f < graph.num_factors(); ++f) {
+    const Factor& fac = graph.factor(f);
+    if (fac.type != FactorType::kBetween) continue;
+    double kappa, tau;
+    weights(fac, &kappa, &tau);
+    add(f, -fac.measured_pose.R.transpose(), Mat3::Identity(), graph.value(fac.a).R.transpose(),
+        graph.value(fac.b).R.transpose(), Mat3::Zero(), kappa);
+  }
+  GLOSSY_RETURN_IF_ERROR(chol_.Factorize(0, {}).status());
+  chol_.Solve(columns_.first(num_free_), 0);
+  for (std::size_t p = 0; p < num_free_; ++p) {
+    Pose3 x = graph.value(var_of_pos_[p]);
+    x.R = geometry::ProjectToSO3(columns_[p].topLeftCorner<3, 3>().transpose());
+    graph.set_value(var_of_pos_[p], x);
+  }
+  // Translations with the rotations fixed: residual t_b − t_a − R_a t̃ (one column used).
+  reset();
+  for (std::size_t f = 0; f < graph.num_factors(); ++f) {
+    const Factor& fac = graph.factor(f);
+    if (fac.type != FactorType::kBetween) continue;
+    double kappa, tau;
+    weights(fac, &kappa, &tau);
+    Mat3 Ta = Mat3::Zero(), Tb = Mat3::Zero(), C = Mat3::Zero();
+    Ta.col(0) = graph.value(fac.a).t;
+    Tb.col(0) = graph.value(fac.b).t;
+    C.col(0) = -(graph.value(fac.a).R * fac.measured_pose.t);
+    add(f, -Mat3::Identity(), Mat3::Identity(), Ta, Tb, C, tau);
+  }
+  GLOSSY_RETURN_IF_ERROR(chol_.Factorize(0, {}).status());
+  chol_.Solve(columns_.first(num_free_), 0);
+  for (std::size_t p = 0; p < num_free_; ++p) {
+    Pose3 x = graph.value(var_of_pos_[p]);
+    x.t = columns_[p].block<3, 1>(0, 0);
+    graph.set_value(var_of_pos_[p], x);
+  }
+  factorized_ = false;
+  return Status::Ok();
+}
+
+Result<Mat6> PoseGraphSolver::Marginal(std::uint32_t v) {
+  if (!factorized_) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "solver: no current factorisation");
+  }
+  if (v >= seen_variables_ || pos_of_var_[v] < 0) {
+    return Status::Error(ErrorCode::kInvalidArgument, "solver: variable %u is fixed or unknown", v);
+  }
+  const auto p = static_cast<std::size_t>(pos_of_var_[v]);
+  if (p + 1 == num_free_) {
+    // Σ = (L_pp L_ppᵀ)⁻¹ for the last column.
+    Mat6 Linv = Mat6::Identity();
+    chol_.LDiag(p).triangularView<Eigen::Lower>().solveInPlace(Linv);
+    return Mat6(Linv.transpose() * Linv);
+  }
+  for (std::size_t q = 0; q < num_free_; ++q) columns_[q].setZero();
+  columns_[p].setIdentity();
+  chol_.Solve(columns_.first(num_free_), p);
+  return Mat6(0.5 * (columns_[p] + columns_[p].transpose()));
+}
+
+Result<Eigen::Matrix<double, 12, 12>> PoseGraphSolver::JointMarginal(std::uint32_t a,
+                                                                     std::uint32_t b) {
+  if (!factorized_) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "solver: no current factorisation");
+  }
+  for (std::uint32_t v : {a, b}) {
+    if (v >= seen_variables_ || pos_of_var_[v] < 0) {
+      return Status::Error(ErrorCode::kInvalidArgument, "solver: variable %u is fixed or unknown",
+                           v);
+    }
+  }
+  const auto pa = static_cast<std::size_t>(pos_of_var_[a]);
+  const auto pb = static_cast<std::size_t>(pos_of_var_[b]);
+  Eigen::Matrix<double, 12, 12> joint;
+  for (std::size_t q = 0; q < num_free_; ++q) columns_[q].setZero();
+  columns_[pa].setIdentity();
+  chol_.Solve(columns_.first(num_free_), pa);
+  joint.topLeftCorner<6, 6>() = columns_[pa];
+  joint.bottomLeftCorner<6, 6>() = columns_[pb];
+  joint.topRightCorner<6, 6>() = columns_[pb].transpose();
+  for (std::size_t q = 0; q < num_free_; ++q) columns_[q].setZero();
+  columns_[pb].setIdentity();
+  chol_.Solve(columns_.first(num_free_), pb);
+  joint.bottomRightCorner<6, 6>() = columns_[pb];
+  return Eigen::Matrix<double, 12, 12>(0.5 * (joint + joint.transpose()));
+}
+
+}  // namespace glossy::slam

@@ -1,0 +1,133 @@
+// SPDX-License-Identifier: MIT
+#include "slam/g2o_io.hpp"
+
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+
+#include "shared_data.hpp"
+#include "slam/solver.hpp"
+
+namespace glossy::slam {
+namespace {
+
+std::string WriteTemp(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("glossy_g2o_test_" + std::to_string(::getpid()) + "_" + name);
+  std::ofstream(path) << text;
+  return path.string();
+}
+
+const char* kInfo = " 1 0 0 0 0 0 1 0 0 0 0 1 0 0 0 1 0 0 1 0 1";
+
+std::string ErrorOf(const std::string& text) {
+  const Result<G2oGraph> r = ReadG2o(WriteTemp("bad.g2o", text));
+  EXPECT_FALSE(r.ok());
+  return r.ok() ? std::string() : std::string(r.status().message());
+}
+
+TEST(G2o, BadInputNamesTheLine) {
+  const std::string v0 = "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\n";
+  const std::string v1 = "VERTEX_SE3:QUAT 1 1 0 0 0 0 0 1\n";
+  EXPECT_NE(ErrorOf(v0 + "VERTEX_SE3:QUAT 1 1 0 0 0 0\n").find(":2: expected 7 numbers, found 5"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + "VERTEX_XYZ 3 1 2 3\n").find(":2: unknown tag 'VERTEX_XYZ'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + v1 + "EDGE_SE3:QUAT 0 7 1 0 0 0 0 0 1" + kInfo + "\n")
+                .find(":3: edge to missing vertex 7"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + "VERTEX_SE3:QUAT 1 nan 0 0 0 0 0 1\n").find(":2: non-finite value 'nan'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + "VERTEX_SE3:QUAT 1 1x 0 0 0 0 0 1\n").find(":2: '1x' is not a number"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + v1 + "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1 1 0 0 0 0 0 -1 0 0 0 0 1 0 0 0 1 0 0 1 0 1\n")
+                .find(":3: information matrix is not positive definite"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + v0).find(":2: duplicate vertex 0"), std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + "VERTEX_SE3:QUAT 1 0 0 0 0 0 0 2\n").find(":2: quaternion norm"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + "VERTEX_SE3:QUAT 1 0 0 0 0 0 0 1 5\n").find(":2: unexpected trailing '5'"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf(v0 + v1 + "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1 1 0\n").find(":3: information: expected 21"),
+            std::string::npos);
+  EXPECT_NE(ErrorOf("").find("no vertices"), std::string::npos);
+  EXPECT_FALSE(ReadG2o("/nonexistent/x.g2o").ok());
+}
+
+TEST(G2o, RoundTripThroughWrite) {
+  const std::string text = "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nVERTEX_SE3:QUAT 5 1 2 3 0 0 0.6 0.8\n"
+                           "EDGE_SE3:QUAT 0 5 1 2 3 0 0 0.6 0.8" + std::string(kInfo) + "\n";
+  const Result<G2oGraph> g = ReadG2o(WriteTemp("a.g2o", text));
+  ASSERT_TRUE(g.ok()) << g.status().message();
+  std::vector<Pose3> poses = {g->vertices[0].pose, g->vertices[1].pose};
+  const std::string out = WriteTemp("b.g2o", "");
+  ASSERT_TRUE(WriteG2o(out, *g, poses).ok());
+  const Result<G2oGraph> back = ReadG2o(out);
+  ASSERT_TRUE(back.ok());
+  ASSERT_EQ(back->vertices.size(), 2u);
+  EXPECT_EQ(back->vertices[1].id, 5u);
+  EXPECT_LT((back->vertices[1].pose.t - Vec3(1, 2, 3)).norm(), 1e-15);
+  EXPECT_LT((back->edges[0].information - Mat6::Identity()).norm(), 1e-15);
+}
+
+// Batch optimisation from the file's vertices with the first pose fixed, as the reference
+// optima in ../shared/data/README.md (GTSAM and Ceres agree on them).
+struct Solved {
+  double initial_chi2 = 0, final_chi2 = 0;
+  double se_sync = 0;
+};
+
+Solved SolveFile(const std::string& path) {
+  Solved out;
+  const Result<G2oGraph> g2o = ReadG2o(path);
+  EXPECT_TRUE(g2o.ok()) << g2o.status().message();
+  if (!g2o.ok()) return out;
+  const G2oCapacities cap = CapacitiesFor(*g2o);
+  const PoseGraphSolver::Capacities sc{cap.variables, cap.factors, cap.factor_blocks};
+  std::vector<std::byte> memory(PoseGraph::RequiredBytes(cap.variables, cap.factors) +
+                                PoseGraphSolver::RequiredBytes(sc));
+  alloc::Arena arena(memory);
+  PoseGraph graph;
+  PoseGraphSolver solver;
+  EXPECT_TRUE(graph.Init(arena, cap.variables, cap.factors).ok());
+  EXPECT_TRUE(solver.Init(arena, sc).ok());
+  EXPECT_TRUE(BuildPoseGraph(*g2o, true, graph).ok());
+  const Result<SolveSummary> s = solver.Optimize(graph, {});
+  EXPECT_TRUE(s.ok()) << s.status().message();
+  if (!s.ok()) return out;
+  out.initial_chi2 = s->initial_chi2;
+  out.final_chi2 = s->final_chi2;
+  std::vector<Pose3> poses;
+  for (std::uint32_t v = 0; v < graph.num_variables(); ++v) poses.push_back(graph.value(v));
+  out.se_sync = SeSyncObjective(*g2o, poses);
+  return out;
+}
+
+TEST(G2oReference, SmallGrid3DMatchesTheReferenceOptimum) {
+  GLOSSY_REQUIRE_SHARED_DATA(path, "posegraphs/smallGrid3D.g2o");
+  const Solved s = SolveFile(path);
+  EXPECT_NEAR(s.final_chi2, 1025.4, 1025.4e-3) << "initial " << s.initial_chi2;
+}
+
+TEST(G2oReference, ParkingGarageMatchesTheReferenceAndSeSyncBound) {
+  GLOSSY_REQUIRE_SHARED_DATA(path, "posegraphs/parking-garage.g2o");
+  const Solved s = SolveFile(path);
+  EXPECT_NEAR(s.final_chi2, 1.2684, 1.2684e-3) << "initial " << s.initial_chi2;
+  // SE-Sync certifies f* = 1.263 as the global optimum of its objective: no pose set is below.
+  EXPECT_GE(s.se_sync, 1.263 * (1 - 5e-4)) << s.se_sync;
+  EXPECT_LE(s.se_sync, 1.263 * 1.005) << s.se_sync;
+}
+
+TEST(G2oReference, Sphere2500MatchesTheReferenceOptimum) {
+  GLOSSY_REQUIRE_SHARED_DATA(path, "posegraphs/sphere2500.g2o");
+  const Solved s = SolveFile(path);
+  EXPECT_NEAR(s.final_chi2, 1351.2, 1351.2e-3) << "initial " << s.initial_chi2;
+  EXPECT_GE(s.se_sync, 1.687e3 * (1 - 5e-4)) << "below SE-Sync's certified optimum";
+}
+
+}  // namespace
+}  // namespace glossy::slam
