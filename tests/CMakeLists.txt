@@ -54,6 +54,23 @@ glossy_add_cli_test(glossy.config_check functional
   COMMAND $<TARGET_FILE:glossy> config check REGEX "\\{\"ok\":true,\"hash\":\"[0-9a-f]+\"\\}")
 glossy_add_cli_test(glossy.config_schema functional
   COMMAND $<TARGET_FILE:glossy> config schema REGEX "queues.sonar_depth +integer +\\[1, 65536\\]")
+# glossy posegraph on the public benchmarks (the test skips itself without ../shared/data).
+if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o")
+  glossy_add_cli_test(glossy.posegraph_optimize functional
+    COMMAND $<TARGET_FILE:glossy> posegraph optimize ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o
+            -o ${CMAKE_CURRENT_BINARY_DIR}/smallGrid3D.out.g2o --init chordal
+    REGEX "\"final_chi2\":1025\\.[34][0-9]*,\"iterations\":[0-9]+,\"converged\":true")
+  glossy_add_cli_test(glossy.posegraph_marginals functional
+    COMMAND $<TARGET_FILE:glossy> posegraph marginals ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o --pose 124
+    REGEX "\"covariance\":\\[\\[0\\.16")
+  glossy_add_cli_test(glossy.posegraph_fixed_pose functional EXIT 1
+    COMMAND $<TARGET_FILE:glossy> posegraph marginals ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o --pose 0
+    REGEX "vertex 0: solver: variable 0 is fixed")
+endif()
+glossy_add_cli_test(glossy.posegraph_missing_file functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> posegraph optimize /nonexistent.g2o REGEX "/nonexistent.g2o: cannot open")
+glossy_add_cli_test(glossy.posegraph_usage functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> posegraph marginals x.g2o REGEX "marginals needs --pose ID")
 glossy_add_cli_test(glossy.unknown_verb functional EXIT 2 COMMAND $<TARGET_FILE:glossy> frobnicate)
 glossy_add_cli_test(glossy.bench_alloc_runs functional
   COMMAND $<TARGET_FILE:glossy> bench alloc --benchmark_filter=alloc/arena_allocate
@@ -63,6 +80,10 @@ glossy_add_cli_test(glossy.bench_alloc_runs functional
 glossy_add_gtest(NAME geometry_tests LABEL unit
   SOURCES algorithms/geometry/se3_test.cpp support/gtest_main.cpp
   LIBS glossy_geometry)
+
+glossy_add_gtest(NAME slam_system_tests LABEL system TIMEOUT 900
+  SOURCES algorithms/slam/g2o_incremental_test.cpp support/gtest_main.cpp
+  LIBS glossy_slam)
 
 glossy_add_gtest(NAME slam_tests LABEL unit TIMEOUT 300
   SOURCES algorithms/slam/factors_test.cpp algorithms/slam/solver_test.cpp

@@ -8,8 +8,19 @@ glossy_target_warnings(glossy)
 
 if(GLOSSY_BENCH)
   # An object library, so that every benchmark's static registration is linked in.
-  add_library(glossy_bench_suites OBJECT bench/alloc_bench.cpp)
-  target_link_libraries(glossy_bench_suites PUBLIC glossy_alloc benchmark::benchmark)
+  add_library(glossy_bench_suites OBJECT bench/alloc_bench.cpp bench/posegraph_bench.cpp)
+  target_link_libraries(glossy_bench_suites PUBLIC glossy_alloc glossy_slam benchmark::benchmark)
+  target_compile_definitions(glossy_bench_suites PRIVATE
+    GLOSSY_SHARED_DATA_DIR="${GLOSSY_SHARED_DATA_DIR}")
   glossy_target_warnings(glossy_bench_suites)
   target_link_libraries(glossy PRIVATE glossy_bench_suites)
+  if(GLOSSY_BENCH_CERES)
+    # Peer comparison only: Ceres is no dependency of Glossy (install libceres-dev to use it).
+    find_package(Ceres REQUIRED)
+    add_library(glossy_bench_ceres STATIC bench/ceres_pose_graph.cpp)
+    target_link_libraries(glossy_bench_ceres PUBLIC glossy_slam Ceres::ceres)
+    target_compile_definitions(glossy_bench_suites PRIVATE GLOSSY_BENCH_CERES)
+    target_include_directories(glossy_bench_suites PRIVATE bench)
+    target_link_libraries(glossy_bench_suites PUBLIC glossy_bench_ceres)
+  endif()
 endif()

@@ -36,6 +36,7 @@ void VisitFields(Config_& c, V& v) {
   v.Integer("capacities.scans_per_submap", c.capacities.scans_per_submap, 1, 10000);
   v.Integer("capacities.beams_per_scan", c.capacities.beams_per_scan, 1, 96);
   v.Integer("capacities.max_factors", c.capacities.max_factors, 1, 1000000);
+  v.Integer("capacities.max_factor_blocks", c.capacities.max_factor_blocks, 1, 10000000);
   v.Integer("capacities.max_loop_closures", c.capacities.max_loop_closures, 0, 1000000);
   v.Integer("capacities.max_keypoints_per_submap", c.capacities.max_keypoints_per_submap, 1,
             100000);

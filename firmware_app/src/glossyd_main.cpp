@@ -10,6 +10,8 @@
 #include "alloc/memory_plan.hpp"
 #include "app/startup.hpp"
 #include "config/config.hpp"
+#include "slam/pose_graph.hpp"
+#include "slam/solver.hpp"
 
 namespace {
 
@@ -53,6 +55,21 @@ int main(int argc, char** argv) {
 
   alloc::MemoryPlan plan;
   if (!app::ReserveOrReport("glossyd", config, plan)) return app::kExitFailure;
+  // Components that exist take their storage from the plan now, so a plan that is too small
+  // for them fails here, at start, and the report shows what they use.
+  slam::PoseGraph graph;
+  slam::PoseGraphSolver solver;
+  Status s = graph.Init(*plan.Get("slam.graph"), config.capacities.max_submaps,
+                        config.capacities.max_factors);
+  if (s.ok()) {
+    s = solver.Init(*plan.Get("slam.solver"),
+                    {config.capacities.max_submaps, config.capacities.max_factors,
+                     config.capacities.max_factor_blocks});
+  }
+  if (!s.ok()) {
+    std::fprintf(stderr, "glossyd: refusing to start: pose graph: %s\n", s.c_str());
+    return app::kExitFailure;
+  }
   // Start-up ends here: the report is composed first, since composing it allocates.
   const std::string report = plan.FormatTable();
   const std::string budget = alloc::FormatBytes(config.memory.budget_bytes);

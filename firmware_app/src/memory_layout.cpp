@@ -4,6 +4,9 @@
 #include <cstdint>
 #include <string>
 
+#include "slam/pose_graph.hpp"
+#include "slam/solver.hpp"
+
 
 namespace glossy::app {
 namespace {
@@ -22,10 +25,6 @@ constexpr std::size_t kScanPoseBytes = 56;        // stamp + 6 doubles
 constexpr std::size_t kNormalBytes = 16;          // float nx, ny, nz, curvature
 constexpr std::size_t kKdNodeBytes = 20;          // per point: index plus node share
 constexpr std::size_t kShotBytes = 352 * 4;       // SHOT352 as float
-constexpr std::size_t kPoseBytes = 96;            // SE(3) estimate + linearisation point
-constexpr std::size_t kFactorBytes = 384;         // measurement, square-root information, keys
-constexpr std::size_t kHessianBlockBytes = 36 * 8;
-constexpr std::size_t kCholeskyFill = 4;          // fill-in allowance of the sparse factor
 constexpr std::size_t kRrtNodeBytes = 96;         // pose, parent, gain, value, children link
 
 // "count x N B": the basis column of the report.
@@ -50,7 +49,8 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   auto slot_of = [](std::size_t item) { return QueueBytes(1, item) - 64; };
   const std::size_t feature_point_bytes = kNormalBytes + kKdNodeBytes;
   const std::size_t icp_point_bytes = 2 * kPointBytes + 4;  // point, normal-less match, weight
-  const std::size_t solver_blocks = cap.max_submaps + 2 * cap.max_factors;
+  const slam::PoseGraphSolver::Capacities solver{cap.max_submaps, cap.max_factors,
+                                                 cap.max_factor_blocks};
 
   struct Line {
     const char* name;
@@ -84,11 +84,10 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
            Per("max_submaps", 16)},
       {"registration.scratch", 2 * points * icp_point_bytes,
        Per("2 x scans_per_submap x beams_per_scan", icp_point_bytes)},
-      {"slam.graph", cap.max_submaps * kPoseBytes + cap.max_factors * kFactorBytes,
-       Per("max_submaps", kPoseBytes) + " + " + Per("max_factors", kFactorBytes)},
-      {"slam.solver", solver_blocks * kHessianBlockBytes * kCholeskyFill,
-       Per("(max_submaps + 2 x max_factors) x fill " + std::to_string(kCholeskyFill),
-           kHessianBlockBytes)},
+      {"slam.graph", slam::PoseGraph::RequiredBytes(cap.max_submaps, cap.max_factors),
+       "PoseGraph::RequiredBytes(max_submaps, max_factors)"},
+      {"slam.solver", slam::PoseGraphSolver::RequiredBytes(solver),
+       "PoseGraphSolver::RequiredBytes(max_submaps, max_factors, max_factor_blocks)"},
       {"planner.rrt", cap.rrt_max_nodes * kRrtNodeBytes, Per("rrt_max_nodes", kRrtNodeBytes)},
   };
   for (const Line& line : lines) {

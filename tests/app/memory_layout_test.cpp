@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "alloc/spsc_queue.hpp"
+#include "slam/pose_graph.hpp"
+#include "slam/solver.hpp"
 
 namespace glossy::app {
 namespace {
@@ -32,7 +34,13 @@ TEST(MemoryLayout, DefaultPlanFitsItsBudgetAndReserves) {
   EXPECT_LE(plan.TotalBytes(), c.memory.budget_bytes);
   ASSERT_TRUE(plan.Reserve(c.memory.budget_bytes, false).ok());
   EXPECT_NE(plan.Get("queue.sonar"), nullptr);
-  EXPECT_NE(plan.Get("slam.graph"), nullptr);
+  // The pose graph and its solver fit the lines sized by their RequiredBytes.
+  slam::PoseGraph graph;
+  slam::PoseGraphSolver solver;
+  ASSERT_NE(plan.Get("slam.graph"), nullptr);
+  EXPECT_TRUE(graph.Init(*plan.Get("slam.graph"), c.capacities.max_submaps, c.capacities.max_factors).ok());
+  EXPECT_TRUE(solver.Init(*plan.Get("slam.solver"), {c.capacities.max_submaps, c.capacities.max_factors,
+                                                     c.capacities.max_factor_blocks}).ok());
 }
 
 TEST(MemoryLayout, SizesFollowTheCapacities) {

@@ -11,7 +11,8 @@ std::size_t BlockCholesky::RequiredBytes(std::size_t max_columns, std::size_t ma
   const std::size_t n = max_columns;
   return 4 * n * sizeof(std::int32_t) + (2 * (n + 1) + 3 * max_blocks) * sizeof(std::uint32_t) +
          ((n + 1) + max_entries + n) * sizeof(std::uint32_t) +
-         (2 * n + 2 * max_blocks) * sizeof(Mat6) + 16 * 64;
+         (2 * n + 4 * max_blocks) * sizeof(Mat6) + ((n + 1) + max_blocks) * sizeof(std::uint32_t) +
+         n + 24 * 64;
 }
 
 Status BlockCholesky::Init(alloc::Arena& arena, std::size_t max_columns, std::size_t max_blocks,
@@ -54,11 +55,19 @@ Status BlockCholesky::Init(alloc::Arena& arena, std::size_t max_columns, std::si
   GLOSSY_RETURN_IF_ERROR(m6(h_diag_, n));
   GLOSSY_RETURN_IF_ERROR(m6(l_off_, max_blocks));
   GLOSSY_RETURN_IF_ERROR(m6(h_off_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(u32(old_col_ptr_, n + 1));
+  GLOSSY_RETURN_IF_ERROR(u32(old_row_idx_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(m6(old_l_off_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(m6(old_h_off_, max_blocks));
+  auto changed = arena.AllocateArray<std::uint8_t>(n);
+  if (!changed.ok()) return changed.status();
+  changed_ = changed.value();
   return Status::Ok();
 }
 
 Status BlockCholesky::Analyze(std::size_t n,
-                              std::span<const std::pair<std::uint32_t, std::uint32_t>> entries) {
+                              std::span<const std::pair<std::uint32_t, std::uint32_t>> entries,
+                              bool keep) {
   if (n > l_diag_.size()) {
     return Status::Error(ErrorCode::kCapacityExceeded, "cholesky: %zu columns, capacity %zu", n,
                          l_diag_.size());
@@ -66,6 +75,14 @@ Status BlockCholesky::Analyze(std::size_t n,
   if (entries.size() > hrow_col_.size()) {
     return Status::Error(ErrorCode::kCapacityExceeded, "cholesky: %zu pattern entries, capacity %zu",
                          entries.size(), hrow_col_.size());
+  }
+  const std::size_t old_n = keep ? n_ : 0;
+  if (keep) {
+    GLOSSY_ASSERT(n >= old_n, "a kept analysis cannot drop columns (%zu < %zu)", n, old_n);
+    std::swap(col_ptr_, old_col_ptr_);
+    std::swap(row_idx_, old_row_idx_);
+    std::swap(l_off_, old_l_off_);
+    std::swap(h_off_, old_h_off_);
   }
   n_ = 0;  // invalid until the analysis succeeds
   // Rows of H's strictly lower pattern (CSR), duplicates kept (harmless below).
@@ -136,8 +153,36 @@ Status BlockCholesky::Analyze(std::size_t n,
     });
   }
   n_ = n;
-  for (std::size_t j = 0; j < n; ++j) h_diag_[j].setZero();
-  for (std::size_t s = 0; s < total; ++s) h_off_[s].setZero();
+  for (std::size_t j = 0; j < n; ++j) changed_[j] = 1;
+  if (!keep) {
+    for (std::size_t s = 0; s < total; ++s) h_off_[s].setZero();
+    for (std::size_t j = 0; j < n; ++j) h_diag_[j].setZero();
+    return Status::Ok();
+  }
+  for (std::size_t s = col_ptr_[old_n]; s < total; ++s) h_off_[s].setZero();  // new columns
+  // Carry values over column by column: H wherever the block existed, L where the column's
+  // pattern is unchanged (merge of two ascending row lists).
+  for (std::size_t j = old_n; j < n; ++j) h_diag_[j].setZero();
+  for (std::size_t j = 0; j < old_n; ++j) {
+    std::uint32_t o = old_col_ptr_[j];
+    const std::uint32_t o_end = old_col_ptr_[j + 1];
+    bool same = (o_end - o) == (col_ptr_[j + 1] - col_ptr_[j]);
+    for (std::uint32_t s = col_ptr_[j]; s < col_ptr_[j + 1]; ++s) {
+      while (o < o_end && old_row_idx_[o] < row_idx_[s]) {
+        ++o;
+        same = false;
+      }
+      if (o < o_end && old_row_idx_[o] == row_idx_[s]) {
+        h_off_[s] = old_h_off_[o];
+        l_off_[s] = old_l_off_[o];
+        ++o;
+      } else {
+        h_off_[s].setZero();  // fill that H does not have
+        same = false;
+      }
+    }
+    changed_[j] = same ? 0 : 1;
+  }
   return Status::Ok();
 }
 
@@ -150,10 +195,11 @@ std::int64_t BlockCholesky::Find(std::uint32_t row, std::uint32_t col) const {
 }
 
 Result<std::size_t> BlockCholesky::Factorize(double lambda, std::span<std::uint8_t> dirty) {
-  const bool partial = !dirty.empty();
+  const bool partial = !dirty.empty() && lambda == 0;
   if (partial) {
     GLOSSY_ASSERT(dirty.size() >= n_, "dirty flags %zu < %zu", dirty.size(), n_);
     for (std::size_t j = 0; j < n_; ++j) {
+      if (changed_[j]) dirty[j] = 1;
       if (dirty[j] && parent_[j] >= 0) dirty[static_cast<std::size_t>(parent_[j])] = 1;
     }
   }
@@ -181,16 +227,24 @@ Result<std::size_t> BlockCholesky::Factorize(double lambda, std::span<std::uint8
     }
     Eigen::LLT<Mat6> llt(D);
     if (llt.info() != Eigen::Success) {
+      for (std::size_t k = j; k < n_; ++k) changed_[k] = 1;  // no valid factor from here on
       return Status::Error(ErrorCode::kFailedPrecondition,
                            "cholesky: column %zu is not positive definite", j);
     }
+    changed_[j] = 0;
     l_diag_[j] = llt.matrixL();
-    const auto L = l_diag_[j].triangularView<Eigen::Lower>();
+    // L_ij = T_ij L_jj⁻ᵀ: one 6 × 6 product per block with the inverse computed once.
+    Mat6 inv_t = Mat6::Identity();
+    l_diag_[j].triangularView<Eigen::Lower>().solveInPlace(inv_t);
+    inv_t.transposeInPlace();
     for (std::uint32_t s = begin; s < end; ++s) {
-      Mat6 Xt = l_off_[s].transpose();
-      L.solveInPlace(Xt);  // X L^T = T  ⇔  L X^T = T^T
-      l_off_[s] = Xt.transpose();
+      const Mat6 T = l_off_[s];
+      l_off_[s].noalias() = T * inv_t;
     }
+  }
+  if (lambda > 0) {
+    // A damped factor is not the factor of H: the next partial factorisation starts afresh.
+    for (std::size_t j = 0; j < n_; ++j) changed_[j] = 1;
   }
   return recomputed;
 }

@@ -10,8 +10,8 @@ namespace glossy::slam {
 std::size_t PoseGraphSolver::RequiredBytes(const Capacities& c) {
   const std::size_t n = c.max_variables, f = c.max_factors;
   return BlockCholesky::RequiredBytes(n, c.max_factor_blocks, f) +
-         MinimumDegreeOrdering::RequiredBytes(n) + n * (4 + 4 + 1) +
-         f * (sizeof(std::pair<std::uint32_t, std::uint32_t>) + 8 + sizeof(Linearization)) +
+         MinimumDegreeOrdering::RequiredBytes(n) + n * (4 + 4 + 1 + 1 + 4) + 4 +
+         f * (sizeof(std::pair<std::uint32_t, std::uint32_t>) + 8 + sizeof(Linearization) + 4 + 8) +
          n * (2 * sizeof(Pose3) + 2 * sizeof(Vec6) + sizeof(Mat6)) + 16 * 64;
 }
 
@@ -32,6 +32,10 @@ Status PoseGraphSolver::Init(alloc::Arena& arena, const Capacities& c) {
   GLOSSY_RETURN_IF_ERROR(take(pos_of_var_, c.max_variables));
   GLOSSY_RETURN_IF_ERROR(take(var_of_pos_, c.max_variables));
   GLOSSY_RETURN_IF_ERROR(take(flags_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(dirty_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(take(adj_ptr_, c.max_variables + 1));
+  GLOSSY_RETURN_IF_ERROR(take(adj_factor_, 2 * c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(take(factor_epoch_, c.max_factors));
   GLOSSY_RETURN_IF_ERROR(take(pairs_, c.max_factors));
   GLOSSY_RETURN_IF_ERROR(take(factor_slot_, c.max_factors));
   GLOSSY_RETURN_IF_ERROR(take(lin_, c.max_factors));
@@ -85,7 +89,7 @@ Status PoseGraphSolver::Reorder(const PoseGraph& graph) {
     pos_of_var_[var_of_pos_[p]] = static_cast<std::int32_t>(p);
   }
   seen_variables_ = n;
-  return Analyze(graph);
+  return Analyze(graph, /*keep=*/false);
 }
 
 Status PoseGraphSolver::Extend(const PoseGraph& graph) {
@@ -98,10 +102,10 @@ Status PoseGraphSolver::Extend(const PoseGraph& graph) {
     }
   }
   seen_variables_ = graph.num_variables();
-  return Analyze(graph);
+  return Analyze(graph, /*keep=*/true);
 }
 
-Status PoseGraphSolver::Analyze(const PoseGraph& graph) {
+Status PoseGraphSolver::Analyze(const PoseGraph& graph, bool keep) {
   std::size_t num_pairs = 0;
   for (const Factor& f : graph.factors()) {
     if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
@@ -109,7 +113,8 @@ Status PoseGraphSolver::Analyze(const PoseGraph& graph) {
     const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
     pairs_[num_pairs++] = {std::max(pa, pb), std::min(pa, pb)};
   }
-  GLOSSY_RETURN_IF_ERROR(chol_.Analyze(num_free_, pairs_.first(num_pairs)));
+  GLOSSY_RETURN_IF_ERROR(chol_.Analyze(num_free_, pairs_.first(num_pairs), keep));
+  BuildAdjacency(graph);
   for (std::size_t i = 0; i < graph.num_factors(); ++i) {
     const Factor& f = graph.factor(i);
     factor_slot_[i] = -1;
@@ -121,6 +126,24 @@ Status PoseGraphSolver::Analyze(const PoseGraph& graph) {
   }
   factorized_ = false;
   return Status::Ok();
+}
+
+void PoseGraphSolver::BuildAdjacency(const PoseGraph& graph) {
+  const std::size_t nv = graph.num_variables();
+  for (std::size_t v = 0; v <= nv; ++v) adj_ptr_[v] = 0;
+  for (const Factor& f : graph.factors()) {
+    ++adj_ptr_[f.a + 1];
+    if (!IsUnary(f.type)) ++adj_ptr_[f.b + 1];
+  }
+  for (std::size_t v = 0; v < nv; ++v) adj_ptr_[v + 1] += adj_ptr_[v];
+  // Fill cursors in the marginal scratch (columns_ holds no state between calls).
+  std::span<std::uint32_t> cursor(reinterpret_cast<std::uint32_t*>(columns_.data()), nv);
+  for (std::size_t v = 0; v < nv; ++v) cursor[v] = adj_ptr_[v];
+  for (std::size_t i = 0; i < graph.num_factors(); ++i) {
+    const Factor& f = graph.factor(i);
+    adj_factor_[cursor[f.a]++] = static_cast<std::uint32_t>(i);
+    if (!IsUnary(f.type)) adj_factor_[cursor[f.b]++] = static_cast<std::uint32_t>(i);
+  }
 }
 
 void PoseGraphSolver::Relinearize(const PoseGraph& graph, std::size_t i) {
@@ -158,8 +181,59 @@ void PoseGraphSolver::Assemble(const PoseGraph& graph) {
   }
 }
 
-Status PoseGraphSolver::FactorizeAndSolve(double lambda) {
-  Result<std::size_t> r = chol_.Factorize(lambda, {});
+void PoseGraphSolver::AssemblePartial(const PoseGraph& graph) {
+  // Pass 1: clear what involves a flagged variable; pass 2: add every factor touching one.
+  for (int pass = 0; pass < 2; ++pass) {
+    ++epoch_;
+    for (std::uint32_t v = 0; v < graph.num_variables(); ++v) {
+      if (!flags_[v]) continue;
+      const std::int32_t pv = pos_of_var_[v];
+      if (pass == 0 && pv >= 0) {
+        chol_.HDiag(static_cast<std::size_t>(pv)).setZero();
+        rhs_[static_cast<std::size_t>(pv)].setZero();
+        dirty_[static_cast<std::size_t>(pv)] = 1;
+      }
+      for (std::uint32_t k = adj_ptr_[v]; k < adj_ptr_[v + 1]; ++k) {
+        const std::uint32_t i = adj_factor_[k];
+        if (factor_epoch_[i] == epoch_) continue;
+        factor_epoch_[i] = epoch_;
+        const Factor& f = graph.factor(i);
+        const std::int32_t pa = pos_of_var_[f.a];
+        const std::int32_t pb = IsUnary(f.type) ? -1 : pos_of_var_[f.b];
+        const bool both = pa >= 0 && pb >= 0;
+        if (pass == 0) {
+          if (both) {
+            chol_.HOff(static_cast<std::size_t>(factor_slot_[i])).setZero();
+            dirty_[static_cast<std::size_t>(std::min(pa, pb))] = 1;
+          }
+          continue;
+        }
+        const Linearization& l = lin_[i];
+        if (pa >= 0 && flags_[f.a]) {
+          chol_.HDiag(static_cast<std::size_t>(pa)).noalias() += l.J_a.transpose() * l.J_a;
+          rhs_[static_cast<std::size_t>(pa)].noalias() += l.J_a.transpose() * l.error;
+        }
+        if (pb >= 0 && flags_[f.b]) {
+          chol_.HDiag(static_cast<std::size_t>(pb)).noalias() += l.J_b.transpose() * l.J_b;
+          rhs_[static_cast<std::size_t>(pb)].noalias() += l.J_b.transpose() * l.error;
+        }
+        if (both) {
+          Mat6& H = chol_.HOff(static_cast<std::size_t>(factor_slot_[i]));
+          if (pa > pb) {
+            H.noalias() += l.J_a.transpose() * l.J_b;
+          } else {
+            H.noalias() += l.J_b.transpose() * l.J_a;
+          }
+        }
+      }
+    }
+  }
+}
+
+Status PoseGraphSolver::FactorizeAndSolve(double lambda, std::span<std::uint8_t> dirty) {
+  Result<std::size_t> r = chol_.Factorize(lambda, dirty);
+  for (std::uint8_t& d : dirty) d = 0;
+  last_refactored_ = r.ok() ? *r : 0;
   if (!r.ok()) {
     factorized_ = false;
     return r.status();
@@ -273,63 +347,85 @@ Result<UpdateSummary> PoseGraphSolver::Update(PoseGraph& graph, const Incrementa
   }
   ++updates_since_batch_;
 
-  bool structure_changed = graph.num_variables() > seen_variables_;
-  for (std::size_t v = seen_variables_; v < graph.num_variables(); ++v) {
+  const std::size_t nv = graph.num_variables();
+  const std::size_t first_new = seen_variables_;
+  bool structure_changed = nv > seen_variables_;
+  for (std::size_t v = seen_variables_; v < nv; ++v) {
     lin_point_[v] = graph.value(static_cast<std::uint32_t>(v));
   }
   if (!structure_changed) {
     for (std::size_t i = seen_factors_; i < graph.num_factors(); ++i) {
       const Factor& f = graph.factor(i);
+      factor_slot_[i] = -1;
       if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
       const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
       const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
-      const std::int64_t slot = chol_.Find(std::max(pa, pb), std::min(pa, pb));
-      if (slot < 0) structure_changed = true;
-      factor_slot_[i] = slot;
+      factor_slot_[i] = chol_.Find(std::max(pa, pb), std::min(pa, pb));
+      if (factor_slot_[i] < 0) structure_changed = true;
     }
   }
   if (structure_changed) {
-    GLOSSY_RETURN_IF_ERROR(Extend(graph));
+    GLOSSY_RETURN_IF_ERROR(Extend(graph));  // keeps H and the unchanged columns of L
     summary.reanalyzed = true;
+  } else if (graph.num_factors() > seen_factors_) {
+    BuildAdjacency(graph);
   }
-  for (std::size_t i = seen_factors_; i < graph.num_factors(); ++i) Relinearize(graph, i);
+  for (std::size_t v = 0; v < nv; ++v) flags_[v] = 0;
+  for (std::size_t v = first_new; v < nv; ++v) flags_[v] = 1;
+  for (std::size_t i = seen_factors_; i < graph.num_factors(); ++i) {
+    Relinearize(graph, i);
+    const Factor& f = graph.factor(i);
+    flags_[f.a] = flags_[f.b] = 1;
+  }
   summary.relinearized_factors = graph.num_factors() - seen_factors_;
   seen_factors_ = graph.num_factors();
 
+  bool stale = true;  // delta_ does not yet solve the current linearisation
   for (int iter = 0; iter < std::max(options.max_iterations, 1); ++iter) {
     summary.iterations = iter + 1;
-    Assemble(graph);
-    GLOSSY_RETURN_IF_ERROR(FactorizeAndSolve(0.0));
-    // Variables that moved past the threshold get a new linearisation point.
+    AssemblePartial(graph);
+    GLOSSY_RETURN_IF_ERROR(FactorizeAndSolve(0.0, dirty_.first(num_free_)));
+    summary.columns_refactored += last_refactored_;
+    // Variables that moved past the threshold get a new linearisation point; the factors on
+    // them are relinearised and all their variables flagged for the next assembly.
+    for (std::size_t v = 0; v < nv; ++v) flags_[v] = 0;
     bool any = false;
-    for (std::uint32_t v = 0; v < graph.num_variables(); ++v) {
+    ++epoch_;
+    for (std::uint32_t v = 0; v < nv; ++v) {
       const std::int32_t p = pos_of_var_[v];
-      flags_[v] = 0;
-      if (p >= 0 && delta_[static_cast<std::size_t>(p)].cwiseAbs().maxCoeff() >
-                        options.relinearize_threshold) {
-        flags_[v] = 1;
-        any = true;
+      if (p < 0) continue;
+      const Vec6& d = delta_[static_cast<std::size_t>(p)];
+      if (d.cwiseAbs().maxCoeff() <= options.relinearize_threshold) continue;
+      any = true;
+      lin_point_[v] = lin_point_[v].Retract(d);
+      for (std::uint32_t k = adj_ptr_[v]; k < adj_ptr_[v + 1]; ++k) {
+        const std::uint32_t i = adj_factor_[k];
+        if (factor_epoch_[i] == epoch_) continue;
+        factor_epoch_[i] = epoch_;
+        const Factor& f = graph.factor(i);
+        flags_[f.a] = flags_[f.b] = 1;
       }
     }
+    stale = any;
     if (!any) break;
-    for (std::uint32_t v = 0; v < graph.num_variables(); ++v) {
-      if (flags_[v]) {
-        lin_point_[v] = lin_point_[v].Retract(delta_[static_cast<std::size_t>(pos_of_var_[v])]);
-      }
-    }
+    // Relinearise after every moved variable has its new point.
     for (std::size_t i = 0; i < graph.num_factors(); ++i) {
-      const Factor& f = graph.factor(i);
-      if (flags_[f.a] || flags_[f.b]) {
+      if (factor_epoch_[i] == epoch_) {
         Relinearize(graph, i);
         ++summary.relinearized_factors;
       }
     }
-    if (MaxStep() < options.step_tolerance) break;
+  }
+  if (stale) {
+    // The iteration budget ran out right after a relinearisation: solve the new system once
+    // more so that the estimate does not apply an old step to a moved point.
+    AssemblePartial(graph);
+    GLOSSY_RETURN_IF_ERROR(FactorizeAndSolve(0.0, dirty_.first(num_free_)));
   }
   // The estimate is the linearisation point moved by the last step.
   ApplyStep(graph, candidate_);
   for (std::uint32_t v = 0; v < graph.num_variables(); ++v) graph.set_value(v, candidate_[v]);
-  summary.chi2 = graph.Chi2();
+  if (options.compute_chi2) summary.chi2 = graph.Chi2();
   return summary;
 }
 

@@ -25,6 +25,7 @@ struct CapacityConfig {
   std::uint64_t scans_per_submap = 0;  ///< Table III "submap size" (100 scans).
   std::uint64_t beams_per_scan = 0;    ///< Profiling sonar beams (96).
   std::uint64_t max_factors = 0;       ///< Pose-graph factors of all kinds.
+  std::uint64_t max_factor_blocks = 0; ///< 6 × 6 blocks of the pose graph's Cholesky factor (fill).
   std::uint64_t max_loop_closures = 0;
   std::uint64_t max_keypoints_per_submap = 0;
   std::uint64_t rrt_max_nodes = 0;

@@ -8,12 +8,17 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <unordered_map>
 
 #include "shared_data.hpp"
 #include "slam/solver.hpp"
+#include "slam_fixture.hpp"
 
 namespace glossy::slam {
 namespace {
+
+using testing::Solved;
+using testing::SolveFile;
 
 std::string WriteTemp(const std::string& name, const std::string& text) {
   const auto path = std::filesystem::temp_directory_path() /
@@ -74,39 +79,6 @@ TEST(G2o, RoundTripThroughWrite) {
   EXPECT_LT((back->edges[0].information - Mat6::Identity()).norm(), 1e-15);
 }
 
-// Batch optimisation from the file's vertices with the first pose fixed, as the reference
-// optima in ../shared/data/README.md (GTSAM and Ceres agree on them).
-struct Solved {
-  double initial_chi2 = 0, final_chi2 = 0;
-  double se_sync = 0;
-};
-
-Solved SolveFile(const std::string& path) {
-  Solved out;
-  const Result<G2oGraph> g2o = ReadG2o(path);
-  EXPECT_TRUE(g2o.ok()) << g2o.status().message();
-  if (!g2o.ok()) return out;
-  const G2oCapacities cap = CapacitiesFor(*g2o);
-  const PoseGraphSolver::Capacities sc{cap.variables, cap.factors, cap.factor_blocks};
-  std::vector<std::byte> memory(PoseGraph::RequiredBytes(cap.variables, cap.factors) +
-                                PoseGraphSolver::RequiredBytes(sc));
-  alloc::Arena arena(memory);
-  PoseGraph graph;
-  PoseGraphSolver solver;
-  EXPECT_TRUE(graph.Init(arena, cap.variables, cap.factors).ok());
-  EXPECT_TRUE(solver.Init(arena, sc).ok());
-  EXPECT_TRUE(BuildPoseGraph(*g2o, true, graph).ok());
-  const Result<SolveSummary> s = solver.Optimize(graph, {});
-  EXPECT_TRUE(s.ok()) << s.status().message();
-  if (!s.ok()) return out;
-  out.initial_chi2 = s->initial_chi2;
-  out.final_chi2 = s->final_chi2;
-  std::vector<Pose3> poses;
-  for (std::uint32_t v = 0; v < graph.num_variables(); ++v) poses.push_back(graph.value(v));
-  out.se_sync = SeSyncObjective(*g2o, poses);
-  return out;
-}
-
 TEST(G2oReference, SmallGrid3DMatchesTheReferenceOptimum) {
   GLOSSY_REQUIRE_SHARED_DATA(path, "posegraphs/smallGrid3D.g2o");
   const Solved s = SolveFile(path);
@@ -131,3 +103,4 @@ TEST(G2oReference, Sphere2500MatchesTheReferenceOptimum) {
 
 }  // namespace
 }  // namespace glossy::slam
+

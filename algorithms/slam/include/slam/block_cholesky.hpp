@@ -26,7 +26,8 @@ class BlockCholesky {
   BlockCholesky(const BlockCholesky&) = delete;
   BlockCholesky& operator=(const BlockCholesky&) = delete;
 
-  /// Arena bytes for `max_columns` block columns, `max_blocks` off-diagonal blocks of L and
+  /// Arena bytes (L and H are double-buffered so that Analyze can keep values) for
+  /// `max_columns` block columns, `max_blocks` off-diagonal blocks of L and
   /// `max_entries` off-diagonal entries in the pattern of H given to Analyze.
   static std::size_t RequiredBytes(std::size_t max_columns, std::size_t max_blocks,
                                    std::size_t max_entries);
@@ -35,10 +36,14 @@ class BlockCholesky {
                             std::size_t max_entries);
 
   /// Symbolic analysis of an n-column matrix whose strictly lower off-diagonal blocks are
-  /// `entries` (row > column; duplicates allowed). Zeroes H. Fails when L would exceed the
-  /// block capacity.
+  /// `entries` (row > column; duplicates allowed). Fails when L would exceed the block
+  /// capacity. Without `keep`, H is zeroed. With `keep` (the first columns and their order are
+  /// those of the previous analysis, new columns come last), H's values carry over block by
+  /// block, and L's for every column whose pattern did not change; the next partial
+  /// Factorize recomputes the others.
   [[nodiscard]] Status Analyze(std::size_t n,
-                               std::span<const std::pair<std::uint32_t, std::uint32_t>> entries);
+                               std::span<const std::pair<std::uint32_t, std::uint32_t>> entries,
+                               bool keep = false);
 
   /// Index of the off-diagonal block (row, col), row > col, in the pattern of L; -1 if absent.
   [[nodiscard]] std::int64_t Find(std::uint32_t row, std::uint32_t col) const;
@@ -75,6 +80,10 @@ class BlockCholesky {
   std::span<std::uint32_t> row_ptr_, row_slot_, row_col_;  // row j: slots and columns of L_jk
   std::span<std::uint32_t> hrow_ptr_, hrow_col_, fill_;
   std::span<Mat6> l_diag_, l_off_, h_diag_, h_off_;
+  // The previous analysis, kept while the next one carries values over.
+  std::span<std::uint32_t> old_col_ptr_, old_row_idx_;
+  std::span<Mat6> old_l_off_, old_h_off_;
+  std::span<std::uint8_t> changed_;  // columns whose L must be recomputed by the next Factorize
 };
 
 }  // namespace glossy::slam

@@ -40,15 +40,17 @@ struct IncrementalOptions {
   int max_iterations = 10;              ///< Gauss-Newton steps per update at most.
   double step_tolerance = 1e-9;         ///< An update ends when its step is below this.
   std::size_t batch_interval = 100;     ///< Reorder and relinearise everything every N updates.
+  bool compute_chi2 = false;            ///< Evaluate χ² for the summary (costs a pass over all factors).
 };
 
 /// What one incremental update did.
 struct UpdateSummary {
   int iterations = 0;
   std::size_t relinearized_factors = 0;
+  std::size_t columns_refactored = 0;  ///< Block columns of L recomputed (all iterations).
   bool reordered = false;  ///< A batch step (new ordering, full relinearisation) ran.
   bool reanalyzed = false; ///< The symbolic factorisation was recomputed.
-  double chi2 = 0;
+  double chi2 = 0;         ///< χ² after the update, when asked for (else 0).
 };
 
 /// Sparse Gauss-Newton / Levenberg–Marquardt on the pose graph with a block Cholesky factor,
@@ -105,13 +107,19 @@ class PoseGraphSolver {
   Status Reorder(const PoseGraph& graph);
   // Appends new free variables to the current order and re-analyses.
   Status Extend(const PoseGraph& graph);
-  Status Analyze(const PoseGraph& graph);
+  Status Analyze(const PoseGraph& graph, bool keep);
+  // Rebuilds H and b where variables flagged in flags_ are involved; marks the columns whose
+  // blocks changed in dirty_.
+  void AssemblePartial(const PoseGraph& graph);
   // Linearises factor f at the linearisation points into lin_[f].
   void Relinearize(const PoseGraph& graph, std::size_t f);
   // H and b from the stored linearisations.
   void Assemble(const PoseGraph& graph);
-  // One factorisation and solve; delta_ holds the step per position.
-  Status FactorizeAndSolve(double lambda);
+  // One factorisation (partial when `dirty` flags columns) and solve; delta_ holds the step
+  // per position. Clears `dirty`.
+  Status FactorizeAndSolve(double lambda, std::span<std::uint8_t> dirty = {});
+  // Variable → factor adjacency for partial assembly.
+  void BuildAdjacency(const PoseGraph& graph);
   // Values of the linearisation points moved by delta_ (into `out`).
   void ApplyStep(const PoseGraph& graph, std::span<Pose3> out) const;
   double MaxStep() const;
@@ -121,7 +129,9 @@ class PoseGraphSolver {
   MinimumDegreeOrdering ordering_;
   std::span<std::int32_t> pos_of_var_;
   std::span<std::uint32_t> var_of_pos_;
-  std::span<std::uint8_t> flags_;
+  std::span<std::uint8_t> flags_, dirty_;
+  std::span<std::uint32_t> adj_ptr_, adj_factor_, factor_epoch_;
+  std::uint32_t epoch_ = 0;
   std::span<std::pair<std::uint32_t, std::uint32_t>> pairs_;
   std::span<std::int64_t> factor_slot_;
   std::span<Linearization> lin_;
@@ -129,6 +139,7 @@ class PoseGraphSolver {
   std::span<Vec6> rhs_, delta_;
   std::span<Mat6> columns_;
   std::size_t num_free_ = 0;
+  std::size_t last_refactored_ = 0;
   std::size_t seen_variables_ = 0;
   std::size_t seen_factors_ = 0;
   std::size_t updates_since_batch_ = 0;
