@@ -42,24 +42,35 @@ struct Problem {
   bool ok = false;
 };
 
-// Batch LM from the file's vertices (first pose fixed), as `glossy posegraph optimize`.
-void BatchG2o(benchmark::State& state, const char* file) {
+// A public benchmark file loaded into a Problem; nullptr (and the benchmark skipped) when the
+// data is absent or bad.
+std::unique_ptr<Problem> LoadBenchmark(benchmark::State& state, const char* file, G2oGraph* out) {
   const std::string path = DataPath(file);
   if (path.empty()) {
     state.SkipWithError("../shared/data/posegraphs is absent");
-    return;
+    return nullptr;
   }
-  const Result<G2oGraph> g2o = ReadG2o(path);
+  Result<G2oGraph> g2o = ReadG2o(path);
   if (!g2o.ok()) {
     state.SkipWithError(g2o.status().c_str());
-    return;
+    return nullptr;
   }
   const G2oCapacities cap = CapacitiesFor(*g2o);
-  Problem p(cap.variables, cap.factors, cap.factor_blocks);
-  if (!p.ok || !BuildPoseGraph(*g2o, true, p.graph).ok()) {
+  auto p = std::make_unique<Problem>(cap.variables, cap.factors, cap.factor_blocks);
+  if (!p->ok || !BuildPoseGraph(*g2o, true, p->graph).ok()) {
     state.SkipWithError("set-up failed");
-    return;
+    return nullptr;
   }
+  *out = std::move(g2o).value();
+  return p;
+}
+
+// Batch LM from the file's vertices (first pose fixed), as `glossy posegraph optimize`.
+void BatchG2o(benchmark::State& state, const char* file) {
+  G2oGraph g2o;
+  std::unique_ptr<Problem> problem = LoadBenchmark(state, file, &g2o);
+  if (!problem) return;
+  Problem& p = *problem;
   std::vector<Pose3> start;
   for (std::uint32_t v = 0; v < p.graph.num_variables(); ++v) start.push_back(p.graph.value(v));
   double chi2 = 0;
@@ -211,18 +222,10 @@ BENCHMARK(VirtualOdometry20)->Name("posegraph/virtual_odometry_20_nodes")->Unit(
 // Ceres (SPARSE_NORMAL_CHOLESKY, the pose_graph_3d formulation) and Glossy on the same problem
 // from the same start in the same run; reports both times and their ratio.
 void VersusCeres(benchmark::State& state, const char* file) {
-  const std::string path = DataPath(file);
-  if (path.empty()) {
-    state.SkipWithError("../shared/data/posegraphs is absent");
-    return;
-  }
-  const Result<G2oGraph> g2o = ReadG2o(path);
-  const G2oCapacities cap = CapacitiesFor(*g2o);
-  Problem p(cap.variables, cap.factors, cap.factor_blocks);
-  if (!p.ok || !BuildPoseGraph(*g2o, true, p.graph).ok()) {
-    state.SkipWithError("set-up failed");
-    return;
-  }
+  G2oGraph g2o;
+  std::unique_ptr<Problem> problem = LoadBenchmark(state, file, &g2o);
+  if (!problem) return;
+  Problem& p = *problem;
   std::vector<Pose3> start;
   for (std::uint32_t v = 0; v < p.graph.num_variables(); ++v) start.push_back(p.graph.value(v));
   double glossy_s = 0, ceres_s = 0, glossy_chi2 = 0, ceres_chi2 = 0;
@@ -231,7 +234,7 @@ void VersusCeres(benchmark::State& state, const char* file) {
     auto t0 = std::chrono::steady_clock::now();
     const Result<SolveSummary> r = p.solver.Optimize(p.graph, {});
     auto t1 = std::chrono::steady_clock::now();
-    const bench::CeresResult c = bench::SolveWithCeres(*g2o);
+    const bench::CeresResult c = bench::SolveWithCeres(g2o);
     glossy_s = std::chrono::duration<double>(t1 - t0).count();
     ceres_s = c.seconds;
     glossy_chi2 = r.ok() ? r->final_chi2 : -1;

@@ -21,47 +21,27 @@ Status BlockCholesky::Init(alloc::Arena& arena, std::size_t max_columns, std::si
     return Status::Error(ErrorCode::kFailedPrecondition, "cholesky: Init twice");
   }
   const std::size_t n = max_columns;
-  auto i32 = [&](std::span<std::int32_t>& out, std::size_t count) -> Status {
-    auto r = arena.AllocateArray<std::int32_t>(count);
-    if (!r.ok()) return r.status();
-    out = r.value();
-    return Status::Ok();
-  };
-  auto u32 = [&](std::span<std::uint32_t>& out, std::size_t count) -> Status {
-    auto r = arena.AllocateArray<std::uint32_t>(count);
-    if (!r.ok()) return r.status();
-    out = r.value();
-    return Status::Ok();
-  };
-  auto m6 = [&](std::span<Mat6>& out, std::size_t count) -> Status {
-    auto r = arena.AllocateArray<Mat6>(count);
-    if (!r.ok()) return r.status();
-    out = r.value();
-    return Status::Ok();
-  };
-  GLOSSY_RETURN_IF_ERROR(i32(parent_, n));
-  GLOSSY_RETURN_IF_ERROR(i32(ancestor_, n));
-  GLOSSY_RETURN_IF_ERROR(i32(mark_, n));
-  GLOSSY_RETURN_IF_ERROR(i32(map_, n));
-  GLOSSY_RETURN_IF_ERROR(u32(col_ptr_, n + 1));
-  GLOSSY_RETURN_IF_ERROR(u32(row_idx_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(u32(row_ptr_, n + 1));
-  GLOSSY_RETURN_IF_ERROR(u32(row_slot_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(u32(row_col_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(u32(hrow_ptr_, n + 1));
-  GLOSSY_RETURN_IF_ERROR(u32(hrow_col_, max_entries));
-  GLOSSY_RETURN_IF_ERROR(u32(fill_, n));
-  GLOSSY_RETURN_IF_ERROR(m6(l_diag_, n));
-  GLOSSY_RETURN_IF_ERROR(m6(h_diag_, n));
-  GLOSSY_RETURN_IF_ERROR(m6(l_off_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(m6(h_off_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(u32(old_col_ptr_, n + 1));
-  GLOSSY_RETURN_IF_ERROR(u32(old_row_idx_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(m6(old_l_off_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(m6(old_h_off_, max_blocks));
-  auto changed = arena.AllocateArray<std::uint8_t>(n);
-  if (!changed.ok()) return changed.status();
-  changed_ = changed.value();
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(parent_, n));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(ancestor_, n));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(mark_, n));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(map_, n));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(col_ptr_, n + 1));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(row_idx_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(row_ptr_, n + 1));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(row_slot_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(row_col_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(hrow_ptr_, n + 1));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(hrow_col_, max_entries));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(fill_, n));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(l_diag_, n));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(h_diag_, n));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(l_off_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(h_off_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_col_ptr_, n + 1));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_row_idx_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_l_off_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_h_off_, max_blocks));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(changed_, n));
   return Status::Ok();
 }
 

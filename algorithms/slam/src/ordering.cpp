@@ -12,15 +12,9 @@ std::size_t MinimumDegreeOrdering::RequiredBytes(std::size_t max_variables) {
 
 Status MinimumDegreeOrdering::Init(alloc::Arena& arena, std::size_t max_variables) {
   const std::size_t words = (max_variables + 63) / 64;
-  auto bits = arena.AllocateArray<std::uint64_t>(max_variables * words);
-  if (!bits.ok()) return bits.status();
-  auto degree = arena.AllocateArray<std::uint32_t>(max_variables);
-  if (!degree.ok()) return degree.status();
-  auto alive = arena.AllocateArray<std::uint8_t>(max_variables);
-  if (!alive.ok()) return alive.status();
-  bits_ = bits.value();
-  degree_ = degree.value();
-  alive_ = alive.value();
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(bits_, max_variables * words));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(degree_, max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(alive_, max_variables));
   max_n_ = max_variables;
   return Status::Ok();
 }

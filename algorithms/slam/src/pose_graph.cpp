@@ -12,15 +12,9 @@ Status PoseGraph::Init(alloc::Arena& arena, std::size_t max_variables, std::size
   if (max_variables == 0 || max_variables > UINT32_MAX / 2) {
     return Status::Error(ErrorCode::kInvalidArgument, "pose graph: %zu variables", max_variables);
   }
-  auto values = arena.AllocateArray<Pose3>(max_variables);
-  if (!values.ok()) return values.status();
-  auto fixed = arena.AllocateArray<bool>(max_variables);
-  if (!fixed.ok()) return fixed.status();
-  auto factors = arena.AllocateArray<Factor>(max_factors);
-  if (!factors.ok()) return factors.status();
-  values_ = values.value();
-  fixed_ = fixed.value();
-  factors_ = factors.value();
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(values_, max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(fixed_, max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(factors_, max_factors));
   return Status::Ok();
 }
 

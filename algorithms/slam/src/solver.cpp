@@ -22,28 +22,21 @@ Status PoseGraphSolver::Init(alloc::Arena& arena, const Capacities& c) {
   cap_ = c;
   GLOSSY_RETURN_IF_ERROR(chol_.Init(arena, c.max_variables, c.max_factor_blocks, c.max_factors));
   GLOSSY_RETURN_IF_ERROR(ordering_.Init(arena, c.max_variables));
-  auto take = [&arena](auto& out, std::size_t count) -> Status {
-    using T = typename std::remove_reference_t<decltype(out)>::element_type;
-    auto r = arena.AllocateArray<T>(count);
-    if (!r.ok()) return r.status();
-    out = r.value();
-    return Status::Ok();
-  };
-  GLOSSY_RETURN_IF_ERROR(take(pos_of_var_, c.max_variables));
-  GLOSSY_RETURN_IF_ERROR(take(var_of_pos_, c.max_variables));
-  GLOSSY_RETURN_IF_ERROR(take(flags_, c.max_variables));
-  GLOSSY_RETURN_IF_ERROR(take(dirty_, c.max_variables));
-  GLOSSY_RETURN_IF_ERROR(take(adj_ptr_, c.max_variables + 1));
-  GLOSSY_RETURN_IF_ERROR(take(adj_factor_, 2 * c.max_factors));
-  GLOSSY_RETURN_IF_ERROR(take(factor_epoch_, c.max_factors));
-  GLOSSY_RETURN_IF_ERROR(take(pairs_, c.max_factors));
-  GLOSSY_RETURN_IF_ERROR(take(factor_slot_, c.max_factors));
-  GLOSSY_RETURN_IF_ERROR(take(lin_, c.max_factors));
-  GLOSSY_RETURN_IF_ERROR(take(lin_point_, c.max_variables));
-  GLOSSY_RETURN_IF_ERROR(take(candidate_, c.max_variables));
-  GLOSSY_RETURN_IF_ERROR(take(rhs_, c.max_variables));
-  GLOSSY_RETURN_IF_ERROR(take(delta_, c.max_variables));
-  GLOSSY_RETURN_IF_ERROR(take(columns_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(pos_of_var_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(var_of_pos_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(flags_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(dirty_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(adj_ptr_, c.max_variables + 1));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(adj_factor_, 2 * c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(factor_epoch_, c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(pairs_, c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(factor_slot_, c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(lin_, c.max_factors));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(lin_point_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(candidate_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(rhs_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(delta_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(columns_, c.max_variables));
   return Status::Ok();
 }
 
@@ -105,24 +98,32 @@ Status PoseGraphSolver::Extend(const PoseGraph& graph) {
   return Analyze(graph, /*keep=*/true);
 }
 
+bool PoseGraphSolver::BlockOf(const Factor& f, std::pair<std::uint32_t, std::uint32_t>* block) const {
+  if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) return false;
+  const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
+  const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
+  *block = {std::max(pa, pb), std::min(pa, pb)};
+  return true;
+}
+
+std::int64_t PoseGraphSolver::SlotOf(const Factor& f) const {
+  std::pair<std::uint32_t, std::uint32_t> block;
+  return BlockOf(f, &block) ? chol_.Find(block.first, block.second) : -1;
+}
+
 Status PoseGraphSolver::Analyze(const PoseGraph& graph, bool keep) {
   std::size_t num_pairs = 0;
   for (const Factor& f : graph.factors()) {
-    if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
-    const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
-    const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
-    pairs_[num_pairs++] = {std::max(pa, pb), std::min(pa, pb)};
+    std::pair<std::uint32_t, std::uint32_t> block;
+    if (BlockOf(f, &block)) pairs_[num_pairs++] = block;
   }
   GLOSSY_RETURN_IF_ERROR(chol_.Analyze(num_free_, pairs_.first(num_pairs), keep));
   BuildAdjacency(graph);
   for (std::size_t i = 0; i < graph.num_factors(); ++i) {
-    const Factor& f = graph.factor(i);
-    factor_slot_[i] = -1;
-    if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
-    const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
-    const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
-    factor_slot_[i] = chol_.Find(std::max(pa, pb), std::min(pa, pb));
-    GLOSSY_ASSERT(factor_slot_[i] >= 0, "factor %zu has no block", i);
+    factor_slot_[i] = SlotOf(graph.factor(i));
+    GLOSSY_ASSERT(factor_slot_[i] >= 0 || IsUnary(graph.factor(i).type) ||
+                      pos_of_var_[graph.factor(i).a] < 0 || pos_of_var_[graph.factor(i).b] < 0,
+                  "factor %zu has no block", i);
   }
   factorized_ = false;
   return Status::Ok();
@@ -356,12 +357,9 @@ Result<UpdateSummary> PoseGraphSolver::Update(PoseGraph& graph, const Incrementa
   if (!structure_changed) {
     for (std::size_t i = seen_factors_; i < graph.num_factors(); ++i) {
       const Factor& f = graph.factor(i);
-      factor_slot_[i] = -1;
-      if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) continue;
-      const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
-      const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
-      factor_slot_[i] = chol_.Find(std::max(pa, pb), std::min(pa, pb));
-      if (factor_slot_[i] < 0) structure_changed = true;
+      std::pair<std::uint32_t, std::uint32_t> block;
+      factor_slot_[i] = SlotOf(f);
+      if (BlockOf(f, &block) && factor_slot_[i] < 0) structure_changed = true;
     }
   }
   if (structure_changed) {

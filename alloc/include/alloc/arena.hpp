@@ -67,6 +67,15 @@ class Arena {
     return std::span<T>(first, count);
   }
 
+  /// AllocateArray into `out` (left unchanged on failure), for initialisers that take many.
+  template <class T>
+  [[nodiscard]] Status AllocateInto(std::span<T>& out, std::size_t count) noexcept {
+    Result<std::span<T>> r = AllocateArray<T>(count);
+    if (!r.ok()) return r.status();
+    out = r.value();
+    return Status::Ok();
+  }
+
   /// Returns the current position.
   [[nodiscard]] Mark GetMark() const noexcept { return Mark{used_}; }
   /// Frees everything allocated after `mark`; errors if `mark` lies beyond the current position.

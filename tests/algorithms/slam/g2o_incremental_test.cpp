@@ -18,14 +18,9 @@ using testing::SolveFile;
 
 double FeedIncrementally(const G2oGraph& g2o, std::size_t batch_interval, std::size_t* batches) {
   const G2oCapacities cap = CapacitiesFor(g2o);
-  const PoseGraphSolver::Capacities sc{cap.variables, cap.factors, cap.factor_blocks};
-  std::vector<std::byte> memory(PoseGraph::RequiredBytes(cap.variables, cap.factors) +
-                                PoseGraphSolver::RequiredBytes(sc));
-  alloc::Arena arena(memory);
-  PoseGraph graph;
-  PoseGraphSolver solver;
-  EXPECT_TRUE(graph.Init(arena, cap.variables, cap.factors).ok());
-  EXPECT_TRUE(solver.Init(arena, sc).ok());
+  testing::Problem p(cap.variables, cap.factors, cap.factor_blocks);
+  PoseGraph& graph = p.graph;
+  PoseGraphSolver& solver = p.solver;
   std::unordered_map<std::uint64_t, std::uint32_t> var;
   std::vector<std::vector<const G2oGraph::Edge*>> edges_to(g2o.vertices.size());
   for (std::size_t i = 0; i < g2o.vertices.size(); ++i) var[g2o.vertices[i].id] = static_cast<std::uint32_t>(i);

@@ -65,16 +65,10 @@ inline Solved SolveFile(const std::string& path) {
   EXPECT_TRUE(g2o.ok()) << g2o.status().message();
   if (!g2o.ok()) return out;
   const G2oCapacities cap = CapacitiesFor(*g2o);
-  const PoseGraphSolver::Capacities sc{cap.variables, cap.factors, cap.factor_blocks};
-  std::vector<std::byte> memory(PoseGraph::RequiredBytes(cap.variables, cap.factors) +
-                                PoseGraphSolver::RequiredBytes(sc));
-  alloc::Arena arena(memory);
-  PoseGraph graph;
-  PoseGraphSolver solver;
-  EXPECT_TRUE(graph.Init(arena, cap.variables, cap.factors).ok());
-  EXPECT_TRUE(solver.Init(arena, sc).ok());
+  Problem p(cap.variables, cap.factors, cap.factor_blocks);
+  PoseGraph& graph = p.graph;
   EXPECT_TRUE(BuildPoseGraph(*g2o, true, graph).ok());
-  const Result<SolveSummary> s = solver.Optimize(graph, {});
+  const Result<SolveSummary> s = p.solver.Optimize(graph, {});
   EXPECT_TRUE(s.ok()) << s.status().message();
   if (!s.ok()) return out;
   out.initial_chi2 = s->initial_chi2;

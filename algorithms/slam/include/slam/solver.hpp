@@ -108,6 +108,10 @@ class PoseGraphSolver {
   // Appends new free variables to the current order and re-analyses.
   Status Extend(const PoseGraph& graph);
   Status Analyze(const PoseGraph& graph, bool keep);
+  // The (row, column) block of a binary factor between free variables; false otherwise.
+  bool BlockOf(const Factor& f, std::pair<std::uint32_t, std::uint32_t>* block) const;
+  // That block's slot in the factor's pattern, -1 when it has none (or no block).
+  std::int64_t SlotOf(const Factor& f) const;
   // Rebuilds H and b where variables flagged in flags_ are involved; marks the columns whose
   // blocks changed in dirty_.
   void AssemblePartial(const PoseGraph& graph);
