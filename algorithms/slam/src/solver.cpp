@@ -517,6 +517,12 @@ Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
   return Status::Ok();
 }
 
+void PoseGraphSolver::SolveColumns(std::size_t p) {
+  for (std::size_t q = 0; q < num_free_; ++q) columns_[q].setZero();
+  columns_[p].setIdentity();
+  chol_.Solve(columns_.first(num_free_), p);
+}
+
 Result<Mat6> PoseGraphSolver::Marginal(std::uint32_t v) {
   if (!factorized_) {
     return Status::Error(ErrorCode::kFailedPrecondition, "solver: no current factorisation");
@@ -531,9 +537,7 @@ Result<Mat6> PoseGraphSolver::Marginal(std::uint32_t v) {
     chol_.LDiag(p).triangularView<Eigen::Lower>().solveInPlace(Linv);
     return Mat6(Linv.transpose() * Linv);
   }
-  for (std::size_t q = 0; q < num_free_; ++q) columns_[q].setZero();
-  columns_[p].setIdentity();
-  chol_.Solve(columns_.first(num_free_), p);
+  SolveColumns(p);
   return Mat6(0.5 * (columns_[p] + columns_[p].transpose()));
 }
 
@@ -551,15 +555,11 @@ Result<Eigen::Matrix<double, 12, 12>> PoseGraphSolver::JointMarginal(std::uint32
   const auto pa = static_cast<std::size_t>(pos_of_var_[a]);
   const auto pb = static_cast<std::size_t>(pos_of_var_[b]);
   Eigen::Matrix<double, 12, 12> joint;
-  for (std::size_t q = 0; q < num_free_; ++q) columns_[q].setZero();
-  columns_[pa].setIdentity();
-  chol_.Solve(columns_.first(num_free_), pa);
+  SolveColumns(pa);
   joint.topLeftCorner<6, 6>() = columns_[pa];
   joint.bottomLeftCorner<6, 6>() = columns_[pb];
   joint.topRightCorner<6, 6>() = columns_[pb].transpose();
-  for (std::size_t q = 0; q < num_free_; ++q) columns_[q].setZero();
-  columns_[pb].setIdentity();
-  chol_.Solve(columns_.first(num_free_), pb);
+  SolveColumns(pb);
   joint.bottomRightCorner<6, 6>() = columns_[pb];
   return Eigen::Matrix<double, 12, 12>(0.5 * (joint + joint.transpose()));
 }

@@ -90,7 +90,7 @@ TEST(G2oReference, ParkingGarageMatchesTheReferenceAndSeSyncBound) {
   const Solved s = SolveFile(path);
   EXPECT_NEAR(s.final_chi2, 1.2684, 1.2684e-3) << "initial " << s.initial_chi2;
   // SE-Sync certifies f* = 1.263 as the global optimum of its objective: no pose set is below.
-  EXPECT_GE(s.se_sync, 1.263 * (1 - 5e-4)) << s.se_sync;
+  EXPECT_GE(s.se_sync, 1.263) << s.se_sync;
   EXPECT_LE(s.se_sync, 1.263 * 1.005) << s.se_sync;
 }
 

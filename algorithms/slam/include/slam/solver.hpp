@@ -127,6 +127,8 @@ class PoseGraphSolver {
   // Values of the linearisation points moved by delta_ (into `out`).
   void ApplyStep(const PoseGraph& graph, std::span<Pose3> out) const;
   double MaxStep() const;
+  // columns_ = H⁻¹ E_p: the 6 columns of the inverse for position p (block q = Σ_qp).
+  void SolveColumns(std::size_t p);
 
   Capacities cap_;
   BlockCholesky chol_;
