@@ -87,5 +87,6 @@ glossy_add_gtest(NAME slam_system_tests LABEL system TIMEOUT 900
 
 glossy_add_gtest(NAME slam_tests LABEL unit TIMEOUT 300
   SOURCES algorithms/slam/factors_test.cpp algorithms/slam/solver_test.cpp
-          algorithms/slam/g2o_test.cpp support/gtest_main.cpp
+          algorithms/slam/g2o_test.cpp algorithms/slam/solver_regression_test.cpp
+          support/gtest_main.cpp
   LIBS glossy_slam)

@@ -133,7 +133,9 @@ Status BlockCholesky::Analyze(std::size_t n,
     });
   }
   n_ = n;
-  for (std::size_t j = 0; j < n; ++j) changed_[j] = 1;
+  // Old columns keep their flag (one that a failed factorisation left invalid stays so);
+  // new columns must be computed.
+  for (std::size_t j = keep ? old_n : 0; j < n; ++j) changed_[j] = 1;
   if (!keep) {
     for (std::size_t s = 0; s < total; ++s) h_off_[s].setZero();
     for (std::size_t j = 0; j < n; ++j) h_diag_[j].setZero();
@@ -161,7 +163,7 @@ Status BlockCholesky::Analyze(std::size_t n,
         same = false;
       }
     }
-    changed_[j] = same ? 0 : 1;
+    changed_[j] = (same && !changed_[j]) ? 0 : 1;
   }
   return Status::Ok();
 }

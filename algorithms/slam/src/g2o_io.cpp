@@ -3,6 +3,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -39,12 +40,18 @@ bool ReadNumbers(std::istringstream& in, double* out, int count, std::string* wh
   return true;
 }
 
+// Reads a vertex id (a non-negative decimal that fits 64 bits).
+bool ParseId(const std::string& token, std::uint64_t* id) {
+  if (token.empty() || token[0] < '0' || token[0] > '9') return false;
+  char* end = nullptr;
+  errno = 0;
+  *id = std::strtoull(token.c_str(), &end, 10);
+  return *end == '\0' && errno != ERANGE;
+}
+
 bool ReadId(std::istringstream& in, std::uint64_t* id) {
   std::string token;
-  if (!(in >> token) || token.empty() || token[0] == '-') return false;
-  char* end = nullptr;
-  *id = std::strtoull(token.c_str(), &end, 10);
-  return *end == '\0';
+  return (in >> token) && ParseId(token, id);
 }
 
 Result<Pose3> PoseFrom(const double* v, const std::string& path, std::size_t line) {
@@ -64,7 +71,7 @@ Result<G2oGraph> ReadG2o(const std::string& path) {
   std::unordered_map<std::uint64_t, std::size_t> index;
   std::string text;
   std::size_t line = 0;
-  std::vector<std::pair<std::size_t, std::size_t>> edge_lines;
+  std::vector<std::pair<std::uint64_t, std::size_t>> fixed_lines;  // id, line
   while (std::getline(in, text)) {
     ++line;
     std::istringstream ls(text);
@@ -104,8 +111,12 @@ Result<G2oGraph> ReadG2o(const std::string& path) {
       }
       g.edges.push_back(e);
     } else if (tag == "FIX") {
-      std::uint64_t id;
-      while (ReadId(ls, &id)) g.fixed.push_back(id);
+      std::string token;
+      while (ls >> token) {
+        std::uint64_t id;
+        if (!ParseId(token, &id)) return LineError(path, line, "bad vertex id '" + token + "' in FIX");
+        fixed_lines.emplace_back(id, line);
+      }
     } else {
       return LineError(path, line, "unknown tag '" + tag + "'");
     }
@@ -121,11 +132,11 @@ Result<G2oGraph> ReadG2o(const std::string& path) {
       }
     }
   }
-  for (std::uint64_t id : g.fixed) {
+  for (const auto& [id, fix_line] : fixed_lines) {
     if (index.count(id) == 0) {
-      return Status::Error(ErrorCode::kParseError, "%s: FIX of missing vertex %llu", path.c_str(),
-                           static_cast<unsigned long long>(id));
+      return LineError(path, fix_line, "FIX of missing vertex " + std::to_string(id));
     }
+    g.fixed.push_back(id);
   }
   if (g.vertices.empty()) return Status::Error(ErrorCode::kParseError, "%s: no vertices", path.c_str());
   return g;

@@ -43,6 +43,10 @@ Status PoseGraph::AddFactor(const Factor& factor) {
     return Status::Error(ErrorCode::kNotFound, "pose graph: factor on missing variable %u",
                          factor.a >= num_variables_ ? factor.a : factor.b);
   }
+  if (!IsUnary(factor.type) && factor.a == factor.b) {
+    return Status::Error(ErrorCode::kInvalidArgument, "pose graph: factor connects variable %u to itself",
+                         factor.a);
+  }
   factors_[num_factors_++] = factor;
   return Status::Ok();
 }

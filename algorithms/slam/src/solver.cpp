@@ -46,6 +46,12 @@ std::int32_t PoseGraphSolver::Position(std::uint32_t v) const {
 
 Status PoseGraphSolver::Reorder(const PoseGraph& graph) {
   const std::size_t n = graph.num_variables();
+  factorized_ = false;
+  if (n > cap_.max_variables || graph.num_factors() > cap_.max_factors) {
+    return Status::Error(ErrorCode::kCapacityExceeded,
+                         "solver: %zu variables and %zu factors exceed capacity %zu/%zu", n,
+                         graph.num_factors(), cap_.max_variables, cap_.max_factors);
+  }
   // Compact indices of the free variables, in variable order.
   num_free_ = 0;
   std::uint32_t newest = 0;
@@ -112,6 +118,11 @@ std::int64_t PoseGraphSolver::SlotOf(const Factor& f) const {
 }
 
 Status PoseGraphSolver::Analyze(const PoseGraph& graph, bool keep) {
+  factorized_ = false;
+  if (graph.num_factors() > cap_.max_factors) {
+    return Status::Error(ErrorCode::kCapacityExceeded, "solver: %zu factors, capacity %zu",
+                         graph.num_factors(), cap_.max_factors);
+  }
   std::size_t num_pairs = 0;
   for (const Factor& f : graph.factors()) {
     std::pair<std::uint32_t, std::uint32_t> block;
@@ -327,6 +338,18 @@ Result<SolveSummary> PoseGraphSolver::Optimize(PoseGraph& graph, const SolverOpt
 }
 
 Result<UpdateSummary> PoseGraphSolver::Update(PoseGraph& graph, const IncrementalOptions& options) {
+  Result<UpdateSummary> r = UpdateImpl(graph, options);
+  if (!r.ok()) {
+    // A failed update can leave the factor and the linearisation half-changed: the next update
+    // starts afresh with a batch step, and no marginal is served until then.
+    seen_variables_ = 0;
+    factorized_ = false;
+  }
+  return r;
+}
+
+Result<UpdateSummary> PoseGraphSolver::UpdateImpl(PoseGraph& graph,
+                                                  const IncrementalOptions& options) {
   UpdateSummary summary;
   if (graph.num_variables() > cap_.max_variables || graph.num_factors() > cap_.max_factors) {
     return Status::Error(ErrorCode::kCapacityExceeded, "solver: graph exceeds capacity");
@@ -429,9 +452,6 @@ Result<UpdateSummary> PoseGraphSolver::Update(PoseGraph& graph, const Incrementa
 
 Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
   const std::size_t n = graph.num_variables();
-  if (n > cap_.max_variables) {
-    return Status::Error(ErrorCode::kCapacityExceeded, "solver: graph exceeds capacity");
-  }
   bool anchored = false;
   for (std::uint32_t v = 0; v < n; ++v) anchored = anchored || graph.fixed(v);
   GLOSSY_RETURN_IF_ERROR(Reorder(graph));
@@ -514,6 +534,7 @@ Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
     graph.set_value(var_of_pos_[p], x);
   }
   factorized_ = false;
+  seen_variables_ = 0;  // the next Update starts with a batch step from these values
   return Status::Ok();
 }
 

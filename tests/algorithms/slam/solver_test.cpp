@@ -147,6 +147,8 @@ void BuildWalk(PoseGraph& g, std::size_t n, std::mt19937& rng, bool loops) {
 }
 
 TEST(Solver, GaussNewtonAndLevenbergMarquardtReachTheSameOptimum) {
+  std::vector<double> chi2;
+  std::vector<std::vector<Pose3>> poses;
   for (auto method : {SolverOptions::Method::kGaussNewton, SolverOptions::Method::kLevenbergMarquardt}) {
     std::mt19937 rng(31);
     Problem p(60, 200);
@@ -162,6 +164,14 @@ TEST(Solver, GaussNewtonAndLevenbergMarquardtReachTheSameOptimum) {
     const Result<SolveSummary> again = p.solver.Optimize(p.graph, o);
     ASSERT_TRUE(again.ok());
     EXPECT_NEAR(again->final_chi2, s->final_chi2, 1e-9 * s->final_chi2);
+    chi2.push_back(s->final_chi2);
+    poses.emplace_back();
+    for (std::uint32_t v = 0; v < p.graph.num_variables(); ++v) poses.back().push_back(p.graph.value(v));
+  }
+  EXPECT_NEAR(chi2[0], chi2[1], 1e-9 * chi2[0]);
+  for (std::size_t v = 0; v < poses[0].size(); ++v) {
+    EXPECT_LT((poses[0][v].t - poses[1][v].t).norm(), 1e-7) << v;
+    EXPECT_LT((poses[0][v].R - poses[1][v].R).norm(), 1e-7) << v;
   }
 }
 

@@ -38,7 +38,7 @@ struct SolveSummary {
 struct IncrementalOptions {
   double relinearize_threshold = 1e-6;  ///< Relinearise a variable once its step exceeds this.
   int max_iterations = 10;              ///< Gauss-Newton steps per update at most.
-  double step_tolerance = 1e-9;         ///< An update ends when its step is below this.
+  double step_tolerance = 1e-9;         ///< Step tolerance of the batch steps.
   std::size_t batch_interval = 100;     ///< Reorder and relinearise everything every N updates.
   bool compute_chi2 = false;            ///< Evaluate χ² for the summary (costs a pass over all factors).
 };
@@ -83,8 +83,11 @@ class PoseGraphSolver {
   [[nodiscard]] Status InitializeChordal(PoseGraph& graph);
 
   /// Incorporates the variables and factors added since the last call and takes Gauss-Newton
-  /// steps, relinearising only factors whose variables moved. The first call, a factor between
-  /// two old variables, or every `batch_interval` updates run a batch step instead.
+  /// steps, relinearising only factors whose variables moved past the threshold (an update
+  /// ends when none did). New variables are appended to the elimination order; new structure
+  /// (including factors between old variables) is re-analysed keeping the unchanged columns.
+  /// The first call, the call after a failed one or after InitializeChordal, and every
+  /// `batch_interval`-th call run a batch step (new ordering, full relinearisation) instead.
   [[nodiscard]] Result<UpdateSummary> Update(PoseGraph& graph, const IncrementalOptions& options);
 
   /// Marginal covariance (6 × 6, tangent order [δt; δφ]) of variable `v` at the last
@@ -103,6 +106,7 @@ class PoseGraphSolver {
   [[nodiscard]] const BlockCholesky& factor() const { return chol_; }
 
  private:
+  Result<UpdateSummary> UpdateImpl(PoseGraph& graph, const IncrementalOptions& options);
   // Orders the free variables (newest last), analyses the pattern, maps factors to blocks.
   Status Reorder(const PoseGraph& graph);
   // Appends new free variables to the current order and re-analyses.
