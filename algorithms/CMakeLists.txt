@@ -1,3 +1,4 @@
 # SPDX-License-Identifier: MIT
 add_subdirectory(geometry)
 add_subdirectory(slam)
+add_subdirectory(features)

@@ -90,3 +90,7 @@ glossy_add_gtest(NAME slam_tests LABEL unit TIMEOUT 300
           algorithms/slam/g2o_test.cpp algorithms/slam/solver_regression_test.cpp
           support/gtest_main.cpp
   LIBS glossy_slam)
+
+glossy_add_gtest(NAME features_tests LABEL unit
+  SOURCES algorithms/features/features_test.cpp support/gtest_main.cpp
+  LIBS glossy_features)

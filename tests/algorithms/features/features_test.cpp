@@ -1,0 +1,197 @@
+// SPDX-License-Identifier: MIT
+#include <gtest/gtest.h>
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "features/kdtree.hpp"
+#include "features/normals.hpp"
+#include "features/point_cloud_io.hpp"
+#include "no_allocation.hpp"
+#include "shared_data.hpp"
+
+namespace glossy::features {
+namespace {
+
+std::string WriteTemp(const std::string& name, const std::string& text) {
+  const auto path = std::filesystem::temp_directory_path() /
+                    ("glossy_pcd_test_" + std::to_string(::getpid()) + "_" + name);
+  std::ofstream(path, std::ios::binary) << text;
+  return path.string();
+}
+
+// Arena-backed kd-tree and scratch for a test.
+struct Tree {
+  explicit Tree(std::size_t max_points)
+      : memory(KdTree::RequiredBytes(max_points) + max_points * 8 + 256), arena(memory) {
+    EXPECT_TRUE(tree.Init(arena, max_points).ok());
+    EXPECT_TRUE(scratch.Init(arena, max_points).ok());
+    EXPECT_TRUE(dists.Init(arena, 64).ok());
+  }
+  std::vector<std::byte> memory;
+  alloc::Arena arena;
+  KdTree tree;
+  alloc::FixedVector<std::uint32_t> scratch;
+  alloc::FixedVector<float> dists;
+};
+
+TEST(KdTree, RadiusAndNearestEqualBruteForce) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<float> u(-1, 1);
+  std::vector<Eigen::Vector3f> pts(3000);
+  for (auto& p : pts) p = Eigen::Vector3f(u(rng), u(rng), 0.2f * u(rng));
+  for (int i = 0; i < 50; ++i) pts.push_back(pts[static_cast<std::size_t>(i)]);  // duplicates
+  Tree t(pts.size());
+  ASSERT_TRUE(t.tree.Build(pts).ok());
+  for (int trial = 0; trial < 100; ++trial) {
+    const Eigen::Vector3f q(u(rng), u(rng), 0.2f * u(rng));
+    const float r = 0.05f + 0.2f * static_cast<float>(trial % 5);
+    t.scratch.Clear();
+    const std::size_t found = t.tree.RadiusSearch(q, r, t.scratch);
+    std::vector<std::uint32_t> expected;
+    for (std::uint32_t i = 0; i < pts.size(); ++i) {
+      if ((pts[i] - q).squaredNorm() <= r * r) expected.push_back(i);
+    }
+    std::vector<std::uint32_t> got(t.scratch.begin(), t.scratch.end());
+    std::sort(got.begin(), got.end());
+    EXPECT_EQ(found, expected.size());
+    EXPECT_EQ(got, expected);
+    alloc::InlineVector<std::uint32_t, 10> idx;
+    t.tree.Nearest(q, 10, idx, t.dists);
+    std::vector<std::pair<float, std::uint32_t>> all;
+    for (std::uint32_t i = 0; i < pts.size(); ++i) all.emplace_back((pts[i] - q).squaredNorm(), i);
+    std::sort(all.begin(), all.end());
+    ASSERT_EQ(idx.size(), 10u);
+    for (std::size_t k = 0; k < 10; ++k) EXPECT_FLOAT_EQ(t.dists[k], all[k].first) << k;
+  }
+}
+
+TEST(KdTree, BuildAndSearchDoNotAllocateAndCapacityIsChecked) {
+  std::vector<Eigen::Vector3f> pts(500);
+  for (std::size_t i = 0; i < pts.size(); ++i) {
+    pts[i] = Eigen::Vector3f(static_cast<float>(i % 10), static_cast<float>(i / 10 % 10), static_cast<float>(i / 100));
+  }
+  Tree t(500);
+  {
+    glossy::testing::ScopedNoAllocation guard("kd-tree");
+    ASSERT_TRUE(t.tree.Build(pts).ok());
+    t.tree.RadiusSearch(pts[7], 1.5f, t.scratch);
+  }
+  pts.resize(501);
+  EXPECT_EQ(t.tree.Build(pts).code(), ErrorCode::kCapacityExceeded);
+}
+
+TEST(Normals, PlaneAndViewpointOrientation) {
+  std::vector<Eigen::Vector3f> pts;
+  for (int i = 0; i < 20; ++i) {
+    for (int j = 0; j < 20; ++j) pts.emplace_back(0.01f * static_cast<float>(i), 0.01f * static_cast<float>(j), 1.0f);
+  }
+  Tree t(pts.size());
+  ASSERT_TRUE(t.tree.Build(pts).ok());
+  std::vector<Normal> normals(pts.size());
+  EstimateNormals(t.tree, 0.025f, Eigen::Vector3f::Zero(), t.scratch, normals);
+  for (const Normal& n : normals) {
+    ASSERT_TRUE(n.valid);
+    EXPECT_NEAR(n.n.z(), -1.0f, 1e-5f) << "faces the viewpoint below the plane";
+    EXPECT_NEAR(n.curvature, 0.0f, 1e-6f);
+  }
+  // Too few neighbours: invalid, as PCL's NaN.
+  EstimateNormals(t.tree, 0.001f, Eigen::Vector3f::Zero(), t.scratch, normals);
+  EXPECT_FALSE(normals[0].valid);
+}
+
+TEST(PointCloudIo, AsciiBinaryAndCompressedReadTheSamePoints) {
+  const std::string header =
+      "VERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\n"
+      "WIDTH 3\nHEIGHT 1\nVIEWPOINT 1 2 3 1 0 0 0\nPOINTS 3\n";
+  const float v[3][4] = {{1, 2, 3, 9}, {4, 5, 6, 9}, {-7, 8.5f, 0.25f, 9}};
+  std::string ascii = header + "DATA ascii\n";
+  for (const auto& p : v) ascii += std::to_string(p[0]) + " " + std::to_string(p[1]) + " " + std::to_string(p[2]) + " 9\n";
+  std::string binary = header + "DATA binary\n";
+  binary.append(reinterpret_cast<const char*>(v), sizeof v);
+  // binary_compressed: field-major data stored as LZF literal runs (a valid LZF stream).
+  std::string plain;
+  for (int f = 0; f < 4; ++f) {
+    for (const auto& p : v) plain.append(reinterpret_cast<const char*>(&p[f]), 4);
+  }
+  std::string lzf;
+  for (std::size_t i = 0; i < plain.size(); i += 32) {
+    const std::size_t n = std::min<std::size_t>(32, plain.size() - i);
+    lzf.push_back(static_cast<char>(n - 1));
+    lzf.append(plain, i, n);
+  }
+  std::string compressed = header + "DATA binary_compressed\n";
+  const std::uint32_t sizes[2] = {static_cast<std::uint32_t>(lzf.size()), static_cast<std::uint32_t>(plain.size())};
+  compressed.append(reinterpret_cast<const char*>(sizes), 8);
+  compressed += lzf;
+  for (const std::string& text : {ascii, binary, compressed}) {
+    const Result<PointCloud> c = ReadPcd(WriteTemp("rt.pcd", text));
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    ASSERT_EQ(c->points.size(), 3u);
+    EXPECT_EQ(c->points[2], Eigen::Vector3f(-7, 8.5f, 0.25f));
+    EXPECT_EQ(c->viewpoint, Eigen::Vector3f(1, 2, 3));
+  }
+}
+
+TEST(PointCloudIo, BadFilesGiveErrorsNamingWhere) {
+  const std::string h = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\n";
+  auto error = [](const std::string& text) {
+    const Result<PointCloud> c = ReadPcd(WriteTemp("bad.pcd", text));
+    EXPECT_FALSE(c.ok());
+    return c.ok() ? std::string() : std::string(c.status().message());
+  };
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n").find("truncated: 1 of 2 points"), std::string::npos);
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n4 5\n").find(":10: expected 3 values, found 2"), std::string::npos);
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3\nnan 5 6\n").find("point 1: is not finite"), std::string::npos);
+  EXPECT_NE(error(h + "DATA binary\n12345678").find("truncated: 24 data bytes expected"), std::string::npos);
+  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4\n").find(":2: SIZE has 2 entries for 3 fields"), std::string::npos);
+  EXPECT_NE(error("FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nDATA ascii\n1 2\n").find("x, y and z are required"), std::string::npos);
+  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nDATA ascii\n").find("empty cloud"), std::string::npos);
+  const char sizes[10] = {16, 0, 0, 0, 24, 0, 0, 0, '\xff', '\xff'};  // 16 compressed bytes claimed, 2 present
+  EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(sizes, 10)).find("truncated compressed data"),
+            std::string::npos);
+  const char corrupt[12] = {4, 0, 0, 0, 24, 0, 0, 0, 40, 1, 2, 3};  // a back-reference before the start
+  EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(corrupt, 12)).find("corrupt compressed data"),
+            std::string::npos);
+  EXPECT_NE(error(h).find("header ends without DATA"), std::string::npos);
+  EXPECT_NE(error("FIELDS x y z\nBOGUS 1\n").find(":2: unknown header key 'BOGUS'"), std::string::npos);
+  EXPECT_FALSE(ReadPcd("/nonexistent.pcd").ok());
+}
+
+// PCL's NormalEstimation on bun0 (its stored normals ignored), radius 0.04, viewpoint (0,0,0),
+// as asserted by PCL's test_normal_estimation.cpp (../shared/data/README.md), tolerance 1e-4.
+TEST(NormalsReference, Bun0MatchesPcl) {
+  GLOSSY_REQUIRE_SHARED_DATA(path, "pointclouds/bun0.pcd");
+  const Result<PointCloud> cloud = ReadPcd(path);
+  ASSERT_TRUE(cloud.ok()) << cloud.status().message();
+  ASSERT_EQ(cloud->points.size(), 397u);
+  Tree t(cloud->points.size());
+  ASSERT_TRUE(t.tree.Build(cloud->points).ok());
+  std::vector<Normal> normals(cloud->points.size());
+  EstimateNormals(t.tree, 0.04f, cloud->viewpoint, t.scratch, normals);
+  const struct {
+    std::size_t index;
+    Eigen::Vector3f n;
+  } expected[] = {{103, {0.36683175f, -0.44696972f, -0.81587529f}},
+                  {200, {-0.71414840f, -0.06002361f, -0.69741613f}},
+                  {140, {-0.45109111f, -0.19499126f, -0.87091631f}}};
+  for (const auto& e : expected) {
+    ASSERT_TRUE(normals[e.index].valid);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(normals[e.index].n[k], e.n[k], 1e-4) << e.index << "[" << k << "]";
+  }
+  // PCA over the whole cloud: normal ±(0.035592, 0.369596, 0.928511), curvature 0.0693136.
+  std::vector<std::uint32_t> all(cloud->points.size());
+  for (std::uint32_t i = 0; i < all.size(); ++i) all[i] = i;
+  const Normal whole = NormalOfPoints(cloud->points, all);
+  const float sign = whole.n.z() < 0 ? -1.0f : 1.0f;
+  EXPECT_NEAR(sign * whole.n.x(), 0.035592f, 1e-4);
+  EXPECT_NEAR(sign * whole.n.y(), 0.369596f, 1e-4);
+  EXPECT_NEAR(sign * whole.n.z(), 0.928511f, 1e-4);
+  EXPECT_NEAR(whole.curvature, 0.0693136f, 1e-5);
+}
+
+}  // namespace
+}  // namespace glossy::features
