@@ -2,3 +2,4 @@
 add_subdirectory(geometry)
 add_subdirectory(slam)
 add_subdirectory(features)
+add_subdirectory(saliency)

@@ -94,3 +94,7 @@ glossy_add_gtest(NAME slam_tests LABEL unit TIMEOUT 300
 glossy_add_gtest(NAME features_tests LABEL unit
   SOURCES algorithms/features/features_test.cpp support/gtest_main.cpp
   LIBS glossy_features)
+
+glossy_add_gtest(NAME saliency_tests LABEL unit
+  SOURCES algorithms/saliency/glossy_test.cpp support/gtest_main.cpp
+  LIBS glossy_saliency)
