@@ -98,3 +98,7 @@ glossy_add_gtest(NAME features_tests LABEL unit
 glossy_add_gtest(NAME saliency_tests LABEL unit
   SOURCES algorithms/saliency/glossy_test.cpp support/gtest_main.cpp
   LIBS glossy_saliency)
+
+glossy_add_gtest(NAME registration_tests LABEL unit
+  SOURCES algorithms/registration/icp_test.cpp support/gtest_main.cpp
+  LIBS glossy_registration)

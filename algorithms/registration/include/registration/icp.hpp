@@ -1,0 +1,54 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <Eigen/Core>
+#include <span>
+
+#include "alloc/status.hpp"
+#include "features/kdtree.hpp"
+#include "features/normals.hpp"
+
+namespace glossy::registration {
+
+using Mat4 = Eigen::Matrix4d;
+using Mat6 = Eigen::Matrix<double, 6, 6>;
+using Vec6 = Eigen::Matrix<double, 6, 1>;
+
+/// ICP settings; the defaults follow PCL's IterativeClosestPoint where it has one.
+struct IcpOptions {
+  enum class Method : std::uint8_t { kPointToPoint, kPointToPlane };
+  Method method = Method::kPointToPoint;
+  float max_correspondence_m = 0.05f;  ///< Pairs farther apart are not used.
+  int max_iterations = 50;
+  double transformation_epsilon = 1e-8;  ///< Converged when the step's ‖Δt‖² and 1 − cos Δθ are below.
+  double relative_mse_epsilon = 1e-5;    ///< … or when the mean squared error changes less, relatively.
+  double trim_fraction = 1.0;            ///< Keep this fraction of the closest pairs (trimmed ICP).
+  double degeneracy_ratio = 1e-6;        ///< Degenerate when λ_min / λ_max of the Hessian is below.
+  int min_correspondences = 6;
+};
+
+/// The outcome of an alignment of source onto target.
+struct IcpResult {
+  Mat4 transform = Mat4::Identity();  ///< Maps source points into the target frame.
+  Mat6 hessian = Mat6::Zero();        ///< Σ JᵀJ at the solution, tangent order [δt; δθ].
+  Mat6 information = Mat6::Zero();    ///< hessian / σ², σ² the residual variance (for Γ).
+  Vec6 eigenvalues = Vec6::Zero();    ///< Ascending, of the point-to-plane Hessian when target
+                                      ///< normals are given (else of `hessian`): the degeneracy measure.
+  double fitness = 0;       ///< PCL's fitness score: mean squared distance to the nearest target point.
+  double rmse = 0;          ///< Over the correspondences used in the last iteration.
+  double inlier_ratio = 0;  ///< Source points with a target point within max_correspondence_m.
+  int iterations = 0;
+  bool converged = false;
+  bool degenerate = false;  ///< Some direction is unconstrained: do not trust the transform.
+};
+
+/// Aligns `source` to the cloud of `target` (point-to-plane needs `target_normals`, one per
+/// target point; point-to-point uses them, when given, only to detect degeneracy) starting from
+/// `initial`. Fails only on bad arguments; an alignment that runs
+/// out of correspondences or is degenerate is reported in the result, never claimed converged.
+[[nodiscard]] Result<IcpResult> Align(std::span<const Eigen::Vector3f> source,
+                                      const features::KdTree& target,
+                                      std::span<const features::Normal> target_normals,
+                                      const Mat4& initial, const IcpOptions& options);
+
+}  // namespace glossy::registration

@@ -1,0 +1,187 @@
+// SPDX-License-Identifier: MIT
+#include "registration/icp.hpp"
+
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+#include <algorithm>
+#include <cmath>
+
+namespace glossy::registration {
+namespace {
+
+Eigen::Matrix3d Hat(const Eigen::Vector3d& v) {
+  Eigen::Matrix3d m;
+  m << 0, -v.z(), v.y(), v.z(), 0, -v.x(), -v.y(), v.x(), 0;
+  return m;
+}
+
+Eigen::Matrix3d Exp(const Eigen::Vector3d& w) {
+  const double th = w.norm();
+  if (th < 1e-12) return Eigen::Matrix3d::Identity() + Hat(w);
+  return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
+}
+
+}  // namespace
+
+Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features::KdTree& target,
+                        std::span<const features::Normal> target_normals, const Mat4& initial,
+                        const IcpOptions& o) {
+  const bool plane = o.method == IcpOptions::Method::kPointToPlane;
+  if (source.empty() || target.size() == 0) {
+    return Status::Error(ErrorCode::kInvalidArgument, "icp: empty source or target");
+  }
+  if (plane && target_normals.size() != target.size()) {
+    return Status::Error(ErrorCode::kInvalidArgument, "icp: %zu target normals for %zu points",
+                         target_normals.size(), target.size());
+  }
+  if (!(o.max_correspondence_m > 0) || o.max_iterations < 1 || !(o.trim_fraction > 0) ||
+      o.trim_fraction > 1) {
+    return Status::Error(ErrorCode::kInvalidArgument, "icp: bad options");
+  }
+  const auto tp = target.points();
+  const float max_d2 = o.max_correspondence_m * o.max_correspondence_m;
+  IcpResult r;
+  r.transform = initial;
+  double prev_mse = -1;
+
+  // One pass over the source: accumulate the linear system of the current iteration.
+  struct Pass {
+    std::size_t used = 0, inliers = 0;
+    double sse = 0;
+    Mat6 H = Mat6::Zero();
+    Mat6 H_plane = Mat6::Zero();  // point-to-plane Hessian, when normals exist (degeneracy)
+    Vec6 g = Vec6::Zero();
+    Eigen::Vector3d mean_p = Eigen::Vector3d::Zero(), mean_q = Eigen::Vector3d::Zero();
+    Eigen::Matrix3d cross = Eigen::Matrix3d::Zero();
+  };
+  auto accumulate = [&](const Mat4& T, double trim_d2, Pass& pass) {
+    const Eigen::Matrix3d R = T.topLeftCorner<3, 3>();
+    const Eigen::Vector3d t = T.topRightCorner<3, 1>();
+    pass = Pass{};
+    for (const Eigen::Vector3f& s : source) {
+      const Eigen::Vector3d p = R * s.cast<double>() + t;
+      std::uint32_t j;
+      float d2;
+      if (!target.Nearest1(p.cast<float>(), &j, &d2) || d2 > max_d2) continue;
+      ++pass.inliers;
+      if (static_cast<double>(d2) > trim_d2) continue;
+      const Eigen::Vector3d q = tp[j].cast<double>();
+      if (!target_normals.empty() && target_normals[j].valid) {
+        Vec6 Jn;
+        Jn.head<3>() = target_normals[j].n.cast<double>();
+        Jn.tail<3>() = p.cross(Jn.head<3>());
+        pass.H_plane.noalias() += Jn * Jn.transpose();
+      }
+      if (plane) {
+        if (!target_normals[j].valid) continue;
+        const Eigen::Vector3d n = target_normals[j].n.cast<double>();
+        const double e = (p - q).dot(n);
+        Vec6 J;
+        J.head<3>() = n;
+        J.tail<3>() = p.cross(n);  // d/dω of (Exp(ω) p)·n at ω = 0
+        pass.H.noalias() += J * J.transpose();
+        pass.g.noalias() += J * e;
+        pass.sse += e * e;
+      } else {
+        Eigen::Matrix<double, 3, 6> J;
+        J.leftCols<3>().setIdentity();
+        J.rightCols<3>() = -Hat(p);
+        pass.H.noalias() += J.transpose() * J;
+        pass.sse += (p - q).squaredNorm();
+        pass.mean_p += p;
+        pass.mean_q += q;
+        pass.cross.noalias() += p * q.transpose();
+      }
+      ++pass.used;
+    }
+  };
+
+  Pass pass;
+  for (int iter = 0; iter < o.max_iterations; ++iter) {
+    r.iterations = iter + 1;
+    double trim_d2 = std::numeric_limits<double>::infinity();
+    if (o.trim_fraction < 1.0) {
+      // The trimming radius: the distance below which trim_fraction of the pairs lie, found by
+      // bisection over the squared distance (no per-point storage).
+      double lo = 0, hi = max_d2;
+      for (int b = 0; b < 30; ++b) {
+        const double mid = 0.5 * (lo + hi);
+        Pass probe;
+        accumulate(r.transform, mid, probe);
+        if (static_cast<double>(probe.used) >= o.trim_fraction * static_cast<double>(probe.inliers)) {
+          hi = mid;
+        } else {
+          lo = mid;
+        }
+      }
+      trim_d2 = hi;
+    }
+    accumulate(r.transform, trim_d2, pass);
+    if (pass.used < static_cast<std::size_t>(o.min_correspondences)) {
+      r.converged = false;
+      break;
+    }
+    Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
+    if (plane) {
+      Eigen::LDLT<Mat6> ldlt(pass.H);
+      const Vec6 x = -ldlt.solve(pass.g);
+      step.topLeftCorner<3, 3>() = Exp(x.tail<3>());
+      step.topRightCorner<3, 1>() = x.head<3>();
+    } else {
+      // Closed form (Arun/Umeyama, no scale) on the current correspondences.
+      const double n = static_cast<double>(pass.used);
+      const Eigen::Vector3d mp = pass.mean_p / n, mq = pass.mean_q / n;
+      const Eigen::Matrix3d C = pass.cross / n - mp * mq.transpose();
+      Eigen::JacobiSVD<Eigen::Matrix3d> svd(C, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d D = Eigen::Matrix3d::Identity();
+      if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) D(2, 2) = -1;
+      const Eigen::Matrix3d R = svd.matrixV() * D * svd.matrixU().transpose();
+      step.topLeftCorner<3, 3>() = R;
+      step.topRightCorner<3, 1>() = mq - R * mp;
+    }
+    r.transform = step * r.transform;
+    const double mse = pass.sse / static_cast<double>(pass.used);
+    const double cos_angle = std::clamp(0.5 * (step.topLeftCorner<3, 3>().trace() - 1.0), -1.0, 1.0);
+    const bool small_step = step.topRightCorner<3, 1>().squaredNorm() < o.transformation_epsilon &&
+                            1.0 - cos_angle < o.transformation_epsilon;
+    const bool flat_mse = prev_mse >= 0 && std::abs(mse - prev_mse) <= o.relative_mse_epsilon * prev_mse;
+    prev_mse = mse;
+    if (small_step || flat_mse) {
+      r.converged = true;
+      break;
+    }
+  }
+
+  // Final statistics at the returned transform.
+  accumulate(r.transform, std::numeric_limits<double>::infinity(), pass);
+  r.hessian = pass.H;
+  r.inlier_ratio = static_cast<double>(pass.inliers) / static_cast<double>(source.size());
+  r.rmse = pass.used > 0 ? std::sqrt(pass.sse / static_cast<double>(pass.used)) : 0.0;
+  const double sigma2 = std::max(r.rmse * r.rmse, 1e-12);
+  r.information = r.hessian / sigma2;
+  // Sliding along a surface is invisible to the point-to-point Hessian (it holds the pairs
+  // fixed), so the degeneracy test uses the point-to-plane one whenever normals are given.
+  Eigen::SelfAdjointEigenSolver<Mat6> eig(target_normals.empty() ? r.hessian : pass.H_plane);
+  r.eigenvalues = eig.eigenvalues();
+  const double lmax = r.eigenvalues[5];
+  r.degenerate = pass.used < static_cast<std::size_t>(o.min_correspondences) || !(lmax > 0) ||
+                 r.eigenvalues[0] < o.degeneracy_ratio * lmax;
+  if (r.degenerate) r.converged = false;
+  // PCL's fitness score: mean squared nearest-neighbour distance over all source points.
+  const Eigen::Matrix3d R = r.transform.topLeftCorner<3, 3>();
+  const Eigen::Vector3d t = r.transform.topRightCorner<3, 1>();
+  double fit = 0;
+  std::size_t count = 0;
+  for (const Eigen::Vector3f& s : source) {
+    std::uint32_t j;
+    float d2;
+    if (target.Nearest1((R * s.cast<double>() + t).cast<float>(), &j, &d2)) {
+      fit += static_cast<double>(d2);
+      ++count;
+    }
+  }
+  r.fitness = count > 0 ? fit / static_cast<double>(count) : 0.0;
+  return r;
+}
+
+}  // namespace glossy::registration
