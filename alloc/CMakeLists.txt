@@ -3,6 +3,7 @@
 add_library(glossy_alloc STATIC
   src/allocation_counter.cpp
   src/arena.cpp
+  src/crc32.cpp
   src/memory_plan.cpp
   src/status.cpp)
 target_include_directories(glossy_alloc PUBLIC include)

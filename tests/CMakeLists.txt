@@ -96,7 +96,8 @@ glossy_add_gtest(NAME features_tests LABEL unit
   LIBS glossy_features)
 
 glossy_add_gtest(NAME saliency_tests LABEL unit
-  SOURCES algorithms/saliency/glossy_test.cpp support/gtest_main.cpp
+  SOURCES algorithms/saliency/glossy_test.cpp algorithms/saliency/vocabulary_test.cpp
+          support/gtest_main.cpp
   LIBS glossy_saliency)
 
 glossy_add_gtest(NAME registration_tests LABEL unit
