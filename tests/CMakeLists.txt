@@ -92,7 +92,8 @@ glossy_add_gtest(NAME slam_tests LABEL unit TIMEOUT 300
   LIBS glossy_slam)
 
 glossy_add_gtest(NAME features_tests LABEL unit
-  SOURCES algorithms/features/features_test.cpp support/gtest_main.cpp
+  SOURCES algorithms/features/features_test.cpp algorithms/features/shot_test.cpp
+          support/gtest_main.cpp
   LIBS glossy_features)
 
 glossy_add_gtest(NAME saliency_tests LABEL unit
