@@ -67,6 +67,16 @@ if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o")
     COMMAND $<TARGET_FILE:glossy> posegraph marginals ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o --pose 0
     REGEX "vertex 0: solver: variable 0 is fixed")
 endif()
+if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
+  glossy_add_cli_test(glossy.icp_bun0_bun4 functional
+    COMMAND $<TARGET_FILE:glossy> icp ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
+            ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd --max-corr 0.05 --max-iter 50
+    REGEX "\"transform\":\\[0\\.88[0-9]*,.*\"converged\":true")
+endif()
+glossy_add_cli_test(glossy.icp_usage functional EXIT 2 COMMAND $<TARGET_FILE:glossy> icp a.pcd
+  REGEX "expected SOURCE and TARGET")
+glossy_add_cli_test(glossy.icp_missing_file functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> icp /nonexistent.pcd /nonexistent2.pcd REGEX "/nonexistent.pcd: cannot open")
 glossy_add_cli_test(glossy.posegraph_missing_file functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> posegraph optimize /nonexistent.g2o REGEX "/nonexistent.g2o: cannot open")
 glossy_add_cli_test(glossy.posegraph_usage functional EXIT 2

@@ -11,6 +11,9 @@ int RunConfig(int argc, char** argv);
 /// `glossy posegraph optimize|marginals IN.g2o ...`
 int RunPosegraph(int argc, char** argv);
 
+/// `glossy icp SOURCE TARGET ...`
+int RunIcp(int argc, char** argv);
+
 /// `glossy bench [SUITE] [Google Benchmark options]`: runs the suites whose name starts with
 /// SUITE ("alloc"), or all of them.
 int RunBench(int argc, char** argv);

@@ -1,0 +1,103 @@
+// SPDX-License-Identifier: MIT
+// glossy icp SOURCE TARGET: align two point clouds and print one JSON line.
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "features/point_cloud_io.hpp"
+#include "registration/icp.hpp"
+#include "tools/verbs.hpp"
+
+namespace glossy::tools {
+namespace {
+
+constexpr const char* kUsage =
+    "usage: glossy icp SOURCE.pcd TARGET.pcd [--max-corr D] [--max-iter N] [--point-to-plane]\n"
+    "                  [--normal-radius R] [--trim F]\n"
+    "Aligns SOURCE onto TARGET from the identity and prints the 4 x 4 transform (row-major,\n"
+    "field transform), fitness (PCL's mean squared nearest-neighbour distance), inlier ratio,\n"
+    "RMSE, converged and degenerate. Defaults: --max-corr 0.05, --max-iter 50, normals for\n"
+    "point-to-plane and the degeneracy test over --normal-radius 0.1.\n";
+
+int Usage(const std::string& e) {
+  std::fprintf(stderr, "glossy icp: %s\n%s", e.c_str(), kUsage);
+  return app::kExitUsage;
+}
+
+bool ParsePositive(const char* text, double* out) {
+  char* end = nullptr;
+  *out = std::strtod(text, &end);
+  return *end == '\0' && *out > 0 && *out < 1e9;
+}
+
+}  // namespace
+
+int RunIcp(int argc, char** argv) {
+  std::vector<std::string> files;
+  registration::IcpOptions o;
+  double normal_radius = 0.1;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    double v = 0;
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return app::kExitOk;
+    } else if (a == "--point-to-plane") {
+      o.method = registration::IcpOptions::Method::kPointToPlane;
+    } else if (a == "--max-corr" || a == "--max-iter" || a == "--normal-radius" || a == "--trim") {
+      if (i + 1 >= argc || !ParsePositive(argv[i + 1], &v)) return Usage(a + " needs a positive number");
+      ++i;
+      if (a == "--max-corr") o.max_correspondence_m = static_cast<float>(v);
+      if (a == "--max-iter") o.max_iterations = static_cast<int>(v);
+      if (a == "--normal-radius") normal_radius = v;
+      if (a == "--trim") {
+        if (v > 1) return Usage("--trim takes a fraction in (0, 1]");
+        o.trim_fraction = v;
+      }
+    } else if (!a.empty() && a[0] == '-') {
+      return Usage("unknown option '" + a + "'");
+    } else {
+      files.push_back(a);
+    }
+  }
+  if (files.size() != 2) return Usage("expected SOURCE and TARGET");
+  const Result<features::PointCloud> source = features::ReadPcd(files[0]);
+  const Result<features::PointCloud> target = features::ReadPcd(files[1]);
+  for (const auto* r : {&source, &target}) {
+    if (!r->ok()) {
+      std::fprintf(stderr, "glossy icp: %s\n", r->status().c_str());
+      return app::kExitFailure;
+    }
+  }
+  const std::size_t n = target->points.size();
+  std::vector<std::byte> memory(features::KdTree::RequiredBytes(n) + n * sizeof(std::uint32_t) + 256);
+  alloc::Arena arena(memory);
+  features::KdTree tree;
+  alloc::FixedVector<std::uint32_t> scratch;
+  Status s = tree.Init(arena, n);
+  if (s.ok()) s = scratch.Init(arena, n);
+  if (s.ok()) s = tree.Build(target->points);
+  if (!s.ok()) {
+    std::fprintf(stderr, "glossy icp: %s\n", s.c_str());
+    return app::kExitFailure;
+  }
+  std::vector<features::Normal> normals(n);
+  features::EstimateNormals(tree, static_cast<float>(normal_radius), target->viewpoint, scratch, normals);
+  const Result<registration::IcpResult> r =
+      registration::Align(source->points, tree, normals, registration::Mat4::Identity(), o);
+  if (!r.ok()) {
+    std::fprintf(stderr, "glossy icp: %s\n", r.status().c_str());
+    return app::kExitFailure;
+  }
+  std::printf("{\"source\":\"%s\",\"target\":\"%s\",\"method\":\"%s\",\"transform\":[", files[0].c_str(),
+              files[1].c_str(), o.method == registration::IcpOptions::Method::kPointToPlane ? "point_to_plane" : "point_to_point");
+  for (int i = 0; i < 16; ++i) std::printf("%s%.9g", i ? "," : "", r->transform(i / 4, i % 4));
+  std::printf("],\"fitness\":%.9g,\"inlier_ratio\":%.6f,\"rmse\":%.9g,\"iterations\":%d,"
+              "\"converged\":%s,\"degenerate\":%s,\"min_eigenvalue\":%.6g}\n",
+              r->fitness, r->inlier_ratio, r->rmse, r->iterations, r->converged ? "true" : "false",
+              r->degenerate ? "true" : "false", r->eigenvalues[0]);
+  return app::kExitOk;
+}
+
+}  // namespace glossy::tools
