@@ -103,6 +103,7 @@ glossy_add_gtest(NAME slam_tests LABEL unit TIMEOUT 300
 
 glossy_add_gtest(NAME features_tests LABEL unit
   SOURCES algorithms/features/features_test.cpp algorithms/features/shot_test.cpp
+          algorithms/features/harris_test.cpp
           support/gtest_main.cpp
   LIBS glossy_features)
 

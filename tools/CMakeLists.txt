@@ -9,8 +9,10 @@ glossy_target_warnings(glossy)
 
 if(GLOSSY_BENCH)
   # An object library, so that every benchmark's static registration is linked in.
-  add_library(glossy_bench_suites OBJECT bench/alloc_bench.cpp bench/posegraph_bench.cpp)
-  target_link_libraries(glossy_bench_suites PUBLIC glossy_alloc glossy_slam benchmark::benchmark)
+  add_library(glossy_bench_suites OBJECT bench/alloc_bench.cpp bench/posegraph_bench.cpp
+    bench/features_bench.cpp)
+  target_link_libraries(glossy_bench_suites PUBLIC glossy_alloc glossy_slam glossy_registration
+    glossy_saliency benchmark::benchmark)
   target_compile_definitions(glossy_bench_suites PRIVATE
     GLOSSY_SHARED_DATA_DIR="${GLOSSY_SHARED_DATA_DIR}")
   glossy_target_warnings(glossy_bench_suites)

@@ -1,0 +1,142 @@
+// SPDX-License-Identifier: MIT
+// features/ benchmarks on a 9,600-point submap-like cloud (96 beams × 100 scans of a profiling
+// sonar over a bumpy floor with a box), single-threaded: normals, SHOT, ICP, words, GloSSy.
+#include <benchmark/benchmark.h>
+
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <vector>
+
+#include "features/kdtree.hpp"
+#include "features/normals.hpp"
+#include "features/shot.hpp"
+#include "registration/icp.hpp"
+#include "saliency/glossy.hpp"
+#include "saliency/vocabulary.hpp"
+
+namespace glossy::features {
+namespace {
+
+// 100 scans 5 cm apart; each a 96-beam fan over 29° looking down at a floor 3 m below with
+// bumps and a 0.6 m box; σ_r-like noise of 1 cm. `shift` moves the vehicle along the track.
+std::vector<Eigen::Vector3f> SubmapCloud(float shift, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<float> noise(0, 0.01f);
+  std::vector<Eigen::Vector3f> pts;
+  for (int s = 0; s < 100; ++s) {
+    const float x = 0.05f * static_cast<float>(s) + shift;
+    for (int b = 0; b < 96; ++b) {
+      const float angle = (-14.5f + 29.0f * static_cast<float>(b) / 95.0f) * std::numbers::pi_v<float> / 180;
+      const float y = 3.0f * std::tan(angle);
+      float z = 3.0f - 0.15f * std::sin(2 * x) * std::cos(3 * y);
+      if (std::abs(x - 2.5f) < 0.3f && std::abs(y - 0.2f) < 0.3f) z -= 0.6f;  // the box
+      pts.emplace_back(x, y, z + noise(rng));
+    }
+  }
+  return pts;
+}
+
+struct Submap {
+  explicit Submap(float shift = 0)
+      : points(SubmapCloud(shift, 1)),
+        memory(KdTree::RequiredBytes(points.size()) + ShotScratch::RequiredBytes(points.size()) + 1024),
+        arena(memory) {
+    ok = tree.Init(arena, points.size()).ok() && scratch.Init(arena, points.size()).ok() &&
+         tree.Build(points).ok();
+    normals.resize(points.size());
+    EstimateNormals(tree, 0.15f, Eigen::Vector3f(2.5f, 0, 0), scratch.indices, normals);
+  }
+  std::vector<Eigen::Vector3f> points;
+  std::vector<std::byte> memory;
+  alloc::Arena arena;
+  KdTree tree;
+  ShotScratch scratch;
+  std::vector<Normal> normals;
+  bool ok = false;
+};
+
+void Normals(benchmark::State& state) {
+  Submap m;
+  for (auto _ : state) {
+    if (!m.tree.Build(m.points).ok()) state.SkipWithError("build");
+    EstimateNormals(m.tree, 0.15f, Eigen::Vector3f(2.5f, 0, 0), m.scratch.indices, m.normals);
+    benchmark::DoNotOptimize(m.normals.data());
+  }
+  state.counters["points"] = static_cast<double>(m.points.size());
+}
+BENCHMARK(Normals)->Name("features/kdtree_build_plus_normals_9600")->Unit(benchmark::kMillisecond);
+
+// SHOT (frame + descriptor, radius 0.3 m) at 512 points spread over the submap (the capacity
+// of keypoints per submap in the default configuration).
+void Shot512(benchmark::State& state) {
+  Submap m;
+  std::vector<ShotDescriptor> out(512);
+  for (auto _ : state) {
+    for (std::size_t k = 0; k < 512; ++k) {
+      const Eigen::Vector3f& c = m.points[k * 18];
+      const LocalFrame f = ComputeShotFrame(m.tree, c, 0.3f, m.scratch);
+      benchmark::DoNotOptimize(ComputeShot(m.tree, m.normals, c, f, 0.3f, m.scratch, out[k]));
+    }
+  }
+}
+BENCHMARK(Shot512)->Name("features/shot_512_points")->Unit(benchmark::kMillisecond);
+
+// Point-to-plane ICP between two overlapping submaps (the second shifted 1 m along the track and
+// seeded 5 cm off).
+void IcpPointToPlane(benchmark::State& state) {
+  Submap target;
+  const std::vector<Eigen::Vector3f> source = SubmapCloud(1.0f, 2);
+  registration::IcpOptions o;
+  o.method = registration::IcpOptions::Method::kPointToPlane;
+  o.max_correspondence_m = 0.3f;
+  registration::Mat4 guess = registration::Mat4::Identity();
+  guess(0, 3) = 0.05;
+  int iterations = 0;
+  for (auto _ : state) {
+    const auto r = registration::Align(source, target.tree, target.normals, guess, o);
+    iterations = r.ok() ? r->iterations : -1;
+  }
+  state.counters["iterations"] = iterations;
+}
+BENCHMARK(IcpPointToPlane)->Name("features/icp_point_to_plane_9600")->Unit(benchmark::kMillisecond);
+
+// Word assignment of 512 SHOT descriptors to 50 words, and a GloSSy insertion at 200 submaps.
+void WordsAndGlossy(benchmark::State& state) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(0, 0.1f);
+  std::vector<float> training(2000 * kShotSize);
+  for (float& v : training) v = u(rng);
+  const auto vocab = saliency::Vocabulary::Build(training, kShotSize, 50, 1, 10);
+  std::vector<float> descriptors(512 * kShotSize);
+  for (float& v : descriptors) v = u(rng);
+  std::vector<std::byte> memory(saliency::GlossyIndex::RequiredBytes(1000, 50));
+  alloc::Arena arena(memory);
+  saliency::GlossyIndex index;
+  if (!vocab.ok() || !index.Init(arena, 1000, 50).ok()) {
+    state.SkipWithError("set-up");
+    return;
+  }
+  std::vector<std::uint32_t> words;
+  for (int s = 0; s < 200; ++s) {
+    words.clear();
+    for (int k = 0; k < 20; ++k) words.push_back(static_cast<std::uint32_t>(rng() % 50));
+    (void)index.AddSubmap(words);
+  }
+  saliency::Candidate top[3];
+  for (auto _ : state) {
+    words.clear();
+    for (std::size_t k = 0; k < 512; ++k) {
+      words.push_back(vocab->Assign(std::span<const float>(descriptors).subspan(k * kShotSize, kShotSize)));
+    }
+    if (!index.AddSubmap(words).ok()) {
+      state.SkipWithError("capacity");
+      return;
+    }
+    benchmark::DoNotOptimize(index.TopCandidates(2, top));
+  }
+}
+BENCHMARK(WordsAndGlossy)->Name("features/words_512_plus_glossy_update")->Iterations(500)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace glossy::features
