@@ -73,6 +73,15 @@ if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
             ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd --max-corr 0.05 --max-iter 50
     REGEX "\"transform\":\\[0\\.88[0-9]*,.*\"converged\":true")
 endif()
+if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
+  glossy_add_cli_test(glossy.features_bun0 functional
+    COMMAND $<TARGET_FILE:glossy> features ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
+            --normal-radius 0.04 --shot-radius 0.04 --harris-radius 0.01 --harris-threshold 0
+            --shot-at all -o ${CMAKE_CURRENT_BINARY_DIR}/bun0
+    REGEX "\"points\":397,\"valid_normals\":397,.*\"shot_computed\":397,\"shot_valid\":397")
+endif()
+glossy_add_cli_test(glossy.features_usage functional EXIT 2 COMMAND $<TARGET_FILE:glossy> features x.pcd
+  REGEX "are required")
 glossy_add_cli_test(glossy.icp_usage functional EXIT 2 COMMAND $<TARGET_FILE:glossy> icp a.pcd
   REGEX "expected SOURCE and TARGET")
 glossy_add_cli_test(glossy.icp_missing_file functional EXIT 1

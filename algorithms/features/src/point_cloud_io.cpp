@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "features/point_cloud_io.hpp"
 
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <fstream>
@@ -267,6 +268,180 @@ Result<PointCloud> ReadPcd(const std::string& path) {
     GLOSSY_RETURN_IF_ERROR(check(i, cloud.points[i]));
   }
   return cloud;
+}
+
+namespace {
+
+struct PlyProperty {
+  std::string name;
+  int size = 0;
+  bool is_float = false;
+  bool is_signed = false;
+};
+
+int PlyTypeSize(const std::string& t, bool* is_float, bool* is_signed) {
+  *is_float = t == "float" || t == "float32" || t == "double" || t == "float64";
+  *is_signed = *is_float || t == "char" || t == "int8" || t == "short" || t == "int16" ||
+               t == "int" || t == "int32";
+  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32") return 4;
+  if (t == "double" || t == "float64") return 8;
+  return 0;
+}
+
+}  // namespace
+
+Result<PointCloud> ReadPly(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open", path.c_str());
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::size_t pos = 0, line = 0;
+  auto next_line = [&](std::string* out) {
+    if (pos >= bytes.size()) return false;
+    std::size_t eol = bytes.find('\n', pos);
+    if (eol == std::string::npos) eol = bytes.size();
+    *out = bytes.substr(pos, eol - pos);
+    if (!out->empty() && out->back() == '\r') out->pop_back();
+    pos = eol + 1;
+    ++line;
+    return true;
+  };
+  std::string text;
+  if (!next_line(&text) || text != "ply") return Error(path, "1", "not a PLY file (no 'ply' line)");
+  std::string format;
+  std::size_t vertices = 0;
+  bool in_vertex = false, vertex_seen = false, ended = false;
+  std::vector<PlyProperty> props;
+  while (next_line(&text)) {
+    std::istringstream ls(text);
+    std::string key;
+    if (!(ls >> key) || key == "comment" || key == "obj_info") continue;
+    const std::string where = std::to_string(line);
+    if (key == "format") {
+      std::string version;
+      ls >> format >> version;
+      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian") {
+        return Error(path, where, "unknown format '" + format + "'");
+      }
+    } else if (key == "element") {
+      std::string name;
+      long long count = -1;
+      ls >> name >> count;
+      if (count < 0) return Error(path, where, "bad element count");
+      in_vertex = name == "vertex";
+      if (in_vertex) {
+        if (vertex_seen) return Error(path, where, "two vertex elements");
+        if (!props.empty()) return Error(path, where, "the vertex element must come first");
+        vertex_seen = true;
+        vertices = static_cast<std::size_t>(count);
+      }
+    } else if (key == "property") {
+      if (!in_vertex) continue;  // later elements are not read
+      std::string type, name;
+      ls >> type;
+      if (type == "list") return Error(path, where, "list properties in the vertex element are not supported");
+      ls >> name;
+      PlyProperty p;
+      p.name = name;
+      p.size = PlyTypeSize(type, &p.is_float, &p.is_signed);
+      if (p.size == 0) return Error(path, where, "unknown property type '" + type + "'");
+      props.push_back(p);
+    } else if (key == "end_header") {
+      ended = true;
+      break;
+    } else {
+      return Error(path, where, "unknown header keyword '" + key + "'");
+    }
+  }
+  if (!ended) return Error(path, std::to_string(line), "header ends without end_header");
+  if (format.empty()) return Error(path, "header", "format missing");
+  if (!vertex_seen || vertices == 0) return Error(path, "header", "empty cloud (no vertices)");
+  int ix = -1, iy = -1, iz = -1;
+  std::size_t record = 0;
+  std::vector<std::size_t> offset;
+  for (std::size_t i = 0; i < props.size(); ++i) {
+    offset.push_back(record);
+    record += static_cast<std::size_t>(props[i].size);
+    if (props[i].name == "x") ix = static_cast<int>(i);
+    if (props[i].name == "y") iy = static_cast<int>(i);
+    if (props[i].name == "z") iz = static_cast<int>(i);
+  }
+  if (ix < 0 || iy < 0 || iz < 0) return Error(path, "header", "vertex properties x, y and z are required");
+  for (int i : {ix, iy, iz}) {
+    if (!props[static_cast<std::size_t>(i)].is_float) {
+      return Error(path, "header", "vertex property '" + props[static_cast<std::size_t>(i)].name + "' must be float or double");
+    }
+  }
+  PointCloud cloud;
+  cloud.points.resize(vertices);
+  if (format == "ascii") {
+    for (std::size_t v = 0; v < vertices; ++v) {
+      if (!next_line(&text)) {
+        return Error(path, std::to_string(line + 1), "truncated: " + std::to_string(v) + " of " +
+                                                         std::to_string(vertices) + " vertices");
+      }
+      std::istringstream ls(text);
+      std::vector<std::string> tok;
+      for (std::string t; ls >> t;) tok.push_back(t);
+      if (tok.size() < props.size()) {
+        return Error(path, std::to_string(line), "expected " + std::to_string(props.size()) +
+                                                     " values, found " + std::to_string(tok.size()));
+      }
+      float xyz[3];
+      const int at[3] = {ix, iy, iz};
+      for (int k = 0; k < 3; ++k) {
+        char* end = nullptr;
+        xyz[k] = std::strtof(tok[static_cast<std::size_t>(at[k])].c_str(), &end);
+        if (*end != '\0') return Error(path, std::to_string(line), "'" + tok[static_cast<std::size_t>(at[k])] + "' is not a number");
+      }
+      cloud.points[v] = Eigen::Vector3f(xyz[0], xyz[1], xyz[2]);
+      if (!cloud.points[v].allFinite()) return Error(path, "vertex " + std::to_string(v), "is not finite (NaN or inf)");
+    }
+    return cloud;
+  }
+  if (bytes.size() < pos || bytes.size() - pos < vertices * record) {
+    return Error(path, "byte " + std::to_string(bytes.size()),
+                 "truncated: " + std::to_string(vertices * record) + " vertex bytes expected from byte " +
+                     std::to_string(pos));
+  }
+  const bool swap = format == "binary_big_endian";
+  auto read = [&](const unsigned char* p, const PlyProperty& prop) {
+    unsigned char b[8];
+    for (int k = 0; k < prop.size; ++k) b[k] = swap ? p[prop.size - 1 - k] : p[k];
+    if (prop.size == 4) {
+      float f;
+      std::memcpy(&f, b, 4);
+      return f;
+    }
+    double d;
+    std::memcpy(&d, b, 8);
+    return static_cast<float>(d);
+  };
+  const auto* raw = reinterpret_cast<const unsigned char*>(bytes.data()) + pos;
+  for (std::size_t v = 0; v < vertices; ++v) {
+    const unsigned char* r = raw + v * record;
+    cloud.points[v] = Eigen::Vector3f(read(r + offset[static_cast<std::size_t>(ix)], props[static_cast<std::size_t>(ix)]),
+                                      read(r + offset[static_cast<std::size_t>(iy)], props[static_cast<std::size_t>(iy)]),
+                                      read(r + offset[static_cast<std::size_t>(iz)], props[static_cast<std::size_t>(iz)]));
+    if (!cloud.points[v].allFinite()) return Error(path, "vertex " + std::to_string(v), "is not finite (NaN or inf)");
+  }
+  return cloud;
+}
+
+Result<PointCloud> ReadPointCloud(const std::string& path) {
+  auto ends_with = [&](const char* ext) {
+    const std::size_t n = std::strlen(ext);
+    if (path.size() < n) return false;
+    for (std::size_t i = 0; i < n; ++i) {
+      if (std::tolower(static_cast<unsigned char>(path[path.size() - n + i])) != ext[i]) return false;
+    }
+    return true;
+  };
+  if (ends_with(".pcd")) return ReadPcd(path);
+  if (ends_with(".ply")) return ReadPly(path);
+  return Status::Error(ErrorCode::kInvalidArgument, "%s: unknown point-cloud format (use .pcd or .ply)",
+                       path.c_str());
 }
 
 }  // namespace glossy::features

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <cstring>
 #include <random>
 
 #include "features/kdtree.hpp"
@@ -191,6 +192,55 @@ TEST(NormalsReference, Bun0MatchesPcl) {
   EXPECT_NEAR(sign * whole.n.y(), 0.369596f, 1e-4);
   EXPECT_NEAR(sign * whole.n.z(), 0.928511f, 1e-4);
   EXPECT_NEAR(whole.curvature, 0.0693136f, 1e-5);
+}
+
+}  // namespace
+}  // namespace glossy::features
+
+namespace glossy::features {
+namespace {
+
+TEST(PointCloudIo, PlyAsciiAndBinaryAndErrors) {
+  const std::string header_common = "element vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+                                    "property uchar red\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string ascii = "ply\nformat ascii 1.0\ncomment test\n" + header_common + "1 2 3 255\n-4 5.5 6 0\n";
+  std::string le = "ply\nformat binary_little_endian 1.0\n" + header_common;
+  const float v[2][3] = {{1, 2, 3}, {-4, 5.5f, 6}};
+  for (const auto& p : v) {
+    le.append(reinterpret_cast<const char*>(p), 12);
+    le.push_back('\x7f');
+  }
+  std::string be = "ply\nformat binary_big_endian 1.0\n" + header_common;
+  for (const auto& p : v) {
+    for (float f : p) {
+      char b[4];
+      std::memcpy(b, &f, 4);
+      for (int k = 3; k >= 0; --k) be.push_back(b[k]);
+    }
+    be.push_back('\x7f');
+  }
+  for (const std::string& text : {ascii, le, be}) {
+    const Result<PointCloud> c = ReadPointCloud(WriteTemp("c.ply", text));
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    ASSERT_EQ(c->points.size(), 2u);
+    EXPECT_EQ(c->points[1], Eigen::Vector3f(-4, 5.5f, 6));
+  }
+  auto error = [](const std::string& text) {
+    const Result<PointCloud> c = ReadPly(WriteTemp("bad.ply", text));
+    EXPECT_FALSE(c.ok());
+    return c.ok() ? std::string() : std::string(c.status().message());
+  };
+  EXPECT_NE(error("plx\n").find("not a PLY file"), std::string::npos);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n")
+                .find("truncated: 1 of 2 vertices"), std::string::npos);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n")
+                .find("x, y and z are required"), std::string::npos);
+  EXPECT_NE(error("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n1234")
+                .find("truncated: 36 vertex bytes"), std::string::npos);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\nnan 0 0\n")
+                .find("vertex 0: is not finite"), std::string::npos);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 0\nend_header\n").find("empty cloud"), std::string::npos);
+  EXPECT_FALSE(ReadPointCloud("x.xyz").ok());
 }
 
 }  // namespace

@@ -11,6 +11,9 @@ int RunConfig(int argc, char** argv);
 /// `glossy posegraph optimize|marginals IN.g2o ...`
 int RunPosegraph(int argc, char** argv);
 
+/// `glossy features IN.(pcd|ply) ... -o PREFIX`
+int RunFeatures(int argc, char** argv);
+
 /// `glossy icp SOURCE TARGET ...`
 int RunIcp(int argc, char** argv);
 

@@ -23,4 +23,13 @@ struct PointCloud {
 /// empty cloud.
 [[nodiscard]] Result<PointCloud> ReadPcd(const std::string& path);
 
+/// Reads a PLY file (format ascii 1.0, binary_little_endian 1.0 or binary_big_endian 1.0) of
+/// vertices with float or double x, y, z (other vertex properties and later elements skipped;
+/// list properties in the vertex element are refused). Errors name the file and the header
+/// line or the byte offset.
+[[nodiscard]] Result<PointCloud> ReadPly(const std::string& path);
+
+/// ReadPcd or ReadPly by the file's extension (.pcd, .ply); other extensions are an error.
+[[nodiscard]] Result<PointCloud> ReadPointCloud(const std::string& path);
+
 }  // namespace glossy::features

@@ -1,0 +1,195 @@
+// SPDX-License-Identifier: MIT
+// glossy features IN.(pcd|ply): normals, Harris3D keypoints and SHOT352 as CSV files.
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "features/harris.hpp"
+#include "features/point_cloud_io.hpp"
+#include "features/shot.hpp"
+#include "tools/verbs.hpp"
+
+namespace glossy::tools {
+namespace {
+
+constexpr const char* kUsage =
+    "usage: glossy features IN.(pcd|ply) --normal-radius R --shot-radius R --harris-radius R\n"
+    "         --harris-threshold T [--harris-method harris|noble|lowe|tomasi|curvature]\n"
+    "         [--shot-at keypoints|all] -o PREFIX\n"
+    "Writes PREFIX.normals.csv (x,y,z,nx,ny,nz,curvature; normals face the file's VIEWPOINT),\n"
+    "PREFIX.keypoints.csv (x,y,z,response,index) and PREFIX.shot.csv (index, then 352 values;\n"
+    "nan where the descriptor is invalid), and prints one JSON summary line.\n";
+
+double D(float x) { return static_cast<double>(x); }
+
+int Usage(const std::string& e) {
+  std::fprintf(stderr, "glossy features: %s\n%s", e.c_str(), kUsage);
+  return app::kExitUsage;
+}
+
+std::FILE* Open(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) std::fprintf(stderr, "glossy features: %s: cannot create\n", path.c_str());
+  return f;
+}
+
+bool Close(std::FILE* f, const std::string& path) {
+  const bool ok = std::ferror(f) == 0;
+  if (std::fclose(f) != 0 || !ok) {
+    std::fprintf(stderr, "glossy features: %s: write failed\n", path.c_str());
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+int RunFeatures(int argc, char** argv) {
+  std::string input, prefix, shot_at = "keypoints";
+  double normal_radius = 0, shot_radius = 0, harris_radius = 0, threshold = 0;
+  bool have_threshold = false;
+  features::HarrisOptions harris;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
+    auto number = [&](double* out, bool allow_zero) {
+      const char* v = value();
+      if (v == nullptr) return false;
+      char* end = nullptr;
+      *out = std::strtod(v, &end);
+      return *end == '\0' && std::isfinite(*out) && (allow_zero ? true : *out > 0);
+    };
+    if (a == "--help" || a == "-h") {
+      std::fputs(kUsage, stdout);
+      return app::kExitOk;
+    } else if (a == "--normal-radius") {
+      if (!number(&normal_radius, false)) return Usage("--normal-radius needs a positive number");
+    } else if (a == "--shot-radius") {
+      if (!number(&shot_radius, false)) return Usage("--shot-radius needs a positive number");
+    } else if (a == "--harris-radius") {
+      if (!number(&harris_radius, false)) return Usage("--harris-radius needs a positive number");
+    } else if (a == "--harris-threshold") {
+      if (!number(&threshold, true)) return Usage("--harris-threshold needs a number");
+      have_threshold = true;
+    } else if (a == "--harris-method") {
+      const char* v = value();
+      const std::string m = v ? v : "";
+      if (m == "harris") harris.method = features::HarrisMethod::kHarris;
+      else if (m == "noble") harris.method = features::HarrisMethod::kNoble;
+      else if (m == "lowe") harris.method = features::HarrisMethod::kLowe;
+      else if (m == "tomasi") harris.method = features::HarrisMethod::kTomasi;
+      else if (m == "curvature") harris.method = features::HarrisMethod::kCurvature;
+      else return Usage("--harris-method takes harris, noble, lowe, tomasi or curvature");
+    } else if (a == "--shot-at") {
+      const char* v = value();
+      shot_at = v ? v : "";
+      if (shot_at != "keypoints" && shot_at != "all") return Usage("--shot-at takes keypoints or all");
+    } else if (a == "-o") {
+      const char* v = value();
+      if (!v) return Usage("-o needs a prefix");
+      prefix = v;
+    } else if (!a.empty() && a[0] == '-') {
+      return Usage("unknown option '" + a + "'");
+    } else if (input.empty()) {
+      input = a;
+    } else {
+      return Usage("unexpected argument '" + a + "'");
+    }
+  }
+  if (input.empty() || prefix.empty() || normal_radius == 0 || shot_radius == 0 ||
+      harris_radius == 0 || !have_threshold) {
+    return Usage("IN, -o, --normal-radius, --shot-radius, --harris-radius and --harris-threshold are required");
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  const Result<features::PointCloud> cloud = features::ReadPointCloud(input);
+  if (!cloud.ok()) {
+    std::fprintf(stderr, "glossy features: %s\n", cloud.status().c_str());
+    return app::kExitFailure;
+  }
+  const auto& pts = cloud->points;
+  const std::size_t n = pts.size();
+  std::vector<std::byte> memory(features::KdTree::RequiredBytes(n) + features::ShotScratch::RequiredBytes(n) +
+                                n * sizeof(features::Keypoint) + 1024);
+  alloc::Arena arena(memory);
+  features::KdTree tree;
+  features::ShotScratch scratch;
+  alloc::FixedVector<features::Keypoint> keypoints;
+  Status s = tree.Init(arena, n);
+  if (s.ok()) s = scratch.Init(arena, n);
+  if (s.ok()) s = keypoints.Init(arena, n);
+  if (s.ok()) s = tree.Build(pts);
+  if (!s.ok()) {
+    std::fprintf(stderr, "glossy features: %s\n", s.c_str());
+    return app::kExitFailure;
+  }
+  std::vector<features::Normal> normals(n);
+  features::EstimateNormals(tree, static_cast<float>(normal_radius), cloud->viewpoint, scratch.indices, normals);
+  const auto t1 = std::chrono::steady_clock::now();
+  harris.radius = static_cast<float>(harris_radius);
+  harris.threshold = static_cast<float>(threshold);
+  std::vector<float> responses(n);
+  features::HarrisKeypoints(tree, normals, harris, scratch.indices, responses, keypoints);
+  const auto t2 = std::chrono::steady_clock::now();
+
+  const std::string normals_path = prefix + ".normals.csv", keypoints_path = prefix + ".keypoints.csv",
+                    shot_path = prefix + ".shot.csv";
+  std::FILE* fn = Open(normals_path);
+  if (!fn) return app::kExitFailure;
+  std::size_t valid_normals = 0;
+  std::fprintf(fn, "x,y,z,nx,ny,nz,curvature\n");
+  for (std::size_t i = 0; i < n; ++i) {
+    const features::Normal& nm = normals[i];
+    valid_normals += nm.valid ? 1 : 0;
+    if (nm.valid) {
+      std::fprintf(fn, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", D(pts[i].x()), D(pts[i].y()), D(pts[i].z()),
+                   D(nm.n.x()), D(nm.n.y()), D(nm.n.z()), D(nm.curvature));
+    } else {
+      std::fprintf(fn, "%.9g,%.9g,%.9g,nan,nan,nan,nan\n", D(pts[i].x()), D(pts[i].y()), D(pts[i].z()));
+    }
+  }
+  if (!Close(fn, normals_path)) return app::kExitFailure;
+  std::FILE* fk = Open(keypoints_path);
+  if (!fk) return app::kExitFailure;
+  std::fprintf(fk, "x,y,z,response,index\n");
+  for (const features::Keypoint& k : keypoints) {
+    std::fprintf(fk, "%.9g,%.9g,%.9g,%.9g,%u\n", D(k.position.x()), D(k.position.y()), D(k.position.z()),
+                 D(k.response), k.index);
+  }
+  if (!Close(fk, keypoints_path)) return app::kExitFailure;
+  std::FILE* fs = Open(shot_path);
+  if (!fs) return app::kExitFailure;
+  std::size_t computed = 0, valid = 0;
+  auto write_shot = [&](std::uint32_t index, const Eigen::Vector3f& centre) {
+    const features::LocalFrame frame = features::ComputeShotFrame(tree, centre, static_cast<float>(shot_radius), scratch);
+    features::ShotDescriptor d;
+    const bool ok = features::ComputeShot(tree, normals, centre, frame, static_cast<float>(shot_radius), scratch, d);
+    ++computed;
+    valid += ok ? 1 : 0;
+    std::fprintf(fs, "%u", index);
+    for (std::size_t k = 0; k < features::kShotSize; ++k) {
+      if (ok) {
+        std::fprintf(fs, ",%.9g", D(d[k]));
+      } else {
+        std::fputs(",nan", fs);
+      }
+    }
+    std::fputc('\n', fs);
+  };
+  if (shot_at == "all") {
+    for (std::uint32_t i = 0; i < n; ++i) write_shot(i, pts[i]);
+  } else {
+    for (const features::Keypoint& k : keypoints) write_shot(k.index, k.position);
+  }
+  if (!Close(fs, shot_path)) return app::kExitFailure;
+  const auto t3 = std::chrono::steady_clock::now();
+  auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
+  std::printf("{\"input\":\"%s\",\"points\":%zu,\"valid_normals\":%zu,\"keypoints\":%zu,\"shot_computed\":%zu,"
+              "\"shot_valid\":%zu,\"normals_ms\":%.3f,\"harris_ms\":%.3f,\"shot_and_write_ms\":%.3f}\n",
+              input.c_str(), n, valid_normals, keypoints.size(), computed, valid, ms(t0, t1), ms(t1, t2), ms(t2, t3));
+  return app::kExitOk;
+}
+
+}  // namespace glossy::tools
