@@ -80,6 +80,20 @@ if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
             --shot-at all -o ${CMAKE_CURRENT_BINARY_DIR}/bun0
     REGEX "\"points\":397,\"valid_normals\":397,.*\"shot_computed\":397,\"shot_valid\":397")
 endif()
+if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
+  glossy_add_cli_test(glossy.vocab_build functional
+    COMMAND $<TARGET_FILE:glossy> vocab build ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
+            ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd --words 5 --normal-radius 0.04
+            --shot-radius 0.04 --harris-radius 0.01 --harris-threshold 0
+            -o ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
+    REGEX "\"clouds\":2,\"descriptors\":[1-9][0-9]*,\"words\":5")
+  glossy_add_cli_test(glossy.vocab_info functional
+    COMMAND $<TARGET_FILE:glossy> vocab info ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
+    REGEX "\"ok\":true,\"words\":5,\"dimension\":352")
+  set_tests_properties(glossy.vocab_info PROPERTIES DEPENDS glossy.vocab_build)
+endif()
+glossy_add_cli_test(glossy.vocab_info_missing functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> vocab info /nonexistent.vocab REGEX "cannot open")
 glossy_add_cli_test(glossy.features_usage functional EXIT 2 COMMAND $<TARGET_FILE:glossy> features x.pcd
   REGEX "are required")
 glossy_add_cli_test(glossy.icp_usage functional EXIT 2 COMMAND $<TARGET_FILE:glossy> icp a.pcd

@@ -1,9 +1,11 @@
 # SPDX-License-Identifier: MIT
 # tools: the `glossy` command-line program and its verbs; benchmark suites behind GLOSSY_BENCH.
 add_executable(glossy src/glossy_main.cpp src/config_verb.cpp src/bench_verb.cpp
-  src/posegraph_verb.cpp src/icp_verb.cpp src/features_verb.cpp)
+  src/posegraph_verb.cpp src/icp_verb.cpp src/features_verb.cpp
+  src/vocab_verb.cpp)
 target_include_directories(glossy PRIVATE include)
-target_link_libraries(glossy PRIVATE glossy_app glossy_slam glossy_registration benchmark::benchmark
+target_link_libraries(glossy PRIVATE glossy_app glossy_slam glossy_registration glossy_saliency
+                      benchmark::benchmark
                       glossy_alloc_hook)
 glossy_target_warnings(glossy)
 

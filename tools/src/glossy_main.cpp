@@ -19,6 +19,7 @@ constexpr Verb kVerbs[] = {
     {"config", glossy::tools::RunConfig, "check or print a configuration"},
     {"posegraph", glossy::tools::RunPosegraph, "optimise a g2o pose graph, or print a marginal"},
     {"features", glossy::tools::RunFeatures, "normals, Harris3D keypoints and SHOT352 of a cloud"},
+    {"vocab", glossy::tools::RunVocab, "build or inspect a bag-of-words vocabulary"},
     {"icp", glossy::tools::RunIcp, "align two point clouds (point-to-point or point-to-plane)"},
     {"bench", glossy::tools::RunBench, "run the Google Benchmark suites"},
 };

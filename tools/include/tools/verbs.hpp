@@ -14,6 +14,9 @@ int RunPosegraph(int argc, char** argv);
 /// `glossy features IN.(pcd|ply) ... -o PREFIX`
 int RunFeatures(int argc, char** argv);
 
+/// `glossy vocab build|info ...`
+int RunVocab(int argc, char** argv);
+
 /// `glossy icp SOURCE TARGET ...`
 int RunIcp(int argc, char** argv);
 
