@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "features/kdtree.hpp"
+#include "features/harris.hpp"
 #include "features/normals.hpp"
 #include "features/shot.hpp"
 #include "registration/icp.hpp"
@@ -81,6 +82,23 @@ void Shot512(benchmark::State& state) {
   }
 }
 BENCHMARK(Shot512)->Name("features/shot_512_points")->Unit(benchmark::kMillisecond);
+
+// Harris3D (radius 0.3 m, threshold 1e-4, non-max suppression and refinement) on the submap.
+void Harris(benchmark::State& state) {
+  Submap m;
+  std::vector<float> responses(m.points.size());
+  std::vector<std::byte> memory(m.points.size() * sizeof(Keypoint) + 64);
+  alloc::Arena arena(memory);
+  alloc::FixedVector<Keypoint> keypoints;
+  if (!keypoints.Init(arena, m.points.size()).ok()) return state.SkipWithError("set-up");
+  HarrisOptions o;
+  o.radius = 0.3f;
+  o.threshold = 1e-4f;
+  std::size_t n = 0;
+  for (auto _ : state) n = HarrisKeypoints(m.tree, m.normals, o, m.scratch.indices, responses, keypoints);
+  state.counters["keypoints"] = static_cast<double>(n);
+}
+BENCHMARK(Harris)->Name("features/harris_9600")->Unit(benchmark::kMillisecond);
 
 // Point-to-plane ICP between two overlapping submaps (the second shifted 1 m along the track and
 // seeded 5 cm off).
