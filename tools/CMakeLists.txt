@@ -2,7 +2,7 @@
 # tools: the `glossy` command-line program and its verbs; benchmark suites behind GLOSSY_BENCH.
 add_executable(glossy src/glossy_main.cpp src/config_verb.cpp src/bench_verb.cpp
   src/posegraph_verb.cpp src/icp_verb.cpp src/features_verb.cpp
-  src/vocab_verb.cpp)
+  src/vocab_verb.cpp src/cloud_features.cpp)
 target_include_directories(glossy PRIVATE include)
 target_link_libraries(glossy PRIVATE glossy_app glossy_slam glossy_registration glossy_saliency
                       benchmark::benchmark

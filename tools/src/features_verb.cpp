@@ -10,6 +10,7 @@
 #include "features/harris.hpp"
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
+#include "tools/cloud_features.hpp"
 #include "tools/verbs.hpp"
 
 namespace glossy::tools {
@@ -104,36 +105,24 @@ int RunFeatures(int argc, char** argv) {
     return Usage("IN, -o, --normal-radius, --shot-radius, --harris-radius and --harris-threshold are required");
   }
   const auto t0 = std::chrono::steady_clock::now();
-  const Result<features::PointCloud> cloud = features::ReadPointCloud(input);
-  if (!cloud.ok()) {
-    std::fprintf(stderr, "glossy features: %s\n", cloud.status().c_str());
+  Result<features::PointCloud> loaded = features::ReadPointCloud(input);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "glossy features: %s\n", loaded.status().c_str());
     return app::kExitFailure;
   }
-  const auto& pts = cloud->points;
-  const std::size_t n = pts.size();
-  std::vector<std::byte> memory(features::KdTree::RequiredBytes(n) + features::ShotScratch::RequiredBytes(n) +
-                                n * sizeof(features::Keypoint) + 1024);
-  alloc::Arena arena(memory);
-  features::KdTree tree;
-  features::ShotScratch scratch;
-  alloc::FixedVector<features::Keypoint> keypoints;
-  Status s = tree.Init(arena, n);
-  if (s.ok()) s = scratch.Init(arena, n);
-  if (s.ok()) s = keypoints.Init(arena, n);
-  if (s.ok()) s = tree.Build(pts);
+  harris.radius = static_cast<float>(harris_radius);
+  harris.threshold = static_cast<float>(threshold);
+  CloudFeatures f(std::move(loaded).value());
+  const Status s = f.Compute(static_cast<float>(normal_radius), harris);
   if (!s.ok()) {
     std::fprintf(stderr, "glossy features: %s\n", s.c_str());
     return app::kExitFailure;
   }
-  std::vector<features::Normal> normals(n);
-  features::EstimateNormals(tree, static_cast<float>(normal_radius), cloud->viewpoint, scratch.indices, normals);
   const auto t1 = std::chrono::steady_clock::now();
-  harris.radius = static_cast<float>(harris_radius);
-  harris.threshold = static_cast<float>(threshold);
-  std::vector<float> responses(n);
-  features::HarrisKeypoints(tree, normals, harris, scratch.indices, responses, keypoints);
-  const auto t2 = std::chrono::steady_clock::now();
-
+  const auto& pts = f.cloud().points;
+  const std::size_t n = pts.size();
+  const auto& normals = f.normals();
+  const auto& keypoints = f.keypoints();
   const std::string normals_path = prefix + ".normals.csv", keypoints_path = prefix + ".keypoints.csv",
                     shot_path = prefix + ".shot.csv";
   std::FILE* fn = Open(normals_path);
@@ -163,9 +152,8 @@ int RunFeatures(int argc, char** argv) {
   if (!fs) return app::kExitFailure;
   std::size_t computed = 0, valid = 0;
   auto write_shot = [&](std::uint32_t index, const Eigen::Vector3f& centre) {
-    const features::LocalFrame frame = features::ComputeShotFrame(tree, centre, static_cast<float>(shot_radius), scratch);
     features::ShotDescriptor d;
-    const bool ok = features::ComputeShot(tree, normals, centre, frame, static_cast<float>(shot_radius), scratch, d);
+    const bool ok = f.Shot(centre, static_cast<float>(shot_radius), d);
     ++computed;
     valid += ok ? 1 : 0;
     std::fprintf(fs, "%u", index);
@@ -187,8 +175,8 @@ int RunFeatures(int argc, char** argv) {
   const auto t3 = std::chrono::steady_clock::now();
   auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
   std::printf("{\"input\":\"%s\",\"points\":%zu,\"valid_normals\":%zu,\"keypoints\":%zu,\"shot_computed\":%zu,"
-              "\"shot_valid\":%zu,\"normals_ms\":%.3f,\"harris_ms\":%.3f,\"shot_and_write_ms\":%.3f}\n",
-              input.c_str(), n, valid_normals, keypoints.size(), computed, valid, ms(t0, t1), ms(t1, t2), ms(t2, t3));
+              "\"shot_valid\":%zu,\"normals_and_keypoints_ms\":%.3f,\"shot_and_write_ms\":%.3f}\n",
+              input.c_str(), n, valid_normals, keypoints.size(), computed, valid, ms(t0, t1), ms(t1, t3));
   return app::kExitOk;
 }
 

@@ -9,6 +9,7 @@
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
 #include "saliency/vocabulary.hpp"
+#include "tools/cloud_features.hpp"
 #include "tools/verbs.hpp"
 
 namespace glossy::tools {
@@ -29,28 +30,14 @@ int Usage(const std::string& e) {
 }
 
 // Appends the SHOT descriptors at the keypoints of `cloud` to `out`; returns how many.
-Result<std::size_t> Describe(const features::PointCloud& cloud, double normal_r, double shot_r,
+Result<std::size_t> Describe(features::PointCloud cloud, double normal_r, double shot_r,
                              const features::HarrisOptions& harris, std::vector<float>& out) {
-  const std::size_t n = cloud.points.size();
-  std::vector<std::byte> memory(features::KdTree::RequiredBytes(n) + features::ShotScratch::RequiredBytes(n) +
-                                n * sizeof(features::Keypoint) + 1024);
-  alloc::Arena arena(memory);
-  features::KdTree tree;
-  features::ShotScratch scratch;
-  alloc::FixedVector<features::Keypoint> keypoints;
-  GLOSSY_RETURN_IF_ERROR(tree.Init(arena, n));
-  GLOSSY_RETURN_IF_ERROR(scratch.Init(arena, n));
-  GLOSSY_RETURN_IF_ERROR(keypoints.Init(arena, n));
-  GLOSSY_RETURN_IF_ERROR(tree.Build(cloud.points));
-  std::vector<features::Normal> normals(n);
-  features::EstimateNormals(tree, static_cast<float>(normal_r), cloud.viewpoint, scratch.indices, normals);
-  std::vector<float> responses(n);
-  features::HarrisKeypoints(tree, normals, harris, scratch.indices, responses, keypoints);
+  CloudFeatures f(std::move(cloud));
+  GLOSSY_RETURN_IF_ERROR(f.Compute(static_cast<float>(normal_r), harris));
   std::size_t added = 0;
-  for (const features::Keypoint& k : keypoints) {
-    const features::LocalFrame f = features::ComputeShotFrame(tree, k.position, static_cast<float>(shot_r), scratch);
+  for (const features::Keypoint& k : f.keypoints()) {
     features::ShotDescriptor d;
-    if (!features::ComputeShot(tree, normals, k.position, f, static_cast<float>(shot_r), scratch, d)) continue;
+    if (!f.Shot(k.position, static_cast<float>(shot_r), d)) continue;
     out.insert(out.end(), d.begin(), d.end());
     ++added;
   }
@@ -122,12 +109,12 @@ int RunVocab(int argc, char** argv) {
   if (inputs.empty() || output.empty() || words == 0) return Usage("build needs clouds, --words and -o");
   std::vector<float> descriptors;
   for (const std::string& path : inputs) {
-    const Result<features::PointCloud> cloud = features::ReadPointCloud(path);
+    Result<features::PointCloud> cloud = features::ReadPointCloud(path);
     if (!cloud.ok()) {
       std::fprintf(stderr, "glossy vocab: %s\n", cloud.status().c_str());
       return app::kExitFailure;
     }
-    const Result<std::size_t> added = Describe(*cloud, normal_r, shot_r, harris, descriptors);
+    const Result<std::size_t> added = Describe(std::move(cloud).value(), normal_r, shot_r, harris, descriptors);
     if (!added.ok()) {
       std::fprintf(stderr, "glossy vocab: %s: %s\n", path.c_str(), added.status().c_str());
       return app::kExitFailure;
