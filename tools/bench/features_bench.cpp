@@ -60,8 +60,8 @@ void Shot512(benchmark::State& state) {
   for (auto _ : state) {
     for (std::size_t k = 0; k < 512; ++k) {
       const Eigen::Vector3f& c = m.points[k * 18];
-      const LocalFrame f = ComputeShotFrame(m.tree, c, 0.3f, m.scratch);
-      benchmark::DoNotOptimize(ComputeShot(m.tree, m.normals, c, f, 0.3f, m.scratch, out[k]));
+      LocalFrame f;
+      benchmark::DoNotOptimize(ComputeShotAndFrame(m.tree, m.normals, c, 0.3f, m.scratch, f, out[k]));
     }
   }
 }

@@ -137,8 +137,8 @@ void Shot(benchmark::State& state) {
     auto t0 = Clock::now();
     for (std::size_t k = 0; k < 512; ++k) {
       const Eigen::Vector3f& c = g.pts[k * 18];
-      const auto f = features::ComputeShotFrame(g.tree, c, 0.3f, g.scratch);
-      benchmark::DoNotOptimize(features::ComputeShot(g.tree, g.normals, c, f, 0.3f, g.scratch, mine[k]));
+      features::LocalFrame f;
+      benchmark::DoNotOptimize(features::ComputeShotAndFrame(g.tree, g.normals, c, 0.3f, g.scratch, f, mine[k]));
     }
     auto t1 = Clock::now();
     pcl::SHOTEstimation<pcl::PointXYZ, pcl::Normal, pcl::SHOT352> shot;

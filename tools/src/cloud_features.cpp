@@ -24,8 +24,8 @@ Status CloudFeatures::Compute(float normal_radius, const features::HarrisOptions
 }
 
 bool CloudFeatures::Shot(const Eigen::Vector3f& centre, float radius, features::ShotDescriptor& out) {
-  const features::LocalFrame frame = features::ComputeShotFrame(tree_, centre, radius, scratch_);
-  return features::ComputeShot(tree_, normals_, centre, frame, radius, scratch_, out);
+  features::LocalFrame frame;
+  return features::ComputeShotAndFrame(tree_, normals_, centre, radius, scratch_, frame, out);
 }
 
 }  // namespace glossy::tools

@@ -25,8 +25,10 @@ void Neighbours(const KdTree& tree, const Eigen::Vector3f& centre, float radius,
   for (std::uint32_t i : s.indices) (void)s.sq_dists.PushBack((pts[i] - centre).squaredNorm());
 }
 
-// Orients `a` towards the majority of the offsets (ties: the 5 around the median distance).
-void Disambiguate(std::span<const Eigen::Vector3d> v, Eigen::Vector3d& a) {
+// Orients `a` towards the majority of the offsets; an exact tie is broken by the 5 offsets
+// around the median distance (`order` is filled with the distance order only then).
+void Disambiguate(ShotScratch& s, Eigen::Vector3d& a) {
+  const auto& v = s.offsets;
   const auto n = static_cast<long>(v.size());
   long positive = 0;
   for (const Eigen::Vector3d& d : v) positive += d.dot(a) >= 0 ? 1 : 0;
@@ -34,49 +36,38 @@ void Disambiguate(std::span<const Eigen::Vector3d> v, Eigen::Vector3d& a) {
   if (balance < 0) {
     a = -a;
   } else if (balance == 0) {
+    auto& order = s.order;
+    order.Clear();
+    for (std::uint32_t k = 0; k < v.size(); ++k) (void)order.PushBack(k);
+    std::stable_sort(order.begin(), order.end(), [&](std::uint32_t x, std::uint32_t y) {
+      return s.offset_sq[x] < s.offset_sq[y];
+    });
     const long m = n / 2;
     int strict = 0;
-    for (long k = m - 2; k <= m + 2; ++k) strict += v[static_cast<std::size_t>(k)].dot(a) > 0 ? 1 : 0;
+    for (long k = m - 2; k <= m + 2; ++k) strict += v[order[static_cast<std::size_t>(k)]].dot(a) > 0 ? 1 : 0;
     if (strict < 3) a = -a;
   }
 }
 
-}  // namespace
-
-LocalFrame ComputeShotFrame(const KdTree& surface, const Eigen::Vector3f& centre, float radius,
-                            ShotScratch& scratch) {
+// The frame from the neighbourhood in scratch.indices / sq_dists.
+LocalFrame FrameFromNeighbours(const KdTree& surface, const Eigen::Vector3f& centre, float radius,
+                               ShotScratch& scratch) {
   LocalFrame frame;
-  Neighbours(surface, centre, radius, scratch);
-  // Ascending distance: the tie-break looks at the neighbours around the median distance.
-  auto& idx = scratch.indices;
-  auto& sq = scratch.sq_dists;
   const auto pts = surface.points();
-  // Sort indices and distances together (insertion into place; neighbourhoods are small).
-  for (std::size_t i = 1; i < idx.size(); ++i) {
-    const std::uint32_t ii = idx[i];
-    const float dd = sq[i];
-    std::size_t j = i;
-    while (j > 0 && sq[j - 1] > dd) {
-      idx[j] = idx[j - 1];
-      sq[j] = sq[j - 1];
-      --j;
-    }
-    idx[j] = ii;
-    sq[j] = dd;
-  }
-  // Offsets of the neighbours other than the centre itself.
   auto& v = scratch.offsets;
   v.Clear();
+  scratch.offset_sq.Clear();
   Eigen::Matrix3d M = Eigen::Matrix3d::Zero();
   double weight_sum = 0;
-  for (std::size_t k = 0; k < idx.size(); ++k) {
-    const Eigen::Vector3f& p = pts[idx[k]];
-    if (p == centre) continue;
+  for (std::size_t k = 0; k < scratch.indices.size(); ++k) {
+    const Eigen::Vector3f& p = pts[scratch.indices[k]];
+    if (p == centre) continue;  // the centre itself (and exact duplicates of it)
     const Eigen::Vector3d d = (p - centre).cast<double>();
-    const double w = static_cast<double>(radius) - std::sqrt(static_cast<double>(sq[k]));
+    const double w = static_cast<double>(radius) - std::sqrt(static_cast<double>(scratch.sq_dists[k]));
     M.noalias() += w * d * d.transpose();
     weight_sum += w;
     (void)v.PushBack(d);
+    (void)scratch.offset_sq.PushBack(scratch.sq_dists[k]);
   }
   if (v.size() < 5 || !(weight_sum > 0)) return frame;
   M /= weight_sum;
@@ -84,8 +75,8 @@ LocalFrame ComputeShotFrame(const KdTree& surface, const Eigen::Vector3f& centre
   if (eig.info() != Eigen::Success || !eig.eigenvalues().allFinite()) return frame;
   Eigen::Vector3d x = eig.eigenvectors().col(2);
   Eigen::Vector3d z = eig.eigenvectors().col(0);
-  Disambiguate(v.span(), x);
-  Disambiguate(v.span(), z);
+  Disambiguate(scratch, x);
+  Disambiguate(scratch, z);
   frame.x = x.cast<float>();
   frame.z = z.cast<float>();
   frame.y = frame.z.cross(frame.x);
@@ -93,13 +84,43 @@ LocalFrame ComputeShotFrame(const KdTree& surface, const Eigen::Vector3f& centre
   return frame;
 }
 
+bool ShotFromNeighbours(const KdTree& surface, std::span<const Normal> surface_normals,
+                        const Eigen::Vector3f& centre, const LocalFrame& frame, float radius,
+                        ShotScratch& scratch, ShotDescriptor& out);
+
+}  // namespace
+
+LocalFrame ComputeShotFrame(const KdTree& surface, const Eigen::Vector3f& centre, float radius,
+                            ShotScratch& scratch) {
+  Neighbours(surface, centre, radius, scratch);
+  return FrameFromNeighbours(surface, centre, radius, scratch);
+}
+
+bool ComputeShotAndFrame(const KdTree& surface, std::span<const Normal> surface_normals,
+                         const Eigen::Vector3f& centre, float radius, ShotScratch& scratch,
+                         LocalFrame& frame, ShotDescriptor& out) {
+  if (!centre.allFinite()) return false;
+  Neighbours(surface, centre, radius, scratch);
+  frame = FrameFromNeighbours(surface, centre, radius, scratch);
+  return ShotFromNeighbours(surface, surface_normals, centre, frame, radius, scratch, out);
+}
+
 bool ComputeShot(const KdTree& surface, std::span<const Normal> surface_normals,
                  const Eigen::Vector3f& centre, const LocalFrame& frame, float radius,
                  ShotScratch& scratch, ShotDescriptor& out) {
   if (!frame.valid || !centre.allFinite()) return false;
+  Neighbours(surface, centre, radius, scratch);
+  return ShotFromNeighbours(surface, surface_normals, centre, frame, radius, scratch, out);
+}
+
+namespace {
+
+bool ShotFromNeighbours(const KdTree& surface, std::span<const Normal> surface_normals,
+                        const Eigen::Vector3f& centre, const LocalFrame& frame, float radius,
+                        ShotScratch& scratch, ShotDescriptor& out) {
+  if (!frame.valid) return false;
   GLOSSY_ASSERT(surface_normals.size() == surface.size(), "%zu normals for %zu surface points",
                 surface_normals.size(), surface.size());
-  Neighbours(surface, centre, radius, scratch);
   if (scratch.indices.size() < 5) return false;
   const auto pts = surface.points();
   const double R = static_cast<double>(radius);
@@ -200,5 +221,7 @@ bool ComputeShot(const KdTree& surface, std::span<const Normal> surface_normals,
   for (std::size_t i = 0; i < kShotSize; ++i) out[i] = h[i] / norm;
   return true;
 }
+
+}  // namespace
 
 }  // namespace glossy::features

@@ -74,6 +74,11 @@ TEST(ShotReference, DescriptorOfBun0Point103MatchesPcl) {
     if (i == 103) d103 = d;
   }
   EXPECT_EQ(valid, 397u);
+  // The one-search path gives the same frame and descriptor.
+  LocalFrame f2;
+  ShotDescriptor d2;
+  ASSERT_TRUE(ComputeShotAndFrame(s.tree, s.normals, s.points[103], 0.04f, s.scratch, f2, d2));
+  for (std::size_t k = 0; k < kShotSize; ++k) ASSERT_EQ(d2[k], d103[k]) << k;
   const std::pair<std::size_t, float> expected[] = {
       {9, 0.0072018504f},  {10, 0.0023103887f}, {11, 0.0024724449f}, {19, 0.0031367359f},
       {20, 0.17439659f},   {21, 0.06542316f},   {42, 0.013304681f},  {53, 0.0073520984f},

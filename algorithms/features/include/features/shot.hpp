@@ -27,15 +27,20 @@ using ShotDescriptor = std::array<float, kShotSize>;
 struct ShotScratch {
   alloc::FixedVector<std::uint32_t> indices;
   alloc::FixedVector<float> sq_dists;
-  alloc::FixedVector<Eigen::Vector3d> offsets;
+  alloc::FixedVector<Eigen::Vector3d> offsets;  // frame: neighbour offsets (centre excluded)
+  alloc::FixedVector<float> offset_sq;          // and their squared distances
+  alloc::FixedVector<std::uint32_t> order;      // distance order, only for the rare tie-break
   [[nodiscard]] Status Init(alloc::Arena& arena, std::size_t max_neighbours) {
     GLOSSY_RETURN_IF_ERROR(indices.Init(arena, max_neighbours));
     GLOSSY_RETURN_IF_ERROR(offsets.Init(arena, max_neighbours));
+    GLOSSY_RETURN_IF_ERROR(offset_sq.Init(arena, max_neighbours));
+    GLOSSY_RETURN_IF_ERROR(order.Init(arena, max_neighbours));
     return sq_dists.Init(arena, max_neighbours);
   }
   /// Arena bytes Init takes.
   static std::size_t RequiredBytes(std::size_t max_neighbours) {
-    return max_neighbours * (sizeof(std::uint32_t) + sizeof(float) + sizeof(Eigen::Vector3d)) + 3 * 64;
+    return max_neighbours * (2 * sizeof(std::uint32_t) + 2 * sizeof(float) + sizeof(Eigen::Vector3d)) +
+           5 * 64;
   }
 };
 
@@ -52,5 +57,12 @@ LocalFrame ComputeShotFrame(const KdTree& surface, const Eigen::Vector3f& centre
 bool ComputeShot(const KdTree& surface, std::span<const Normal> surface_normals,
                  const Eigen::Vector3f& centre, const LocalFrame& frame, float radius,
                  ShotScratch& scratch, ShotDescriptor& out);
+
+/// The frame and the descriptor at `centre` from one neighbourhood search (both with `radius`,
+/// as PCL does by default); what glossy features and the submap pipeline use. False when either
+/// is invalid.
+bool ComputeShotAndFrame(const KdTree& surface, std::span<const Normal> surface_normals,
+                         const Eigen::Vector3f& centre, float radius, ShotScratch& scratch,
+                         LocalFrame& frame, ShotDescriptor& out);
 
 }  // namespace glossy::features
