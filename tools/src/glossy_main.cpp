@@ -3,6 +3,7 @@
 // messages on stderr; exit 0 on success, 1 on a runtime failure, 2 on a usage error.
 #include <cstdio>
 #include <cstring>
+#include <new>
 #include <string>
 
 #include "tools/verbs.hpp"
@@ -41,7 +42,13 @@ int main(int argc, char** argv) {
     return glossy::app::kExitOk;
   }
   for (const Verb& v : kVerbs) {
-    if (std::strcmp(argv[1], v.name) == 0) return v.run(argc - 1, argv + 1);
+    if (std::strcmp(argv[1], v.name) != 0) continue;
+    try {
+      return v.run(argc - 1, argv + 1);
+    } catch (const std::bad_alloc&) {
+      std::fprintf(stderr, "glossy %s: out of memory\n", v.name);
+      return glossy::app::kExitFailure;
+    }
   }
   std::fprintf(stderr, "glossy: unknown verb '%s'\n", argv[1]);
   PrintUsage(stderr);

@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: MIT
 // glossy icp SOURCE TARGET: align two point clouds and print one JSON line.
+#include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -17,8 +19,9 @@ constexpr const char* kUsage =
     "                  [--normal-radius R] [--trim F]\n"
     "Aligns SOURCE onto TARGET from the identity and prints the 4 x 4 transform (row-major,\n"
     "field transform), fitness (PCL's mean squared nearest-neighbour distance), inlier ratio,\n"
-    "RMSE, converged and degenerate. Defaults: --max-corr 0.05, --max-iter 50, normals for\n"
-    "point-to-plane and the degeneracy test over --normal-radius 0.1.\n";
+    "RMSE, converged and degenerate. Defaults: --max-corr 0.05, --max-iter 50; normals (for\n"
+    "point-to-plane and the degeneracy test) over --normal-radius, by default 5 times the\n"
+    "target's median point spacing.\n";
 
 int Usage(const std::string& e) {
   std::fprintf(stderr, "glossy icp: %s\n%s", e.c_str(), kUsage);
@@ -36,7 +39,7 @@ bool ParsePositive(const char* text, double* out) {
 int RunIcp(int argc, char** argv) {
   std::vector<std::string> files;
   registration::IcpOptions o;
-  double normal_radius = 0.1;
+  double normal_radius = 0;  // 0: from the target's point spacing
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     double v = 0;
@@ -82,6 +85,18 @@ int RunIcp(int argc, char** argv) {
     std::fprintf(stderr, "glossy icp: %s\n", s.c_str());
     return app::kExitFailure;
   }
+  if (normal_radius == 0) {
+    // 5 × the median nearest-neighbour spacing over up to 1000 target points.
+    std::vector<float> spacing;
+    alloc::InlineVector<std::uint32_t, 2> idx;
+    alloc::InlineVector<float, 2> d2;
+    for (std::size_t i = 0; i < n; i += std::max<std::size_t>(1, n / 1000)) {
+      tree.Nearest(target->points[i], 2, idx, d2);
+      if (d2.size() == 2) spacing.push_back(std::sqrt(d2[1]));
+    }
+    std::nth_element(spacing.begin(), spacing.begin() + static_cast<std::ptrdiff_t>(spacing.size() / 2), spacing.end());
+    normal_radius = spacing.empty() ? 0.1 : std::max(5.0 * static_cast<double>(spacing[spacing.size() / 2]), 1e-6);
+  }
   std::vector<features::Normal> normals(n);
   features::EstimateNormals(tree, static_cast<float>(normal_radius), target->viewpoint, scratch, normals);
   const Result<registration::IcpResult> r =
@@ -94,9 +109,9 @@ int RunIcp(int argc, char** argv) {
               files[1].c_str(), o.method == registration::IcpOptions::Method::kPointToPlane ? "point_to_plane" : "point_to_point");
   for (int i = 0; i < 16; ++i) std::printf("%s%.9g", i ? "," : "", r->transform(i / 4, i % 4));
   std::printf("],\"fitness\":%.9g,\"inlier_ratio\":%.6f,\"rmse\":%.9g,\"iterations\":%d,"
-              "\"converged\":%s,\"degenerate\":%s,\"min_eigenvalue\":%.6g}\n",
+              "\"converged\":%s,\"degenerate\":%s,\"min_eigenvalue\":%.6g,\"normal_radius\":%.6g}\n",
               r->fitness, r->inlier_ratio, r->rmse, r->iterations, r->converged ? "true" : "false",
-              r->degenerate ? "true" : "false", r->eigenvalues[0]);
+              r->degenerate ? "true" : "false", r->eigenvalues[0], normal_radius);
   return app::kExitOk;
 }
 

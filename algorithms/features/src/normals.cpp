@@ -24,7 +24,9 @@ Normal NormalOfPoints(std::span<const Eigen::Vector3f> points,
   const double sum = lambda.sum();
   out.n = eig.eigenvectors().col(0).normalized().cast<float>();
   out.curvature = sum > 0 ? static_cast<float>(lambda[0] / sum) : 0.0f;
-  out.valid = out.n.allFinite();
+  // Coincident or collinear neighbours leave the normal undefined (PCL returns an arbitrary
+  // one there); such a normal is marked invalid so that nothing downstream trusts it.
+  out.valid = out.n.allFinite() && sum > 0 && lambda[1] > 1e-12 * sum;
   return out;
 }
 

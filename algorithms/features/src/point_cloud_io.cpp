@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "features/point_cloud_io.hpp"
 
+#include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <cstring>
@@ -83,7 +84,7 @@ Result<PointCloud> ReadPcd(const std::string& path) {
     std::size_t eol = bytes.find('\n', pos);
     if (eol == std::string::npos) eol = bytes.size();
     std::string text = bytes.substr(pos, eol - pos);
-    pos = eol + 1;
+    pos = std::min(eol + 1, bytes.size());
     ++line;
     if (!text.empty() && text.back() == '\r') text.pop_back();
     std::istringstream ls(text);
@@ -114,7 +115,8 @@ Result<PointCloud> ReadPcd(const std::string& path) {
         if (key == "TYPE") {
           if (v[i] != "F" && v[i] != "I" && v[i] != "U") return Error(path, where, "unknown TYPE '" + v[i] + "'");
           fields[i].type = v[i][0];
-        } else if (!number(v[i], &n) || n == 0 || (key == "SIZE" && n != 1 && n != 2 && n != 4 && n != 8)) {
+        } else if (!number(v[i], &n) || n == 0 || (key == "SIZE" && n != 1 && n != 2 && n != 4 && n != 8) ||
+                   (key == "COUNT" && n > (1u << 20))) {
           return Error(path, where, "bad " + key + " '" + v[i] + "'");
         } else if (key == "SIZE") {
           fields[i].size = static_cast<int>(n);
@@ -149,8 +151,10 @@ Result<PointCloud> ReadPcd(const std::string& path) {
     }
   }
   if (!have_width) return Error(path, "header", "WIDTH missing");
-  if (!have_points) points = width * height;
-  if (points != width * height) {
+  std::size_t area = 0;
+  if (__builtin_mul_overflow(width, height, &area)) return Error(path, "header", "WIDTH x HEIGHT overflows");
+  if (!have_points) points = area;
+  if (points != area) {
     return Error(path, "header", "POINTS " + std::to_string(points) + " != WIDTH x HEIGHT " +
                                       std::to_string(width * height));
   }
@@ -161,7 +165,7 @@ Result<PointCloud> ReadPcd(const std::string& path) {
     Field& f = fields[i];
     if (f.size == 0) return Error(path, "header", "SIZE missing for field '" + f.name + "'");
     f.offset = record;
-    record += static_cast<std::size_t>(f.size * f.count);
+    record += static_cast<std::size_t>(f.size) * static_cast<std::size_t>(f.count);  // ≤ 8 · 2^20 each
     tokens += static_cast<std::size_t>(f.count);
     if (f.name == "x") ix = static_cast<int>(i);
     if (f.name == "y") iy = static_cast<int>(i);
@@ -177,6 +181,18 @@ Result<PointCloud> ReadPcd(const std::string& path) {
   const Field& fx = fields[static_cast<std::size_t>(ix)];
   const Field& fy = fields[static_cast<std::size_t>(iy)];
   const Field& fz = fields[static_cast<std::size_t>(iz)];
+  // The data must be able to hold the points before any memory is set aside for them: an
+  // ascii point needs at least two bytes per value, a binary one its record.
+  const std::size_t remaining = bytes.size() - pos;
+  const std::size_t min_bytes = data == "ascii" ? 2 * tokens : record;
+  if ((data != "binary_compressed" && points > remaining / std::max<std::size_t>(min_bytes, 1)) ||
+      (data == "binary_compressed" && points > (remaining + 1) * 200 / std::max<std::size_t>(record, 1))) {
+    return Error(path, "byte " + std::to_string(bytes.size()),
+                 "truncated: " + std::to_string(points) + " points cannot fit in the " +
+                     std::to_string(remaining) + " data bytes from byte " + std::to_string(pos));
+  }
+  std::size_t data_bytes = 0;
+  if (__builtin_mul_overflow(points, record, &data_bytes)) return Error(path, "header", "data size overflows");
   cloud.points.resize(points);
   auto check = [&](std::size_t i, const Eigen::Vector3f& p) -> Status {
     if (!p.allFinite()) {
@@ -203,7 +219,7 @@ Result<PointCloud> ReadPcd(const std::string& path) {
       std::size_t eol = bytes.find('\n', pos);
       if (eol == std::string::npos) eol = bytes.size();
       std::istringstream ls(bytes.substr(pos, eol - pos));
-      pos = eol + 1;
+      pos = std::min(eol + 1, bytes.size());
       ++line;
       std::vector<std::string> tok;
       for (std::string s; ls >> s;) tok.push_back(s);
@@ -228,7 +244,7 @@ Result<PointCloud> ReadPcd(const std::string& path) {
 
   const auto* raw = reinterpret_cast<const unsigned char*>(bytes.data());
   if (data == "binary") {
-    if (bytes.size() - pos < points * record) {
+    if (remaining < data_bytes) {
       return Error(path, "byte " + std::to_string(bytes.size()),
                    "truncated: " + std::to_string(points * record) + " data bytes expected from byte " +
                        std::to_string(pos) + ", " + std::to_string(bytes.size() - pos) + " present");
@@ -248,12 +264,16 @@ Result<PointCloud> ReadPcd(const std::string& path) {
   std::uint32_t compressed = 0, uncompressed = 0;
   std::memcpy(&compressed, raw + pos, 4);
   std::memcpy(&uncompressed, raw + pos + 4, 4);
-  if (uncompressed != points * record) {
+  if (uncompressed != data_bytes) {
     return Error(path, "byte " + std::to_string(pos + 4), "uncompressed size " + std::to_string(uncompressed) +
                                                                " != " + std::to_string(points * record));
   }
   if (bytes.size() - pos - 8 < compressed) {
     return Error(path, "byte " + std::to_string(bytes.size()), "truncated compressed data");
+  }
+  // LZF expands at most ~132× (a 2-byte back-reference stands for ≤ 264 bytes).
+  if (uncompressed / 200 > compressed + 1) {
+    return Error(path, "byte " + std::to_string(pos), "uncompressed size impossible for the compressed size");
   }
   std::vector<unsigned char> plain(uncompressed);
   if (!LzfDecompress(raw + pos + 8, compressed, plain.data(), plain.size())) {
@@ -303,7 +323,7 @@ Result<PointCloud> ReadPly(const std::string& path) {
     if (eol == std::string::npos) eol = bytes.size();
     *out = bytes.substr(pos, eol - pos);
     if (!out->empty() && out->back() == '\r') out->pop_back();
-    pos = eol + 1;
+    pos = std::min(eol + 1, bytes.size());
     ++line;
     return true;
   };
@@ -330,9 +350,11 @@ Result<PointCloud> ReadPly(const std::string& path) {
       ls >> name >> count;
       if (count < 0) return Error(path, where, "bad element count");
       in_vertex = name == "vertex";
+      if (!in_vertex && !vertex_seen && count > 0) {
+        return Error(path, where, "element '" + name + "' before the vertex element (it must come first)");
+      }
       if (in_vertex) {
         if (vertex_seen) return Error(path, where, "two vertex elements");
-        if (!props.empty()) return Error(path, where, "the vertex element must come first");
         vertex_seen = true;
         vertices = static_cast<std::size_t>(count);
       }
@@ -373,6 +395,14 @@ Result<PointCloud> ReadPly(const std::string& path) {
       return Error(path, "header", "vertex property '" + props[static_cast<std::size_t>(i)].name + "' must be float or double");
     }
   }
+  const std::size_t remaining = bytes.size() - pos;
+  std::size_t data_bytes = 0;
+  if (__builtin_mul_overflow(vertices, record, &data_bytes) ||
+      (format == "ascii" ? vertices > remaining / (2 * props.size()) : data_bytes > remaining)) {
+    return Error(path, "byte " + std::to_string(bytes.size()),
+                 "truncated: " + std::to_string(vertices) + " vertices cannot fit in the " +
+                     std::to_string(remaining) + " data bytes from byte " + std::to_string(pos));
+  }
   PointCloud cloud;
   cloud.points.resize(vertices);
   if (format == "ascii") {
@@ -400,11 +430,7 @@ Result<PointCloud> ReadPly(const std::string& path) {
     }
     return cloud;
   }
-  if (bytes.size() < pos || bytes.size() - pos < vertices * record) {
-    return Error(path, "byte " + std::to_string(bytes.size()),
-                 "truncated: " + std::to_string(vertices * record) + " vertex bytes expected from byte " +
-                     std::to_string(pos));
-  }
+
   const bool swap = format == "binary_big_endian";
   auto read = [&](const unsigned char* p, const PlyProperty& prop) {
     unsigned char b[8];

@@ -123,10 +123,27 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
     }
     Eigen::Matrix4d step = Eigen::Matrix4d::Identity();
     if (plane) {
+      // Gauss-Newton step, halved until the point-to-plane error does not grow (at most 5
+      // times): a full step from a poor start can overshoot and lose the overlap.
       Eigen::LDLT<Mat6> ldlt(pass.H);
-      const Vec6 x = -ldlt.solve(pass.g);
-      step.topLeftCorner<3, 3>() = Exp(x.tail<3>());
-      step.topRightCorner<3, 1>() = x.head<3>();
+      Vec6 x = -ldlt.solve(pass.g);
+      const double full_step = x.norm();
+      const double current = pass.sse / static_cast<double>(pass.used);
+      bool accepted = false;
+      for (int halving = 0; halving <= 5 && !accepted; ++halving, x *= 0.5) {
+        step.topLeftCorner<3, 3>() = Exp(x.tail<3>());
+        step.topRightCorner<3, 1>() = x.head<3>();
+        Pass probe;
+        accumulate(step * r.transform, trim_d2, probe);
+        accepted = probe.used >= static_cast<std::size_t>(o.min_correspondences) &&
+                   probe.sse / static_cast<double>(probe.used) <= current * (1 + 1e-9);
+      }
+      if (!accepted) {
+        // No step along the Gauss-Newton direction reduces the error: a minimum when the
+        // proposed step was already small (≤ 1 cm / 0.01 rad), otherwise a failure.
+        r.converged = full_step < 1e-2;
+        break;
+      }
     } else {
       // Closed form (Arun/Umeyama, no scale) on the current correspondences.
       const double n = static_cast<double>(pass.used);

@@ -144,10 +144,17 @@ TEST(PointCloudIo, BadFilesGiveErrorsNamingWhere) {
     EXPECT_FALSE(c.ok());
     return c.ok() ? std::string() : std::string(c.status().message());
   };
-  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n").find("truncated: 1 of 2 points"), std::string::npos);
-  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n4 5\n").find(":10: expected 3 values, found 2"), std::string::npos);
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n").find("truncated: 2 points cannot fit in the 6 data bytes"),
+            std::string::npos);
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3          \n").find("truncated: 1 of 2 points"), std::string::npos);
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n4 5      \n").find(":10: expected 3 values, found 2"), std::string::npos);
   EXPECT_NE(error(h + "DATA ascii\n1 2 3\nnan 5 6\n").find("point 1: is not finite"), std::string::npos);
-  EXPECT_NE(error(h + "DATA binary\n12345678").find("truncated: 24 data bytes expected"), std::string::npos);
+  EXPECT_NE(error(h + "DATA binary\n12345678").find("truncated: 2 points cannot fit in the 8 data bytes"),
+            std::string::npos);
+  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 4026531840\n").find(":4: bad COUNT"), std::string::npos);
+  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4294967296\nHEIGHT 4294967296\nDATA ascii\n")
+                .find("WIDTH x HEIGHT overflows"), std::string::npos);
+  EXPECT_NE(error(h + "DATA binary").find("cannot fit in the 0 data bytes"), std::string::npos) << "no newline after DATA";
   EXPECT_NE(error("FIELDS x y z\nSIZE 4 4\n").find(":2: SIZE has 2 entries for 3 fields"), std::string::npos);
   EXPECT_NE(error("FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nDATA ascii\n1 2\n").find("x, y and z are required"), std::string::npos);
   EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nDATA ascii\n").find("empty cloud"), std::string::npos);
@@ -231,12 +238,14 @@ TEST(PointCloudIo, PlyAsciiAndBinaryAndErrors) {
     return c.ok() ? std::string() : std::string(c.status().message());
   };
   EXPECT_NE(error("plx\n").find("not a PLY file"), std::string::npos);
-  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3\n")
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3       \n")
                 .find("truncated: 1 of 2 vertices"), std::string::npos);
+  EXPECT_NE(error("ply\nformat binary_little_endian 1.0\nelement face 1\nproperty uchar a\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n")
+                .find("before the vertex element"), std::string::npos);
   EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n")
                 .find("x, y and z are required"), std::string::npos);
   EXPECT_NE(error("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n1234")
-                .find("truncated: 36 vertex bytes"), std::string::npos);
+                .find("3 vertices cannot fit in the 4 data bytes"), std::string::npos);
   EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\nnan 0 0\n")
                 .find("vertex 0: is not finite"), std::string::npos);
   EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 0\nend_header\n").find("empty cloud"), std::string::npos);

@@ -11,7 +11,7 @@
 namespace glossy::features {
 
 /// A surface normal with PCL's curvature λ₀ / (λ₀ + λ₁ + λ₂); invalid when the neighbourhood
-/// had fewer than 3 points (PCL writes NaN there).
+/// had fewer than 3 points (PCL writes NaN there) or is coincident or collinear (no plane).
 struct Normal {
   Eigen::Vector3f n = Eigen::Vector3f::Zero();
   float curvature = 0;
