@@ -33,6 +33,9 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr ToPcl(const std::vector<Eigen::Vector3f>& pt
   return c;
 }
 
+const Eigen::Vector3f kView(2.5f, 0, 0);
+
+// Glossy's side: the cloud with its tree and normals (radius 0.15 m) already computed.
 struct Ours {
   explicit Ours(const std::vector<Eigen::Vector3f>& p)
       : pts(p), memory(features::KdTree::RequiredBytes(p.size()) + features::ShotScratch::RequiredBytes(p.size()) +
@@ -41,6 +44,14 @@ struct Ours {
     (void)tree.Init(arena, p.size());
     (void)scratch.Init(arena, p.size());
     (void)keypoints.Init(arena, p.size());
+    (void)tree.Build(pts);
+    features::EstimateNormals(tree, 0.15f, kView, scratch.indices, normals);
+  }
+  // The same normals as a PCL cloud, so that both sides start from identical inputs.
+  pcl::PointCloud<pcl::Normal>::Ptr PclNormals() const {
+    auto out = pcl::make_shared<pcl::PointCloud<pcl::Normal>>();
+    for (const auto& n : normals) out->push_back(pcl::Normal(n.n.x(), n.n.y(), n.n.z(), n.curvature));
+    return out;
   }
   std::vector<Eigen::Vector3f> pts;
   std::vector<std::byte> memory;
@@ -57,8 +68,6 @@ void Report(benchmark::State& state, double ours, double pcl) {
   state.counters["pcl_ms"] = pcl;
   state.counters["pcl_over_glossy"] = pcl / ours;
 }
-
-const Eigen::Vector3f kView(2.5f, 0, 0);
 
 void Normals(benchmark::State& state) {
   const auto pts = SubmapCloud(0, 1);
@@ -88,11 +97,8 @@ BENCHMARK(Normals)->Name("features/versus_pcl_normals_9600")->Iterations(5)->Uni
 void Harris(benchmark::State& state) {
   const auto pts = SubmapCloud(0, 1);
   Ours g(pts);
-  (void)g.tree.Build(g.pts);
-  features::EstimateNormals(g.tree, 0.15f, kView, g.scratch.indices, g.normals);
   auto cloud = ToPcl(pts);
-  auto normals = pcl::make_shared<pcl::PointCloud<pcl::Normal>>();
-  for (const auto& n : g.normals) normals->push_back(pcl::Normal(n.n.x(), n.n.y(), n.n.z(), n.curvature));
+  const auto normals = g.PclNormals();
   pcl::PointCloud<pcl::PointXYZI> out;
   features::HarrisOptions o;
   o.radius = 0.3f;
@@ -123,11 +129,8 @@ BENCHMARK(Harris)->Name("features/versus_pcl_harris_9600")->Iterations(5)->Unit(
 void Shot(benchmark::State& state) {
   const auto pts = SubmapCloud(0, 1);
   Ours g(pts);
-  (void)g.tree.Build(g.pts);
-  features::EstimateNormals(g.tree, 0.15f, kView, g.scratch.indices, g.normals);
   auto cloud = ToPcl(pts);
-  auto normals = pcl::make_shared<pcl::PointCloud<pcl::Normal>>();
-  for (const auto& n : g.normals) normals->push_back(pcl::Normal(n.n.x(), n.n.y(), n.n.z(), n.curvature));
+  const auto normals = g.PclNormals();
   auto keys = pcl::make_shared<pcl::PointCloud<pcl::PointXYZ>>();
   for (std::size_t k = 0; k < 512; ++k) keys->push_back(cloud->points[k * 18]);
   pcl::PointCloud<pcl::SHOT352> out;
@@ -166,8 +169,6 @@ void IcpPlane(benchmark::State& state) {
   const auto target_pts = SubmapCloud(0, 1);
   const auto source_pts = SubmapCloud(1.0f, 2);
   Ours g(target_pts);
-  (void)g.tree.Build(g.pts);
-  features::EstimateNormals(g.tree, 0.15f, kView, g.scratch.indices, g.normals);
   auto target = pcl::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   for (std::size_t i = 0; i < target_pts.size(); ++i) {
     pcl::PointNormal p;

@@ -50,8 +50,6 @@ inline Eigen::MatrixXd DenseInformation(const PoseGraph& g) {
   return H;
 }
 
-namespace detail {}
-
 // Batch optimisation from the file's vertices with the first pose fixed, as the reference
 // optima in ../shared/data/README.md (GTSAM and Ceres agree on them).
 struct Solved {
