@@ -32,6 +32,7 @@ enable_testing()
 
 add_subdirectory(alloc)
 add_subdirectory(config)
+add_subdirectory(hal)
 add_subdirectory(algorithms)
 add_subdirectory(firmware_app)
 add_subdirectory(tools)

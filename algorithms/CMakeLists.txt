@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: MIT
 add_subdirectory(geometry)
+add_subdirectory(nav)
 add_subdirectory(slam)
 add_subdirectory(features)
 add_subdirectory(saliency)

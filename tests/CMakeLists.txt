@@ -138,3 +138,8 @@ glossy_add_gtest(NAME saliency_tests LABEL unit
 glossy_add_gtest(NAME registration_tests LABEL unit
   SOURCES algorithms/registration/icp_test.cpp support/gtest_main.cpp
   LIBS glossy_registration)
+
+glossy_add_gtest(NAME hal_tests LABEL unit
+  SOURCES hal/world_test.cpp hal/hal_interfaces_test.cpp hal/log_test.cpp hal/sim_test.cpp
+          support/gtest_main.cpp
+  LIBS glossy_sim glossy_replay glossy_config)

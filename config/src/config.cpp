@@ -24,6 +24,7 @@ using nlohmann::json;
 constexpr std::array<std::string_view, 4> kPolicyNames = {"glossy", "no_revisits",
                                                           "random_revisits", "dead_reckoning"};
 constexpr std::array<std::string_view, 3> kBackendNames = {"sim", "replay", "dds"};
+constexpr std::array<std::string_view, 2> kReplaySpeedNames = {"fast", "recorded"};
 
 // Visits every field with its path and admissible range. One list drives reading, writing,
 // the set of known keys and the documentation of ranges, so they cannot drift apart.
@@ -76,6 +77,31 @@ void VisitFields(Config_& c, V& v) {
   v.Text("hal.replay_file", c.hal.replay_file);
   v.Text("hal.dds_config_file", c.hal.dds_config_file);
   v.Integer("hal.dds_domain_id", c.hal.dds_domain_id, 0, 232);
+  v.Choice("hal.replay_speed", c.hal.replay_speed, kReplaySpeedNames);
+  v.Real("hal.water_density_kgm3", c.hal.water_density_kgm3, 900.0, 1100.0);
+  v.Real("hal.atmospheric_pressure_pa", c.hal.atmospheric_pressure_pa, 50000.0, 150000.0);
+  v.Real("hal.sonar.fov_deg", c.hal.sonar.fov_deg, 1.0, 170.0);
+  v.Real("hal.sonar.beam_width_deg", c.hal.sonar.beam_width_deg, 0.1, 30.0);
+  v.Real("hal.sonar.min_range_m", c.hal.sonar.min_range_m, 0.0, 100.0);
+  v.Real("hal.sonar.max_range_m", c.hal.sonar.max_range_m, 0.1, 500.0);
+  v.Vector("hal.sonar.mount_position_m", c.hal.sonar.mount_position_m, -10.0, 10.0);
+  v.Vector("hal.sonar.mount_rpy_deg", c.hal.sonar.mount_rpy_deg, -180.0, 180.0);
+  v.Real("hal.sim.physics_rate_hz", c.hal.sim.physics_rate_hz, 10.0, 10000.0);
+  v.Real("hal.sim.dvl_rate_hz", c.hal.sim.dvl_rate_hz, 0.1, 1000.0);
+  v.Real("hal.sim.attitude_rate_hz", c.hal.sim.attitude_rate_hz, 0.1, 1000.0);
+  v.Real("hal.sim.depth_rate_hz", c.hal.sim.depth_rate_hz, 0.1, 1000.0);
+  v.Real("hal.sim.sonar_rate_hz", c.hal.sim.sonar_rate_hz, 0.1, 1000.0);
+  v.Real("hal.sim.status_rate_hz", c.hal.sim.status_rate_hz, 0.1, 1000.0);
+  v.Vector("hal.sim.max_velocity_mps", c.hal.sim.max_velocity_mps, 0.01, 10.0);
+  v.Vector("hal.sim.max_accel_mps2", c.hal.sim.max_accel_mps2, 0.01, 10.0);
+  v.Real("hal.sim.max_yaw_rate_dps", c.hal.sim.max_yaw_rate_dps, 0.1, 360.0);
+  v.Real("hal.sim.max_yaw_accel_dps2", c.hal.sim.max_yaw_accel_dps2, 0.1, 3600.0);
+  v.Real("hal.sim.default_speed_mps", c.hal.sim.default_speed_mps, 0.01, 10.0);
+  v.Real("hal.sim.collision_radius_m", c.hal.sim.collision_radius_m, 0.0, 10.0);
+  v.Real("hal.sim.range_sigma_m", c.hal.sim.range_sigma_m, 0.0, 1.0);
+  v.Real("hal.sim.dropout_probability", c.hal.sim.dropout_probability, 0.0, 1.0);
+  v.Real("hal.sim.dvl_bias_fraction", c.hal.sim.dvl_bias_fraction, 0.0, 1.0);
+  v.Real("hal.sim.yaw_white_fraction", c.hal.sim.yaw_white_fraction, 0.0, 0.5);
 
   v.Boolean("web.enabled", c.web.enabled);
   v.Text("web.bind_address", c.web.bind_address);
@@ -410,6 +436,19 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
   }
   if (c.policy.revisit_candidates > c.capacities.max_submaps) {
     errors.push_back({"policy.revisit_candidates", "exceeds capacities.max_submaps"});
+  }
+  if (!(c.hal.sonar.min_range_m < c.hal.sonar.max_range_m)) {
+    errors.push_back({"hal.sonar.max_range_m", "must exceed hal.sonar.min_range_m (" +
+                                                   FormatNumber(c.hal.sonar.min_range_m) + ")"});
+  }
+  for (const auto& [name, rate] :
+       {std::pair{"dvl_rate_hz", c.hal.sim.dvl_rate_hz}, {"attitude_rate_hz", c.hal.sim.attitude_rate_hz},
+        {"depth_rate_hz", c.hal.sim.depth_rate_hz}, {"sonar_rate_hz", c.hal.sim.sonar_rate_hz},
+        {"status_rate_hz", c.hal.sim.status_rate_hz}}) {
+    if (rate > c.hal.sim.physics_rate_hz) {
+      errors.push_back({std::string("hal.sim.") + name, "exceeds hal.sim.physics_rate_hz (" +
+                                                            FormatNumber(c.hal.sim.physics_rate_hz) + ")"});
+    }
   }
   if (c.hal.backend == HalBackend::kReplay && c.hal.replay_file.empty()) {
     errors.push_back({"hal.replay_file", "must name a log when hal.backend is \"replay\""});

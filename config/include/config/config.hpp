@@ -83,6 +83,39 @@ struct PolicyConfig {
 /// Where sensor samples come from.
 enum class HalBackend : std::uint8_t { kSim, kReplay, kDds };
 
+/// hal.sonar: the profiling sonar's fan and mount (the paper's 96 beams over 29° × 1°).
+struct SonarConfig {
+  double fov_deg = 0;          ///< Fan width; beams spread in the sonar x–z plane.
+  double beam_width_deg = 0;   ///< Across the fan.
+  double min_range_m = 0;
+  double max_range_m = 0;
+  Vec3 mount_position_m{};     ///< Sonar origin in the body frame (forward, right, down).
+  Vec3 mount_rpy_deg{};        ///< Roll, pitch, yaw of the sonar frame; pitch < 0 looks down.
+};
+
+/// hal.sim: the simulator's rates, vehicle limits and noise (calibrated against slam.*).
+struct SimConfig {
+  double physics_rate_hz = 0;
+  double dvl_rate_hz = 0;
+  double attitude_rate_hz = 0;
+  double depth_rate_hz = 0;
+  double sonar_rate_hz = 0;   ///< Scans per second; a submap lasts scans_per_submap / this.
+  double status_rate_hz = 0;
+  Vec3 max_velocity_mps{};    ///< Surge, sway, heave.
+  Vec3 max_accel_mps2{};
+  double max_yaw_rate_dps = 0;
+  double max_yaw_accel_dps2 = 0;
+  double default_speed_mps = 0;
+  double collision_radius_m = 0;  ///< The vehicle stops this far from a surface.
+  double range_sigma_m = 0;       ///< σ_r of the sonar ranges.
+  double dropout_probability = 0; ///< Chance that a beam that hit returns nothing.
+  double dvl_bias_fraction = 0;   ///< Share of Ψ's x/y variance given to the DVL bias.
+  double yaw_white_fraction = 0;  ///< Share of Ψ's heading variance given to white AHRS noise.
+};
+
+/// How a log is replayed.
+enum class ReplaySpeed : std::uint8_t { kFast, kRecorded };
+
 /// hal: the sensor and command backend.
 struct HalConfig {
   HalBackend backend = HalBackend::kSim;
@@ -91,6 +124,11 @@ struct HalConfig {
   std::string replay_file;
   std::string dds_config_file;  ///< Cyclone DDS configuration (loopback only).
   std::uint64_t dds_domain_id = 0;
+  ReplaySpeed replay_speed = ReplaySpeed::kFast;
+  double water_density_kgm3 = 0;       ///< ρ for depth from pressure.
+  double atmospheric_pressure_pa = 0;  ///< Pressure at the surface.
+  SonarConfig sonar;
+  SimConfig sim;
 };
 
 /// web: the read-only status endpoint.

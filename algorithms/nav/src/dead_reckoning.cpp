@@ -1,0 +1,56 @@
+// SPDX-License-Identifier: MIT
+#include "nav/dead_reckoning.hpp"
+
+namespace glossy::nav {
+
+void DeadReckoning::OnAttitude(const hal::AttitudeSample& s) noexcept {
+  roll_ = s.roll_rad;
+  pitch_ = s.pitch_rad;
+  yaw_ = s.yaw_rad;
+  have_attitude_ = true;
+}
+
+void DeadReckoning::OnDepth(const hal::DepthSample& s) noexcept {
+  z_ = s.depth_m;
+  have_depth_ = true;
+}
+
+void DeadReckoning::OnDvl(const hal::DvlSample& s) noexcept {
+  if (s.bottom_lock) {
+    last_vx_ = s.vx_mps;
+    last_vy_ = s.vy_mps;
+    last_vz_ = s.vz_mps;
+  } else {
+    ++lost_lock_;
+  }
+  const geometry::Mat3 R = geometry::FromEulerZYX(roll_, pitch_, yaw_);
+  const geometry::Vec3 vw = R * geometry::Vec3(last_vx_, last_vy_, last_vz_);
+  if (have_dvl_) {
+    const double dt = static_cast<double>(s.stamp_us - last_dvl_us_) * 1e-6;
+    x_ += 0.5 * (vwx_ + vw.x()) * dt;
+    y_ += 0.5 * (vwy_ + vw.y()) * dt;
+  }
+  vwx_ = vw.x();
+  vwy_ = vw.y();
+  last_dvl_us_ = s.stamp_us;
+  have_dvl_ = true;
+}
+
+void DeadReckoning::OnSample(const hal::SensorSample& s) noexcept {
+  if (const auto* a = std::get_if<hal::AttitudeSample>(&s)) OnAttitude(*a);
+  else if (const auto* d = std::get_if<hal::DepthSample>(&s)) OnDepth(*d);
+  else if (const auto* v = std::get_if<hal::DvlSample>(&s)) OnDvl(*v);
+}
+
+hal::PoseXyzRpy DeadReckoning::PoseAt(std::int64_t stamp_us) const noexcept {
+  const double dt = have_dvl_ ? static_cast<double>(stamp_us - last_dvl_us_) * 1e-6 : 0.0;
+  return {x_ + vwx_ * dt, y_ + vwy_ * dt, z_, roll_, pitch_, yaw_};
+}
+
+geometry::Pose3 DeadReckoning::Pose3At(std::int64_t stamp_us) const noexcept {
+  const hal::PoseXyzRpy p = PoseAt(stamp_us);
+  return {geometry::FromEulerZYX(p.roll_rad, p.pitch_rad, p.yaw_rad),
+          geometry::Vec3(p.x_m, p.y_m, p.z_m)};
+}
+
+}  // namespace glossy::nav

@@ -1,0 +1,93 @@
+// SPDX-License-Identifier: MIT
+// Reading logs: LogReader (every record, for tools and evaluation) and ReplayHal (the sensor
+// samples only, as a SensorSource). A damaged file yields its good prefix, then an error that
+// names the byte offset and the reason.
+#pragma once
+
+#include <cstdio>
+#include <span>
+#include <string>
+
+#include "hal/interfaces.hpp"
+#include "replay/log_format.hpp"
+
+namespace glossy::replay {
+
+/// One record as read; `payload` points into the reader's buffer until the next call.
+struct Record {
+  std::uint16_t type = 0;
+  std::int64_t stamp_us = 0;
+  std::uint64_t offset = 0;  ///< Byte offset of the record in the file.
+  std::span<const std::byte> payload;
+};
+
+/// How LogReader::Next ended.
+enum class ReadOutcome : std::uint8_t { kRecord, kEnd, kError };
+
+/// Sequential reader of a log file or an in-memory log.
+class LogReader {
+ public:
+  LogReader() = default;
+  ~LogReader();
+  LogReader(const LogReader&) = delete;
+  LogReader& operator=(const LogReader&) = delete;
+
+  /// Opens a file and checks its header; errors are prefixed with the path.
+  [[nodiscard]] Status Open(const std::string& path);
+  /// Reads a log held in memory (the bytes must outlive the reader).
+  [[nodiscard]] Status OpenMemory(std::span<const std::byte> bytes);
+  /// The header read by Open.
+  [[nodiscard]] const LogHeader& Header() const noexcept { return header_; }
+  /// Reads the next record. After kError, Error() says why; later calls return kError again.
+  ReadOutcome Next(Record& out) noexcept;
+  /// The error that ended reading ("log.bin: byte 1234: record CRC mismatch (type sonar)").
+  [[nodiscard]] const Status& Error() const noexcept { return error_; }
+  /// Bytes of intact records read so far (header included).
+  [[nodiscard]] std::uint64_t GoodBytes() const noexcept { return offset_; }
+
+ private:
+  Status OpenStream(std::FILE* f, const std::string& name);
+  ReadOutcome Fail(ErrorCode code, const char* fmt, ...) noexcept
+      __attribute__((format(printf, 3, 4)));
+
+  std::FILE* file_ = nullptr;
+  std::string name_;
+  LogHeader header_;
+  std::uint64_t offset_ = 0;
+  Status error_;
+  alignas(8) std::byte buffer_[kRecordHeaderBytes + kMaxPayloadBytes + kRecordTrailerBytes]{};
+};
+
+/// Options of a replay.
+struct ReplayOptions {
+  hal::ValidationOptions validation;
+  bool recorded_speed = false;  ///< Pace samples by their stamps instead of as fast as possible.
+};
+
+/// Replays the sensor samples of a log; ground truth and commands in it are never delivered.
+/// Commands sent to it are counted and dropped.
+class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
+ public:
+  explicit ReplayHal(const ReplayOptions& options) : hal::SensorSource(options.validation), options_(options) {}
+  /// Opens the log.
+  [[nodiscard]] Status Open(const std::string& path) { return reader_.Open(path); }
+  /// The reader (header, error, good bytes).
+  [[nodiscard]] const LogReader& Reader() const noexcept { return reader_; }
+  /// Records skipped because they are not samples (truth, commands, unknown types).
+  [[nodiscard]] std::uint64_t Skipped() const noexcept { return skipped_; }
+
+ private:
+  hal::NextResult DoNext(hal::SensorSample& out, std::int64_t timeout_us) noexcept override;
+  Status DoSend(const hal::Trajectory&) noexcept override { return Status::Ok(); }
+
+  ReplayOptions options_;
+  LogReader reader_;
+  std::uint64_t skipped_ = 0;
+  bool reported_error_ = false;
+  bool have_pending_ = false;
+  hal::SensorSample pending_{};
+  std::int64_t first_stamp_us_ = 0, first_wall_us_ = 0;
+  bool paced_start_ = false;
+};
+
+}  // namespace glossy::replay

@@ -1,0 +1,162 @@
+// SPDX-License-Identifier: MIT
+#include "replay/replay_hal.hpp"
+
+#include <time.h>
+
+#include <cerrno>
+#include <cstdarg>
+#include <cstring>
+
+#include "alloc/crc32.hpp"
+
+namespace glossy::replay {
+
+LogReader::~LogReader() {
+  if (file_ != nullptr) std::fclose(file_);
+}
+
+Status LogReader::OpenStream(std::FILE* f, const std::string& name) {
+  if (file_ != nullptr) std::fclose(file_);
+  file_ = f;
+  name_ = name;
+  offset_ = 0;
+  error_ = Status::Ok();
+  std::byte h[kHeaderBytes];
+  const std::size_t got = std::fread(h, 1, kHeaderBytes, file_);
+  Status s = DecodeHeader(std::span<const std::byte>(h, got), header_);
+  if (!s.ok()) {
+    error_ = Status::Error(s.code(), "%s: %s", name_.c_str(), s.c_str());
+    return error_;
+  }
+  offset_ = kHeaderBytes;
+  return Status::Ok();
+}
+
+Status LogReader::Open(const std::string& path) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (f == nullptr) {
+    error_ = Status::Error(ErrorCode::kIoError, "%s: cannot open: %s", path.c_str(),
+                           std::strerror(errno));
+    return error_;
+  }
+  return OpenStream(f, path);
+}
+
+Status LogReader::OpenMemory(std::span<const std::byte> bytes) {
+  if (bytes.empty()) {
+    error_ = Status::Error(ErrorCode::kDataLoss, "(memory): byte 0: empty log");
+    return error_;
+  }
+  std::FILE* f = fmemopen(const_cast<std::byte*>(bytes.data()), bytes.size(), "rb");
+  if (f == nullptr) {
+    error_ = Status::Error(ErrorCode::kIoError, "(memory): cannot open");
+    return error_;
+  }
+  return OpenStream(f, "(memory)");
+}
+
+ReadOutcome LogReader::Fail(ErrorCode code, const char* fmt, ...) noexcept {
+  char what[160];
+  va_list args;
+  va_start(args, fmt);
+  std::vsnprintf(what, sizeof(what), fmt, args);
+  va_end(args);
+  error_ = Status::Error(code, "%s: byte %llu: %s", name_.c_str(),
+                         static_cast<unsigned long long>(offset_), what);
+  return ReadOutcome::kError;
+}
+
+ReadOutcome LogReader::Next(Record& out) noexcept {
+  if (!error_.ok()) return ReadOutcome::kError;
+  if (file_ == nullptr) return Fail(ErrorCode::kFailedPrecondition, "log not open");
+  const std::size_t got = std::fread(buffer_, 1, kRecordHeaderBytes, file_);
+  if (got == 0 && std::feof(file_)) return ReadOutcome::kEnd;
+  if (got < kRecordHeaderBytes) {
+    return Fail(ErrorCode::kDataLoss, "truncated record header (%zu of %zu bytes)", got,
+                kRecordHeaderBytes);
+  }
+  std::uint16_t type = 0, flags = 0;
+  std::uint32_t len = 0;
+  std::int64_t stamp = 0;
+  std::memcpy(&type, buffer_, 2);
+  std::memcpy(&flags, buffer_ + 2, 2);
+  std::memcpy(&len, buffer_ + 4, 4);
+  std::memcpy(&stamp, buffer_ + 8, 8);
+  if (len > kMaxPayloadBytes) {
+    return Fail(ErrorCode::kDataLoss, "record length %u exceeds the %zu-byte limit (corrupt)", len,
+                kMaxPayloadBytes);
+  }
+  const std::size_t rest = len + kRecordTrailerBytes;
+  const std::size_t body = std::fread(buffer_ + kRecordHeaderBytes, 1, rest, file_);
+  if (body < rest) {
+    return Fail(ErrorCode::kDataLoss, "truncated %s record (%zu of %zu bytes)",
+                RecordTypeName(type), kRecordHeaderBytes + body, kRecordHeaderBytes + rest);
+  }
+  std::uint32_t crc = 0;
+  std::memcpy(&crc, buffer_ + kRecordHeaderBytes + len, 4);
+  if (crc != Crc32(std::span<const std::byte>(buffer_, kRecordHeaderBytes + len))) {
+    return Fail(ErrorCode::kDataLoss, "record CRC mismatch (type %u, %s)", type,
+                RecordTypeName(type));
+  }
+  if (flags != 0) return Fail(ErrorCode::kDataLoss, "record flags %u are not 0", flags);
+  out.type = type;
+  out.stamp_us = stamp;
+  out.offset = offset_;
+  out.payload = std::span<const std::byte>(buffer_ + kRecordHeaderBytes, len);
+  offset_ += kRecordHeaderBytes + rest;
+  return ReadOutcome::kRecord;
+}
+
+namespace {
+std::int64_t MonotonicUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000 + ts.tv_nsec / 1000;
+}
+}  // namespace
+
+hal::NextResult ReplayHal::DoNext(hal::SensorSample& out, std::int64_t timeout_us) noexcept {
+  while (!have_pending_) {
+    Record r;
+    const ReadOutcome o = reader_.Next(r);
+    if (o == ReadOutcome::kEnd) return {hal::NextOutcome::kEndOfStream, {}};
+    if (o == ReadOutcome::kError) {
+      if (reported_error_) return {hal::NextOutcome::kEndOfStream, {}};
+      reported_error_ = true;
+      return {hal::NextOutcome::kError, reader_.Error()};
+    }
+    if (r.type == 0 || r.type >= static_cast<std::uint16_t>(RecordType::kTrajectory)) {
+      ++skipped_;
+      continue;
+    }
+    Status s = DecodeSample(static_cast<RecordType>(r.type), r.stamp_us, r.payload, pending_);
+    if (!s.ok()) {
+      reported_error_ = true;
+      return {hal::NextOutcome::kError,
+              Status::Error(ErrorCode::kDataLoss, "byte %llu: %s",
+                            static_cast<unsigned long long>(r.offset), s.c_str())};
+    }
+    have_pending_ = true;
+  }
+  if (options_.recorded_speed) {
+    const std::int64_t stamp = hal::StampOf(pending_);
+    if (!paced_start_) {
+      paced_start_ = true;
+      first_stamp_us_ = stamp;
+      first_wall_us_ = MonotonicUs();
+    }
+    const std::int64_t due = first_wall_us_ + (stamp - first_stamp_us_);
+    const std::int64_t wait = due - MonotonicUs();
+    if (wait > 0) {
+      const std::int64_t sleep_us = wait < timeout_us ? wait : timeout_us;
+      timespec ts{static_cast<time_t>(sleep_us / 1000000), static_cast<long>(sleep_us % 1000000) * 1000};
+      nanosleep(&ts, nullptr);
+      if (sleep_us < wait) return {hal::NextOutcome::kTimeout, {}};
+    }
+  }
+  out = pending_;
+  have_pending_ = false;
+  return {hal::NextOutcome::kSample, {}};
+}
+
+}  // namespace glossy::replay

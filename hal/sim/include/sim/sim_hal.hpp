@@ -1,0 +1,121 @@
+// SPDX-License-Identifier: MIT
+// SimHal: the in-process, deterministic simulator of the HAUV in a world (ARCHITECTURE.md §4.3).
+// Time advances only when samples are asked for (lockstep): the sample sequence is a function
+// of (world, options, seed) alone.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <random>
+
+#include "config/config.hpp"
+#include "hal/interfaces.hpp"
+#include "hal/truth.hpp"
+#include "sim/world.hpp"
+
+namespace glossy::sim {
+
+/// Sensor noise of the simulator. Calibrate() derives it from the pose-graph noise so that the
+/// per-submap XYH odometry error has covariance Ψ and the ZPR error Φ (Table III).
+struct NoiseModel {
+  double dvl_white_sigma_mps = 0;  ///< Per DVL sample, each body axis.
+  double dvl_bias_sigma_mps = 0;   ///< Stationary σ of the Gauss–Markov DVL bias, each axis.
+  double dvl_bias_tau_s = 300;     ///< Bias correlation time.
+  double yaw_white_sigma_rad = 0;  ///< Per AHRS sample.
+  double yaw_walk_rad2_per_s = 0;  ///< Heading random walk (gyro drift) variance rate.
+  double roll_sigma_rad = 0, pitch_sigma_rad = 0;
+  double depth_sigma_m = 0;        ///< Depth equivalent of the pressure noise.
+  double rate_sigma_rps = 1e-4;    ///< Body-rate noise.
+  double range_sigma_m = 0;        ///< σ_r of sonar ranges.
+  double dropout_probability = 0;
+};
+
+/// Noise such that over one submap (`submap_duration_s`) dead reckoning from DVL at
+/// `dvl_rate_hz` and AHRS drifts by Ψ = diag(xyh_variance) and ZPR samples scatter by Φ:
+///   Ψ_xy = σ_w² T / f_dvl + σ_b² T²   (split by `bias_fraction`),
+///   Ψ_h  = q T + 2 σ_ψ²                (white share `yaw_white_fraction`).
+[[nodiscard]] NoiseModel Calibrate(const config::Vec3& xyh_variance,
+                                   const config::Vec3& zpr_variance, double submap_duration_s,
+                                   double dvl_rate_hz, double bias_fraction,
+                                   double yaw_white_fraction);
+
+/// Everything SimHal needs, usually from the configuration.
+struct SimOptions {
+  hal::ValidationOptions validation;
+  hal::SonarFan fan;
+  std::int64_t physics_step_us = 10000;
+  std::int64_t dvl_period_us = 200000, attitude_period_us = 50000, depth_period_us = 100000,
+               sonar_period_us = 100000, status_period_us = 500000;
+  Vec3 max_velocity_mps{0.5, 0.3, 0.3};
+  Vec3 max_accel_mps2{0.2, 0.2, 0.2};
+  double max_yaw_rate_rps = 0.26, max_yaw_accel_rps2 = 0.26;
+  double default_speed_mps = 0.25;
+  double collision_radius_m = 0.4;
+  NoiseModel noise;
+  std::uint64_t seed = 1;
+  std::int64_t start_stamp_us = 1000000;  ///< Stamp of simulated time 0.
+  std::int64_t duration_us = 0;           ///< End of stream after this much time (0: never).
+};
+
+/// SimOptions from a configuration (rates rounded to whole physics steps).
+[[nodiscard]] SimOptions SimOptionsFromConfig(const config::Config& c);
+
+/// The simulated vehicle: state and a hovering kinematic model with a waypoint follower.
+struct VehicleState {
+  Vec3 position = Vec3::Zero();
+  double yaw_rad = 0, roll_rad = 0, pitch_rad = 0;
+  Vec3 velocity = Vec3::Zero();  ///< Surge, sway, heave in the heading frame.
+  double yaw_rate_rps = 0;
+};
+
+/// The in-process simulator backend.
+class SimHal final : public hal::SensorSource, public hal::CommandSink {
+ public:
+  /// `world` must outlive the SimHal.
+  SimHal(const World& world, const SimOptions& options);
+
+  /// Gives ground truth to `sink` (evaluation code, the recorder); nullptr stops it.
+  void SetTruthSink(hal::TruthSink* sink) noexcept { truth_ = sink; }
+  /// Simulated time since start.
+  [[nodiscard]] std::int64_t SimTimeUs() const noexcept { return time_us_; }
+  /// The vehicle's status now.
+  [[nodiscard]] const hal::VehicleStatus& CurrentStatus() const noexcept { return status_; }
+  /// Rays cast so far (for the benchmark).
+  [[nodiscard]] std::uint64_t RaysCast() const noexcept { return rays_; }
+  /// Advances the simulation by one physics step and queues the samples that fall due.
+  void Step() noexcept;
+  /// Casts one sonar scan at the vehicle's true pose now (benchmarks call it directly).
+  void CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept;
+
+ private:
+  hal::NextResult DoNext(hal::SensorSample& out, std::int64_t timeout_us) noexcept override;
+  Status DoSend(const hal::Trajectory& command) noexcept override;
+
+  double Gauss() noexcept;
+  double Uniform() noexcept;
+  void Move(double dt) noexcept;
+  void Emit(const hal::SensorSample& s) noexcept;
+  [[nodiscard]] std::int64_t Stamp() const noexcept { return options_.start_stamp_us + time_us_; }
+  [[nodiscard]] hal::PoseXyzRpy TruePoseNow() const noexcept;
+
+  const World& world_;
+  SimOptions options_;
+  std::mt19937_64 rng_;
+  VehicleState state_;
+  Vec3 dvl_bias_ = Vec3::Zero();
+  double yaw_drift_rad_ = 0;
+  std::int64_t time_us_ = 0;
+  std::array<std::uint32_t, hal::kStreamCount> seq_{};
+  hal::Trajectory trajectory_{};
+  bool have_trajectory_ = false;
+  hal::VehicleStatus status_{};
+  bool in_contact_ = false;
+  std::uint64_t rays_ = 0;
+  hal::TruthSink* truth_ = nullptr;
+  // Samples due but not yet delivered (at most one per stream per step).
+  static constexpr int kPending = 8;
+  std::array<hal::SensorSample, kPending> pending_{};
+  int head_ = 0, count_ = 0;
+};
+
+}  // namespace glossy::sim

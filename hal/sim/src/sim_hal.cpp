@@ -1,0 +1,315 @@
+// SPDX-License-Identifier: MIT
+#include "sim/sim_hal.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "geometry/se3.hpp"
+
+namespace glossy::sim {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+std::int64_t PeriodUs(double rate_hz, std::int64_t step_us) {
+  const double period = 1e6 / rate_hz;
+  const auto steps = std::max<std::int64_t>(1, std::llround(period / static_cast<double>(step_us)));
+  return steps * step_us;
+}
+
+Mat3 Rz(double yaw) { return geometry::FromEulerZYX(0, 0, yaw); }
+
+double Clamp(double v, double limit) { return std::clamp(v, -limit, limit); }
+
+}  // namespace
+
+NoiseModel Calibrate(const config::Vec3& xyh_variance, const config::Vec3& zpr_variance,
+                     double submap_duration_s, double dvl_rate_hz, double bias_fraction,
+                     double yaw_white_fraction) {
+  NoiseModel n;
+  const double T = submap_duration_s;
+  // x and y share one isotropic model; Ψ's x and y entries are equal in Table III (use the mean).
+  const double psi_xy = 0.5 * (xyh_variance[0] + xyh_variance[1]);
+  n.dvl_bias_sigma_mps = std::sqrt(bias_fraction * psi_xy) / T;
+  n.dvl_white_sigma_mps = std::sqrt((1.0 - bias_fraction) * psi_xy * dvl_rate_hz / T);
+  const double psi_h = xyh_variance[2];
+  n.yaw_white_sigma_rad = std::sqrt(0.5 * yaw_white_fraction * psi_h);
+  n.yaw_walk_rad2_per_s = (1.0 - yaw_white_fraction) * psi_h / T;
+  n.depth_sigma_m = std::sqrt(zpr_variance[0]);
+  n.pitch_sigma_rad = std::sqrt(zpr_variance[1]);
+  n.roll_sigma_rad = std::sqrt(zpr_variance[2]);
+  return n;
+}
+
+SimOptions SimOptionsFromConfig(const config::Config& c) {
+  SimOptions o;
+  const config::SimConfig& s = c.hal.sim;
+  o.validation.beams_per_scan = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
+  o.validation.water_density_kgm3 = c.hal.water_density_kgm3;
+  o.validation.atmospheric_pressure_pa = c.hal.atmospheric_pressure_pa;
+  o.fan.beam_count = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
+  o.fan.fov_rad = c.hal.sonar.fov_deg * kDeg;
+  o.fan.beam_width_rad = c.hal.sonar.beam_width_deg * kDeg;
+  o.fan.min_range_m = c.hal.sonar.min_range_m;
+  o.fan.max_range_m = c.hal.sonar.max_range_m;
+  o.fan.mount = {c.hal.sonar.mount_position_m[0], c.hal.sonar.mount_position_m[1],
+                 c.hal.sonar.mount_position_m[2], c.hal.sonar.mount_rpy_deg[0] * kDeg,
+                 c.hal.sonar.mount_rpy_deg[1] * kDeg, c.hal.sonar.mount_rpy_deg[2] * kDeg};
+  o.physics_step_us = std::max<std::int64_t>(1, std::llround(1e6 / s.physics_rate_hz));
+  o.dvl_period_us = PeriodUs(s.dvl_rate_hz, o.physics_step_us);
+  o.attitude_period_us = PeriodUs(s.attitude_rate_hz, o.physics_step_us);
+  o.depth_period_us = PeriodUs(s.depth_rate_hz, o.physics_step_us);
+  o.sonar_period_us = PeriodUs(s.sonar_rate_hz, o.physics_step_us);
+  o.status_period_us = PeriodUs(s.status_rate_hz, o.physics_step_us);
+  o.max_velocity_mps = Vec3(s.max_velocity_mps[0], s.max_velocity_mps[1], s.max_velocity_mps[2]);
+  o.max_accel_mps2 = Vec3(s.max_accel_mps2[0], s.max_accel_mps2[1], s.max_accel_mps2[2]);
+  o.max_yaw_rate_rps = s.max_yaw_rate_dps * kDeg;
+  o.max_yaw_accel_rps2 = s.max_yaw_accel_dps2 * kDeg;
+  o.default_speed_mps = s.default_speed_mps;
+  o.collision_radius_m = s.collision_radius_m;
+  const double submap_s = static_cast<double>(c.capacities.scans_per_submap) *
+                          static_cast<double>(o.sonar_period_us) * 1e-6;
+  o.noise = Calibrate(c.slam.odometry_xyh_variance, c.slam.absolute_zpr_variance, submap_s,
+                      1e6 / static_cast<double>(o.dvl_period_us), s.dvl_bias_fraction,
+                      s.yaw_white_fraction);
+  o.noise.range_sigma_m = s.range_sigma_m;
+  o.noise.dropout_probability = s.dropout_probability;
+  o.seed = c.hal.seed;
+  return o;
+}
+
+SimHal::SimHal(const World& world, const SimOptions& options)
+    : hal::SensorSource(options.validation), world_(world), options_(options), rng_(options.seed) {
+  state_.position = world.start_position;
+  state_.yaw_rad = world.start_yaw_rad;
+  for (int a = 0; a < 3; ++a) dvl_bias_[a] = options_.noise.dvl_bias_sigma_mps * Gauss();
+}
+
+double SimHal::Uniform() noexcept {
+  return static_cast<double>(rng_() >> 11) * (1.0 / 9007199254740992.0);
+}
+
+// Box–Muller on the engine's own bits, so the sequence does not depend on the standard
+// library's distribution implementation.
+double SimHal::Gauss() noexcept {
+  double u = Uniform();
+  while (u <= 0.0) u = Uniform();
+  const double v = Uniform();
+  return std::sqrt(-2.0 * std::log(u)) * std::cos(2.0 * std::numbers::pi * v);
+}
+
+hal::PoseXyzRpy SimHal::TruePoseNow() const noexcept {
+  return {state_.position.x(), state_.position.y(), state_.position.z(),
+          state_.roll_rad,     state_.pitch_rad,    state_.yaw_rad};
+}
+
+void SimHal::Move(double dt) noexcept {
+  Vec3 target = state_.position;
+  double target_yaw = state_.yaw_rad;
+  double speed = options_.default_speed_mps;
+  if (have_trajectory_) {
+    const int idx = std::min<int>(static_cast<int>(status_.waypoint_index), trajectory_.count - 1);
+    const hal::Waypoint& w = trajectory_.waypoints[static_cast<std::size_t>(idx)];
+    target = Vec3(w.x_m, w.y_m, w.z_m);
+    target_yaw = w.yaw_rad;
+    if (w.speed_mps > 0) speed = w.speed_mps;
+  }
+  const Vec3 e = target - state_.position;
+  const double dist = e.norm();
+  Vec3 desired = Vec3::Zero();
+  if (dist > 1e-9) desired = e / dist * std::min(speed, 0.5 * dist);
+  desired = Rz(state_.yaw_rad).transpose() * desired;
+  double scale = 1.0;
+  for (int a = 0; a < 3; ++a) {
+    if (std::fabs(desired[a]) > options_.max_velocity_mps[a])
+      scale = std::min(scale, options_.max_velocity_mps[a] / std::fabs(desired[a]));
+  }
+  desired *= scale;
+  for (int a = 0; a < 3; ++a) {
+    state_.velocity[a] += Clamp(desired[a] - state_.velocity[a], options_.max_accel_mps2[a] * dt);
+  }
+  const double yaw_err = geometry::WrapAngle(target_yaw - state_.yaw_rad);
+  const double r_des = Clamp(0.8 * yaw_err, options_.max_yaw_rate_rps);
+  state_.yaw_rate_rps += Clamp(r_des - state_.yaw_rate_rps, options_.max_yaw_accel_rps2 * dt);
+  state_.yaw_rad = geometry::WrapAngle(state_.yaw_rad + state_.yaw_rate_rps * dt);
+
+  const Vec3 step = Rz(state_.yaw_rad) * state_.velocity * dt;
+  const double len = step.norm();
+  bool blocked = false;
+  if (len > 0) {
+    RayHit hit;
+    const Vec3 next = state_.position + step;
+    blocked = world_.Cast(state_.position, step / len, len + options_.collision_radius_m, hit) ||
+              !(next.array() > world_.bounds_min.array()).all() ||
+              !(next.array() < world_.bounds_max.array()).all();
+    ++rays_;
+    if (!blocked) state_.position = next;
+  }
+  if (blocked) {
+    state_.velocity.setZero();
+    if (!in_contact_) ++status_.collisions;
+    in_contact_ = true;
+  } else if (len > 0) {
+    in_contact_ = false;
+  }
+  status_.collision = in_contact_;
+  const double t = static_cast<double>(time_us_) * 1e-6;
+  state_.roll_rad = 0.3 * kDeg * std::sin(2 * std::numbers::pi * t / 7.0);
+  state_.pitch_rad = 0.3 * kDeg * std::sin(2 * std::numbers::pi * t / 11.0);
+
+  if (have_trajectory_ && !status_.idle && dist < 0.05 && std::fabs(yaw_err) < 2 * kDeg) {
+    ++status_.waypoint_index;
+    if (status_.waypoint_index >= trajectory_.count) {
+      status_.waypoint_index = trajectory_.count;
+      status_.idle = true;
+    }
+  }
+}
+
+void SimHal::Emit(const hal::SensorSample& s) noexcept {
+  GLOSSY_ASSERT(count_ < kPending, "SimHal pending queue overflow");
+  pending_[static_cast<std::size_t>((head_ + count_) % kPending)] = s;
+  ++count_;
+}
+
+void SimHal::CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept {
+  const hal::SonarFan& fan = options_.fan;
+  scan.fan = fan;
+  const Mat3 Rv = geometry::FromEulerZYX(state_.roll_rad, state_.pitch_rad, state_.yaw_rad);
+  const Mat3 Rs = Rv * geometry::FromEulerZYX(fan.mount.roll_rad, fan.mount.pitch_rad,
+                                              fan.mount.yaw_rad);
+  const Vec3 origin = state_.position + Rv * Vec3(fan.mount.x_m, fan.mount.y_m, fan.mount.z_m);
+  truth.beam_count = fan.beam_count;
+  truth.vehicle = TruePoseNow();
+  const int n = fan.beam_count;
+  for (int i = 0; i < n; ++i) {
+    const double a = n > 1 ? -0.5 * fan.fov_rad + fan.fov_rad * i / (n - 1) : 0.0;
+    const Vec3 dir = Rs * Vec3(std::cos(a), 0, std::sin(a));
+    RayHit hit;
+    ++rays_;
+    const auto k = static_cast<std::size_t>(i);
+    scan.range_m[k] = hal::SonarScan::kNoReturn;
+    scan.intensity[k] = 0;
+    truth.hit[k] = 0;
+    truth.point_m[3 * k] = truth.point_m[3 * k + 1] = truth.point_m[3 * k + 2] = 0;
+    if (!world_.Cast(origin, dir, fan.max_range_m, hit) || hit.distance_m < fan.min_range_m) {
+      continue;
+    }
+    truth.hit[k] = 1;
+    const Vec3 p = origin + hit.distance_m * dir;
+    truth.point_m[3 * k] = static_cast<float>(p.x());
+    truth.point_m[3 * k + 1] = static_cast<float>(p.y());
+    truth.point_m[3 * k + 2] = static_cast<float>(p.z());
+    const double noisy = std::clamp(hit.distance_m + options_.noise.range_sigma_m * Gauss(),
+                                    fan.min_range_m, fan.max_range_m);
+    if (Uniform() < options_.noise.dropout_probability) continue;
+    scan.range_m[k] = static_cast<float>(noisy);
+    // Never exactly kNoReturn, and within the window after float rounding.
+    scan.range_m[k] = std::clamp(scan.range_m[k], std::nextafter(static_cast<float>(fan.min_range_m), 1e9F),
+                                 std::nextafter(static_cast<float>(fan.max_range_m), 0.0F));
+    scan.intensity[k] = static_cast<float>(std::fabs(hit.normal.dot(dir)));
+  }
+}
+
+void SimHal::Step() noexcept {
+  const double dt = static_cast<double>(options_.physics_step_us) * 1e-6;
+  Move(dt);
+  time_us_ += options_.physics_step_us;
+  const std::int64_t stamp = Stamp();
+  const NoiseModel& nz = options_.noise;
+  const Mat3 Rv = geometry::FromEulerZYX(state_.roll_rad, state_.pitch_rad, state_.yaw_rad);
+  auto next_seq = [&](hal::Stream s) { return seq_[static_cast<int>(s)]++; };
+
+  if (time_us_ % options_.dvl_period_us == 0) {
+    const double dts = static_cast<double>(options_.dvl_period_us) * 1e-6;
+    const double phi = std::exp(-dts / nz.dvl_bias_tau_s);
+    for (int a = 0; a < 3; ++a) {
+      dvl_bias_[a] = phi * dvl_bias_[a] + nz.dvl_bias_sigma_mps * std::sqrt(1 - phi * phi) * Gauss();
+    }
+    const Vec3 v_body = Rv.transpose() * (Rz(state_.yaw_rad) * state_.velocity);
+    hal::DvlSample d;
+    d.stamp_us = stamp;
+    d.seq = next_seq(hal::Stream::kDvl);
+    d.vx_mps = v_body.x() + dvl_bias_.x() + nz.dvl_white_sigma_mps * Gauss();
+    d.vy_mps = v_body.y() + dvl_bias_.y() + nz.dvl_white_sigma_mps * Gauss();
+    d.vz_mps = v_body.z() + dvl_bias_.z() + nz.dvl_white_sigma_mps * Gauss();
+    RayHit hit;
+    ++rays_;
+    d.bottom_lock = world_.Cast(state_.position, Rv.col(2), 30.0, hit);
+    d.altitude_m = d.bottom_lock ? hit.distance_m : 0.0;
+    Emit(d);
+  }
+  if (time_us_ % options_.attitude_period_us == 0) {
+    const double dts = static_cast<double>(options_.attitude_period_us) * 1e-6;
+    yaw_drift_rad_ += std::sqrt(nz.yaw_walk_rad2_per_s * dts) * Gauss();
+    const double t = static_cast<double>(time_us_) * 1e-6;
+    hal::AttitudeSample a;
+    a.stamp_us = stamp;
+    a.seq = next_seq(hal::Stream::kAttitude);
+    a.roll_rad = state_.roll_rad + nz.roll_sigma_rad * Gauss();
+    a.pitch_rad = state_.pitch_rad + nz.pitch_sigma_rad * Gauss();
+    a.yaw_rad = geometry::WrapAngle(state_.yaw_rad + yaw_drift_rad_ + nz.yaw_white_sigma_rad * Gauss());
+    a.roll_rate_rps = 0.3 * kDeg * (2 * std::numbers::pi / 7.0) * std::cos(2 * std::numbers::pi * t / 7.0) +
+                      nz.rate_sigma_rps * Gauss();
+    a.pitch_rate_rps = 0.3 * kDeg * (2 * std::numbers::pi / 11.0) * std::cos(2 * std::numbers::pi * t / 11.0) +
+                       nz.rate_sigma_rps * Gauss();
+    a.yaw_rate_rps = state_.yaw_rate_rps + nz.rate_sigma_rps * Gauss();
+    Emit(a);
+    if (truth_ != nullptr) {
+      hal::TruePose tp;
+      tp.stamp_us = stamp;
+      tp.pose = TruePoseNow();
+      tp.u_mps = state_.velocity.x();
+      tp.v_mps = state_.velocity.y();
+      tp.w_mps = state_.velocity.z();
+      truth_->OnTruePose(tp);
+    }
+  }
+  if (time_us_ % options_.depth_period_us == 0) {
+    hal::DepthSample d;
+    d.stamp_us = stamp;
+    d.seq = next_seq(hal::Stream::kDepth);
+    d.pressure_pa = hal::PressureAtDepth(state_.position.z() + nz.depth_sigma_m * Gauss(),
+                                         options_.validation);
+    Emit(d);
+  }
+  if (time_us_ % options_.sonar_period_us == 0) {
+    hal::SonarScan scan;
+    hal::TrueScan truth;
+    scan.stamp_us = truth.stamp_us = stamp;
+    scan.seq = truth.seq = next_seq(hal::Stream::kSonar);
+    CastScan(scan, truth);
+    Emit(scan);
+    if (truth_ != nullptr) truth_->OnTrueScan(truth);
+  }
+  if (time_us_ % options_.status_period_us == 0) {
+    status_.stamp_us = stamp;
+    status_.seq = next_seq(hal::Stream::kStatus);
+    Emit(status_);
+  }
+}
+
+hal::NextResult SimHal::DoNext(hal::SensorSample& out, std::int64_t) noexcept {
+  while (count_ == 0) {
+    if (options_.duration_us > 0 && time_us_ >= options_.duration_us) {
+      return {hal::NextOutcome::kEndOfStream, {}};
+    }
+    Step();
+  }
+  out = pending_[static_cast<std::size_t>(head_)];
+  head_ = (head_ + 1) % kPending;
+  --count_;
+  return {hal::NextOutcome::kSample, {}};
+}
+
+Status SimHal::DoSend(const hal::Trajectory& command) noexcept {
+  trajectory_ = command;
+  have_trajectory_ = true;
+  status_.trajectory_id = command.id;
+  status_.waypoint_index = 0;
+  status_.idle = false;
+  return Status::Ok();
+}
+
+}  // namespace glossy::sim

@@ -1,0 +1,707 @@
+// SPDX-License-Identifier: MIT
+#include "sim/world.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <set>
+#include <sstream>
+
+#include "geometry/se3.hpp"
+
+namespace glossy::sim {
+namespace {
+
+using nlohmann::json;
+constexpr double kEps = 1e-9;
+
+// Keeps `n` facing against the ray.
+Vec3 Facing(const Vec3& n, const Vec3& dir) { return n.dot(dir) > 0 ? Vec3(-n) : n; }
+
+bool Better(double t, double max_range, const RayHit& hit, bool have) {
+  return t > kEps && t <= max_range && (!have || t < hit.distance_m);
+}
+
+bool CastPlane(const WorldObject& o, const Vec3& org, const Vec3& dir, double max_range,
+               RayHit& hit) {
+  const double den = dir.dot(o.normal);
+  if (std::fabs(den) < 1e-12) return false;
+  const double t = (o.center - org).dot(o.normal) / den;
+  if (!Better(t, max_range, hit, false)) return false;
+  hit.distance_m = t;
+  hit.normal = Facing(o.normal, dir);
+  return true;
+}
+
+bool CastSphere(const WorldObject& o, const Vec3& org, const Vec3& dir, double max_range,
+                RayHit& hit) {
+  const Vec3 oc = org - o.center;
+  const double b = oc.dot(dir);
+  const double c = oc.squaredNorm() - o.radius * o.radius;
+  const double disc = b * b - c;
+  if (disc < 0) return false;
+  const double s = std::sqrt(disc);
+  double t = -b - s;
+  if (t <= kEps) t = -b + s;
+  if (!Better(t, max_range, hit, false)) return false;
+  hit.distance_m = t;
+  hit.normal = Facing((org + t * dir - o.center) / o.radius, dir);
+  return true;
+}
+
+bool CastBox(const WorldObject& o, const Vec3& org, const Vec3& dir, double max_range,
+             RayHit& hit) {
+  const Vec3 lo = o.rotation.transpose() * (org - o.center);
+  const Vec3 ld = o.rotation.transpose() * dir;
+  double t_near = -std::numeric_limits<double>::infinity();
+  double t_far = std::numeric_limits<double>::infinity();
+  int axis_near = 0, axis_far = 0;
+  for (int a = 0; a < 3; ++a) {
+    if (std::fabs(ld[a]) < 1e-15) {
+      if (std::fabs(lo[a]) > o.half_size[a]) return false;
+      continue;
+    }
+    double t0 = (-o.half_size[a] - lo[a]) / ld[a];
+    double t1 = (o.half_size[a] - lo[a]) / ld[a];
+    if (t0 > t1) std::swap(t0, t1);
+    if (t0 > t_near) { t_near = t0; axis_near = a; }
+    if (t1 < t_far) { t_far = t1; axis_far = a; }
+    if (t_near > t_far) return false;
+  }
+  double t = t_near;
+  int axis = axis_near;
+  if (t <= kEps) { t = t_far; axis = axis_far; }
+  if (!Better(t, max_range, hit, false)) return false;
+  hit.distance_m = t;
+  hit.normal = Facing(o.rotation.col(axis), dir);
+  return true;
+}
+
+// Roots of the ray against the infinite cylinder |p_perp| = r around `axis` through `c`.
+int CylinderRoots(const Vec3& c, const Vec3& axis, double r, const Vec3& org, const Vec3& dir,
+                  double t[2]) {
+  const Vec3 oc = org - c;
+  const Vec3 d_perp = dir - dir.dot(axis) * axis;
+  const Vec3 o_perp = oc - oc.dot(axis) * axis;
+  const double a = d_perp.squaredNorm();
+  if (a < 1e-15) return 0;
+  const double b = o_perp.dot(d_perp);
+  const double cc = o_perp.squaredNorm() - r * r;
+  const double disc = b * b - a * cc;
+  if (disc < 0) return 0;
+  const double s = std::sqrt(disc);
+  t[0] = (-b - s) / a;
+  t[1] = (-b + s) / a;
+  return 2;
+}
+
+bool CastCylinder(const WorldObject& o, const Vec3& org, const Vec3& dir, double max_range,
+                  RayHit& hit) {
+  bool have = false;
+  double t[2];
+  const int n = CylinderRoots(o.center, o.normal, o.radius, org, dir, t);
+  for (int i = 0; i < n; ++i) {
+    const Vec3 p = org + t[i] * dir - o.center;
+    const double h = p.dot(o.normal);
+    if (std::fabs(h) > o.half_height || !Better(t[i], max_range, hit, have)) continue;
+    hit.distance_m = t[i];
+    hit.normal = Facing((p - h * o.normal).normalized(), dir);
+    have = true;
+  }
+  const double den = dir.dot(o.normal);
+  if (std::fabs(den) > 1e-12) {
+    for (double side : {-1.0, 1.0}) {
+      const Vec3 cap = o.center + side * o.half_height * o.normal;
+      const double tc = (cap - org).dot(o.normal) / den;
+      const Vec3 p = org + tc * dir - cap;
+      if (p.squaredNorm() > o.radius * o.radius || !Better(tc, max_range, hit, have)) continue;
+      hit.distance_m = tc;
+      hit.normal = Facing(o.normal, dir);
+      have = true;
+    }
+  }
+  return have;
+}
+
+bool CastCylinderWall(const WorldObject& o, const Vec3& org, const Vec3& dir, double max_range,
+                      RayHit& hit) {
+  bool have = false;
+  double t[2];
+  const int n = CylinderRoots(o.center, Vec3::UnitZ(), o.radius, org, dir, t);
+  for (int i = 0; i < n; ++i) {
+    const Vec3 p = org + t[i] * dir;
+    if (p.z() < o.z_min || p.z() > o.z_max || !Better(t[i], max_range, hit, have)) continue;
+    hit.distance_m = t[i];
+    hit.normal = Facing(Vec3(p.x() - o.center.x(), p.y() - o.center.y(), 0).normalized(), dir);
+    have = true;
+  }
+  return have;
+}
+
+bool SlabHit(const Eigen::Vector3f& lo, const Eigen::Vector3f& hi, const Eigen::Vector3f& org,
+             const Eigen::Vector3f& inv, float t_max) {
+  float t0 = 0.0F, t1 = t_max;
+  for (int a = 0; a < 3; ++a) {
+    float n = (lo[a] - org[a]) * inv[a];
+    float f = (hi[a] - org[a]) * inv[a];
+    if (n > f) std::swap(n, f);
+    t0 = std::max(t0, n);
+    t1 = std::min(t1, f);
+    if (t0 > t1) return false;
+  }
+  return true;
+}
+
+// ---------------------------------------------------------------- JSON helpers
+
+struct Ctx {
+  const std::string& source;
+  Status error;
+  bool Fail(const std::string& path, const char* what) {
+    if (error.ok()) {
+      const char* p = path.c_str();
+      if (*p == '.') ++p;  // paths are built as ".objects[3].radius"; print "objects[3].radius"
+      error = Status::Error(ErrorCode::kParseError, "%s: %s: %s", source.c_str(), p, what);
+    }
+    return false;
+  }
+};
+
+bool Number(Ctx& c, const json& j, const std::string& path, double& out) {
+  if (!j.is_number()) return c.Fail(path, "must be a number");
+  out = j.get<double>();
+  if (!std::isfinite(out)) return c.Fail(path, "must be finite");
+  return true;
+}
+
+bool Member(Ctx& c, const json& obj, const std::string& path, const char* key, double& out,
+            bool required = true) {
+  auto it = obj.find(key);
+  if (it == obj.end()) return required ? c.Fail(path + "." + key, "missing") : true;
+  return Number(c, *it, path + "." + key, out);
+}
+
+bool Vector(Ctx& c, const json& obj, const std::string& path, const char* key, int n, double* out,
+            bool required = true) {
+  auto it = obj.find(key);
+  const std::string p = path + "." + key;
+  if (it == obj.end()) return required ? c.Fail(p, "missing") : true;
+  if (!it->is_array() || static_cast<int>(it->size()) != n) {
+    return c.Fail(p, n == 2 ? "must be an array of 2 numbers" : "must be an array of 3 numbers");
+  }
+  for (int i = 0; i < n; ++i) {
+    if (!Number(c, (*it)[static_cast<std::size_t>(i)], p + "[" + std::to_string(i) + "]", out[i]))
+      return false;
+  }
+  return true;
+}
+
+bool OnlyKeys(Ctx& c, const json& obj, const std::string& path,
+              std::initializer_list<const char*> keys) {
+  for (auto it = obj.begin(); it != obj.end(); ++it) {
+    bool known = false;
+    for (const char* k : keys) known = known || it.key() == k;
+    if (!known) return c.Fail(path + "." + it.key(), "unknown key");
+  }
+  return true;
+}
+
+Mat3 YawPitchRoll(double yaw_deg, double pitch_deg, double roll_deg) {
+  constexpr double d = std::numbers::pi / 180.0;
+  return geometry::FromEulerZYX(roll_deg * d, pitch_deg * d, yaw_deg * d);
+}
+
+bool ParseObject(Ctx& c, const json& j, const std::string& p, const std::string& base_dir,
+                 World& w) {
+  if (!j.is_object()) return c.Fail(p, "must be an object");
+  auto type_it = j.find("type");
+  if (type_it == j.end() || !type_it->is_string()) return c.Fail(p + ".type", "missing or not a string");
+  const std::string type = type_it->get<std::string>();
+  WorldObject o;
+  double v[3] = {0, 0, 0};
+  if (type == "plane") {
+    if (!OnlyKeys(c, j, p, {"type", "point", "normal"})) return false;
+    o.type = WorldObject::Type::kPlane;
+    if (!Vector(c, j, p, "point", 3, v)) return false;
+    o.center = Vec3(v[0], v[1], v[2]);
+    if (!Vector(c, j, p, "normal", 3, v)) return false;
+    o.normal = Vec3(v[0], v[1], v[2]);
+    if (o.normal.norm() < 1e-9) return c.Fail(p + ".normal", "must not be zero");
+    o.normal.normalize();
+  } else if (type == "box") {
+    if (!OnlyKeys(c, j, p, {"type", "center", "size", "yaw_deg", "pitch_deg", "roll_deg"}))
+      return false;
+    o.type = WorldObject::Type::kBox;
+    if (!Vector(c, j, p, "center", 3, v)) return false;
+    o.center = Vec3(v[0], v[1], v[2]);
+    if (!Vector(c, j, p, "size", 3, v)) return false;
+    if (v[0] <= 0 || v[1] <= 0 || v[2] <= 0) return c.Fail(p + ".size", "must be positive");
+    o.half_size = 0.5 * Vec3(v[0], v[1], v[2]);
+    double yaw = 0, pitch = 0, roll = 0;
+    if (!Member(c, j, p, "yaw_deg", yaw, false) || !Member(c, j, p, "pitch_deg", pitch, false) ||
+        !Member(c, j, p, "roll_deg", roll, false))
+      return false;
+    o.rotation = YawPitchRoll(yaw, pitch, roll);
+  } else if (type == "sphere") {
+    if (!OnlyKeys(c, j, p, {"type", "center", "radius"})) return false;
+    o.type = WorldObject::Type::kSphere;
+    if (!Vector(c, j, p, "center", 3, v) || !Member(c, j, p, "radius", o.radius)) return false;
+    o.center = Vec3(v[0], v[1], v[2]);
+    if (o.radius <= 0) return c.Fail(p + ".radius", "must be positive");
+  } else if (type == "cylinder") {
+    if (!OnlyKeys(c, j, p, {"type", "center", "radius", "height", "axis"})) return false;
+    o.type = WorldObject::Type::kCylinder;
+    double height = 0;
+    if (!Vector(c, j, p, "center", 3, v) || !Member(c, j, p, "radius", o.radius) ||
+        !Member(c, j, p, "height", height))
+      return false;
+    o.center = Vec3(v[0], v[1], v[2]);
+    double a[3] = {0, 0, 1};
+    if (!Vector(c, j, p, "axis", 3, a, false)) return false;
+    o.normal = Vec3(a[0], a[1], a[2]);
+    if (o.radius <= 0) return c.Fail(p + ".radius", "must be positive");
+    if (height <= 0) return c.Fail(p + ".height", "must be positive");
+    if (o.normal.norm() < 1e-9) return c.Fail(p + ".axis", "must not be zero");
+    o.normal.normalize();
+    o.half_height = 0.5 * height;
+  } else if (type == "cylinder_wall") {
+    if (!OnlyKeys(c, j, p, {"type", "center", "radius", "z_min", "z_max"})) return false;
+    o.type = WorldObject::Type::kCylinderWall;
+    if (!Vector(c, j, p, "center", 2, v) || !Member(c, j, p, "radius", o.radius) ||
+        !Member(c, j, p, "z_min", o.z_min) || !Member(c, j, p, "z_max", o.z_max))
+      return false;
+    o.center = Vec3(v[0], v[1], 0);
+    if (o.radius <= 0) return c.Fail(p + ".radius", "must be positive");
+    if (!(o.z_min < o.z_max)) return c.Fail(p + ".z_max", "must exceed z_min");
+  } else if (type == "mesh") {
+    if (!OnlyKeys(c, j, p, {"type", "file", "position", "yaw_deg", "pitch_deg", "roll_deg", "scale"}))
+      return false;
+    o.type = WorldObject::Type::kMesh;
+    auto f = j.find("file");
+    if (f == j.end() || !f->is_string()) return c.Fail(p + ".file", "missing or not a string");
+    double pos[3] = {0, 0, 0}, yaw = 0, pitch = 0, roll = 0, scale = 1;
+    if (!Vector(c, j, p, "position", 3, pos, false) || !Member(c, j, p, "yaw_deg", yaw, false) ||
+        !Member(c, j, p, "pitch_deg", pitch, false) || !Member(c, j, p, "roll_deg", roll, false) ||
+        !Member(c, j, p, "scale", scale, false))
+      return false;
+    if (scale <= 0) return c.Fail(p + ".scale", "must be positive");
+    std::filesystem::path file = f->get<std::string>();
+    if (file.is_relative()) file = std::filesystem::path(base_dir) / file;
+    std::vector<Vec3> corners;
+    Status s = ReadMesh(file.string(), corners);
+    if (!s.ok()) {
+      return c.Fail(p + ".file", s.c_str());
+    }
+    const Mat3 R = YawPitchRoll(yaw, pitch, roll);
+    const Vec3 t(pos[0], pos[1], pos[2]);
+    for (Vec3& q : corners) q = R * (scale * q) + t;
+    o.mesh = static_cast<int>(w.meshes.size());
+    w.meshes.emplace_back().Build(std::move(corners));
+  } else {
+    return c.Fail(p + ".type", "unknown type (plane, box, sphere, cylinder, cylinder_wall, mesh)");
+  }
+  w.objects.push_back(o);
+  return true;
+}
+
+// ---------------------------------------------------------------- meshes
+
+Status MeshError(const std::string& path, const char* what, std::size_t line) {
+  return Status::Error(ErrorCode::kParseError, "%s:%zu: %s", path.c_str(), line, what);
+}
+
+Status ReadObj(const std::string& path, std::istream& in, std::vector<Vec3>& corners) {
+  std::vector<Vec3> vertices;
+  std::string line;
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    ++n;
+    std::istringstream ls(line);
+    std::string tag;
+    if (!(ls >> tag) || tag[0] == '#') continue;
+    if (tag == "v") {
+      double x, y, z;
+      if (!(ls >> x >> y >> z) || !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(z))
+        return MeshError(path, "vertex needs three finite numbers", n);
+      vertices.emplace_back(x, y, z);
+    } else if (tag == "f") {
+      std::vector<long> idx;
+      std::string tok;
+      while (ls >> tok) {
+        long i = 0;
+        try {
+          i = std::stol(tok.substr(0, tok.find('/')));
+        } catch (...) {
+          return MeshError(path, "face index is not an integer", n);
+        }
+        const long count = static_cast<long>(vertices.size());
+        if (i < 0) i = count + i + 1;
+        if (i < 1 || i > count) return MeshError(path, "face index out of range", n);
+        idx.push_back(i - 1);
+      }
+      if (idx.size() < 3) return MeshError(path, "face needs at least three vertices", n);
+      for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
+        corners.push_back(vertices[static_cast<std::size_t>(idx[0])]);
+        corners.push_back(vertices[static_cast<std::size_t>(idx[k])]);
+        corners.push_back(vertices[static_cast<std::size_t>(idx[k + 1])]);
+      }
+    }
+  }
+  return Status::Ok();
+}
+
+Status ReadPlyMesh(const std::string& path, std::istream& in, std::vector<Vec3>& corners) {
+  std::string line;
+  std::size_t n = 0;
+  std::getline(in, line);
+  ++n;
+  bool binary = false;
+  long vertex_count = -1, face_count = -1;
+  std::vector<std::string> vprops;  // types of vertex properties
+  int xi = -1, yi = -1, zi = -1;
+  std::string face_count_type, face_index_type;
+  std::string current;
+  bool face_before_vertex = false;
+  for (;;) {
+    if (!std::getline(in, line)) return MeshError(path, "header ends before end_header", n);
+    ++n;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream ls(line);
+    std::string tag;
+    ls >> tag;
+    if (tag == "format") {
+      std::string f;
+      ls >> f;
+      if (f == "binary_little_endian") binary = true;
+      else if (f != "ascii") return MeshError(path, "only ascii and binary_little_endian PLY", n);
+    } else if (tag == "element") {
+      long count = -1;
+      ls >> current >> count;
+      if (count < 0 || count > 50000000) return MeshError(path, "bad element count", n);
+      if (current == "vertex") vertex_count = count;
+      else if (current == "face") { face_count = count; face_before_vertex = vertex_count < 0; }
+      else if (count > 0) return MeshError(path, "only vertex and face elements are supported", n);
+    } else if (tag == "property") {
+      std::string t;
+      ls >> t;
+      if (current == "vertex") {
+        std::string name;
+        ls >> name;
+        if (name == "x") xi = static_cast<int>(vprops.size());
+        if (name == "y") yi = static_cast<int>(vprops.size());
+        if (name == "z") zi = static_cast<int>(vprops.size());
+        vprops.push_back(t);
+      } else if (current == "face") {
+        if (t != "list") return MeshError(path, "face property must be a list", n);
+        ls >> face_count_type >> face_index_type;
+      }
+    } else if (tag == "end_header") {
+      break;
+    }
+  }
+  if (vertex_count < 0 || xi < 0 || yi < 0 || zi < 0) return MeshError(path, "no vertex x, y, z", n);
+  if (face_count < 0) return MeshError(path, "no face element", n);
+  if (face_before_vertex) return MeshError(path, "face element before vertex element", n);
+  auto size_of = [](const std::string& t) -> int {
+    if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
+    if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
+    if (t == "int" || t == "uint" || t == "float" || t == "int32" || t == "uint32" || t == "float32") return 4;
+    if (t == "double" || t == "float64") return 8;
+    return 0;
+  };
+  auto read_bin = [&](const std::string& t, double& out) -> bool {
+    unsigned char b[8];
+    const int s = size_of(t);
+    if (s == 0 || !in.read(reinterpret_cast<char*>(b), s)) return false;
+    if (t == "float" || t == "float32") { float f; std::memcpy(&f, b, 4); out = f; }
+    else if (t == "double" || t == "float64") { std::memcpy(&out, b, 8); }
+    else if (s == 1) out = (t == "char" || t == "int8") ? static_cast<signed char>(b[0]) : b[0];
+    else if (s == 2) { std::uint16_t u; std::memcpy(&u, b, 2); out = (t == "short" || t == "int16") ? static_cast<std::int16_t>(u) : u; }
+    else { std::uint32_t u; std::memcpy(&u, b, 4); out = (t == "int" || t == "int32") ? static_cast<std::int32_t>(u) : u; }
+    return true;
+  };
+  for (const std::string& t : vprops)
+    if (size_of(t) == 0) return MeshError(path, "unknown vertex property type", n);
+  if (binary && (size_of(face_count_type) == 0 || size_of(face_index_type) == 0))
+    return MeshError(path, "unknown face list type", n);
+  std::vector<Vec3> vertices(static_cast<std::size_t>(vertex_count));
+  for (long i = 0; i < vertex_count; ++i) {
+    double val[3] = {0, 0, 0};
+    if (binary) {
+      for (std::size_t k = 0; k < vprops.size(); ++k) {
+        double x = 0;
+        if (!read_bin(vprops[k], x)) return MeshError(path, "truncated vertex data", n);
+        const int ki = static_cast<int>(k);
+        if (ki == xi) val[0] = x;
+        if (ki == yi) val[1] = x;
+        if (ki == zi) val[2] = x;
+      }
+    } else {
+      if (!std::getline(in, line)) return MeshError(path, "truncated vertex list", n);
+      ++n;
+      std::istringstream ls(line);
+      for (std::size_t k = 0; k < vprops.size(); ++k) {
+        double x = 0;
+        if (!(ls >> x)) return MeshError(path, "vertex line has too few values", n);
+        const int ki = static_cast<int>(k);
+        if (ki == xi) val[0] = x;
+        if (ki == yi) val[1] = x;
+        if (ki == zi) val[2] = x;
+      }
+    }
+    if (!std::isfinite(val[0]) || !std::isfinite(val[1]) || !std::isfinite(val[2]))
+      return MeshError(path, "vertex is not finite", n);
+    vertices[static_cast<std::size_t>(i)] = Vec3(val[0], val[1], val[2]);
+  }
+  for (long f = 0; f < face_count; ++f) {
+    std::vector<long> idx;
+    if (binary) {
+      double cnt = 0;
+      if (!read_bin(face_count_type, cnt)) return MeshError(path, "truncated face data", n);
+      for (int k = 0; k < static_cast<int>(cnt); ++k) {
+        double x = 0;
+        if (!read_bin(face_index_type, x)) return MeshError(path, "truncated face data", n);
+        idx.push_back(static_cast<long>(x));
+      }
+    } else {
+      if (!std::getline(in, line)) return MeshError(path, "truncated face list", n);
+      ++n;
+      std::istringstream ls(line);
+      long cnt = 0;
+      ls >> cnt;
+      for (long k = 0; k < cnt; ++k) {
+        long x = 0;
+        if (!(ls >> x)) return MeshError(path, "face line has too few indices", n);
+        idx.push_back(x);
+      }
+    }
+    if (idx.size() < 3) return MeshError(path, "face needs at least three vertices", n);
+    for (long i : idx)
+      if (i < 0 || i >= vertex_count) return MeshError(path, "face index out of range", n);
+    for (std::size_t k = 1; k + 1 < idx.size(); ++k) {
+      corners.push_back(vertices[static_cast<std::size_t>(idx[0])]);
+      corners.push_back(vertices[static_cast<std::size_t>(idx[k])]);
+      corners.push_back(vertices[static_cast<std::size_t>(idx[k + 1])]);
+    }
+  }
+  return Status::Ok();
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- TriangleMesh
+
+void TriangleMesh::Build(std::vector<Vec3> corners) {
+  corners_ = std::move(corners);
+  const auto count = static_cast<std::uint32_t>(corners_.size() / 3);
+  order_.resize(count);
+  std::vector<Vec3> centroid(count);
+  for (std::uint32_t i = 0; i < count; ++i) {
+    order_[i] = i;
+    centroid[i] = (corners_[3 * i] + corners_[3 * i + 1] + corners_[3 * i + 2]) / 3.0;
+  }
+  nodes_.clear();
+  nodes_.reserve(2 * count + 1);
+  if (count > 0) BuildNode(0, count, centroid);
+}
+
+std::uint32_t TriangleMesh::BuildNode(std::uint32_t begin, std::uint32_t end,
+                                      std::vector<Vec3>& centroid) {
+  const auto index = static_cast<std::uint32_t>(nodes_.size());
+  nodes_.emplace_back();
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  Eigen::Vector3d hi = -lo;
+  for (std::uint32_t i = begin; i < end; ++i) {
+    for (int k = 0; k < 3; ++k) {
+      lo = lo.cwiseMin(corners_[3 * order_[i] + static_cast<std::uint32_t>(k)]);
+      hi = hi.cwiseMax(corners_[3 * order_[i] + static_cast<std::uint32_t>(k)]);
+    }
+  }
+  // Pad by a float ulp-scale margin so float boxes never cut double triangles.
+  nodes_[index].lo = (lo.array() - 1e-5).cast<float>();
+  nodes_[index].hi = (hi.array() + 1e-5).cast<float>();
+  if (end - begin <= 4) {
+    nodes_[index].first = begin;
+    nodes_[index].count = static_cast<std::uint16_t>(end - begin);
+    return index;
+  }
+  int axis = 0;
+  (hi - lo).maxCoeff(&axis);
+  const std::uint32_t mid = begin + (end - begin) / 2;
+  std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
+                   [&](std::uint32_t a, std::uint32_t b) { return centroid[a][axis] < centroid[b][axis]; });
+  BuildNode(begin, mid, centroid);
+  const std::uint32_t right = BuildNode(mid, end, centroid);
+  nodes_[index].first = right;
+  nodes_[index].count = 0;
+  return index;
+}
+
+bool TriangleMesh::Cast(const Vec3& origin, const Vec3& dir, double max_range_m,
+                        RayHit& hit) const noexcept {
+  if (nodes_.empty()) return false;
+  const Eigen::Vector3f org = origin.cast<float>();
+  Eigen::Vector3f inv;
+  for (int a = 0; a < 3; ++a) {
+    inv[a] = std::fabs(dir[a]) > 1e-12 ? static_cast<float>(1.0 / dir[a])
+                                        : std::copysign(1e30F, static_cast<float>(dir[a]) + 0.0F);
+  }
+  bool have = false;
+  double best = max_range_m;
+  std::uint32_t stack[64];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const Node& node = nodes_[stack[--top]];
+    if (!SlabHit(node.lo, node.hi, org, inv, static_cast<float>(best) + 1e-4F)) continue;
+    if (node.count == 0) {
+      const std::uint32_t self = static_cast<std::uint32_t>(&node - nodes_.data());
+      if (top + 2 > 64) continue;  // Depth is bounded by log2(triangles) + 1; cannot happen.
+      stack[top++] = node.first;
+      stack[top++] = self + 1;
+      continue;
+    }
+    for (std::uint32_t i = node.first; i < node.first + node.count; ++i) {
+      const std::uint32_t tri = order_[i];
+      const Vec3& a = corners_[3 * tri];
+      const Vec3 e1 = corners_[3 * tri + 1] - a;
+      const Vec3 e2 = corners_[3 * tri + 2] - a;
+      const Vec3 pv = dir.cross(e2);
+      const double det = e1.dot(pv);
+      if (std::fabs(det) < 1e-14) continue;
+      const double inv_det = 1.0 / det;
+      const Vec3 tv = origin - a;
+      const double u = tv.dot(pv) * inv_det;
+      if (u < 0 || u > 1) continue;
+      const Vec3 qv = tv.cross(e1);
+      const double v = dir.dot(qv) * inv_det;
+      if (v < 0 || u + v > 1) continue;
+      const double t = e2.dot(qv) * inv_det;
+      if (t <= kEps || t > best) continue;
+      best = t;
+      have = true;
+      hit.distance_m = t;
+      hit.normal = Facing(e1.cross(e2).normalized(), dir);
+    }
+  }
+  return have;
+}
+
+// ---------------------------------------------------------------- World
+
+bool World::Cast(const Vec3& origin, const Vec3& dir, double max_range_m,
+                 RayHit& hit) const noexcept {
+  bool have = false;
+  double range = max_range_m;
+  for (std::size_t i = 0; i < objects.size(); ++i) {
+    const WorldObject& o = objects[i];
+    RayHit h;
+    bool got = false;
+    switch (o.type) {
+      case WorldObject::Type::kPlane: got = CastPlane(o, origin, dir, range, h); break;
+      case WorldObject::Type::kBox: got = CastBox(o, origin, dir, range, h); break;
+      case WorldObject::Type::kSphere: got = CastSphere(o, origin, dir, range, h); break;
+      case WorldObject::Type::kCylinder: got = CastCylinder(o, origin, dir, range, h); break;
+      case WorldObject::Type::kCylinderWall: got = CastCylinderWall(o, origin, dir, range, h); break;
+      case WorldObject::Type::kMesh:
+        got = meshes[static_cast<std::size_t>(o.mesh)].Cast(origin, dir, range, h);
+        break;
+    }
+    if (got && h.distance_m <= range) {
+      hit = h;
+      hit.object = static_cast<int>(i);
+      range = h.distance_m;
+      have = true;
+    }
+  }
+  return have;
+}
+
+std::size_t World::TriangleCount() const noexcept {
+  std::size_t n = 0;
+  for (const TriangleMesh& m : meshes) n += m.TriangleCount();
+  return n;
+}
+
+Status ReadMesh(const std::string& path, std::vector<Vec3>& corners) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open", path.c_str());
+  const std::string ext = std::filesystem::path(path).extension().string();
+  Status s = ext == ".obj" || ext == ".OBJ" ? ReadObj(path, in, corners)
+             : ext == ".ply" || ext == ".PLY"
+                 ? ReadPlyMesh(path, in, corners)
+                 : Status::Error(ErrorCode::kInvalidArgument,
+                                 "%s: unknown mesh format (use .ply or .obj)", path.c_str());
+  if (s.ok() && corners.empty())
+    return Status::Error(ErrorCode::kParseError, "%s: mesh has no triangles", path.c_str());
+  return s;
+}
+
+Status ParseWorld(const std::string& text, const std::string& source, const std::string& base_dir,
+                  World& world) {
+  json j = json::parse(text, nullptr, false);
+  if (j.is_discarded()) {
+    return Status::Error(ErrorCode::kParseError, "%s: invalid JSON", source.c_str());
+  }
+  Ctx c{source, Status::Ok()};
+  world = World();
+  if (!j.is_object()) {
+    c.Fail("(top level)", "must be an object");
+    return c.error;
+  }
+  if (!OnlyKeys(c, j, "", {"name", "bounds", "start", "objects"})) return c.error;
+  if (auto n = j.find("name"); n != j.end()) {
+    if (!n->is_string()) { c.Fail(".name", "must be a string"); return c.error; }
+    world.name = n->get<std::string>();
+  }
+  auto b = j.find("bounds");
+  if (b == j.end() || !b->is_object()) { c.Fail(".bounds", "missing or not an object"); return c.error; }
+  double lo[3], hi[3];
+  if (!OnlyKeys(c, *b, ".bounds", {"min", "max"}) || !Vector(c, *b, ".bounds", "min", 3, lo) ||
+      !Vector(c, *b, ".bounds", "max", 3, hi))
+    return c.error;
+  world.bounds_min = Vec3(lo[0], lo[1], lo[2]);
+  world.bounds_max = Vec3(hi[0], hi[1], hi[2]);
+  if (!(world.bounds_min.array() < world.bounds_max.array()).all()) {
+    c.Fail(".bounds.max", "must exceed bounds.min on every axis");
+    return c.error;
+  }
+  if (auto s = j.find("start"); s != j.end()) {
+    double p[3] = {0, 0, 0}, yaw = 0;
+    if (!s->is_object() || !OnlyKeys(c, *s, ".start", {"position", "yaw_deg"}) ||
+        !Vector(c, *s, ".start", "position", 3, p) || !Member(c, *s, ".start", "yaw_deg", yaw, false)) {
+      if (c.error.ok()) c.Fail(".start", "must be an object");
+      return c.error;
+    }
+    world.start_position = Vec3(p[0], p[1], p[2]);
+    world.start_yaw_rad = yaw * std::numbers::pi / 180.0;
+    if (!(world.start_position.array() > world.bounds_min.array()).all() ||
+        !(world.start_position.array() < world.bounds_max.array()).all()) {
+      c.Fail(".start.position", "must lie inside bounds");
+      return c.error;
+    }
+  }
+  auto objs = j.find("objects");
+  if (objs == j.end() || !objs->is_array()) { c.Fail(".objects", "missing or not an array"); return c.error; }
+  for (std::size_t i = 0; i < objs->size(); ++i) {
+    if (!ParseObject(c, (*objs)[i], ".objects[" + std::to_string(i) + "]", base_dir, world))
+      return c.error;
+  }
+  return Status::Ok();
+}
+
+Status LoadWorld(const std::string& path, World& world) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open world file", path.c_str());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ParseWorld(ss.str(), path, std::filesystem::path(path).parent_path().string(), world);
+}
+
+}  // namespace glossy::sim

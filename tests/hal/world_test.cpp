@@ -1,0 +1,163 @@
+// SPDX-License-Identifier: MIT
+#include "sim/world.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+namespace glossy::sim {
+namespace {
+
+World Parse(const std::string& text, Status* status = nullptr) {
+  World w;
+  Status s = ParseWorld(text, "test.json", "/nonexistent", w);
+  if (status != nullptr) *status = s;
+  else EXPECT_TRUE(s.ok()) << s.c_str();
+  return w;
+}
+
+std::string One(const std::string& object) {
+  return R"({"bounds": {"min": [-10, -10, -10], "max": [10, 10, 10]}, "objects": [)" + object + "]}";
+}
+
+double CastDistance(const World& w, Vec3 o, Vec3 d, double max_range = 100) {
+  RayHit hit;
+  return w.Cast(o, d.normalized(), max_range, hit) ? hit.distance_m : -1;
+}
+
+TEST(World, PrimitivesGiveAnalyticDistances) {
+  EXPECT_NEAR(CastDistance(Parse(One(R"({"type":"plane","point":[0,0,3],"normal":[0,0,-1]})")),
+                           {0, 0, 1}, {0, 0, 1}), 2.0, 1e-12);
+  EXPECT_NEAR(CastDistance(Parse(One(R"({"type":"plane","point":[0,0,3],"normal":[0,0,-1]})")),
+                           {0, 0, 1}, {1, 0, 1}), 2.0 * std::sqrt(2.0), 1e-12);
+  const World sphere = Parse(One(R"({"type":"sphere","center":[5,0,0],"radius":1})"));
+  EXPECT_NEAR(CastDistance(sphere, {0, 0, 0}, {1, 0, 0}), 4.0, 1e-12);
+  EXPECT_NEAR(CastDistance(sphere, {5, 0, 0}, {0, 1, 0}), 1.0, 1e-12);  // from inside
+  EXPECT_LT(CastDistance(sphere, {0, 2, 0}, {1, 0, 0}), 0);
+  const World box = Parse(One(R"({"type":"box","center":[3,0,0],"size":[2,2,2],"yaw_deg":45})"));
+  EXPECT_NEAR(CastDistance(box, {0, 0, 0}, {1, 0, 0}), 3.0 - std::sqrt(2.0), 1e-12);
+  const World wall =
+      Parse(One(R"({"type":"cylinder_wall","center":[1,0],"radius":3.5,"z_min":0,"z_max":3})"));
+  EXPECT_NEAR(CastDistance(wall, {1, 0, 1}, {0, 1, 0}), 3.5, 1e-12);
+  EXPECT_NEAR(CastDistance(wall, {0, 0, 1}, {1, 0, 0}), 4.5, 1e-12);
+  EXPECT_LT(CastDistance(wall, {1, 0, -1}, {0, 1, 0}), 0);  // above the wall's top
+  const World cyl =
+      Parse(One(R"({"type":"cylinder","center":[0,0,2],"radius":0.5,"height":2,"axis":[0,0,1]})"));
+  EXPECT_NEAR(CastDistance(cyl, {3, 0, 2}, {-1, 0, 0}), 2.5, 1e-12);   // side
+  EXPECT_NEAR(CastDistance(cyl, {0.2, 0, -1}, {0, 0, 1}), 2.0, 1e-12); // top cap at z = 1
+  EXPECT_LT(CastDistance(cyl, {3, 0, 3.5}, {-1, 0, 0}), 0);            // below the bottom cap
+}
+
+TEST(World, NormalFacesTheRayAndRangeLimitHolds) {
+  const World w = Parse(One(R"({"type":"plane","point":[0,0,3],"normal":[0,0,1]})"));
+  RayHit hit;
+  ASSERT_TRUE(w.Cast({0, 0, 0}, {0, 0, 1}, 10, hit));
+  EXPECT_NEAR(hit.normal.z(), -1.0, 1e-12);
+  EXPECT_FALSE(w.Cast({0, 0, 0}, {0, 0, 1}, 2.9, hit));
+}
+
+// Writes a closed box as an OBJ and compares mesh ray casts against the box primitive.
+TEST(World, MeshMatchesPrimitiveAndBvhMatchesBruteForce) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "glossy_world_test";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream obj(dir / "cube.obj");
+    obj << "v -1 -1 -1\nv 1 -1 -1\nv 1 1 -1\nv -1 1 -1\nv -1 -1 1\nv 1 -1 1\nv 1 1 1\nv -1 1 1\n"
+           "f 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\nf 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\n";
+  }
+  World mesh;
+  ASSERT_TRUE(ParseWorld(One(R"({"type":"mesh","file":"cube.obj","position":[3,0,0],"yaw_deg":30})"),
+                         "t.json", dir.string(), mesh).ok());
+  const World box = Parse(One(R"({"type":"box","center":[3,0,0],"size":[2,2,2],"yaw_deg":30})"));
+  EXPECT_EQ(mesh.TriangleCount(), 12U);
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-1, 1);
+  int hits = 0;
+  for (int i = 0; i < 2000; ++i) {
+    const Vec3 o(u(rng), u(rng) * 3, u(rng) * 3);
+    const Vec3 d = (Vec3(3, 0, 0) + Vec3(u(rng), u(rng), u(rng)) * 1.5 - o).normalized();
+    const double a = CastDistance(mesh, o, d), b = CastDistance(box, o, d);
+    ASSERT_EQ(a < 0, b < 0) << i;
+    if (a >= 0) {
+      EXPECT_NEAR(a, b, 1e-9);
+      ++hits;
+    }
+  }
+  EXPECT_GT(hits, 1000);
+
+  // A random triangle soup: BVH traversal against testing every triangle.
+  std::vector<Vec3> corners;
+  for (int t = 0; t < 3000; ++t) {
+    const Vec3 c(u(rng) * 5, u(rng) * 5, u(rng) * 5);
+    for (int k = 0; k < 3; ++k) corners.push_back(c + 0.3 * Vec3(u(rng), u(rng), u(rng)));
+  }
+  TriangleMesh soup;
+  soup.Build(corners);
+  for (int i = 0; i < 500; ++i) {
+    const Vec3 o(u(rng) * 6, u(rng) * 6, u(rng) * 6);
+    const Vec3 d = Vec3(u(rng), u(rng), u(rng)).normalized();
+    double best = -1;
+    for (std::size_t t = 0; t < corners.size(); t += 3) {
+      TriangleMesh one;
+      one.Build({corners[t], corners[t + 1], corners[t + 2]});
+      RayHit h;
+      if (one.Cast(o, d, 100, h) && (best < 0 || h.distance_m < best)) best = h.distance_m;
+    }
+    RayHit h;
+    const double got = soup.Cast(o, d, 100, h) ? h.distance_m : -1;
+    ASSERT_NEAR(got, best, 1e-9) << i;
+  }
+}
+
+TEST(World, ErrorsNameTheFileAndPath) {
+  Status s;
+  Parse(One(R"({"type":"sphere","center":[0,0,0],"radius":-1})"), &s);
+  EXPECT_EQ(s.message(), "test.json: objects[0].radius: must be positive");
+  Parse(One(R"({"type":"sphere","center":[0,0],"radius":1})"), &s);
+  EXPECT_EQ(s.message(), "test.json: objects[0].center: must be an array of 3 numbers");
+  Parse(One(R"({"type":"torus"})"), &s);
+  EXPECT_NE(s.message().find("objects[0].type: unknown type"), std::string_view::npos);
+  Parse(One(R"({"type":"plane","point":[0,0,0],"normal":[0,0,1],"colour":3})"), &s);
+  EXPECT_EQ(s.message(), "test.json: objects[0].colour: unknown key");
+  Parse(One(R"({"type":"mesh","file":"missing.ply"})"), &s);
+  EXPECT_NE(s.message().find("objects[0].file: /nonexistent/missing.ply: cannot open"),
+            std::string_view::npos) << s.c_str();
+  Parse("{not json", &s);
+  EXPECT_EQ(s.message(), "test.json: invalid JSON");
+  Parse(R"({"bounds": {"min": [0,0,0], "max": [1,1,1]}, "start": {"position": [5,5,5]}, "objects": []})", &s);
+  EXPECT_EQ(s.message(), "test.json: start.position: must lie inside bounds");
+}
+
+TEST(World, BadMeshFilesGiveLineNumbers) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "glossy_world_test";
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream(dir / "bad.obj") << "v 0 0 0\nv 1 0 0\nf 1 2 7\n";
+    std::ofstream(dir / "trunc.ply") << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+                                        "property float y\nproperty float z\nelement face 1\n"
+                                        "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n";
+  }
+  std::vector<Vec3> c;
+  Status s = ReadMesh((dir / "bad.obj").string(), c);
+  EXPECT_NE(s.message().find("bad.obj:3: face index out of range"), std::string_view::npos) << s.c_str();
+  s = ReadMesh((dir / "trunc.ply").string(), c);
+  EXPECT_NE(s.message().find("truncated vertex list"), std::string_view::npos) << s.c_str();
+}
+
+TEST(World, TankWorldLoads) {
+  World w;
+  const std::string path = std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json";
+  ASSERT_TRUE(LoadWorld(path, w).ok());
+  EXPECT_EQ(w.name, "tank");
+  EXPECT_GT(w.TriangleCount(), 100U);  // the ladder
+  // Looking north along the tank's y axis at ladder height hits the ladder before the wall.
+  const double d = CastDistance(w, {-0.25, 0, 1.5}, {0, 1, 0});  // a rail
+  EXPECT_NEAR(d, 3.39, 1e-3);
+  EXPECT_NEAR(CastDistance(w, {0, 0, 0.8}, {0, -1, 0}), 3.5, 1e-9);
+}
+
+}  // namespace
+}  // namespace glossy::sim
