@@ -141,5 +141,30 @@ glossy_add_gtest(NAME registration_tests LABEL unit
 
 glossy_add_gtest(NAME hal_tests LABEL unit
   SOURCES hal/world_test.cpp hal/hal_interfaces_test.cpp hal/log_test.cpp hal/sim_test.cpp
+          hal/hal_contract_test.cpp
           support/gtest_main.cpp
   LIBS glossy_sim glossy_replay glossy_config)
+
+glossy_add_gtest(NAME sim_calibration_tests LABEL functional TIMEOUT 300
+  SOURCES hal/sim_calibration_test.cpp support/gtest_main.cpp
+  LIBS glossy_sim glossy_nav glossy_replay glossy_config)
+
+# DdsHal against `glossy sim --dds`, inside a loopback-only network namespace (exit 77: skipped).
+add_executable(dds_tests hal/dds_test.cpp support/gtest_main.cpp)
+glossy_target_warnings(dds_tests)
+target_link_libraries(dds_tests PRIVATE glossy_dds glossy_sim glossy_replay glossy_config glossy_test_support
+                      GTest::gtest nlohmann_json::nlohmann_json glossy_alloc_hook)
+target_compile_definitions(dds_tests PRIVATE GLOSSY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+                           GLOSSY_TOOL="$<TARGET_FILE:glossy>")
+add_dependencies(dds_tests glossy)
+foreach(t "Dds/HalContract/0.*:functional:120" "DdsConfig.*:functional:60"
+          "DdsDelivery.TenHertz*:system:200" "DdsDelivery.Survives*:system:120")
+  string(REPLACE ":" ";" parts "${t}")
+  list(GET parts 0 filter)
+  list(GET parts 1 label)
+  list(GET parts 2 timeout)
+  string(REGEX REPLACE "[^A-Za-z0-9]+" "_" name "dds.${filter}")
+  add_test(NAME ${name} COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns_run.sh
+           $<TARGET_FILE:dds_tests> --gtest_filter=${filter})
+  set_tests_properties(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout} SKIP_RETURN_CODE 77)
+endforeach()

@@ -22,6 +22,8 @@ constexpr Verb kVerbs[] = {
     {"features", glossy::tools::RunFeatures, "normals, Harris3D keypoints and SHOT352 of a cloud"},
     {"vocab", glossy::tools::RunVocab, "build or inspect a bag-of-words vocabulary"},
     {"icp", glossy::tools::RunIcp, "align two point clouds (point-to-point or point-to-plane)"},
+    {"sim", glossy::tools::RunSim, "simulate the HAUV along a survey (record a log, or run on DDS)"},
+    {"log", glossy::tools::RunLog, "summarise a recorded log or export it as CSV"},
     {"bench", glossy::tools::RunBench, "run the Google Benchmark suites"},
 };
 

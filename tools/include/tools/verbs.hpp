@@ -20,6 +20,12 @@ int RunVocab(int argc, char** argv);
 /// `glossy icp SOURCE TARGET ...`
 int RunIcp(int argc, char** argv);
 
+/// `glossy sim [--world FILE] [--seed N] [--survey ...] [--duration S] [--record LOG] [--dds]`
+int RunSim(int argc, char** argv);
+
+/// `glossy log info|export LOG ...`
+int RunLog(int argc, char** argv);
+
 /// `glossy bench [SUITE] [Google Benchmark options]`: runs the suites whose name starts with
 /// SUITE ("alloc"), or all of them.
 int RunBench(int argc, char** argv);

@@ -1,0 +1,110 @@
+// SPDX-License-Identifier: MIT
+// The simulator's noise is calibrated to Table III: over many submaps, the covariance of the
+// dead-reckoned per-submap XYH odometry error matches Ψ and the ZPR error matches Φ (±20 %).
+#include <gtest/gtest.h>
+
+#include <Eigen/Core>
+#include <cmath>
+
+#include "geometry/projections.hpp"
+#include "geometry/se3.hpp"
+#include "nav/dead_reckoning.hpp"
+#include "sim/surveys.hpp"
+#include "sim_support.hpp"
+
+namespace glossy::sim {
+namespace {
+
+struct ScanTruth final : hal::TruthSink {
+  hal::TrueScan scan;
+  void OnTruePose(const hal::TruePose&) override {}
+  void OnTrueScan(const hal::TrueScan& s) override { scan = s; }
+};
+
+geometry::Pose3 ToPose(const hal::PoseXyzRpy& p) {
+  return {geometry::FromEulerZYX(p.roll_rad, p.pitch_rad, p.yaw_rad),
+          geometry::Vec3(p.x_m, p.y_m, p.z_m)};
+}
+
+void CheckWithin20Percent(const char* what, double measured, double expected) {
+  EXPECT_GT(measured, 0.8 * expected) << what << ": " << measured << " vs " << expected;
+  EXPECT_LT(measured, 1.2 * expected) << what << ": " << measured << " vs " << expected;
+}
+
+TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
+  const config::Config c = glossy::testing::DefaultConfig();
+  SimOptions o = SimOptionsFromConfig(c);
+  o.seed = 2024;
+  SimHal sim(glossy::testing::TankWorld(), o);
+  ScanTruth truth;
+  sim.SetTruthSink(&truth);
+  hal::CommandSink& commands = sim;
+  hal::SensorSource& sensors = sim;
+  const std::uint32_t scans_per_submap = static_cast<std::uint32_t>(c.capacities.scans_per_submap);
+  hal::Trajectory perimeter, lawnmower;
+  ASSERT_TRUE(MakeSurvey("perimeter", glossy::testing::TankWorld(), 0.3, perimeter).ok());
+  ASSERT_TRUE(MakeSurvey("lawnmower", glossy::testing::TankWorld(), 0.3, lawnmower).ok());
+
+  constexpr int kSubmaps = 1000;
+  nav::DeadReckoning dr(o.fan.beam_count > 0 ? glossy::testing::TankWorld().start_position.x() : 0,
+                        glossy::testing::TankWorld().start_position.y());
+  std::vector<Eigen::Vector3d> xyh_err, zpr_err;
+  geometry::Pose3 prev_est, prev_true;
+  bool have_prev = false;
+  std::uint32_t trajectories = 0;
+  hal::SensorSample s;
+  double travelled = 0;
+  while (static_cast<int>(xyh_err.size()) < kSubmaps) {
+    if (sim.CurrentStatus().idle) {
+      hal::Trajectory t = (trajectories % 2 == 0) ? lawnmower : perimeter;
+      t.id = ++trajectories;
+      ASSERT_TRUE(commands.Send(t).ok());
+    }
+    ASSERT_EQ(sensors.Next(s, 0).outcome, hal::NextOutcome::kSample);
+    dr.OnSample(s);
+    const auto* scan = std::get_if<hal::SonarScan>(&s);
+    if (scan == nullptr || scan->seq % scans_per_submap != 0 || !dr.Ready()) continue;
+    ASSERT_EQ(truth.scan.seq, scan->seq);
+    const geometry::Pose3 est = dr.Pose3At(scan->stamp_us);
+    const geometry::Pose3 tru = ToPose(truth.scan.vehicle);
+    zpr_err.push_back(geometry::AbsoluteZPR(est) - geometry::AbsoluteZPR(tru));
+    if (have_prev) {
+      Eigen::Vector3d e = geometry::RelativeXYH(prev_est, est) - geometry::RelativeXYH(prev_true, tru);
+      e.z() = geometry::WrapAngle(e.z());
+      xyh_err.push_back(e);
+      travelled += (tru.t - prev_true.t).head<2>().norm();
+    }
+    prev_est = est;
+    prev_true = tru;
+    have_prev = true;
+  }
+  EXPECT_GT(travelled / kSubmaps, 1.0) << "the vehicle must move during the submaps";
+  EXPECT_EQ(sim.CurrentStatus().collisions, 0U);
+  auto covariance = [](const std::vector<Eigen::Vector3d>& v) {
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& e : v) mean += e;
+    mean /= static_cast<double>(v.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& e : v) cov += (e - mean) * (e - mean).transpose();
+    return Eigen::Matrix3d(cov / static_cast<double>(v.size() - 1));
+  };
+  const Eigen::Matrix3d psi = covariance(xyh_err);
+  const Eigen::Matrix3d phi = covariance(zpr_err);
+  CheckWithin20Percent("Psi x", psi(0, 0), c.slam.odometry_xyh_variance[0]);
+  CheckWithin20Percent("Psi y", psi(1, 1), c.slam.odometry_xyh_variance[1]);
+  CheckWithin20Percent("Psi heading", psi(2, 2), c.slam.odometry_xyh_variance[2]);
+  CheckWithin20Percent("Phi z", phi(0, 0), c.slam.absolute_zpr_variance[0]);
+  CheckWithin20Percent("Phi pitch", phi(1, 1), c.slam.absolute_zpr_variance[1]);
+  CheckWithin20Percent("Phi roll", phi(2, 2), c.slam.absolute_zpr_variance[2]);
+  // Off-diagonal terms are small (the model is diagonal, as Ψ and Φ are).
+  EXPECT_LT(std::fabs(psi(0, 1)) / std::sqrt(psi(0, 0) * psi(1, 1)), 0.2);
+  std::printf("Psi diag %.4g %.4g %.4g (Table III %.4g %.4g %.4g)\n", psi(0, 0), psi(1, 1),
+              psi(2, 2), c.slam.odometry_xyh_variance[0], c.slam.odometry_xyh_variance[1],
+              c.slam.odometry_xyh_variance[2]);
+  std::printf("Phi diag %.4g %.4g %.4g (Table III %.4g %.4g %.4g)\n", phi(0, 0), phi(1, 1),
+              phi(2, 2), c.slam.absolute_zpr_variance[0], c.slam.absolute_zpr_variance[1],
+              c.slam.absolute_zpr_variance[2]);
+}
+
+}  // namespace
+}  // namespace glossy::sim

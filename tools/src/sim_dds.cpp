@@ -1,0 +1,131 @@
+// SPDX-License-Identifier: MIT
+// glossy sim --dds: the vehicle process. Publishes the simulator's sensors on DDS at
+// wall-clock pace (scaled by --time-scale) and follows the trajectories it receives.
+#include "tools/sim_dds.hpp"
+
+#include <time.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+
+#include "app/startup.hpp"
+#include "dds_hal/dds_hal.hpp"
+#include "replay/recorder.hpp"
+
+namespace glossy::tools {
+namespace {
+
+std::atomic<bool> g_stop{false};
+extern "C" void OnSignal(int) { g_stop.store(true); }
+
+void SleepUntil(std::int64_t wall_us, const hal::SteadyClock& clock) {
+  for (;;) {
+    const std::int64_t wait = wall_us - clock.NowUs();
+    if (wait <= 0 || g_stop.load()) return;
+    const std::int64_t chunk = wait < 100000 ? wait : 100000;
+    timespec ts{0, static_cast<long>(chunk) * 1000};
+    nanosleep(&ts, nullptr);
+  }
+}
+
+}  // namespace
+
+dds_hal::DdsOptions DdsOptionsFromConfig(const config::Config& c, const sim::SimOptions& o) {
+  dds_hal::DdsOptions d;
+  d.config_file = c.hal.dds_config_file;
+  d.domain_id = static_cast<std::uint32_t>(c.hal.dds_domain_id);
+  d.history_depth = static_cast<std::uint32_t>(c.queues.sonar_depth);
+  d.attitude_period_us = o.attitude_period_us;
+  d.depth_period_us = o.depth_period_us;
+  d.sonar_period_us = o.sonar_period_us;
+  d.validation = o.validation;
+  d.fan = o.fan;
+  return d;
+}
+
+int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions o,
+              const hal::Trajectory& plan, const SimDdsOptions& dds) {
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  hal::SteadyClock clock;
+  dds_hal::DdsVehicleLink link(DdsOptionsFromConfig(c, o));
+  if (Status s = link.Open(); !s.ok()) {
+    std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
+    return app::kExitFailure;
+  }
+  if (dds.wait_subscriber_s > 0) {
+    const std::int64_t until = clock.NowUs() + static_cast<std::int64_t>(dds.wait_subscriber_s * 1e6);
+    while (link.SonarSubscribers() == 0 && clock.NowUs() < until && !g_stop.load()) {
+      timespec ts{0, 10000000};
+      nanosleep(&ts, nullptr);
+    }
+  }
+  // Stamps are CLOCK_MONOTONIC, shared by every process of the machine: a restarted vehicle
+  // continues forward in time (at --time-scale 1).
+  const std::int64_t wall0 = clock.NowUs();
+  o.start_stamp_us = wall0;
+  sim::SimHal simhal(world, o);
+  hal::SensorSource& sensors = simhal;
+  hal::CommandSink& commands = simhal;
+  replay::Recorder rec;
+  if (!dds.record.empty()) {
+    if (Status s = rec.Open(dds.record, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim});
+        !s.ok()) {
+      std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
+      return app::kExitFailure;
+    }
+    sensors.SetObserver(&rec);
+    commands.SetObserver(&rec);
+    simhal.SetTruthSink(&rec);
+  }
+  std::uint64_t published[hal::kStreamCount] = {};
+  std::uint64_t publish_errors = 0, commands_received = 0, commands_rejected = 0;
+  bool external = false;
+  std::uint32_t loops = 0;
+  hal::SensorSample s;
+  while (!g_stop.load()) {
+    hal::Trajectory cmd;
+    if (link.TakeCommand(cmd)) {
+      ++commands_received;
+      external = true;
+      if (Status st = commands.Send(cmd); !st.ok()) {
+        ++commands_rejected;
+        std::fprintf(stderr, "glossy sim: rejected command: %s\n", st.c_str());
+      }
+    }
+    if (!external && simhal.CurrentStatus().idle) {
+      hal::Trajectory t = plan;
+      t.id = ++loops;
+      t.stamp_us = o.start_stamp_us + simhal.SimTimeUs();
+      (void)commands.Send(t);
+    }
+    if (sensors.Next(s, 0).outcome != hal::NextOutcome::kSample) break;
+    const double sim_us = static_cast<double>(hal::StampOf(s) - o.start_stamp_us);
+    SleepUntil(wall0 + static_cast<std::int64_t>(sim_us / dds.time_scale), clock);
+    if (g_stop.load()) break;
+    if (link.Publish(s).ok()) {
+      ++published[static_cast<int>(hal::StreamOf(s))];
+    } else {
+      ++publish_errors;
+    }
+  }
+  (void)rec.Close();
+  std::printf("{\"mode\":\"dds\",\"world\":\"%s\",\"seed\":%llu,\"sim_time_s\":%.3f,\"published\":{",
+              world.name.c_str(), static_cast<unsigned long long>(o.seed),
+              static_cast<double>(simhal.SimTimeUs()) * 1e-6);
+  for (int k = 0; k < hal::kStreamCount; ++k) {
+    std::printf("%s\"%s\":%llu", k == 0 ? "" : ",", hal::StreamName(static_cast<hal::Stream>(k)),
+                static_cast<unsigned long long>(published[k]));
+  }
+  std::printf("},\"publish_errors\":%llu,\"commands_received\":%llu,\"commands_rejected\":%llu,"
+              "\"collisions\":%u,\"stopped_by_signal\":%s}\n",
+              static_cast<unsigned long long>(publish_errors),
+              static_cast<unsigned long long>(commands_received),
+              static_cast<unsigned long long>(commands_rejected), simhal.CurrentStatus().collisions,
+              g_stop.load() ? "true" : "false");
+  std::fflush(stdout);
+  return publish_errors == 0 ? app::kExitOk : app::kExitFailure;
+}
+
+}  // namespace glossy::tools
