@@ -10,6 +10,7 @@ set(GLOSSY_SANITIZE OFF CACHE STRING "OFF, ON (ASan + UBSan) or thread (TSan)")
 option(GLOSSY_WERROR "Treat compiler warnings as errors" OFF)
 option(GLOSSY_BENCH "Build the Google Benchmark suites into `glossy bench`" ON)
 option(GLOSSY_BENCH_CERES "Also benchmark Ceres on the same pose graphs (needs libceres-dev)" OFF)
+option(GLOSSY_FUZZ "Build the libFuzzer targets (needs clang; use with GLOSSY_SANITIZE=ON)" OFF)
 option(GLOSSY_BENCH_PCL "Also benchmark PCL on the same point clouds (needs libpcl-dev)" OFF)
 
 set(CMAKE_CXX_STANDARD 20)

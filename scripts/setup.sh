@@ -11,6 +11,8 @@ packages=(
   libcivetweb-dev civetweb
   nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  clang libclang-rt-14-dev
+  iproute2 util-linux
 )
 
 missing=()

@@ -168,3 +168,11 @@ foreach(t "Dds/HalContract/0.*:functional:120" "DdsConfig.*:functional:60"
            $<TARGET_FILE:dds_tests> --gtest_filter=${filter})
   set_tests_properties(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout} SKIP_RETURN_CODE 77)
 endforeach()
+
+# libFuzzer target for the log reader (clang only: configure with CXX=clang++ -DGLOSSY_FUZZ=ON).
+if(GLOSSY_FUZZ)
+  add_executable(log_reader_fuzz fuzz/log_reader_fuzz.cpp)
+  target_link_libraries(log_reader_fuzz PRIVATE glossy_replay)
+  target_compile_options(log_reader_fuzz PRIVATE -fsanitize=fuzzer)
+  target_link_options(log_reader_fuzz PRIVATE -fsanitize=fuzzer)
+endif()

@@ -75,8 +75,8 @@ bool Check(const SonarScan& s, const ValidationOptions& o, RejectReason& r) noex
     r = RejectReason::kOutOfRange;
     return false;
   }
-  for (int i = 0; i < f.beam_count; ++i) {
-    if (!Finite(s.range_m[i]) || !Finite(s.intensity[i])) {
+  for (std::size_t i = 0; i < f.beam_count; ++i) {
+    if (!Finite(static_cast<double>(s.range_m[i])) || !Finite(static_cast<double>(s.intensity[i]))) {
       r = RejectReason::kNonFinite;
       return false;
     }
@@ -84,7 +84,7 @@ bool Check(const SonarScan& s, const ValidationOptions& o, RejectReason& r) noex
   // Ranges are compared in float: the fan limits are doubles, the ranges floats.
   const auto lo = static_cast<float>(f.min_range_m);
   const auto hi = static_cast<float>(f.max_range_m);
-  for (int i = 0; i < f.beam_count; ++i) {
+  for (std::size_t i = 0; i < f.beam_count; ++i) {
     const float range = s.range_m[i];
     if (range == SonarScan::kNoReturn) continue;
     if (range < lo || range > hi || s.intensity[i] < 0) {
@@ -154,17 +154,17 @@ bool CheckSample(const SensorSample& sample, const ValidationOptions& options,
 }
 
 bool SensorSource::Accept(SensorSample& sample) noexcept {
-  const int k = static_cast<int>(StreamOf(sample));
+  const auto k = static_cast<std::size_t>(StreamOf(sample));
   StreamStats& st = stats_[k];
   ++st.received;
   RejectReason reason{};
   if (!CheckSample(sample, options_, reason)) {
-    ++st.rejected[static_cast<int>(reason)];
+    ++st.rejected[static_cast<std::size_t>(reason)];
     return false;
   }
   const std::int64_t stamp = StampOf(sample);
   if (seen_[k] && stamp <= st.last_stamp_us) {
-    ++st.rejected[static_cast<int>(RejectReason::kTimeBackwards)];
+    ++st.rejected[static_cast<std::size_t>(RejectReason::kTimeBackwards)];
     return false;
   }
   std::uint32_t seq = 0;

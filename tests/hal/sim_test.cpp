@@ -10,6 +10,7 @@
 #include "replay/replay_hal.hpp"
 #include "sim/surveys.hpp"
 #include "geometry/se3.hpp"
+#include "no_allocation.hpp"
 #include "sim_support.hpp"
 
 namespace glossy::sim {
@@ -188,6 +189,46 @@ TEST(Surveys, BuildInsideTheTankAndReadFiles) {
   EXPECT_NE(s.message().find("waypoints[1]: must be [x, y, z, yaw_deg]"), std::string_view::npos)
       << s.c_str();
   EXPECT_FALSE(MakeSurvey("/nonexistent.json", TankWorld(), 0.3, t).ok());
+}
+
+}  // namespace
+}  // namespace glossy::sim
+
+namespace glossy::sim {
+namespace {
+
+// After start-up the per-sample path (simulate, record, replay, dead reckoning) never touches
+// the heap.
+TEST(HalMemory, SimRecordAndReplayDoNotAllocatePerSample) {
+  const config::Config c = DefaultConfig();
+  SimOptions o = SimOptionsFromConfig(c);
+  o.duration_us = 20000000;
+  SimHal sim(TankWorld(), o);
+  const std::string path = (std::filesystem::temp_directory_path() / "glossy_noalloc.log").string();
+  replay::Recorder rec;
+  ASSERT_TRUE(rec.Open(path, {replay::kVersion, 0, replay::LogSource::kSim}).ok());
+  static_cast<hal::SensorSource&>(sim).SetObserver(&rec);
+  static_cast<hal::CommandSink&>(sim).SetObserver(&rec);
+  sim.SetTruthSink(&rec);
+  hal::Trajectory t;
+  ASSERT_TRUE(MakeSurvey("perimeter", TankWorld(), 0.3, t).ok());
+  hal::SensorSample s;
+  std::size_t n = 0;
+  {
+    glossy::testing::ScopedNoAllocation guard("sim + recorder");
+    EXPECT_TRUE(static_cast<hal::CommandSink&>(sim).Send(t).ok());
+    while (sim.Next(s, 0).outcome == hal::NextOutcome::kSample) ++n;
+  }
+  ASSERT_TRUE(rec.Close().ok());
+  EXPECT_EQ(n, 940U);  // 20 s × (5 + 20 + 10 + 10 + 2) samples per second
+  replay::ReplayHal replay({});
+  ASSERT_TRUE(replay.Open(path).ok());
+  std::size_t m = 0;
+  {
+    glossy::testing::ScopedNoAllocation guard("replay");
+    while (replay.Next(s, 0).outcome == hal::NextOutcome::kSample) ++m;
+  }
+  EXPECT_EQ(m, n);
 }
 
 }  // namespace

@@ -80,7 +80,7 @@ class SensorSource {
 
   /// Counters of one stream.
   [[nodiscard]] const StreamStats& Stats(Stream s) const noexcept {
-    return stats_[static_cast<int>(s)];
+    return stats_[static_cast<std::size_t>(s)];
   }
   /// Attaches (or with nullptr detaches) the observer of raw samples.
   void SetObserver(HalObserver* observer) noexcept { observer_ = observer; }
