@@ -176,3 +176,24 @@ if(GLOSSY_FUZZ)
   target_compile_options(log_reader_fuzz PRIVATE -fsanitize=fuzzer)
   target_link_options(log_reader_fuzz PRIVATE -fsanitize=fuzzer)
 endif()
+
+# glossy sim and glossy log as an operator runs them.
+glossy_add_cli_test(glossy.sim_record functional
+  COMMAND $<TARGET_FILE:glossy> sim --survey lawnmower --duration 5 --record ${CMAKE_CURRENT_BINARY_DIR}/cli_sim.log
+  REGEX "\"sonar\":\\{\"delivered\":50,\"rejected\":0,\"missed\":0\\}.*\"records\":")
+set_tests_properties(glossy.sim_record PROPERTIES FIXTURES_SETUP cli_sim_log)
+glossy_add_cli_test(glossy.log_info functional
+  COMMAND $<TARGET_FILE:glossy> log info ${CMAKE_CURRENT_BINARY_DIR}/cli_sim.log
+  REGEX "\"source\":\"sim\".*\"sonar\":50,.*\"true_scan\":50.*\"error\":null")
+glossy_add_cli_test(glossy.log_export functional
+  COMMAND $<TARGET_FILE:glossy> log export ${CMAKE_CURRENT_BINARY_DIR}/cli_sim.log -o ${CMAKE_CURRENT_BINARY_DIR}/cli_sim_csv
+  REGEX "\"complete\":true")
+set_tests_properties(glossy.log_info glossy.log_export PROPERTIES FIXTURES_REQUIRED cli_sim_log)
+glossy_add_cli_test(glossy.log_info_foreign functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> log info config/default.json REGEX "config/default.json: byte 0: not a Glossy log")
+glossy_add_cli_test(glossy.sim_missing_world functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> sim --world /nonexistent/w.json REGEX "/nonexistent/w.json: cannot open world file")
+glossy_add_cli_test(glossy.sim_bad_duration functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> sim --duration -3 REGEX "--duration needs seconds")
+glossy_add_cli_test(glossy.sim_dds_needs_loopback_config functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> sim --dds --set hal.dds_config_file=\"\" REGEX "refusing to start a participant")

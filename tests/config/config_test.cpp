@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <functional>
+
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -58,13 +61,20 @@ TEST(Config, DefaultHoldsTableIII) {
 
 TEST(Config, DefaultFileHasEveryFieldAndNothingElse) {
   const nlohmann::json j = nlohmann::json::parse(DefaultConfigJson());
+  // Leaves are everything that is not an object (arrays are one field).
   std::size_t leaves = 0;
-  for (const auto& section : j.items()) leaves += section.value().size();
+  std::function<void(const nlohmann::json&)> count = [&](const nlohmann::json& node) {
+    for (const auto& item : node.items()) {
+      if (item.value().is_object()) count(item.value());
+      else ++leaves;
+    }
+  };
+  count(j);
   EXPECT_EQ(leaves, FieldPaths().size());
   for (const std::string& path : FieldPaths()) {
-    const auto dot = path.find('.');
-    EXPECT_TRUE(j.contains(path.substr(0, dot)) && j[path.substr(0, dot)].contains(path.substr(dot + 1)))
-        << path;
+    std::string pointer = "/" + path;
+    std::replace(pointer.begin(), pointer.end(), '.', '/');
+    EXPECT_TRUE(j.contains(nlohmann::json::json_pointer(pointer))) << path;
   }
 }
 
