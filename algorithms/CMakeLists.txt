@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: MIT
 add_subdirectory(geometry)
 add_subdirectory(nav)
+add_subdirectory(submap)
 add_subdirectory(slam)
 add_subdirectory(features)
 add_subdirectory(saliency)

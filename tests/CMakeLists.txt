@@ -86,7 +86,7 @@ if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
             ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd --words 5 --normal-radius 0.04
             --shot-radius 0.04 --harris-radius 0.01 --harris-threshold 0
             -o ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
-    REGEX "\"clouds\":2,\"descriptors\":[1-9][0-9]*,\"words\":5")
+    REGEX "\"inputs\":2,\"submaps\":2,\"descriptors\":[1-9][0-9]*,\"words\":5")
   glossy_add_cli_test(glossy.vocab_info functional
     COMMAND $<TARGET_FILE:glossy> vocab info ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
     REGEX "\"ok\":true,\"words\":5,\"dimension\":352")
@@ -197,3 +197,17 @@ glossy_add_cli_test(glossy.sim_bad_duration functional EXIT 2
   COMMAND $<TARGET_FILE:glossy> sim --duration -3 REGEX "--duration needs seconds")
 glossy_add_cli_test(glossy.sim_dds_needs_loopback_config functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> sim --dds --set hal.dds_config_file=\"\" REGEX "refusing to start a participant")
+
+glossy_add_gtest(NAME submap_tests LABEL unit
+  SOURCES algorithms/submap/submap_builder_test.cpp support/gtest_main.cpp
+  LIBS glossy_submap glossy_sim glossy_replay glossy_config)
+
+# A vocabulary trained from a recorded survey log (issue 5: glossy vocab build LOG...).
+glossy_add_cli_test(glossy.sim_survey_for_vocab functional
+  COMMAND $<TARGET_FILE:glossy> sim --survey lawnmower --seed 2 --duration 120 --record ${CMAKE_CURRENT_BINARY_DIR}/cli_vocab.log
+  REGEX "\"sonar\":\\{\"delivered\":1200,")
+set_tests_properties(glossy.sim_survey_for_vocab PROPERTIES FIXTURES_SETUP cli_vocab_log)
+glossy_add_cli_test(glossy.vocab_build_from_log functional
+  COMMAND $<TARGET_FILE:glossy> vocab build ${CMAKE_CURRENT_BINARY_DIR}/cli_vocab.log --words 10 --harris-threshold 1e-6 -o ${CMAKE_CURRENT_BINARY_DIR}/cli_vocab.bin
+  REGEX "\"submaps\":11,\"descriptors\":[1-9][0-9]+,\"words\":10")
+set_tests_properties(glossy.vocab_build_from_log PROPERTIES FIXTURES_REQUIRED cli_vocab_log)

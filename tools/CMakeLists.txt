@@ -5,7 +5,7 @@ add_executable(glossy src/glossy_main.cpp src/config_verb.cpp src/bench_verb.cpp
   src/vocab_verb.cpp src/cloud_features.cpp src/sim_verb.cpp src/sim_dds.cpp src/log_verb.cpp)
 target_include_directories(glossy PRIVATE include)
 target_link_libraries(glossy PRIVATE glossy_app glossy_slam glossy_registration glossy_saliency
-                      glossy_sim glossy_replay glossy_dds
+                      glossy_sim glossy_replay glossy_dds glossy_nav glossy_submap
                       benchmark::benchmark
                       glossy_alloc_hook)
 glossy_target_warnings(glossy)

@@ -1,0 +1,77 @@
+// SPDX-License-Identifier: MIT
+#include "submap/submap_builder.hpp"
+
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "../../hal/sim_support.hpp"
+#include "no_allocation.hpp"
+#include "sim/surveys.hpp"
+
+namespace glossy::submap {
+namespace {
+
+struct Truth final : hal::TruthSink {
+  hal::TrueScan scan;
+  void OnTruePose(const hal::TruePose&) override {}
+  void OnTrueScan(const hal::TrueScan& s) override { scan = s; }
+};
+
+geometry::Pose3 ToPose(const hal::PoseXyzRpy& p) {
+  return {geometry::FromEulerZYX(p.roll_rad, p.pitch_rad, p.yaw_rad),
+          geometry::Vec3(p.x_m, p.y_m, p.z_m)};
+}
+
+// With true vehicle poses, every submap point lies within a few σ_r of the simulator's true
+// return, and submaps close every scans_per_submap scans.
+TEST(SubmapBuilder, PointsMatchTheSimulatorsTrueReturns) {
+  const config::Config c = glossy::testing::DefaultConfig({"hal.sim.dropout_probability=0"});
+  sim::SimOptions o = sim::SimOptionsFromConfig(c);
+  sim::SimHal simhal(glossy::testing::TankWorld(), o);
+  Truth truth;
+  simhal.SetTruthSink(&truth);
+  hal::Trajectory t;
+  ASSERT_TRUE(sim::MakeSurvey("perimeter", glossy::testing::TankWorld(), 0.3, t).ok());
+  ASSERT_TRUE(static_cast<hal::CommandSink&>(simhal).Send(t).ok());
+  std::vector<std::byte> memory(SubmapBuilder::RequiredBytes(100, 96));
+  alloc::Arena arena(memory);
+  SubmapBuilder builder;
+  ASSERT_TRUE(builder.Init(arena, 100, 96).ok());
+  hal::SensorSample s;
+  int closed = 0;
+  double worst = 0;
+  std::size_t checked = 0;
+  glossy::testing::ScopedNoAllocation guard("submap builder");
+  while (closed < 3) {
+    ASSERT_EQ(simhal.Next(s, 0).outcome, hal::NextOutcome::kSample);
+    const auto* scan = std::get_if<hal::SonarScan>(&s);
+    if (scan == nullptr) continue;
+    const std::size_t before = builder.Current().scans == 100 ? 0 : builder.Current().points.size();
+    const bool done = builder.AddScan(*scan, ToPose(truth.scan.vehicle));
+    const Submap& m = builder.Current();
+    std::size_t k = before;
+    for (int i = 0; i < 96; ++i) {
+      if (scan->range_m[static_cast<std::size_t>(i)] == 0.0F) continue;
+      ASSERT_EQ(truth.scan.hit[static_cast<std::size_t>(i)], 1);
+      const Eigen::Vector3d world = m.base_pose.Transform(m.points[k++].cast<double>());
+      const Eigen::Vector3d expected(truth.scan.point_m[3 * static_cast<std::size_t>(i)],
+                                     truth.scan.point_m[3 * static_cast<std::size_t>(i) + 1],
+                                     truth.scan.point_m[3 * static_cast<std::size_t>(i) + 2]);
+      worst = std::max(worst, (world - expected).norm());
+      ++checked;
+    }
+    if (done) {
+      ++closed;
+      EXPECT_EQ(m.scans, 100U);
+      EXPECT_EQ(m.origins.size(), 100U);
+      EXPECT_EQ(m.index, static_cast<std::uint32_t>(closed - 1));
+    }
+  }
+  EXPECT_GT(checked, 20000U);
+  EXPECT_LT(worst, 0.06);  // σ_r = 0.01 m, float storage
+  EXPECT_EQ(builder.DroppedReturns(), 0U);
+}
+
+}  // namespace
+}  // namespace glossy::submap
