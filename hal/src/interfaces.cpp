@@ -130,6 +130,7 @@ const char* RejectReasonName(RejectReason r) noexcept {
     case RejectReason::kOutOfRange: return "out_of_range";
     case RejectReason::kTimeBackwards: return "time_backwards";
     case RejectReason::kBadBeamCount: return "bad_beam_count";
+    case RejectReason::kTimeJump: return "time_jump";
   }
   return "?";
 }
@@ -157,29 +158,50 @@ bool SensorSource::Accept(SensorSample& sample) noexcept {
   const auto k = static_cast<std::size_t>(StreamOf(sample));
   StreamStats& st = stats_[k];
   ++st.received;
-  RejectReason reason{};
-  if (!CheckSample(sample, options_, reason)) {
-    ++st.rejected[static_cast<std::size_t>(reason)];
-    return false;
-  }
-  const std::int64_t stamp = StampOf(sample);
-  if (seen_[k] && stamp <= st.last_stamp_us) {
-    ++st.rejected[static_cast<std::size_t>(RejectReason::kTimeBackwards)];
-    return false;
-  }
+  // Sequence bookkeeping covers every sample the source produced, valid or not: a rejected
+  // sample was received, so it is not missing.
   std::uint32_t seq = 0;
-  std::visit([&](const auto& s) { seq = s.seq; }, sample);
-  if (seen_[k]) {
+  std::visit([&](const auto& v) { seq = v.seq; }, sample);
+  if (seq_seen_[k]) {
     if (seq < last_seq_[k]) {
       ++st.restarts;
     } else if (seq > last_seq_[k] + 1) {
       st.missed += seq - last_seq_[k] - 1;
       ++st.gaps;
     }
-    if (stamp - st.last_stamp_us > st.largest_gap_us) st.largest_gap_us = stamp - st.last_stamp_us;
   }
-  seen_[k] = true;
+  seq_seen_[k] = true;
   last_seq_[k] = seq;
+
+  RejectReason reason{};
+  if (!CheckSample(sample, options_, reason)) {
+    ++st.rejected[static_cast<std::size_t>(reason)];
+    return false;
+  }
+  const std::int64_t stamp = StampOf(sample);
+  if (seen_[k]) {
+    if (stamp <= st.last_stamp_us) {
+      ++st.rejected[static_cast<std::size_t>(RejectReason::kTimeBackwards)];
+      return false;
+    }
+    std::int64_t step = 0;
+    if (__builtin_sub_overflow(stamp, st.last_stamp_us, &step)) step = INT64_MAX;
+    if (step > options_.max_time_jump_us) {
+      // A jump this large is believed only when the following samples confirm it (a long
+      // outage of the source); a single wild stamp would otherwise jam the stream.
+      const bool follows = jump_count_[k] > 0 && stamp > jump_stamp_[k] &&
+                           stamp - jump_stamp_[k] <= options_.max_time_jump_us;
+      jump_count_[k] = follows ? jump_count_[k] + 1 : 1;
+      jump_stamp_[k] = stamp;
+      if (jump_count_[k] < kJumpConfirmations) {
+        ++st.rejected[static_cast<std::size_t>(RejectReason::kTimeJump)];
+        return false;
+      }
+    }
+    if (step > st.largest_gap_us) st.largest_gap_us = step;
+  }
+  jump_count_[k] = 0;
+  seen_[k] = true;
   st.last_stamp_us = stamp;
   if (auto* d = std::get_if<DepthSample>(&sample)) {
     d->depth_m = DepthFromPressure(d->pressure_pa, options_);
@@ -190,7 +212,9 @@ bool SensorSource::Accept(SensorSample& sample) noexcept {
 
 NextResult SensorSource::Next(SensorSample& out, std::int64_t timeout_us) noexcept {
   SteadyClock clock;
-  const std::int64_t deadline = clock.NowUs() + (timeout_us > 0 ? timeout_us : 0);
+  // Waits are bounded to an hour per call, so "forever" (INT64_MAX) cannot overflow.
+  const std::int64_t wait = timeout_us <= 0 ? 0 : (timeout_us > kMaxWaitUs ? kMaxWaitUs : timeout_us);
+  const std::int64_t deadline = clock.NowUs() + wait;
   for (;;) {
     const std::int64_t remaining = deadline - clock.NowUs();
     NextResult r = DoNext(out, remaining > 0 ? remaining : 0);

@@ -136,7 +136,27 @@ TEST(DdsConfig, RefusesMissingOrNonLoopbackConfigurations) {
   std::ofstream(path) << "<CycloneDDS><Domain><General><AllowMulticast>true</AllowMulticast></General></Domain></CycloneDDS>";
   EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("not a loopback-only"),
             std::string_view::npos);
+  // Loopback peers do not make a real interface acceptable, and vice versa.
+  std::ofstream(path) << R"(<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="eth0"/></Interfaces>
+      <AllowMulticast>false</AllowMulticast></General><Discovery><Peers><Peer address="127.0.0.1"/></Peers>
+      </Discovery></Domain></CycloneDDS>)";
+  EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("other than lo"),
+            std::string_view::npos);
+  std::ofstream(path) << R"(<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo"/></Interfaces>
+      <AllowMulticast>false</AllowMulticast></General><Discovery><Peers><Peer address="10.0.0.7"/></Peers>
+      </Discovery></Domain></CycloneDDS>)";
+  EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("Peer that is not"),
+            std::string_view::npos);
   EXPECT_TRUE(dds_hal::ReadLoopbackConfig(kLoopback, xml).ok());
+  // One process, one configuration per domain: a second, different file is refused.
+  std::ofstream(path) << xml << "\n<!-- a different file -->\n";
+  dds_hal::DdsHal first(Options());
+  ASSERT_TRUE(first.Open().ok());
+  dds_hal::DdsOptions other = Options();
+  other.config_file = path.string();
+  dds_hal::DdsHal second(other);
+  EXPECT_NE(second.Open().message().find("already runs in this process with another configuration"),
+            std::string_view::npos);
 }
 
 // Reads sonar scans until the vehicle has stopped and nothing arrived for 2 s.

@@ -98,7 +98,7 @@ TEST(SensorSource, RejectsInvalidSamplesPerReasonAndDeliversTheRest) {
   EXPECT_EQ(sonar.rejected[static_cast<int>(RejectReason::kNonFinite)], 1U);
   EXPECT_EQ(sonar.rejected[static_cast<int>(RejectReason::kBadBeamCount)], 2U);
   EXPECT_EQ(sonar.rejected[static_cast<int>(RejectReason::kTimeBackwards)], 1U);
-  EXPECT_EQ(sonar.missed, 8U);  // seq 0 then 9
+  EXPECT_EQ(sonar.missed, 2U);  // seq 0..6 were received (most rejected), 7 and 8 never came
   EXPECT_EQ(sonar.gaps, 1U);
   EXPECT_EQ(src.Stats(Stream::kDvl).rejected[static_cast<int>(RejectReason::kNonFinite)], 1U);
   EXPECT_EQ(src.Stats(Stream::kAttitude).rejected[static_cast<int>(RejectReason::kOutOfRange)], 1U);
@@ -114,6 +114,24 @@ TEST(SensorSource, SequenceGoingBackIsARestart) {
   EXPECT_EQ(src.Stats(Stream::kSonar).delivered, 4U);
   EXPECT_EQ(src.Stats(Stream::kSonar).restarts, 1U);
   EXPECT_EQ(src.Stats(Stream::kSonar).missed, 0U);
+}
+
+TEST(SensorSource, AWildFutureStampDoesNotJamTheStreamButARealOutageIsBelieved) {
+  // seq 3 carries a stamp 1000 s ahead: rejected, and the stream goes on.
+  std::deque<SensorSample> in{GoodScan(100000, 0), GoodScan(200000, 1), GoodScan(300000, 2),
+                              GoodScan(1000000000, 3), GoodScan(400000, 4), GoodScan(500000, 5)};
+  // Then the source is silent for 120 s and resumes: after three consistent samples it is
+  // believed, and the outage is the stream's largest gap.
+  for (std::uint32_t i = 0; i < 5; ++i) in.push_back(GoodScan(120500000 + 100000 * i, 6 + i));
+  ScriptedSource src(in);
+  SensorSample s;
+  std::vector<std::int64_t> stamps;
+  while (src.Next(s, 1000).outcome == NextOutcome::kSample) stamps.push_back(StampOf(s));
+  const StreamStats& st = src.Stats(Stream::kSonar);
+  EXPECT_EQ(st.rejected[static_cast<int>(RejectReason::kTimeJump)], 3U);  // wild one + 2 to confirm
+  EXPECT_EQ(stamps, (std::vector<std::int64_t>{100000, 200000, 300000, 400000, 500000, 120700000,
+                                                120800000, 120900000}));
+  EXPECT_EQ(st.largest_gap_us, 120700000 - 500000);
 }
 
 TEST(CommandSink, ValidatesBeforeSending) {

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "alloc/crc32.hpp"
 #include "replay/recorder.hpp"
 #include "replay/replay_hal.hpp"
 #include "sim_support.hpp"
@@ -202,6 +203,56 @@ TEST(Log, ReplayReportsTheErrorAfterTheGoodPrefix) {
   ASSERT_EQ(res.outcome, hal::NextOutcome::kError);
   EXPECT_NE(res.status.message().find("truncated"), std::string_view::npos) << res.status.c_str();
   EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kEndOfStream);
+}
+
+void AppendRecord(std::vector<std::byte>& b, std::uint16_t type, std::int64_t stamp,
+                  const std::vector<std::byte>& payload) {
+  std::vector<std::byte> r(kRecordHeaderBytes + payload.size());
+  const auto len = static_cast<std::uint32_t>(payload.size());
+  std::memcpy(r.data(), &type, 2);
+  std::memcpy(r.data() + 4, &len, 4);
+  std::memcpy(r.data() + 8, &stamp, 8);
+  if (!payload.empty()) std::memcpy(r.data() + kRecordHeaderBytes, payload.data(), payload.size());
+  const std::uint32_t crc = Crc32(r);
+  b.insert(b.end(), r.begin(), r.end());
+  const auto* c = reinterpret_cast<const std::byte*>(&crc);
+  b.insert(b.end(), c, c + 4);
+}
+
+std::vector<std::byte> DepthPayload(std::uint32_t seq, double pressure) {
+  hal::DepthSample d;
+  d.seq = seq;
+  d.pressure_pa = pressure;
+  std::vector<std::byte> p(kMaxPayloadBytes);
+  RecordType t{};
+  p.resize(EncodeSample(d, p.data(), t));
+  return p;
+}
+
+TEST(Log, UnknownTypesAreSkippedAndAMalformedSampleEndsTheStream) {
+  std::vector<std::byte> b(kHeaderBytes);
+  EncodeHeader({}, std::span<std::byte, kHeaderBytes>(b.data(), kHeaderBytes));
+  AppendRecord(b, 3, 100, DepthPayload(0, 110000));
+  AppendRecord(b, 7, 150, {std::byte{1}, std::byte{2}});  // a type this build does not know
+  AppendRecord(b, 3, 200, DepthPayload(1, 110000));
+  const std::size_t bad_at = b.size();
+  AppendRecord(b, 3, 300, {std::byte{1}, std::byte{2}, std::byte{3}});  // CRC fine, payload not
+  AppendRecord(b, 3, 400, DepthPayload(3, 110000));
+  const std::string path = TempPath("malformed.log");
+  WriteAll(path, b);
+  ReplayHal replay({});
+  ASSERT_TRUE(replay.Open(path).ok());
+  hal::SensorSample s;
+  EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kSample);
+  EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kSample);
+  EXPECT_EQ(hal::StampOf(s), 200);
+  const hal::NextResult r = replay.Next(s, 0);
+  ASSERT_EQ(r.outcome, hal::NextOutcome::kError);
+  EXPECT_NE(r.status.message().find(path + ": byte " + std::to_string(bad_at) + ": depth payload"),
+            std::string_view::npos) << r.status.c_str();
+  EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kEndOfStream);
+  EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kEndOfStream);
+  EXPECT_EQ(replay.Skipped(), 1U);
 }
 
 TEST(Log, RecordedSpeedPacesByStamps) {

@@ -78,7 +78,9 @@ TEST(SimHal, StopsAtTheWallAndReportsTheCollision) {
   EXPECT_LT(truth.pose.pose.y_m, -3.5 + o.collision_radius_m + 0.05);
   EXPECT_TRUE(sim.CurrentStatus().collision);
   EXPECT_EQ(sim.CurrentStatus().collisions, 1U);
-  EXPECT_FALSE(sim.CurrentStatus().idle);
+  // The unreachable waypoint was given up: the trajectory is over, and the status says why.
+  EXPECT_TRUE(sim.CurrentStatus().idle);
+  EXPECT_EQ(sim.CurrentStatus().waypoints_abandoned, 1U);
 }
 
 // Over a flat floor the sonar ranges scatter around the analytic range with σ_r.

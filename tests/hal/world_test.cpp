@@ -126,7 +126,7 @@ TEST(World, ErrorsNameTheFileAndPath) {
   EXPECT_NE(s.message().find("objects[0].file: /nonexistent/missing.ply: cannot open"),
             std::string_view::npos) << s.c_str();
   Parse("{not json", &s);
-  EXPECT_EQ(s.message(), "test.json: invalid JSON");
+  EXPECT_EQ(s.message(), "test.json: invalid JSON at byte 3");
   Parse(R"({"bounds": {"min": [0,0,0], "max": [1,1,1]}, "start": {"position": [5,5,5]}, "objects": []})", &s);
   EXPECT_EQ(s.message(), "test.json: start.position: must lie inside bounds");
 }

@@ -84,7 +84,7 @@ int Info(const std::string& path) {
   std::printf("},\"first_stamp_us\":%lld,\"last_stamp_us\":%lld,\"duration_s\":%.6f,"
               "\"good_bytes\":%llu,\"error\":",
               static_cast<long long>(first), static_cast<long long>(last),
-              static_cast<double>(last - first) * 1e-6,
+              (static_cast<double>(last) - static_cast<double>(first)) * 1e-6,
               static_cast<unsigned long long>(r.GoodBytes()));
   if (o == replay::ReadOutcome::kError) {
     std::printf("\"%s\"}\n", JsonEscape(r.Error().message()).c_str());
@@ -113,7 +113,7 @@ int Export(const std::string& path, const std::string& dir) {
       {"attitude", "stamp_us,seq,roll_rad,pitch_rad,yaw_rad,roll_rate_rps,pitch_rate_rps,yaw_rate_rps"},
       {"depth", "stamp_us,seq,pressure_pa"},
       {"sonar", "stamp_us,seq,beam,angle_rad,range_m,intensity"},
-      {"status", "stamp_us,seq,trajectory_id,waypoint_index,idle,collision,collisions"},
+      {"status", "stamp_us,seq,trajectory_id,waypoint_index,idle,collision,collisions,waypoints_abandoned"},
       {"trajectory", "stamp_us,id,index,x_m,y_m,z_m,yaw_rad,speed_mps"},
       {"true_pose", "stamp_us,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,u_mps,v_mps,w_mps"},
       {"true_scan", "stamp_us,seq,beam,hit,x_m,y_m,z_m"},
@@ -157,8 +157,9 @@ int Export(const std::string& path, const std::string& dir) {
                        static_cast<double>(sc->intensity[static_cast<std::size_t>(i)]));
         }
       } else if (auto* st = std::get_if<hal::VehicleStatus>(&s)) {
-        std::fprintf(files[4].f, "%lld,%u,%u,%u,%d,%d,%u\n", t, st->seq, st->trajectory_id,
-                     st->waypoint_index, st->idle ? 1 : 0, st->collision ? 1 : 0, st->collisions);
+        std::fprintf(files[4].f, "%lld,%u,%u,%u,%d,%d,%u,%u\n", t, st->seq, st->trajectory_id,
+                     st->waypoint_index, st->idle ? 1 : 0, st->collision ? 1 : 0, st->collisions,
+                     st->waypoints_abandoned);
       }
     } else if (type == replay::RecordType::kTrajectory) {
       hal::Trajectory tr;

@@ -12,7 +12,8 @@ float SqDist(const Eigen::Vector3f& a, const Eigen::Vector3f& b) { return (a - b
 
 std::size_t KdTree::RequiredBytes(std::size_t max_points) {
   // A tree with leaves of ≥ 4 points (median split of > 8) has fewer than max_points/2 nodes.
-  return max_points * sizeof(std::uint32_t) + (max_points / 2 + 2) * sizeof(Node) + 2 * 64;
+  return max_points * (sizeof(std::uint32_t) + sizeof(Eigen::Vector3f)) +
+         (max_points / 2 + 2) * sizeof(Node) + 3 * 64;
 }
 
 Status KdTree::Init(alloc::Arena& arena, std::size_t max_points) {
@@ -20,6 +21,7 @@ Status KdTree::Init(alloc::Arena& arena, std::size_t max_points) {
     return Status::Error(ErrorCode::kInvalidArgument, "kd-tree: capacity %zu", max_points);
   }
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(perm_, max_points));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(sorted_, max_points));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(nodes_, max_points / 2 + 2));
   max_points_ = max_points;
   return Status::Ok();
@@ -35,6 +37,7 @@ Status KdTree::Build(std::span<const Eigen::Vector3f> points) {
   num_nodes_ = 0;
   for (std::uint32_t i = 0; i < points.size(); ++i) perm_[i] = i;
   if (!points.empty()) BuildNode(0, static_cast<std::uint32_t>(points.size()));
+  for (std::uint32_t i = 0; i < points.size(); ++i) sorted_[i] = points[perm_[i]];
   return Status::Ok();
 }
 
@@ -80,7 +83,7 @@ std::size_t KdTree::RadiusSearch(const Eigen::Vector3f& q, float radius,
     const Node& n = nodes_[stack[--top]];
     if (n.dim < 0) {
       for (std::uint32_t i = n.begin; i < n.end; ++i) {
-        if (SqDist(points_[perm_[i]], q) <= r2) {
+        if (SqDist(sorted_[i], q) <= r2) {
           ++found;
           (void)out.PushBack(perm_[i]);
         }
@@ -115,7 +118,7 @@ void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k, alloc::FixedVector
     const Node& n = nodes_[stack[top]];
     if (n.dim < 0) {
       for (std::uint32_t i = n.begin; i < n.end; ++i) {
-        const float d2 = SqDist(points_[perm_[i]], q);
+        const float d2 = SqDist(sorted_[i], q);
         if (d2 >= worst()) continue;
         if (indices.size() < k) {
           (void)indices.PushBack(0);

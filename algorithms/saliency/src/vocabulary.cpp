@@ -132,13 +132,40 @@ Result<Vocabulary> Vocabulary::Build(std::span<const float> descriptors, std::si
   return v;
 }
 
+namespace {
+
+// Squared distance in four independent double lanes (vectorised by the compiler), giving up as
+// soon as a 32-value block shows it cannot beat `bound` (partial distances only grow).
+double SqDistBounded(const float* a, const float* b, std::size_t d, double bound) {
+  double lane[4] = {0, 0, 0, 0};
+  std::size_t i = 0;
+  while (i + 32 <= d) {
+    for (std::size_t end = i + 32; i < end; i += 4) {
+      for (std::size_t k = 0; k < 4; ++k) {
+        const double x = static_cast<double>(a[i + k]) - static_cast<double>(b[i + k]);
+        lane[k] += x * x;
+      }
+    }
+    if (lane[0] + lane[1] + lane[2] + lane[3] >= bound) return bound;
+  }
+  double s = lane[0] + lane[1] + lane[2] + lane[3];
+  for (; i < d; ++i) {
+    const double x = static_cast<double>(a[i]) - static_cast<double>(b[i]);
+    s += x * x;
+  }
+  return s;
+}
+
+}  // namespace
+
 std::uint32_t Vocabulary::Assign(std::span<const float> descriptor) const {
   GLOSSY_ASSERT(descriptor.size() == dimension_, "descriptor of %zu values, vocabulary of %zu",
                 descriptor.size(), dimension_);
   std::uint32_t best = 0;
   double best_d = std::numeric_limits<double>::infinity();
   for (std::size_t w = 0; w < words_; ++w) {
-    const double d = SqDist(descriptor.data(), centres_.data() + w * dimension_, dimension_);
+    const double d =
+        SqDistBounded(descriptor.data(), centres_.data() + w * dimension_, dimension_, best_d);
     if (d < best_d) {
       best_d = d;
       best = static_cast<std::uint32_t>(w);

@@ -7,6 +7,8 @@
 #include <cstring>
 #include <fstream>
 #include <limits>
+#include <map>
+#include <mutex>
 #include <sstream>
 
 #include "geometry/se3.hpp"
@@ -40,6 +42,11 @@ char kFrameWorld[] = "world";
 
 Status DdsError(const char* what, dds_return_t rc) {
   return Status::Error(ErrorCode::kUnavailable, "DDS: %s failed: %s", what, dds_strretcode(rc));
+}
+
+Status DdsError(const char* call, const char* topic, dds_return_t rc) {
+  return Status::Error(ErrorCode::kUnavailable, "DDS: %s on %s failed: %s", call, topic,
+                       dds_strretcode(rc));
 }
 
 builtin_interfaces_msg_dds__Time_ ToTime(std::int64_t us) {
@@ -86,9 +93,49 @@ dds_qos_t* CommandQos() {
   return q;
 }
 
+// Domains this process created, by id: the configuration they were made from, and how many
+// participants use them. The last one to close deletes the domain.
+struct DomainEntry {
+  std::string xml;
+  int users = 0;
+  dds_entity_t handle = 0;
+};
+std::mutex g_domains_mutex;
+std::map<std::uint32_t, DomainEntry>& Domains() {
+  static std::map<std::uint32_t, DomainEntry> domains;
+  return domains;
+}
+
+void ReleaseDomain(std::uint32_t id) {
+  std::lock_guard<std::mutex> lock(g_domains_mutex);
+  auto it = Domains().find(id);
+  if (it == Domains().end()) return;
+  if (--it->second.users == 0) {
+    dds_delete(it->second.handle);
+    Domains().erase(it);
+  }
+}
+
+// True when `value` names the loopback interface or address.
+bool IsLoopback(const std::string& value) {
+  return value == "lo" || value == "localhost" || value.rfind("127.", 0) == 0 || value == "::1";
+}
+
+// The value of attribute `name` inside the tag text, or "" when absent.
+std::string Attribute(const std::string& tag, const char* name) {
+  const std::string key = std::string(" ") + name + "=\"";
+  const std::size_t at = tag.find(key);
+  if (at == std::string::npos) return {};
+  const std::size_t start = at + key.size();
+  const std::size_t end = tag.find('"', start);
+  return end == std::string::npos ? std::string() : tag.substr(start, end - start);
+}
+
 }  // namespace
 
 struct DdsState {
+  std::uint32_t domain_id = 0;
+  bool holds_domain = false;
   dds_entity_t participant = 0;
   dds_entity_t topics[hal::kStreamCount] = {};
   dds_entity_t traj_topic = 0;
@@ -110,6 +157,7 @@ struct DdsState {
 
   ~DdsState() {
     if (participant > 0) dds_delete(participant);
+    if (holds_domain) ReleaseDomain(domain_id);
     dds_sample_free(&scan, &sensor_msgs_msg_dds__LaserScan__desc, DDS_FREE_CONTENTS);
     dds_sample_free(&dvl, &hauv_msg_dds__Dvl__desc, DDS_FREE_CONTENTS);
     dds_sample_free(&imu, &sensor_msgs_msg_dds__Imu__desc, DDS_FREE_CONTENTS);
@@ -130,14 +178,36 @@ Status ReadLoopbackConfig(const std::string& path, std::string& xml) {
   std::stringstream ss;
   ss << in.rdbuf();
   xml = ss.str();
-  const bool loopback = xml.find("name=\"lo\"") != std::string::npos ||
-                        xml.find("address=\"127.0.0.1\"") != std::string::npos;
-  const bool no_multicast = xml.find("<AllowMulticast>false</AllowMulticast>") != std::string::npos;
-  if (!loopback || !no_multicast) {
+  // Every interface, interface address and peer must be the loopback; multicast must be off.
+  auto refuse = [&](const char* why) {
     return Status::Error(ErrorCode::kInvalidArgument,
-                         "%s: not a loopback-only configuration (needs NetworkInterface lo or "
-                         "127.0.0.1 and <AllowMulticast>false</AllowMulticast>)",
-                         path.c_str());
+                         "%s: not a loopback-only DDS configuration: %s", path.c_str(), why);
+  };
+  if (xml.find("<AllowMulticast>false</AllowMulticast>") == std::string::npos) {
+    return refuse("needs <AllowMulticast>false</AllowMulticast>");
+  }
+  int interfaces = 0;
+  for (std::size_t at = xml.find("<NetworkInterface "); at != std::string::npos;
+       at = xml.find("<NetworkInterface ", at + 1)) {
+    const std::string tag = xml.substr(at, xml.find('>', at) - at);
+    const std::string name = Attribute(tag, "name"), address = Attribute(tag, "address");
+    if (!(IsLoopback(name) || (name.empty() && IsLoopback(address)))) {
+      return refuse("a NetworkInterface other than lo / 127.0.0.1");
+    }
+    ++interfaces;
+  }
+  for (std::size_t at = xml.find("<NetworkInterfaceAddress>"); at != std::string::npos;
+       at = xml.find("<NetworkInterfaceAddress>", at + 1)) {
+    const std::size_t start = at + std::strlen("<NetworkInterfaceAddress>");
+    if (!IsLoopback(xml.substr(start, xml.find('<', start) - start))) {
+      return refuse("a NetworkInterfaceAddress other than lo / 127.0.0.1");
+    }
+    ++interfaces;
+  }
+  if (interfaces == 0) return refuse("no NetworkInterface lo");
+  for (std::size_t at = xml.find("<Peer "); at != std::string::npos; at = xml.find("<Peer ", at + 1)) {
+    const std::string tag = xml.substr(at, xml.find('>', at) - at);
+    if (!IsLoopback(Attribute(tag, "address"))) return refuse("a Peer that is not on 127.0.0.1");
   }
   return Status::Ok();
 }
@@ -147,22 +217,35 @@ namespace {
 Status OpenParticipant(const DdsOptions& o, DdsState& s) {
   std::string xml;
   GLOSSY_RETURN_IF_ERROR(ReadLoopbackConfig(o.config_file, xml));
-  const dds_entity_t domain = dds_create_domain(o.domain_id, xml.c_str());
-  if (domain < 0 && domain != DDS_RETCODE_PRECONDITION_NOT_MET) {
-    return Status::Error(ErrorCode::kUnavailable, "%s: DDS domain %u: %s", o.config_file.c_str(),
-                         o.domain_id, dds_strretcode(domain));
+  {
+    std::lock_guard<std::mutex> lock(g_domains_mutex);
+    auto it = Domains().find(o.domain_id);
+    if (it == Domains().end()) {
+      const dds_entity_t domain = dds_create_domain(o.domain_id, xml.c_str());
+      if (domain < 0) {
+        return Status::Error(ErrorCode::kUnavailable, "%s: dds_create_domain(%u) failed: %s",
+                             o.config_file.c_str(), o.domain_id, dds_strretcode(domain));
+      }
+      it = Domains().emplace(o.domain_id, DomainEntry{xml, 0, domain}).first;
+    } else if (it->second.xml != xml) {
+      return Status::Error(ErrorCode::kFailedPrecondition,
+                           "%s: DDS domain %u already runs in this process with another configuration",
+                           o.config_file.c_str(), o.domain_id);
+    }
+    ++it->second.users;
+    s.domain_id = o.domain_id;
+    s.holds_domain = true;
   }
-  // The domain (created here, or earlier in this process by this function) now exists with the
-  // loopback configuration; participants join it.
+  // The domain exists with the checked loopback configuration; the participant joins it.
   s.participant = dds_create_participant(o.domain_id, nullptr, nullptr);
   if (s.participant < 0) return DdsError("create_participant", s.participant);
   for (int k = 0; k < hal::kStreamCount; ++k) {
     s.topics[k] = dds_create_topic(s.participant, kDesc[k], kTopic[k], nullptr, nullptr);
-    if (s.topics[k] < 0) return DdsError(kTopic[k], s.topics[k]);
+    if (s.topics[k] < 0) return DdsError("dds_create_topic", kTopic[k], s.topics[k]);
   }
   s.traj_topic = dds_create_topic(s.participant, &hauv_msg_dds__Trajectory__desc,
                                   kTrajectoryTopic, nullptr, nullptr);
-  if (s.traj_topic < 0) return DdsError(kTrajectoryTopic, s.traj_topic);
+  if (s.traj_topic < 0) return DdsError("dds_create_topic", kTrajectoryTopic, s.traj_topic);
   return Status::Ok();
 }
 
@@ -199,19 +282,23 @@ Status DdsHal::Open() {
     s.readers[k] = dds_create_reader(s.participant, s.topics[k], q, nullptr);
     if (s.readers[k] < 0) {
       dds_delete_qos(q);
-      return DdsError(kTopic[k], s.readers[k]);
+      return DdsError("dds_create_reader", kTopic[k], s.readers[k]);
     }
     const dds_entity_t cond = dds_create_readcondition(s.readers[k], DDS_ANY_STATE);
-    if (cond < 0 || dds_waitset_attach(s.waitset, cond, k) < 0) {
+    if (cond < 0) {
       dds_delete_qos(q);
-      return DdsError("readcondition", cond);
+      return DdsError("dds_create_readcondition", cond);
+    }
+    if (const dds_return_t rc = dds_waitset_attach(s.waitset, cond, k); rc < 0) {
+      dds_delete_qos(q);
+      return DdsError("dds_waitset_attach", rc);
     }
   }
   dds_delete_qos(q);
   dds_qos_t* cq = CommandQos();
   s.traj_writer = dds_create_writer(s.participant, s.traj_topic, cq, nullptr);
   dds_delete_qos(cq);
-  if (s.traj_writer < 0) return DdsError(kTrajectoryTopic, s.traj_writer);
+  if (s.traj_writer < 0) return DdsError("dds_create_writer", kTrajectoryTopic, s.traj_writer);
   return Status::Ok();
 }
 
@@ -255,9 +342,12 @@ void DdsHal::Drain() noexcept {
       }
       if (count >= kRing) {
         // Leave it in the reader's history; count that we could not take it.
+        // Mark one waiting sample read, so that each is counted once however often we look.
         dds_sample_info_t peek[1];
         void* pb[1] = {buf[0]};
-        if (dds_read(s.readers[k], pb, peek, 1, 1) > 0) ++s.overflows[static_cast<std::size_t>(k)];
+        if (dds_read_mask(s.readers[k], pb, peek, 1, 1, DDS_NOT_READ_SAMPLE_STATE) > 0) {
+          ++s.overflows[static_cast<std::size_t>(k)];
+        }
         break;
       }
       if (dds_take(s.readers[k], buf, info, 1, 1) <= 0) break;
@@ -321,7 +411,8 @@ void DdsHal::Drain() noexcept {
           const std::uint32_t m = n < hal::kMaxBeams ? n : hal::kMaxBeams;
           for (std::uint32_t i = 0; i < m; ++i) {
             const float r = s.scan.ranges._buffer[i];
-            sc.range_m[i] = std::isinf(r) ? hal::SonarScan::kNoReturn : r;  // REP 117: ±inf, no return
+            // REP 117: ±inf (nothing within range / too close) and NaN (invalid) are no return.
+            sc.range_m[i] = std::isfinite(r) ? r : hal::SonarScan::kNoReturn;
             sc.intensity[i] = i < s.scan.intensities._length ? s.scan.intensities._buffer[i] : 0.0F;
           }
           out = sc;
@@ -336,6 +427,7 @@ void DdsHal::Drain() noexcept {
           v.idle = s.status.idle;
           v.collision = s.status.collision;
           v.collisions = s.status.collisions;
+          v.waypoints_abandoned = s.status.waypoints_abandoned;
           out = v;
           break;
         }
@@ -354,7 +446,7 @@ hal::NextResult DdsHal::DoNext(hal::SensorSample& out, std::int64_t timeout_us) 
   }
   DdsState& s = *state_;
   hal::SteadyClock clock;
-  const std::int64_t deadline = clock.NowUs() + timeout_us;
+  const std::int64_t deadline = clock.NowUs() + (timeout_us < hal::kMaxWaitUs ? timeout_us : hal::kMaxWaitUs);
   for (;;) {
     Drain();
     int best = -1;
@@ -421,14 +513,14 @@ Status DdsVehicleLink::Open() {
     s.writers[k] = dds_create_writer(s.participant, s.topics[k], q, nullptr);
     if (s.writers[k] < 0) {
       dds_delete_qos(q);
-      return DdsError(kTopic[k], s.writers[k]);
+      return DdsError("dds_create_writer", kTopic[k], s.writers[k]);
     }
   }
   dds_delete_qos(q);
   dds_qos_t* cq = CommandQos();
   s.traj_reader = dds_create_reader(s.participant, s.traj_topic, cq, nullptr);
   dds_delete_qos(cq);
-  if (s.traj_reader < 0) return DdsError(kTrajectoryTopic, s.traj_reader);
+  if (s.traj_reader < 0) return DdsError("dds_create_reader", kTrajectoryTopic, s.traj_reader);
   return Status::Ok();
 }
 
@@ -502,6 +594,7 @@ Status DdsVehicleLink::Publish(const hal::SensorSample& sample) noexcept {
     m.idle = v->idle;
     m.collision = v->collision;
     m.collisions = v->collisions;
+    m.waypoints_abandoned = v->waypoints_abandoned;
     rc = dds_write(s.writers[k], &m);
   }
   return rc < 0 ? DdsError("write", rc) : Status::Ok();

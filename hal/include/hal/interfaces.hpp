@@ -17,8 +17,13 @@ enum class RejectReason : std::uint8_t {
   kOutOfRange,      ///< Negative or out-of-window range, implausible value, bad fan geometry.
   kTimeBackwards,   ///< Stamp not after the previous accepted stamp of the same stream.
   kBadBeamCount,    ///< Beam count 0, above kMaxBeams, or not the configured count.
+  kTimeJump,        ///< Stamp more than max_time_jump_us ahead, not (yet) confirmed.
 };
-inline constexpr int kRejectReasonCount = 4;
+inline constexpr int kRejectReasonCount = 5;
+/// Consecutive samples that must agree before a forward time jump is believed.
+inline constexpr int kJumpConfirmations = 3;
+/// Longest single wait of SensorSource::Next (longer timeouts are cut to it).
+inline constexpr std::int64_t kMaxWaitUs = 3600LL * 1000000;
 
 /// Lower-case name of a reason ("time_backwards").
 const char* RejectReasonName(RejectReason r) noexcept;
@@ -45,6 +50,7 @@ struct ValidationOptions {
   double gravity_mps2 = 9.80665;
   double max_speed_mps = 10.0;           ///< DVL velocities beyond this are implausible.
   double max_depth_m = 6000.0;           ///< Depths outside [−1, max] are implausible.
+  std::int64_t max_time_jump_us = 60000000;  ///< Larger forward steps need confirmation.
 };
 
 /// Sees every raw sample and command crossing the HAL (the recorder), before validation.
@@ -95,8 +101,11 @@ class SensorSource {
 
   ValidationOptions options_;
   std::array<StreamStats, kStreamCount> stats_{};
-  std::array<bool, kStreamCount> seen_{};
+  std::array<bool, kStreamCount> seen_{};      // a sample of the stream was delivered
+  std::array<bool, kStreamCount> seq_seen_{};  // a sample of the stream was received
   std::array<std::uint32_t, kStreamCount> last_seq_{};
+  std::array<int, kStreamCount> jump_count_{};
+  std::array<std::int64_t, kStreamCount> jump_stamp_{};
   HalObserver* observer_ = nullptr;
 };
 

@@ -79,6 +79,7 @@ struct VehicleStatus {
   bool idle = true;                  ///< True when the last waypoint was reached.
   bool collision = false;            ///< True when the vehicle was stopped by an obstacle.
   std::uint32_t collisions = 0;      ///< Collisions since start.
+  std::uint32_t waypoints_abandoned = 0;  ///< Waypoints given up after 2 s blocked.
 };
 
 /// One waypoint: a world position and heading, and the speed to travel towards it.

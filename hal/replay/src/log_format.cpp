@@ -154,6 +154,7 @@ std::size_t EncodeSample(const hal::SensorSample& sample, std::byte* out, Record
           w.Put(s.trajectory_id); w.Put(s.waypoint_index);
           w.Put(static_cast<std::uint8_t>(s.idle)); w.Put(static_cast<std::uint8_t>(s.collision));
           w.Put(s.collisions);
+          w.Put(s.waypoints_abandoned);
         }
       },
       sample);
@@ -245,6 +246,7 @@ Status DecodeSample(RecordType type, std::int64_t stamp_us, std::span<const std:
       s.stamp_us = stamp_us;
       r.Get(s.seq); r.Get(s.trajectory_id); r.Get(s.waypoint_index);
       r.GetBool(s.idle); r.GetBool(s.collision); r.Get(s.collisions);
+      r.Get(s.waypoints_abandoned);
       if (!r.Done()) return Bad("status");
       out = s;
       return Status::Ok();

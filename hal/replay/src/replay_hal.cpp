@@ -117,36 +117,44 @@ std::int64_t MonotonicUs() {
 
 hal::NextResult ReplayHal::DoNext(hal::SensorSample& out, std::int64_t timeout_us) noexcept {
   while (!have_pending_) {
+    if (failed_) return {hal::NextOutcome::kEndOfStream, {}};
     Record r;
     const ReadOutcome o = reader_.Next(r);
     if (o == ReadOutcome::kEnd) return {hal::NextOutcome::kEndOfStream, {}};
     if (o == ReadOutcome::kError) {
-      if (reported_error_) return {hal::NextOutcome::kEndOfStream, {}};
-      reported_error_ = true;
+      failed_ = true;
       return {hal::NextOutcome::kError, reader_.Error()};
     }
-    if (r.type == 0 || r.type >= static_cast<std::uint16_t>(RecordType::kTrajectory)) {
-      ++skipped_;
+    if (r.type < static_cast<std::uint16_t>(RecordType::kDvl) ||
+        r.type > static_cast<std::uint16_t>(RecordType::kStatus)) {
+      ++skipped_;  // commands, ground truth and types this build does not know
       continue;
     }
     Status s = DecodeSample(static_cast<RecordType>(r.type), r.stamp_us, r.payload, pending_);
     if (!s.ok()) {
-      reported_error_ = true;
+      failed_ = true;
       return {hal::NextOutcome::kError,
-              Status::Error(ErrorCode::kDataLoss, "byte %llu: %s",
+              Status::Error(ErrorCode::kDataLoss, "%s: byte %llu: %s", reader_.Name().c_str(),
                             static_cast<unsigned long long>(r.offset), s.c_str())};
     }
     have_pending_ = true;
   }
   if (options_.recorded_speed) {
+    // Pace by the step from the previous sample, clamped to [0, 1 s], so that a wild or
+    // backwards stamp in the log costs at most a second and never overflows.
     const std::int64_t stamp = hal::StampOf(pending_);
+    const std::int64_t now = MonotonicUs();
     if (!paced_start_) {
       paced_start_ = true;
-      first_stamp_us_ = stamp;
-      first_wall_us_ = MonotonicUs();
+      due_us_ = now;
+    } else if (!pending_paced_) {
+      std::int64_t step = 0;
+      if (__builtin_sub_overflow(stamp, last_stamp_us_, &step) || step < 0) step = 0;
+      due_us_ += step > 1000000 ? 1000000 : step;
     }
-    const std::int64_t due = first_wall_us_ + (stamp - first_stamp_us_);
-    const std::int64_t wait = due - MonotonicUs();
+    pending_paced_ = true;
+    last_stamp_us_ = stamp;
+    const std::int64_t wait = due_us_ - now;
     if (wait > 0) {
       const std::int64_t sleep_us = wait < timeout_us ? wait : timeout_us;
       timespec ts{static_cast<time_t>(sleep_us / 1000000), static_cast<long>(sleep_us % 1000000) * 1000};
@@ -156,6 +164,7 @@ hal::NextResult ReplayHal::DoNext(hal::SensorSample& out, std::int64_t timeout_u
   }
   out = pending_;
   have_pending_ = false;
+  pending_paced_ = false;
   return {hal::NextOutcome::kSample, {}};
 }
 

@@ -81,6 +81,7 @@ SimOptions SimOptionsFromConfig(const config::Config& c) {
 
 SimHal::SimHal(const World& world, const SimOptions& options)
     : hal::SensorSource(options.validation), world_(world), options_(options), rng_(options.seed) {
+  if (options_.fan.beam_count > hal::kMaxBeams) options_.fan.beam_count = hal::kMaxBeams;
   state_.position = world.start_position;
   state_.yaw_rad = world.start_yaw_rad;
   for (int a = 0; a < 3; ++a) dvl_bias_[a] = options_.noise.dvl_bias_sigma_mps * Gauss();
@@ -150,8 +151,20 @@ void SimHal::Move(double dt) noexcept {
     state_.velocity.setZero();
     if (!in_contact_) ++status_.collisions;
     in_contact_ = true;
+    blocked_us_ += options_.physics_step_us;
   } else if (len > 0) {
     in_contact_ = false;
+    blocked_us_ = 0;
+  }
+  // A waypoint the vehicle cannot reach (inside or too close to a surface) is given up after
+  // kGiveUpBlockedUs of contact, so that the trajectory ends and the status says so.
+  if (have_trajectory_ && !status_.idle && blocked_us_ >= kGiveUpBlockedUs) {
+    blocked_us_ = 0;
+    ++status_.waypoints_abandoned;
+    if (++status_.waypoint_index >= trajectory_.count) {
+      status_.waypoint_index = trajectory_.count;
+      status_.idle = true;
+    }
   }
   status_.collision = in_contact_;
   const double t = static_cast<double>(time_us_) * 1e-6;

@@ -29,9 +29,14 @@ Status FromFile(const std::string& path, double speed, hal::Trajectory& out) {
   if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open survey file", path.c_str());
   std::stringstream ss;
   ss << in.rdbuf();
-  const nlohmann::json j = nlohmann::json::parse(ss.str(), nullptr, false);
-  if (j.is_discarded() || !j.is_object())
-    return Status::Error(ErrorCode::kParseError, "%s: not a JSON object", path.c_str());
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(ss.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    return Status::Error(ErrorCode::kParseError, "%s: invalid JSON at byte %zu", path.c_str(), e.byte);
+  }
+  if (!j.is_object())
+    return Status::Error(ErrorCode::kParseError, "%s: the top level must be a JSON object", path.c_str());
   if (auto s = j.find("speed_mps"); s != j.end()) {
     if (!s->is_number() || s->get<double>() <= 0)
       return Status::Error(ErrorCode::kParseError, "%s: speed_mps: must be a positive number", path.c_str());
@@ -65,8 +70,11 @@ Status MakeSurvey(const std::string& name, const World& world, double speed_mps,
                   hal::Trajectory& out, double standoff_m, double row_spacing_m) {
   const Vec3 p = world.start_position;
   if (name == "perimeter") {
+    // Probe every waypoint's own direction and the ones halfway between (48 rays).
     double r = 1e9;
-    for (int k = 0; k < 16; ++k) r = std::min(r, FreeDistance(world, p, k * std::numbers::pi / 8));
+    for (int k = 0; k < 48; ++k) {
+      r = std::min(r, FreeDistance(world, p, world.start_yaw_rad + k * std::numbers::pi / 24));
+    }
     r -= standoff_m;
     if (r < 0.3) {
       return Status::Error(ErrorCode::kFailedPrecondition,

@@ -430,7 +430,21 @@ Status ReadPlyMesh(const std::string& path, std::istream& in, std::vector<Vec3>&
     if (size_of(t) == 0) return MeshError(path, "unknown vertex property type", n);
   if (binary && (size_of(face_count_type) == 0 || size_of(face_index_type) == 0))
     return MeshError(path, "unknown face list type", n);
-  std::vector<Vec3> vertices(static_cast<std::size_t>(vertex_count));
+  if (binary) {
+    // The data must be able to hold the declared vertices before anything is allocated.
+    std::size_t stride = 0;
+    for (const std::string& t : vprops) stride += static_cast<std::size_t>(size_of(t));
+    const std::streampos here = in.tellg();
+    in.seekg(0, std::ios::end);
+    const std::streamoff remaining = in.tellg() - here;
+    in.seekg(here);
+    if (remaining < 0 || static_cast<std::uint64_t>(remaining) <
+                             static_cast<std::uint64_t>(vertex_count) * stride) {
+      return MeshError(path, "file too short for the declared vertex count", n);
+    }
+  }
+  std::vector<Vec3> vertices;
+  vertices.reserve(static_cast<std::size_t>(std::min<long>(vertex_count, 1 << 20)));
   for (long i = 0; i < vertex_count; ++i) {
     double val[3] = {0, 0, 0};
     if (binary) {
@@ -457,13 +471,14 @@ Status ReadPlyMesh(const std::string& path, std::istream& in, std::vector<Vec3>&
     }
     if (!std::isfinite(val[0]) || !std::isfinite(val[1]) || !std::isfinite(val[2]))
       return MeshError(path, "vertex is not finite", n);
-    vertices[static_cast<std::size_t>(i)] = Vec3(val[0], val[1], val[2]);
+    vertices.emplace_back(val[0], val[1], val[2]);
   }
   for (long f = 0; f < face_count; ++f) {
     std::vector<long> idx;
     if (binary) {
       double cnt = 0;
       if (!read_bin(face_count_type, cnt)) return MeshError(path, "truncated face data", n);
+      if (!(cnt >= 0 && cnt <= 1000)) return MeshError(path, "face with more than 1000 vertices", n);
       for (int k = 0; k < static_cast<int>(cnt); ++k) {
         double x = 0;
         if (!read_bin(face_index_type, x)) return MeshError(path, "truncated face data", n);
@@ -475,6 +490,7 @@ Status ReadPlyMesh(const std::string& path, std::istream& in, std::vector<Vec3>&
       std::istringstream ls(line);
       long cnt = 0;
       ls >> cnt;
+      if (cnt < 0 || cnt > 1000) return MeshError(path, "face with more than 1000 vertices", n);
       for (long k = 0; k < cnt; ++k) {
         long x = 0;
         if (!(ls >> x)) return MeshError(path, "face line has too few indices", n);
@@ -508,6 +524,8 @@ void TriangleMesh::Build(std::vector<Vec3> corners) {
   }
   nodes_.clear();
   nodes_.reserve(2 * count + 1);
+  centre_.setZero();
+  for (const Vec3& c : centroid) centre_ += c / static_cast<double>(count);
   if (count > 0) BuildNode(0, count, centroid);
 }
 
@@ -523,9 +541,12 @@ std::uint32_t TriangleMesh::BuildNode(std::uint32_t begin, std::uint32_t end,
       hi = hi.cwiseMax(corners_[3 * order_[i] + static_cast<std::uint32_t>(k)]);
     }
   }
-  // Pad by a float ulp-scale margin so float boxes never cut double triangles.
-  nodes_[index].lo = (lo.array() - 1e-5).cast<float>();
-  nodes_[index].hi = (hi.array() + 1e-5).cast<float>();
+  // Boxes are stored relative to the mesh's centre (float keeps ~1 µm resolution there even in
+  // UTM-sized world coordinates), padded so they never cut the double-precision triangles.
+  const Eigen::Vector3d rlo = lo - centre_, rhi = hi - centre_;
+  const double pad = 1e-6 * (1.0 + std::max(rlo.cwiseAbs().maxCoeff(), rhi.cwiseAbs().maxCoeff()));
+  nodes_[index].lo = (rlo.array() - pad).cast<float>();
+  nodes_[index].hi = (rhi.array() + pad).cast<float>();
   if (end - begin <= 4) {
     nodes_[index].first = begin;
     nodes_[index].count = static_cast<std::uint16_t>(end - begin);
@@ -546,7 +567,7 @@ std::uint32_t TriangleMesh::BuildNode(std::uint32_t begin, std::uint32_t end,
 bool TriangleMesh::Cast(const Vec3& origin, const Vec3& dir, double max_range_m,
                         RayHit& hit) const noexcept {
   if (nodes_.empty()) return false;
-  const Eigen::Vector3f org = origin.cast<float>();
+  const Eigen::Vector3f org = (origin - centre_).cast<float>();
   Eigen::Vector3f inv;
   for (int a = 0; a < 3; ++a) {
     inv[a] = std::fabs(dir[a]) > 1e-12 ? static_cast<float>(1.0 / dir[a])
@@ -645,9 +666,12 @@ Status ReadMesh(const std::string& path, std::vector<Vec3>& corners) {
 
 Status ParseWorld(const std::string& text, const std::string& source, const std::string& base_dir,
                   World& world) {
-  json j = json::parse(text, nullptr, false);
-  if (j.is_discarded()) {
-    return Status::Error(ErrorCode::kParseError, "%s: invalid JSON", source.c_str());
+  json j;
+  try {
+    j = json::parse(text);
+  } catch (const json::parse_error& e) {
+    return Status::Error(ErrorCode::kParseError, "%s: invalid JSON at byte %zu", source.c_str(),
+                         e.byte);
   }
   Ctx c{source, Status::Ok()};
   world = World();

@@ -60,6 +60,7 @@ class KdTree {
 
   std::span<const Eigen::Vector3f> points_;
   std::span<std::uint32_t> perm_;
+  std::span<Eigen::Vector3f> sorted_;  // points_ in leaf order: leaf scans read memory in sequence
   std::span<Node> nodes_;
   std::size_t num_nodes_ = 0;
   std::size_t max_points_ = 0;

@@ -42,6 +42,8 @@ class LogReader {
   ReadOutcome Next(Record& out) noexcept;
   /// The error that ended reading ("log.bin: byte 1234: record CRC mismatch (type sonar)").
   [[nodiscard]] const Status& Error() const noexcept { return error_; }
+  /// The file name (or "(memory)") used in messages.
+  [[nodiscard]] const std::string& Name() const noexcept { return name_; }
   /// Bytes of intact records read so far (header included).
   [[nodiscard]] std::uint64_t GoodBytes() const noexcept { return offset_; }
 
@@ -73,7 +75,8 @@ class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
   [[nodiscard]] Status Open(const std::string& path) { return reader_.Open(path); }
   /// The reader (header, error, good bytes).
   [[nodiscard]] const LogReader& Reader() const noexcept { return reader_; }
-  /// Records skipped because they are not samples (truth, commands, unknown types).
+  /// Records skipped because they are not samples (truth, commands, unknown types). After an
+  /// error the stream ends: the good prefix, one kError naming the file and byte, then the end.
   [[nodiscard]] std::uint64_t Skipped() const noexcept { return skipped_; }
 
  private:
@@ -83,10 +86,11 @@ class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
   ReplayOptions options_;
   LogReader reader_;
   std::uint64_t skipped_ = 0;
-  bool reported_error_ = false;
+  bool failed_ = false;  // an error was reported; the stream has ended
   bool have_pending_ = false;
+  bool pending_paced_ = false;
   hal::SensorSample pending_{};
-  std::int64_t first_stamp_us_ = 0, first_wall_us_ = 0;
+  std::int64_t due_us_ = 0, last_stamp_us_ = 0;
   bool paced_start_ = false;
 };
 

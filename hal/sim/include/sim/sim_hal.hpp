@@ -110,6 +110,8 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   bool have_trajectory_ = false;
   hal::VehicleStatus status_{};
   bool in_contact_ = false;
+  std::int64_t blocked_us_ = 0;
+  static constexpr std::int64_t kGiveUpBlockedUs = 2000000;
   std::uint64_t rays_ = 0;
   hal::TruthSink* truth_ = nullptr;
   // Samples due but not yet delivered (at most one per stream per step).

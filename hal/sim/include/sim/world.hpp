@@ -41,6 +41,7 @@ class TriangleMesh {
   };
   std::uint32_t BuildNode(std::uint32_t begin, std::uint32_t end, std::vector<Vec3>& centroid);
 
+  Vec3 centre_ = Vec3::Zero();  // boxes are relative to it
   std::vector<Vec3> corners_;
   std::vector<std::uint32_t> order_;
   std::vector<Node> nodes_;
