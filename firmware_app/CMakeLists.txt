@@ -3,7 +3,7 @@
 # the glossyd executable.
 add_library(glossy_app STATIC src/memory_layout.cpp src/startup.cpp)
 target_include_directories(glossy_app PUBLIC include)
-target_link_libraries(glossy_app PUBLIC glossy_alloc glossy_config glossy_slam)
+target_link_libraries(glossy_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap)
 glossy_target_warnings(glossy_app)
 
 add_executable(glossyd src/glossyd_main.cpp)

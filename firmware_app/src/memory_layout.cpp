@@ -4,9 +4,10 @@
 #include <cstdint>
 #include <string>
 
+#include "hal/messages.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
-
+#include "submap/submap_builder.hpp"
 
 namespace glossy::app {
 namespace {
@@ -14,12 +15,6 @@ namespace {
 // Per-item sizes of state whose owning component is not yet in the tree. Each is an upper
 // bound for the record it names; the component, when it lands, replaces its line here with
 // its own RequiredBytes(capacity).
-constexpr std::size_t kDvlSampleBytes = 64;       // stamp, 3 velocities, altitude, flags
-constexpr std::size_t kAttitudeSampleBytes = 64;  // stamp, roll/pitch/yaw and their rates
-constexpr std::size_t kDepthSampleBytes = 32;     // stamp, depth, pressure
-constexpr std::size_t kScanHeaderBytes = 128;     // stamp, fan description, mount pose
-constexpr std::size_t kBeamBytes = 8;             // range_m and intensity as float
-constexpr std::size_t kTrajectoryBytes = 64 * 32; // up to 64 waypoints (x, y, z, yaw)
 constexpr std::size_t kPointBytes = 12;           // float x, y, z
 constexpr std::size_t kScanPoseBytes = 56;        // stamp + 6 doubles
 constexpr std::size_t kNormalBytes = 16;          // float nx, ny, nz, curvature
@@ -43,7 +38,12 @@ std::size_t QueueBytes(std::uint64_t depth, std::size_t item_bytes) {
 Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   const auto& cap = c.capacities;
   const auto& q = c.queues;
-  const std::size_t scan_bytes = kScanHeaderBytes + cap.beams_per_scan * kBeamBytes;
+  // The HAL's own sample types (issue 3) size the sensor queues.
+  constexpr std::size_t kDvlSampleBytes = sizeof(hal::DvlSample);
+  constexpr std::size_t kAttitudeSampleBytes = sizeof(hal::AttitudeSample);
+  constexpr std::size_t kDepthSampleBytes = sizeof(hal::DepthSample);
+  constexpr std::size_t kTrajectoryBytes = sizeof(hal::Trajectory);
+  constexpr std::size_t scan_bytes = sizeof(hal::SonarScan);
   const std::size_t points = cap.scans_per_submap * cap.beams_per_scan;  // per submap
   const std::size_t word_bytes = (c.saliency.dictionary_size + 63) / 64 * 8;
   auto slot_of = [](std::size_t item) { return QueueBytes(1, item) - 64; };
@@ -70,6 +70,8 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
        Per("queues.command_depth", slot_of(kTrajectoryBytes))},
       {"queue.submaps", QueueBytes(q.submap_depth, sizeof(std::uint32_t)),
        Per("queues.submap_depth", slot_of(sizeof(std::uint32_t)))},
+      {"submap.builder", submap::SubmapBuilder::RequiredBytes(cap.scans_per_submap, cap.beams_per_scan),
+       "SubmapBuilder::RequiredBytes(scans_per_submap, beams_per_scan)"},
       {"submap.points", cap.max_submaps * points * kPointBytes,
        Per("max_submaps x scans_per_submap x beams_per_scan", kPointBytes)},
       {"submap.scan_poses", cap.max_submaps * cap.scans_per_submap * kScanPoseBytes,
