@@ -2,6 +2,7 @@
 add_subdirectory(geometry)
 add_subdirectory(nav)
 add_subdirectory(submap)
+add_subdirectory(mapping)
 add_subdirectory(slam)
 add_subdirectory(features)
 add_subdirectory(saliency)

@@ -211,3 +211,7 @@ glossy_add_cli_test(glossy.vocab_build_from_log functional
   COMMAND $<TARGET_FILE:glossy> vocab build ${CMAKE_CURRENT_BINARY_DIR}/cli_vocab.log --words 10 --harris-threshold 1e-6 -o ${CMAKE_CURRENT_BINARY_DIR}/cli_vocab.bin
   REGEX "\"submaps\":11,\"descriptors\":[1-9][0-9]+,\"words\":10")
 set_tests_properties(glossy.vocab_build_from_log PROPERTIES FIXTURES_REQUIRED cli_vocab_log)
+
+glossy_add_gtest(NAME mapping_tests LABEL unit
+  SOURCES algorithms/mapping/mapping_test.cpp support/gtest_main.cpp
+  LIBS glossy_mapping glossy_sim glossy_replay glossy_config)

@@ -1,0 +1,176 @@
+// SPDX-License-Identifier: MIT
+// The global virtual occupancy grid map (Ho et al. [9], ARCHITECTURE.md §4.8): the fusion of all
+// submap maps at their current base-pose estimates. Each submap's voxels add their log-odds to
+// the world voxel their centre falls in at the submap's pose; when a pose changes (a loop
+// closure) the submap's old contribution is taken out and the new one added, so the result
+// equals a fusion from scratch. The map volume (Table III) is a dense grid from an arena, so
+// the worst case is bounded by the volume; voxels outside it are rejected and counted. An
+// OctoMap mirror of the grid serves export (.bt) and FCL collision checks.
+#pragma once
+
+#include <octomap/OcTree.h>
+
+#include <cmath>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string>
+
+#include "alloc/arena.hpp"
+#include "alloc/status.hpp"
+#include "geometry/se3.hpp"
+#include "mapping/submap_map.hpp"
+
+namespace glossy::mapping {
+
+/// Volume, resolution and initial free space.
+struct GlobalMapOptions {
+  Eigen::Vector3d volume_min_m = Eigen::Vector3d::Zero();
+  Eigen::Vector3d volume_max_m = Eigen::Vector3d::Zero();
+  double resolution_m = 0.15;
+  Eigen::Vector3d initial_free_center_m = Eigen::Vector3d::Zero();  ///< The start position.
+  Eigen::Vector3d initial_free_size_m = Eigen::Vector3d::Zero();    ///< Table III: 3 × 3 × 4 m.
+  std::uint32_t max_submaps = 200;
+};
+
+/// Voxel counts in the volume.
+struct MapCounts {
+  std::uint64_t voxels = 0;    ///< All voxels of the volume.
+  std::uint64_t known = 0;     ///< Observed by at least one submap.
+  std::uint64_t occupied = 0;
+  std::uint64_t free = 0;
+  [[nodiscard]] double ObservedFraction() const noexcept {
+    return voxels == 0 ? 0.0 : static_cast<double>(known) / static_cast<double>(voxels);
+  }
+};
+
+/// What fusion did.
+struct FusionStats {
+  std::uint64_t submaps_fused = 0;     ///< Submaps that contribute now.
+  std::uint64_t refusions = 0;         ///< Submaps moved and fused again.
+  std::uint64_t voxels_added = 0;      ///< Voxel contributions added (all time).
+  std::uint64_t out_of_volume = 0;     ///< Contributions outside the volume, rejected (all time).
+};
+
+/// The global map.
+class GlobalMap {
+ public:
+  /// Arena bytes Init needs for `o`.
+  static std::size_t RequiredBytes(const GlobalMapOptions& o) noexcept;
+  /// Takes the grid from `arena`.
+  [[nodiscard]] Status Init(alloc::Arena& arena, const GlobalMapOptions& o);
+
+  /// Fuses submap `id` (0 ≤ id < max_submaps) at `pose`, or, when it is fused already and the
+  /// pose moved by more than `tol_m` / `tol_rad`, re-fuses it there. Returns true when the
+  /// grid changed. `map` must be the same object each time for a given id.
+  bool Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pose3& pose,
+            double tol_m = 0.0, double tol_rad = 0.0);
+  /// Removes submap `id`'s contribution.
+  void Remove(std::uint32_t id, const SubmapMap& map);
+
+  /// Occupancy of the voxel containing world point `p` (unknown outside the volume; a voxel
+  /// nobody observed inside the initial free space is free).
+  [[nodiscard]] Occupancy State(const Eigen::Vector3d& p) const noexcept;
+  /// Occupancy by voxel index (no initial-free-space rule).
+  [[nodiscard]] Occupancy Observed(std::size_t index) const noexcept;
+  /// True when `p` lies in the initial free space.
+  [[nodiscard]] bool InInitialFreeSpace(const Eigen::Vector3d& p) const noexcept;
+  /// Casts a ray through the grid: the first occupied voxel within `max_range_m`, if any.
+  bool CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double max_range_m,
+               Eigen::Vector3d* hit) const noexcept;
+  /// Visits the voxels a ray crosses, in order, from the origin's voxel for `max_range_m`
+  /// (3D DDA); `visit(index)` returns false to stop. Stops at the volume's boundary.
+  template <class Visit>
+  void Traverse(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double max_range_m,
+                Visit&& visit) const noexcept;
+
+  /// Counts of known, occupied and free voxels in the volume.
+  [[nodiscard]] const MapCounts& Counts() const noexcept { return counts_; }
+  /// Fusion counters.
+  [[nodiscard]] const FusionStats& Stats() const noexcept { return stats_; }
+
+  /// Grid geometry.
+  [[nodiscard]] bool Index(const Eigen::Vector3d& p, std::size_t& index) const noexcept;
+  [[nodiscard]] Eigen::Vector3d Center(std::size_t index) const noexcept;
+  [[nodiscard]] std::size_t Size() const noexcept { return cells_.size(); }
+  [[nodiscard]] double Resolution() const noexcept { return options_.resolution_m; }
+  [[nodiscard]] const GlobalMapOptions& Options() const noexcept { return options_; }
+
+  /// An OctoMap with every known voxel (log-odds of the grid, voxel-aligned), for export and
+  /// collision checks; rebuilt only when the grid changed since the last call.
+  [[nodiscard]] std::shared_ptr<const octomap::OcTree> Octree();
+  /// Writes the OctoMap as .bt (octovis reads it).
+  [[nodiscard]] Status WriteBt(const std::string& path);
+  /// Writes the centres of occupied voxels as an ASCII PLY point cloud.
+  [[nodiscard]] Status WriteOccupiedPly(const std::string& path) const;
+  /// Nodes and bytes of the OctoMap mirror (for the status page).
+  [[nodiscard]] std::size_t OctreeNodes() const noexcept;
+  [[nodiscard]] std::size_t OctreeBytes() const noexcept;
+
+ private:
+  struct Cell {
+    double log_odds = 0;       // sum of weighted contributions (exact: see global_map.cpp)
+    double weight = 0;         // sum of the overlap weights
+    std::uint32_t count = 0;   // contributions; 0 = nothing at all
+  };
+  // Known once at least half a voxel's worth of observed volume fell into it.
+  static bool Known(const Cell& c) noexcept { return c.count > 0 && c.weight >= 0.5; }
+  struct Fused {
+    bool fused = false;
+    geometry::Pose3 pose;
+  };
+  void Apply(const SubmapMap& map, const geometry::Pose3& pose, float sign);
+  void CountCell(const Cell& c, int delta) noexcept;
+
+  GlobalMapOptions options_;
+  Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();
+  Eigen::Vector3i origin_key_ = Eigen::Vector3i::Zero();  // voxel index of cell (0,0,0)
+  std::span<Cell> cells_;
+  std::span<Fused> fused_;
+  MapCounts counts_;
+  FusionStats stats_;
+  bool dirty_ = true;
+  std::shared_ptr<octomap::OcTree> octree_;
+};
+
+template <class Visit>
+void GlobalMap::Traverse(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir,
+                         double max_range_m, Visit&& visit) const noexcept {
+  const double res = options_.resolution_m;
+  Eigen::Vector3i cell;
+  for (int a = 0; a < 3; ++a) {
+    cell[a] = static_cast<int>(std::floor(origin[a] / res)) - origin_key_[a];
+  }
+  Eigen::Vector3i step;
+  Eigen::Vector3d t_max, t_delta;
+  for (int a = 0; a < 3; ++a) {
+    if (dir[a] > 0) {
+      step[a] = 1;
+      t_max[a] = ((cell[a] + origin_key_[a] + 1) * res - origin[a]) / dir[a];
+      t_delta[a] = res / dir[a];
+    } else if (dir[a] < 0) {
+      step[a] = -1;
+      t_max[a] = ((cell[a] + origin_key_[a]) * res - origin[a]) / dir[a];
+      t_delta[a] = -res / dir[a];
+    } else {
+      step[a] = 0;
+      t_max[a] = t_delta[a] = 1e300;
+    }
+  }
+  double t = 0;
+  while (t <= max_range_m) {
+    if ((cell.array() < 0).any() || (cell.array() >= dims_.array()).any()) return;
+    const std::size_t index = (static_cast<std::size_t>(cell.z()) * static_cast<std::size_t>(dims_.y()) +
+                               static_cast<std::size_t>(cell.y())) * static_cast<std::size_t>(dims_.x()) +
+                              static_cast<std::size_t>(cell.x());
+    if (!visit(index)) return;
+    int a = 0;
+    if (t_max[1] < t_max[a]) a = 1;
+    if (t_max[2] < t_max[a]) a = 2;
+    t = t_max[a];
+    t_max[a] += t_delta[a];
+    cell[a] += step[a];
+  }
+}
+
+}  // namespace glossy::mapping
