@@ -22,14 +22,24 @@ void HarrisResponses(const KdTree& cloud, std::span<const Normal> normals, const
     if (!pts[i].allFinite()) continue;
     scratch.Clear();
     cloud.RadiusSearch(pts[i], o.radius, scratch);
-    Eigen::Matrix3f M = Eigen::Matrix3f::Zero();
+    // The symmetric sum of n nᵀ: six products per neighbour instead of nine.
+    float xx = 0, xy = 0, xz = 0, yy = 0, yz = 0, zz = 0;
     int count = 0;
     for (std::uint32_t j : scratch) {
-      if (!normals[j].valid) continue;
-      M.noalias() += normals[j].n * normals[j].n.transpose();
+      const Normal& nj = normals[j];
+      if (!nj.valid) continue;
+      const float x = nj.n.x(), y = nj.n.y(), z = nj.n.z();
+      xx += x * x;
+      xy += x * y;
+      xz += x * z;
+      yy += y * y;
+      yz += y * z;
+      zz += z * z;
       ++count;
     }
     if (count == 0) continue;
+    Eigen::Matrix3f M;
+    M << xx, xy, xz, xy, yy, yz, xz, yz, zz;
     M /= static_cast<float>(count);
     const float tr = M.trace();
     if (tr == 0.0f) continue;

@@ -54,7 +54,7 @@ class KdTree {
     std::uint32_t begin = 0, end = 0;  // leaf: range of perm_
     std::uint32_t left = 0, right = 0;
   };
-  static constexpr std::size_t kLeafSize = 8;
+  static constexpr std::size_t kLeafSize = 16;
 
   std::uint32_t BuildNode(std::uint32_t begin, std::uint32_t end);
 
