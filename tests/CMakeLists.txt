@@ -215,3 +215,7 @@ set_tests_properties(glossy.vocab_build_from_log PROPERTIES FIXTURES_REQUIRED cl
 glossy_add_gtest(NAME mapping_tests LABEL unit
   SOURCES algorithms/mapping/mapping_test.cpp support/gtest_main.cpp
   LIBS glossy_mapping glossy_sim glossy_replay glossy_config)
+
+glossy_add_gtest(NAME planning_tests LABEL functional TIMEOUT 300
+  SOURCES algorithms/planning/planning_test.cpp support/gtest_main.cpp
+  LIBS glossy_planning glossy_sim glossy_config)

@@ -1,0 +1,251 @@
+// SPDX-License-Identifier: MIT
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+#include <numbers>
+#include <vector>
+
+#include "mapping/global_map.hpp"
+#include "planning/collision.hpp"
+#include "planning/nbv.hpp"
+#include "sim/world.hpp"
+#include "submap/submap_builder.hpp"
+
+namespace glossy::planning {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+// A closed 6 × 6 × 3 m room (surface at z = 0, floor at z = 3) and the map volume around it.
+const sim::World& Room() {
+  static const sim::World w = [] {
+    sim::World world;
+    const Status s = sim::ParseWorld(R"({"bounds": {"min": [-4, -4, -0.5], "max": [4, 4, 3.5]},
+        "start": {"position": [0, 0, 1.5]},
+        "objects": [
+          {"type": "plane", "point": [3, 0, 0], "normal": [-1, 0, 0]},
+          {"type": "plane", "point": [-3, 0, 0], "normal": [1, 0, 0]},
+          {"type": "plane", "point": [0, 3, 0], "normal": [0, -1, 0]},
+          {"type": "plane", "point": [0, -3, 0], "normal": [0, 1, 0]},
+          {"type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]},
+          {"type": "plane", "point": [0, 0, 3], "normal": [0, 0, -1]}]})",
+                                     "room", ".", world);
+    EXPECT_TRUE(s.ok()) << s.c_str();
+    return world;
+  }();
+  return w;
+}
+
+hal::SonarFan Fan(double pitch_deg = -10) {
+  hal::SonarFan f;
+  f.beam_count = 96;
+  f.fov_rad = 29 * kDeg;
+  f.beam_width_rad = 1 * kDeg;
+  f.min_range_m = 0.3;
+  f.max_range_m = 8.0;
+  f.mount = {0.5, 0, 0.2, 0, pitch_deg * kDeg, 0};
+  return f;
+}
+
+mapping::GlobalMapOptions RoomMap() {
+  mapping::GlobalMapOptions o;
+  o.volume_min_m = Eigen::Vector3d(-3.3, -3.3, -0.3);
+  o.volume_max_m = Eigen::Vector3d(3.3, 3.3, 3.3);
+  o.resolution_m = 0.15;
+  o.initial_free_center_m = Eigen::Vector3d(0, 0, 1.5);
+  o.initial_free_size_m = Eigen::Vector3d(2, 2, 1.6);
+  o.max_submaps = 400;
+  return o;
+}
+
+// The map, the checker and a line scanner that observes the room from given poses.
+struct Scene {
+  std::vector<std::byte> memory;
+  alloc::Arena arena;
+  mapping::GlobalMap map;
+  CollisionChecker cc{Eigen::Vector3d(0.9, 0.6, 0.5)};
+  std::vector<std::unique_ptr<mapping::SubmapMap>> submaps;
+  Scene() : memory(mapping::GlobalMap::RequiredBytes(RoomMap()) + (8 << 20)), arena(memory) {
+    EXPECT_TRUE(map.Init(arena, RoomMap()).ok());
+    cc.Update(map);
+  }
+  // Ray-casts the room with `fan` from each pose into one new submap (base = world) and fuses it.
+  void Observe(const std::vector<PlanPose>& poses, const hal::SonarFan& fan) {
+    auto m = std::make_unique<mapping::SubmapMap>(0.15);
+    for (const PlanPose& p : poses) {
+      hal::SonarScan scan;
+      scan.fan = fan;
+      const geometry::Pose3 vehicle{geometry::FromEulerZYX(0, 0, p.yaw_rad), p.position};
+      const geometry::Pose3 sonar = vehicle * submap::MountPose(fan);
+      for (int i = 0; i < fan.beam_count; ++i) {
+        sim::RayHit hit;
+        const Eigen::Vector3d d = sonar.R * submap::BeamDirection(fan, i);
+        scan.range_m[static_cast<std::size_t>(i)] =
+            Room().Cast(sonar.t, d, fan.max_range_m, hit) ? static_cast<float>(hit.distance_m) : 0.0F;
+      }
+      m->InsertScan(scan, sonar);
+    }
+    map.Fuse(static_cast<std::uint32_t>(submaps.size()), *m, geometry::Pose3::Identity());
+    submaps.push_back(std::move(m));
+    cc.Update(map);
+  }
+  // A full turn on the spot with fans pitched from −40° to 40°.
+  void LookAround(const Eigen::Vector3d& at) {
+    for (double pitch : {-40.0, -20.0, 0.0, 20.0, 40.0}) {
+      std::vector<PlanPose> poses;
+      for (int k = 0; k < 180; ++k) poses.push_back({at, k * 2 * kDeg});
+      Observe(poses, Fan(pitch));
+    }
+  }
+  double RoomObserved() const {
+    std::size_t known = 0, total = 0;
+    for (std::size_t i = 0; i < map.Size(); ++i) {
+      const Eigen::Vector3d c = map.Center(i);
+      if ((c.cwiseAbs().head<2>().array() > 3.0).any() || c.z() < 0 || c.z() > 3) continue;
+      ++total;
+      known += map.Observed(i) != mapping::Occupancy::kUnknown ? 1 : 0;
+    }
+    return static_cast<double>(known) / static_cast<double>(total);
+  }
+};
+
+TEST(Collision, WallsRejectUnknownRejectsKnownFreeAccepts) {
+  Scene s;
+  const PlanPose start{{0, 0, 1.5}, 0};
+  // Nothing observed: only the initial free space (2 × 2 × 1.6 m) is free.
+  EXPECT_EQ(s.cc.CheckEdge(start, {{0.3, 0.2, 1.5}, 0.5}), Blocked::kNo);
+  EXPECT_EQ(s.cc.CheckEdge(start, {{2.0, 0, 1.5}, 0}), Blocked::kUnknown);
+  s.LookAround(start.position);
+  // Observed free space in front of the wall is accepted; through the wall (x = 3) is rejected
+  // by FCL on the occupied voxels.
+  EXPECT_EQ(s.cc.CheckEdge(start, {{2.0, 0, 1.5}, 0}), Blocked::kNo);
+  const std::uint64_t fcl_before = s.cc.Stats().fcl_queries;
+  EXPECT_EQ(s.cc.CheckEdge({{2.0, 0, 1.5}, 0}, {{3.2, 0, 1.5}, 0}), Blocked::kOccupied);
+  EXPECT_GT(s.cc.Stats().fcl_queries, fcl_before);
+  EXPECT_GT(s.cc.Stats().occupied_hits, 0U);
+  // Leaving the volume is rejected too.
+  EXPECT_EQ(s.cc.CheckPose({{5.0, 0, 1.5}, 0}), Blocked::kOutOfVolume);
+}
+
+TEST(Gain, EdgeIntoFullyKnownSpaceIsZeroAndIntoUnknownIsNot) {
+  Scene s;
+  NbvOptions o;
+  o.fan = Fan();
+  o.max_nodes = 100;
+  std::vector<std::byte> mem(NbvPlanner::RequiredBytes(o, s.map.Size()));
+  alloc::Arena arena(mem);
+  NbvPlanner planner;
+  ASSERT_TRUE(planner.Init(arena, o, s.map).ok());
+  const PlanPose a{{0, 0, 1.5}, 0}, b{{1.0, 0.5, 1.5}, 0.4};
+  const std::uint32_t before = planner.EdgeGain(a, b);
+  EXPECT_GT(before, 100U);
+  // Make every voxel of the volume known: free inside the room, occupied at its walls.
+  mapping::SubmapMap all(0.15);
+  for (std::size_t i = 0; i < s.map.Size(); ++i) {
+    const Eigen::Vector3d c = s.map.Center(i);
+    const bool wall = (c.cwiseAbs().head<2>().array() > 2.95).any() || c.z() < 0.05 || c.z() > 2.95;
+    const_cast<octomap::OcTree&>(all.Tree()).updateNode(octomap::point3d(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z())), wall);
+  }
+  s.map.Fuse(0, all, geometry::Pose3::Identity());
+  EXPECT_EQ(s.map.Counts().known, s.map.Counts().voxels);
+  EXPECT_EQ(planner.EdgeGain(a, b), 0U);
+  // Gains count distinct voxels: a path back and forth gains no more than the path once.
+  Scene fresh;
+  NbvPlanner p2;
+  std::vector<std::byte> mem2(NbvPlanner::RequiredBytes(o, fresh.map.Size()));
+  alloc::Arena arena2(mem2);
+  ASSERT_TRUE(p2.Init(arena2, o, fresh.map).ok());
+  const PlanPose there[2] = {a, b};
+  const PlanPose back[3] = {a, b, a};
+  EXPECT_EQ(p2.PathGain(there), p2.EdgeGain(a, b));
+  EXPECT_LE(p2.PathGain(back), p2.PathGain(there) + p2.EdgeGain(b, a));
+  EXPECT_GE(p2.PathGain(back), p2.PathGain(there));
+}
+
+TEST(Nbv, ExplorationRaisesTheObservedFractionMonotonicallyAndTerminates) {
+  Scene s;
+  NbvOptions o;
+  o.fan = Fan();
+  o.max_nodes = 2000;
+  o.iterations = 30;
+  o.min_gain = 30;
+  std::vector<std::byte> mem(NbvPlanner::RequiredBytes(o, s.map.Size()));
+  alloc::Arena arena(mem);
+  NbvPlanner planner;
+  ASSERT_TRUE(planner.Init(arena, o, s.map).ok());
+  PlanPose current{{0, 0, 1.5}, 0};
+  double observed = s.RoomObserved();
+  EXPECT_EQ(observed, 0.0);
+  bool complete = false;
+  int steps = 0;
+  for (; steps < 300 && !complete; ++steps) {
+    const NbvStep step = planner.Plan(current, s.cc);
+    complete = step.complete;
+    if (complete) break;
+    ASSERT_EQ(s.cc.CheckEdge(current, step.next), Blocked::kNo) << "step " << steps;
+    // Fly the edge, scanning at the planner's scan spacing.
+    std::vector<PlanPose> poses;
+    const double length = (step.next.position - current.position).norm();
+    const int scans = std::max(1, static_cast<int>(std::ceil(length / 0.05)));
+    for (int k = 1; k <= scans; ++k) poses.push_back(Interpolate(current, step.next, static_cast<double>(k) / scans));
+    s.Observe(poses, o.fan);
+    current = step.next;
+    const double now = s.RoomObserved();
+    EXPECT_GE(now, observed) << "step " << steps;
+    observed = now;
+  }
+  std::printf("NBV: %d steps, room observed %.3f, tree %zu nodes, %llu blocked samples\n", steps,
+              observed, planner.Nodes().size(), static_cast<unsigned long long>(planner.Stats().blocked_edges));
+  EXPECT_TRUE(complete) << "exploration did not terminate in 300 steps";
+  EXPECT_GT(observed, 0.5);
+}
+
+TEST(Revisit, PathFromTheCachedTreeReachesTheCandidateCollisionFree) {
+  Scene s;
+  s.LookAround({0, 0, 1.5});
+  s.LookAround({1.5, 1.0, 1.5});
+  s.LookAround({-1.5, -1.0, 1.5});
+  NbvOptions o;
+  o.fan = Fan();
+  o.iterations = 200;
+  std::vector<std::byte> mem(NbvPlanner::RequiredBytes(o, s.map.Size()));
+  alloc::Arena arena(mem);
+  NbvPlanner planner;
+  ASSERT_TRUE(planner.Init(arena, o, s.map).ok());
+  const PlanPose current{{0, 0, 1.5}, 0};
+  (void)planner.Plan(current, s.cc);
+  ASSERT_GT(planner.Nodes().size(), 20U);
+  // A candidate near the tree node farthest (by path) from the root.
+  std::size_t far = 0;
+  for (std::size_t i = 0; i < planner.Nodes().size(); ++i) {
+    if (planner.Nodes()[i].cost > planner.Nodes()[far].cost) far = i;
+  }
+  PlanPose candidate = planner.Nodes()[far].pose;
+  candidate.position += Eigen::Vector3d(0.1, -0.1, 0.05);
+  candidate.yaw_rad += 0.3;
+  ASSERT_EQ(s.cc.CheckPose(candidate), Blocked::kNo);
+  std::vector<std::byte> path_memory(128 * sizeof(PlanPose) + 64);
+  alloc::Arena path_arena(path_memory);
+  alloc::FixedVector<PlanPose> path;
+  ASSERT_TRUE(path.Init(path_arena, 128).ok());
+  int tree_edges = 0;
+  const Status st = planner.RevisitPath(candidate, s.cc, path, &tree_edges);
+  ASSERT_TRUE(st.ok()) << st.c_str();
+  EXPECT_GE(tree_edges, 2);
+  EXPECT_TRUE((path[0].position - current.position).norm() < 1e-9);
+  EXPECT_TRUE((path[path.size() - 1].position - candidate.position).norm() < 1e-9);
+  for (std::size_t e = 0; e + 1 < path.size(); ++e) {
+    EXPECT_EQ(s.cc.CheckEdge(path[e], path[e + 1]), Blocked::kNo) << e;
+  }
+  // Every waypoint but the candidate is a tree node.
+  for (std::size_t k = 0; k + 1 < path.size(); ++k) {
+    bool in_tree = false;
+    for (const TreeNode& n : planner.Nodes()) in_tree = in_tree || (n.pose.position - path[k].position).norm() < 1e-12;
+    EXPECT_TRUE(in_tree) << k;
+  }
+  EXPECT_GE(planner.PathGain(std::span<const PlanPose>(path.data(), path.size())), 0U);
+}
+
+}  // namespace
+}  // namespace glossy::planning
