@@ -54,6 +54,8 @@ void VisitFields(Config_& c, V& v) {
   v.Vector("map.volume_max_m", c.map.volume_max_m, -1.0e4, 1.0e4);
   v.Vector("map.initial_free_space_m", c.map.initial_free_space_m, 0.0, 1.0e3);
   v.Real("map.voxel_resolution_m", c.map.voxel_resolution_m, 0.01, 5.0);
+  v.Real("map.refusion_tolerance_m", c.map.refusion_tolerance_m, 0.0, 10.0);
+  v.Real("map.refusion_tolerance_rad", c.map.refusion_tolerance_rad, 0.0, 3.2);
 
   v.Vector("slam.odometry_xyh_variance", c.slam.odometry_xyh_variance, 1e-15, 1e3);
   v.Vector("slam.absolute_zpr_variance", c.slam.absolute_zpr_variance, 1e-15, 1e3);
@@ -65,6 +67,11 @@ void VisitFields(Config_& c, V& v) {
   v.Real("planner.rrt_extension_m", c.planner.rrt_extension_m, 0.05, 100.0);
   v.Real("planner.virtual_velocity_mps", c.planner.virtual_velocity_mps, 0.01, 10.0);
   v.Vector("planner.vehicle_box_m", c.planner.vehicle_box_m, 0.01, 10.0);
+  v.Integer("planner.nbv_iterations", c.planner.nbv_iterations, 1, 100000);
+  v.Integer("planner.nbv_max_iterations", c.planner.nbv_max_iterations, 1, 1000000);
+  v.Real("planner.nbv_lambda", c.planner.nbv_lambda, 0.0, 100.0);
+  v.Real("planner.nbv_min_gain", c.planner.nbv_min_gain, 0.0, 1e9);
+  v.Integer("planner.gain_beam_stride", c.planner.gain_beam_stride, 1, 96);
 
   v.Choice("policy.method", c.policy.method, kPolicyNames);
   v.Integer("policy.revisit_candidates", c.policy.revisit_candidates, 1, 64);
@@ -433,6 +440,10 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
                       std::to_string(c.capacities.max_factors) + " is fewer than the " +
                           std::to_string(needed) +
                           " that capacities.max_submaps needs (2 per submap + prior)"});
+  }
+  if (c.planner.nbv_max_iterations < c.planner.nbv_iterations) {
+    errors.push_back({"planner.nbv_max_iterations", "must be at least planner.nbv_iterations (" +
+                                                        std::to_string(c.planner.nbv_iterations) + ")"});
   }
   if (c.policy.revisit_candidates > c.capacities.max_submaps) {
     errors.push_back({"policy.revisit_candidates", "exceeds capacities.max_submaps"});

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <string>
 
+#include "app/components.hpp"
 #include "hal/messages.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
@@ -20,7 +21,6 @@ constexpr std::size_t kScanPoseBytes = 56;        // stamp + 6 doubles
 constexpr std::size_t kNormalBytes = 16;          // float nx, ny, nz, curvature
 constexpr std::size_t kKdNodeBytes = 20;          // per point: index plus node share
 constexpr std::size_t kShotBytes = 352 * 4;       // SHOT352 as float
-constexpr std::size_t kRrtNodeBytes = 96;         // pose, parent, gain, value, children link
 
 // "count x N B": the basis column of the report.
 std::string Per(const std::string& count, std::size_t item_bytes) {
@@ -49,6 +49,8 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   auto slot_of = [](std::size_t item) { return QueueBytes(1, item) - 64; };
   const std::size_t feature_point_bytes = kNormalBytes + kKdNodeBytes;
   const std::size_t icp_point_bytes = 2 * kPointBytes + 4;  // point, normal-less match, weight
+  const mapping::GlobalMapOptions map_options = MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+  const planning::NbvOptions nbv_options = NbvOptionsFromConfig(c);
   const slam::PoseGraphSolver::Capacities solver{cap.max_submaps, cap.max_factors,
                                                  cap.max_factor_blocks};
 
@@ -90,7 +92,10 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
        "PoseGraph::RequiredBytes(max_submaps, max_factors)"},
       {"slam.solver", slam::PoseGraphSolver::RequiredBytes(solver),
        "PoseGraphSolver::RequiredBytes(max_submaps, max_factors, max_factor_blocks)"},
-      {"planner.rrt", cap.rrt_max_nodes * kRrtNodeBytes, Per("rrt_max_nodes", kRrtNodeBytes)},
+      {"map.global", mapping::GlobalMap::RequiredBytes(map_options),
+       "GlobalMap::RequiredBytes(map volume / voxel_resolution_m, max_submaps)"},
+      {"planner.rrt", planning::NbvPlanner::RequiredBytes(nbv_options, mapping::GlobalMap::CellCount(map_options)),
+       "NbvPlanner::RequiredBytes(rrt_max_nodes, map voxels)"},
   };
   for (const Line& line : lines) {
     GLOSSY_RETURN_IF_ERROR(plan.Add(line.name, line.bytes, line.basis));

@@ -24,6 +24,7 @@ constexpr Verb kVerbs[] = {
     {"icp", glossy::tools::RunIcp, "align two point clouds (point-to-point or point-to-plane)"},
     {"sim", glossy::tools::RunSim, "simulate the HAUV along a survey (record a log, or run on DDS)"},
     {"log", glossy::tools::RunLog, "summarise a recorded log or export it as CSV"},
+    {"map", glossy::tools::RunMap, "build submap maps and the global map from a log (.bt, .ply)"},
     {"bench", glossy::tools::RunBench, "run the Google Benchmark suites"},
 };
 

@@ -24,14 +24,18 @@ bool Moved(const geometry::Pose3& a, const geometry::Pose3& b, double tol_m, dou
 
 }  // namespace
 
-std::size_t GlobalMap::RequiredBytes(const GlobalMapOptions& o) noexcept {
+std::size_t GlobalMap::CellCount(const GlobalMapOptions& o) noexcept {
   std::size_t cells = 1;
   for (int a = 0; a < 3; ++a) {
     const auto lo = static_cast<long>(std::floor(o.volume_min_m[a] / o.resolution_m));
     const auto hi = static_cast<long>(std::ceil(o.volume_max_m[a] / o.resolution_m));
     cells *= static_cast<std::size_t>(std::max(1L, hi - lo));
   }
-  return cells * sizeof(Cell) + o.max_submaps * sizeof(Fused) + 2 * 64;
+  return cells;
+}
+
+std::size_t GlobalMap::RequiredBytes(const GlobalMapOptions& o) noexcept {
+  return CellCount(o) * sizeof(Cell) + o.max_submaps * sizeof(Fused) + 2 * 64;
 }
 
 Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {

@@ -47,6 +47,8 @@ struct MapConfig {
   Vec3 volume_max_m{};
   Vec3 initial_free_space_m{};  ///< Box (3 × 3 × 4 m) around the start taken as free.
   double voxel_resolution_m = 0;
+  double refusion_tolerance_m = 0;    ///< A submap re-fuses when its pose moved more than this,
+  double refusion_tolerance_rad = 0;  ///< or turned more than this.
 };
 
 /// slam: noise of the pose-graph factors (Table III).
@@ -67,6 +69,11 @@ struct PlannerConfig {
   double rrt_extension_m = 0;       ///< Table III (1.5 m).
   double virtual_velocity_mps = 0;  ///< Table III (0.5 m/s), scales virtual odometry noise.
   Vec3 vehicle_box_m{};             ///< Collision box of the HAUV.
+  std::uint64_t nbv_iterations = 0;      ///< RRT samples per next-best-view call.
+  std::uint64_t nbv_max_iterations = 0;  ///< While no branch is worth nbv_min_gain, up to this many.
+  double nbv_lambda = 0;                 ///< Gain discount per metre of path (Bircher's λ).
+  double nbv_min_gain = 0;               ///< Exploration is complete below this branch value.
+  std::uint64_t gain_beam_stride = 0;    ///< Every n-th sonar beam is cast for gains.
 };
 
 /// Which of the paper's methods runs.

@@ -109,7 +109,10 @@ void SimHal::Move(double dt) noexcept {
   Vec3 target = state_.position;
   double target_yaw = state_.yaw_rad;
   double speed = options_.default_speed_mps;
-  if (have_trajectory_) {
+  if (holding_) {
+    target = hold_position_;
+    target_yaw = hold_yaw_;
+  } else if (have_trajectory_) {
     const int idx = std::min<int>(static_cast<int>(status_.waypoint_index), trajectory_.count - 1);
     const hal::Waypoint& w = trajectory_.waypoints[static_cast<std::size_t>(idx)];
     target = Vec3(w.x_m, w.y_m, w.z_m);
@@ -145,17 +148,34 @@ void SimHal::Move(double dt) noexcept {
               !(next.array() > world_.bounds_min.array()).all() ||
               !(next.array() < world_.bounds_max.array()).all();
     ++rays_;
+    // Clearance all round (a sphere of the collision radius, by 14 rays from the new position):
+    // the motion ray alone would let the vehicle slide over the top of an obstacle.
+    static const Vec3 kDirs[14] = {
+        {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1},
+        Vec3(1, 1, 1).normalized(), Vec3(1, 1, -1).normalized(), Vec3(1, -1, 1).normalized(),
+        Vec3(1, -1, -1).normalized(), Vec3(-1, 1, 1).normalized(), Vec3(-1, 1, -1).normalized(),
+        Vec3(-1, -1, 1).normalized(), Vec3(-1, -1, -1).normalized()};
+    for (int k = 0; k < 14 && !blocked && options_.collision_radius_m > 0; ++k) {
+      ++rays_;
+      // Only directions the step moves towards can close in on a surface.
+      if (kDirs[k].dot(step) <= 0) continue;
+      blocked = world_.Cast(next, kDirs[k], options_.collision_radius_m, hit);
+    }
     if (!blocked) state_.position = next;
   }
+  // One contact episode lasts until the vehicle has moved 0.1 m away from where it began (tiny
+  // steps that slip by at the surface do not count as new collisions).
   if (blocked) {
     state_.velocity.setZero();
-    if (!in_contact_) ++status_.collisions;
+    if (!in_contact_) {
+      ++status_.collisions;
+      contact_point_ = state_.position;
+    }
     in_contact_ = true;
-    blocked_us_ += options_.physics_step_us;
-  } else if (len > 0) {
+  } else if (len > 0 && in_contact_ && (state_.position - contact_point_).norm() > 0.1) {
     in_contact_ = false;
-    blocked_us_ = 0;
   }
+  blocked_us_ = in_contact_ ? blocked_us_ + options_.physics_step_us : 0;
   // A waypoint the vehicle cannot reach (inside or too close to a surface) is given up after
   // kGiveUpBlockedUs of contact, so that the trajectory ends and the status says so.
   if (have_trajectory_ && !status_.idle && blocked_us_ >= kGiveUpBlockedUs) {
@@ -164,6 +184,10 @@ void SimHal::Move(double dt) noexcept {
     if (++status_.waypoint_index >= trajectory_.count) {
       status_.waypoint_index = trajectory_.count;
       status_.idle = true;
+      // Hold where it stopped instead of pressing on towards the unreachable waypoint.
+      holding_ = true;
+      hold_position_ = state_.position;
+      hold_yaw_ = state_.yaw_rad;
     }
   }
   status_.collision = in_contact_;
@@ -317,6 +341,7 @@ hal::NextResult SimHal::DoNext(hal::SensorSample& out, std::int64_t) noexcept {
 }
 
 Status SimHal::DoSend(const hal::Trajectory& command) noexcept {
+  holding_ = false;
   trajectory_ = command;
   have_trajectory_ = true;
   status_.trajectory_id = command.id;

@@ -26,6 +26,9 @@ int RunSim(int argc, char** argv);
 /// `glossy log info|export LOG ...`
 int RunLog(int argc, char** argv);
 
+/// `glossy map LOG --poses deadreckoning|true --out DIR`
+int RunMap(int argc, char** argv);
+
 /// `glossy bench [SUITE] [Google Benchmark options]`: runs the suites whose name starts with
 /// SUITE ("alloc"), or all of them.
 int RunBench(int argc, char** argv);

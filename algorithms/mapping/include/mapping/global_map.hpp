@@ -55,6 +55,8 @@ struct FusionStats {
 /// The global map.
 class GlobalMap {
  public:
+  /// Voxels of the volume of `o`.
+  static std::size_t CellCount(const GlobalMapOptions& o) noexcept;
   /// Arena bytes Init needs for `o`.
   static std::size_t RequiredBytes(const GlobalMapOptions& o) noexcept;
   /// Takes the grid from `arena`.

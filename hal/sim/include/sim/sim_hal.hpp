@@ -111,6 +111,10 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   hal::VehicleStatus status_{};
   bool in_contact_ = false;
   std::int64_t blocked_us_ = 0;
+  Vec3 contact_point_ = Vec3::Zero();
+  bool holding_ = false;
+  Vec3 hold_position_ = Vec3::Zero();
+  double hold_yaw_ = 0;
   static constexpr std::int64_t kGiveUpBlockedUs = 2000000;
   std::uint64_t rays_ = 0;
   hal::TruthSink* truth_ = nullptr;
