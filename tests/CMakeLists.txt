@@ -219,3 +219,14 @@ glossy_add_gtest(NAME mapping_tests LABEL unit
 glossy_add_gtest(NAME planning_tests LABEL functional TIMEOUT 300
   SOURCES algorithms/planning/planning_test.cpp support/gtest_main.cpp
   LIBS glossy_planning glossy_sim glossy_config)
+
+# glossy map on a recorded survey (issue 6).
+glossy_add_cli_test(glossy.map_from_log functional
+  COMMAND $<TARGET_FILE:glossy> map ${CMAKE_CURRENT_BINARY_DIR}/cli_vocab.log --poses true --out ${CMAKE_CURRENT_BINARY_DIR}/cli_map
+  REGEX "\"submaps\":12,\"scans\":1200,.*\"occupied\":[1-9][0-9]+.*\"out_of_volume\":0,.*\"complete\":true")
+set_tests_properties(glossy.map_from_log PROPERTIES FIXTURES_REQUIRED cli_vocab_log)
+glossy_add_cli_test(glossy.map_bad_poses functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> map x.log --poses gps --out /tmp REGEX "--poses is deadreckoning or true")
+glossy_add_cli_test(glossy.map_foreign_file functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> map config/default.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_map_bad
+  REGEX "config/default.json: byte 0: not a Glossy log")

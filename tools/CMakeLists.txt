@@ -13,9 +13,9 @@ glossy_target_warnings(glossy)
 if(GLOSSY_BENCH)
   # An object library, so that every benchmark's static registration is linked in.
   add_library(glossy_bench_suites OBJECT bench/alloc_bench.cpp bench/posegraph_bench.cpp
-    bench/features_bench.cpp bench/hal_bench.cpp)
+    bench/features_bench.cpp bench/hal_bench.cpp bench/maps_bench.cpp)
   target_link_libraries(glossy_bench_suites PUBLIC glossy_alloc glossy_slam glossy_registration
-    glossy_saliency glossy_sim glossy_replay benchmark::benchmark)
+    glossy_saliency glossy_sim glossy_replay glossy_app benchmark::benchmark)
   target_compile_definitions(glossy_bench_suites PRIVATE
     GLOSSY_SHARED_DATA_DIR="${GLOSSY_SHARED_DATA_DIR}" GLOSSY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   glossy_target_warnings(glossy_bench_suites)

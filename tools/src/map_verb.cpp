@@ -89,6 +89,8 @@ int RunMap(int argc, char** argv) {
   std::uint32_t scans_in_submap = 0;
   std::uint64_t scans = 0, rejected = 0, no_pose = 0;
   const auto per_submap = static_cast<std::uint32_t>(c.capacities.scans_per_submap);
+  const Eigen::Vector3d vehicle_box(c.planner.vehicle_box_m[0], c.planner.vehicle_box_m[1],
+                                    c.planner.vehicle_box_m[2]);
 
   replay::Record rec;
   replay::ReadOutcome o;
@@ -145,6 +147,7 @@ int RunMap(int argc, char** argv) {
       base_inverse = vehicle.Inverse();
     }
     submaps.back()->InsertScan(*scan, base_inverse * vehicle * submap::MountPose(scan->fan));
+    submaps.back()->InsertVehicle(base_inverse * vehicle, vehicle_box);
     ++scans;
     if (++scans_in_submap == per_submap) {
       global.Fuse(static_cast<std::uint32_t>(submaps.size() - 1), *submaps.back(), bases.back());

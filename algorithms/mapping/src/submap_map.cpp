@@ -70,6 +70,26 @@ void SubmapMap::InsertScan(const hal::SonarScan& scan, const geometry::Pose3& so
   ++scans_;
 }
 
+void SubmapMap::InsertVehicle(const geometry::Pose3& vehicle_in_base, const Eigen::Vector3d& size_m) {
+  const double res = tree_.getResolution();
+  const Eigen::Vector3d half = 0.5 * size_m;
+  free_.clear();
+  // Sample the box at half a voxel so every voxel it covers is hit at least once.
+  for (double x = -half.x(); x <= half.x() + 1e-9; x += 0.5 * res) {
+    for (double y = -half.y(); y <= half.y() + 1e-9; y += 0.5 * res) {
+      for (double z = -half.z(); z <= half.z() + 1e-9; z += 0.5 * res) {
+        octomap::OcTreeKey key;
+        if (tree_.coordToKeyChecked(ToPoint(vehicle_in_base.Transform(Eigen::Vector3d(x, y, z))), key)) {
+          free_.push_back(key);
+        }
+      }
+    }
+  }
+  std::sort(free_.begin(), free_.end(), KeyLess);
+  free_.erase(std::unique(free_.begin(), free_.end()), free_.end());
+  for (const octomap::OcTreeKey& k : free_) tree_.updateNode(k, false, false);
+}
+
 Occupancy SubmapMap::State(const Eigen::Vector3d& p) const {
   const octomap::OcTreeNode* node = tree_.search(ToPoint(p));
   if (node == nullptr) return Occupancy::kUnknown;
