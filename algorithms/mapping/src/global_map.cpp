@@ -95,32 +95,40 @@ void GlobalMap::CountCell(const Cell& c, int delta) noexcept {
 void GlobalMap::Apply(const SubmapMap& map, const geometry::Pose3& pose, float sign) {
   const octomap::OcTree& tree = map.Tree();
   const double res = options_.resolution_m;
+  const double local_res = tree.getResolution();
+  GLOSSY_ASSERT(local_res <= 2.0 * res, "submap voxels (%g m) coarser than twice the global (%g m)",
+                local_res, res);
   const unsigned max_depth = tree.getTreeDepth();
   for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
     const double lo = static_cast<double>(it->getLogOdds());
     const int per_axis = 1 << (max_depth - it.getDepth());  // a pruned leaf covers per_axis³ voxels
     const octomap::point3d c = it.getCoordinate();
     const Eigen::Vector3d corner =
-        Eigen::Vector3d(c.x(), c.y(), c.z()) - Eigen::Vector3d::Constant(0.5 * res * per_axis);
+        Eigen::Vector3d(c.x(), c.y(), c.z()) - Eigen::Vector3d::Constant(0.5 * local_res * per_axis);
     for (int i = 0; i < per_axis; ++i)
       for (int j = 0; j < per_axis; ++j)
         for (int k = 0; k < per_axis; ++k) {
-          const Eigen::Vector3d local = corner + res * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
+          const Eigen::Vector3d local = corner + local_res * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
           const Eigen::Vector3d world = pose.Transform(local);
-          // The cube [world − res/2, world + res/2] overlaps 1 or 2 cells per axis.
-          int first[3];
-          double share[3][2];
+          // The local cube [world ± local_res/2] overlaps up to 3 world cells per axis; each
+          // overlap is a fraction of a world voxel, quantised to 1/32.
+          int first[3], cells[3];
+          double share[3][3];
           for (int a = 0; a < 3; ++a) {
-            const double lo_edge = world[a] / res - 0.5;
+            const double lo_edge = (world[a] - 0.5 * local_res) / res;
+            const double hi_edge = (world[a] + 0.5 * local_res) / res;
             first[a] = static_cast<int>(std::floor(lo_edge));
-            const double frac = lo_edge - first[a];  // part of the cube in the second cell
-            const double q = std::round(frac * 32.0) / 32.0;
-            share[a][0] = 1.0 - q;
-            share[a][1] = q;
+            cells[a] = 0;
+            for (int n = 0; n < 3; ++n) {
+              const double from = std::max(lo_edge, static_cast<double>(first[a] + n));
+              const double to = std::min(hi_edge, static_cast<double>(first[a] + n + 1));
+              share[a][n] = to > from ? std::round((to - from) * 32.0) / 32.0 : 0.0;
+              if (share[a][n] > 0) cells[a] = n + 1;
+            }
           }
-          for (int dz = 0; dz < 2; ++dz)
-            for (int dy = 0; dy < 2; ++dy)
-              for (int dx = 0; dx < 2; ++dx) {
+          for (int dz = 0; dz < cells[2]; ++dz)
+            for (int dy = 0; dy < cells[1]; ++dy)
+              for (int dx = 0; dx < cells[0]; ++dx) {
                 const double w = share[0][dx] * share[1][dy] * share[2][dz];
                 if (w == 0) continue;
                 const Eigen::Vector3d centre =
