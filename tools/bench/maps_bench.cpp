@@ -118,7 +118,7 @@ void BM_Refuse(benchmark::State& state) {
   for (std::uint32_t i = 0; i < n; ++i) map.Fuse(i, *t.maps[i], t.bases[i]);
   double shift = 0;
   for (auto _ : state) {
-    shift = shift > 0 ? -0.05 : 0.05;
+    shift = shift > 0 ? -0.1 : 0.1;  // twice map.refusion_tolerance_m: every submap re-fuses
     for (std::uint32_t i = 0; i < n; ++i) {
       geometry::Pose3 p = t.bases[i];
       p.t.x() += shift;
@@ -126,6 +126,8 @@ void BM_Refuse(benchmark::State& state) {
     }
   }
   state.counters["submaps"] = static_cast<double>(n);
+  state.counters["refusions_per_iteration"] =
+      static_cast<double>(map.Stats().refusions) / static_cast<double>(state.iterations());
   state.counters["known_voxels"] = static_cast<double>(map.Counts().known);
 }
 BENCHMARK(BM_Refuse)->Name("maps/refuse_all_moved")->Arg(25)->Arg(100)->Unit(benchmark::kMillisecond);
@@ -186,7 +188,7 @@ void BM_Revisit(benchmark::State& state) {
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     return p.planner.Nodes()[a].cost > p.planner.Nodes()[b].cost;
   });
-  for (std::size_t k = 0; k < 3 && k < order.size(); ++k) candidates.push_back(p.planner.Nodes()[order[k * 7]].pose);
+  for (std::size_t k = 0; k < 3 && k * 7 < order.size(); ++k) candidates.push_back(p.planner.Nodes()[order[k * 7]].pose);
   std::vector<std::byte> mem(64 * sizeof(planning::PlanPose) + 64);
   alloc::Arena arena(mem);
   alloc::FixedVector<planning::PlanPose> path;

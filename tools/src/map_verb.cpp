@@ -88,6 +88,7 @@ int RunMap(int argc, char** argv) {
   geometry::Pose3 base_inverse;
   std::uint32_t scans_in_submap = 0;
   std::uint64_t scans = 0, rejected = 0, no_pose = 0;
+  bool capped = false;
   const auto per_submap = static_cast<std::uint32_t>(c.capacities.scans_per_submap);
   const Eigen::Vector3d vehicle_box(c.planner.vehicle_box_m[0], c.planner.vehicle_box_m[1],
                                     c.planner.vehicle_box_m[2]);
@@ -141,7 +142,10 @@ int RunMap(int argc, char** argv) {
       global_ready = true;
     }
     if (scans_in_submap == 0) {
-      if (submaps.size() >= c.capacities.max_submaps) break;  // capacity: the rest is not mapped
+      if (submaps.size() >= c.capacities.max_submaps) {
+        capped = true;  // capacities.max_submaps reached: the rest of the log is not mapped
+        break;
+      }
       submaps.push_back(std::make_unique<mapping::SubmapMap>(c.map.voxel_resolution_m));
       bases.push_back(vehicle);
       base_inverse = vehicle.Inverse();
@@ -156,6 +160,10 @@ int RunMap(int argc, char** argv) {
   }
   if (o == replay::ReadOutcome::kError) {
     std::fprintf(stderr, "glossy map: %s (mapping the good prefix)\n", reader.Error().c_str());
+  }
+  if (capped) {
+    std::fprintf(stderr, "glossy map: %s: capacities.max_submaps (%llu) reached; the rest of the log is not mapped\n",
+                 log.c_str(), static_cast<unsigned long long>(c.capacities.max_submaps));
   }
   if (global_ready && scans_in_submap > 0) {  // the last, partial submap
     global.Fuse(static_cast<std::uint32_t>(submaps.size() - 1), *submaps.back(), bases.back());
@@ -179,15 +187,15 @@ int RunMap(int argc, char** argv) {
   std::printf("{\"log\":\"%s\",\"poses\":\"%s\",\"submaps\":%zu,\"scans\":%llu,\"rejected\":%llu,"
               "\"scans_without_pose\":%llu,\"voxels\":{\"volume\":%llu,\"known\":%llu,\"occupied\":%llu,"
               "\"free\":%llu},\"observed_fraction\":%.4f,\"out_of_volume\":%llu,\"octree_nodes\":%zu,"
-              "\"octree_bytes\":%zu,\"bt\":\"%s\",\"ply\":\"%s\",\"complete\":%s,\"time_s\":%.3f}\n",
+              "\"octree_bytes\":%zu,\"bt\":\"%s\",\"ply\":\"%s\",\"complete\":%s,\"capped\":%s,\"time_s\":%.3f}\n",
               log.c_str(), poses.c_str(), submaps.size(), static_cast<unsigned long long>(scans),
               static_cast<unsigned long long>(rejected), static_cast<unsigned long long>(no_pose),
               static_cast<unsigned long long>(n.voxels), static_cast<unsigned long long>(n.known),
               static_cast<unsigned long long>(n.occupied), static_cast<unsigned long long>(n.free),
               n.ObservedFraction(), static_cast<unsigned long long>(global.Stats().out_of_volume),
               global.OctreeNodes(), global.OctreeBytes(), bt.c_str(), ply.c_str(),
-              o == replay::ReadOutcome::kEnd ? "true" : "false", seconds);
-  return o == replay::ReadOutcome::kEnd ? app::kExitOk : app::kExitFailure;
+              o == replay::ReadOutcome::kError ? "false" : "true", capped ? "true" : "false", seconds);
+  return o == replay::ReadOutcome::kError ? app::kExitFailure : app::kExitOk;
 }
 
 }  // namespace glossy::tools

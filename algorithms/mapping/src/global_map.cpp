@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
-// Exactness of re-fusion: contributions are OctoMap's float log-odds (sums of a few hit/miss
-// increments, clamped to [-2, 3.5]), summed in double. Their significant bits relative to the
+// Exactness of re-fusion: contributions are OctoMap's float log-odds (sums of hit/miss
+// increments, within the submap maps' clamping range of ±13.8) times overlap weights quantised
+// to 1/32 per axis, summed in double. Their significant bits relative to the
 // largest stay far below double's 53, so the sums are exact and independent of order, and taking
 // a contribution out restores the previous sum bit for bit (the re-fusion test checks equality
 // with a fusion from scratch). A cell whose count returns to 0 is reset to unknown.
@@ -91,7 +92,7 @@ void GlobalMap::CountCell(const Cell& c, int delta) noexcept {
 // Each local voxel spreads its log-odds over the world voxels its transformed box overlaps,
 // weighted by the overlap (per axis, the rotated voxel taken as an axis-aligned cube of the
 // same size), so a map shifted or rotated against the grid is resampled instead of snapped.
-// Weights are quantised to 1/1024, which keeps every product and sum exact in double.
+// Overlaps are quantised to 1/32 per axis, which keeps every product and sum exact in double.
 void GlobalMap::Apply(const SubmapMap& map, const geometry::Pose3& pose, float sign) {
   const octomap::OcTree& tree = map.Tree();
   const double res = options_.resolution_m;
@@ -163,6 +164,8 @@ bool GlobalMap::Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pos
   GLOSSY_ASSERT(id < fused_.size(), "submap id %u beyond the global map's %zu", id, fused_.size());
   Fused& f = fused_[id];
   if (f.fused) {
+    GLOSSY_ASSERT(map.Scans() == f.scans, "submap %u changed (%u scans, fused with %u) since it was fused",
+                  id, map.Scans(), f.scans);
     if (!Moved(f.pose, pose, tol_m, tol_rad)) return false;
     Apply(map, f.pose, -1.0F);
     ++stats_.refusions;
@@ -172,6 +175,7 @@ bool GlobalMap::Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pos
   Apply(map, pose, 1.0F);
   f.fused = true;
   f.pose = pose;
+  f.scans = map.Scans();
   return true;
 }
 
@@ -179,6 +183,7 @@ void GlobalMap::Remove(std::uint32_t id, const SubmapMap& map) {
   GLOSSY_ASSERT(id < fused_.size(), "submap id %u beyond the global map's %zu", id, fused_.size());
   Fused& f = fused_[id];
   if (!f.fused) return;
+  GLOSSY_ASSERT(map.Scans() == f.scans, "submap %u changed since it was fused", id);
   Apply(map, f.pose, -1.0F);
   f.fused = false;
   --stats_.submaps_fused;

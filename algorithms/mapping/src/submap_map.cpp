@@ -71,23 +71,21 @@ void SubmapMap::InsertScan(const hal::SonarScan& scan, const geometry::Pose3& so
 }
 
 void SubmapMap::InsertVehicle(const geometry::Pose3& vehicle_in_base, const Eigen::Vector3d& size_m) {
+  // The box's axis-aligned bound, cell by cell: the same region the collision checker demands
+  // to be known around the vehicle.
   const double res = tree_.getResolution();
-  const Eigen::Vector3d half = 0.5 * size_m;
-  free_.clear();
-  // Sample the box at half a voxel so every voxel it covers is hit at least once.
-  for (double x = -half.x(); x <= half.x() + 1e-9; x += 0.5 * res) {
-    for (double y = -half.y(); y <= half.y() + 1e-9; y += 0.5 * res) {
-      for (double z = -half.z(); z <= half.z() + 1e-9; z += 0.5 * res) {
+  const Eigen::Vector3d half = vehicle_in_base.R.cwiseAbs() * (0.5 * size_m);
+  const Eigen::Vector3i lo = ((vehicle_in_base.t - half) / res).array().floor().cast<int>();
+  const Eigen::Vector3i hi = ((vehicle_in_base.t + half) / res).array().floor().cast<int>();
+  for (int z = lo.z(); z <= hi.z(); ++z) {
+    for (int y = lo.y(); y <= hi.y(); ++y) {
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        const Eigen::Vector3d c = (Eigen::Vector3d(x, y, z).array() + 0.5) * res;
         octomap::OcTreeKey key;
-        if (tree_.coordToKeyChecked(ToPoint(vehicle_in_base.Transform(Eigen::Vector3d(x, y, z))), key)) {
-          free_.push_back(key);
-        }
+        if (tree_.coordToKeyChecked(ToPoint(c), key)) tree_.updateNode(key, false, false);
       }
     }
   }
-  std::sort(free_.begin(), free_.end(), KeyLess);
-  free_.erase(std::unique(free_.begin(), free_.end()), free_.end());
-  for (const octomap::OcTreeKey& k : free_) tree_.updateNode(k, false, false);
 }
 
 Occupancy SubmapMap::State(const Eigen::Vector3d& p) const {

@@ -59,15 +59,16 @@ Blocked CollisionChecker::CheckPose(const PlanPose& pose) noexcept {
       return Blocked::kOccupied;
     }
   }
-  // Unknown space: every voxel the box overlaps (its axis-aligned bound, sampled at the voxel
-  // size) must be observed, or lie in the initial free space.
+  // Unknown space: every voxel of the box's axis-aligned bound must be observed, or lie in the
+  // initial free space.
   const double res = map_->Resolution();
   const Eigen::Vector3d half = R.cwiseAbs() * (0.5 * size_);
-  const Eigen::Vector3d lo = pose.position - half, hi = pose.position + half;
-  for (double z = lo.z(); z <= hi.z() + 1e-9; z += res) {
-    for (double y = lo.y(); y <= hi.y() + 1e-9; y += res) {
-      for (double x = lo.x(); x <= hi.x() + 1e-9; x += res) {
-        const Eigen::Vector3d p(std::min(x, hi.x()), std::min(y, hi.y()), std::min(z, hi.z()));
+  const Eigen::Vector3i lo = ((pose.position - half) / res).array().floor().cast<int>();
+  const Eigen::Vector3i hi = ((pose.position + half) / res).array().floor().cast<int>();
+  for (int z = lo.z(); z <= hi.z(); ++z) {
+    for (int y = lo.y(); y <= hi.y(); ++y) {
+      for (int x = lo.x(); x <= hi.x(); ++x) {
+        const Eigen::Vector3d p = (Eigen::Vector3d(x, y, z).array() + 0.5) * res;
         std::size_t index = 0;
         if (!map_->Index(p, index)) return Blocked::kOutOfVolume;
         if (map_->Observed(index) == mapping::Occupancy::kUnknown &&

@@ -89,9 +89,11 @@ void NbvPlanner::Recompute() {
       t.cost = 0;
       t.value = 0;
       t.gain = 0;
+      t.dead = false;
       continue;
     }
     const TreeNode& p = nodes_[static_cast<std::size_t>(t.parent)];
+    t.dead = t.dead || p.dead;
     t.cost = p.cost + (t.pose.position - p.pose.position).norm();
     t.value = p.value + t.gain * std::exp(-options_.lambda * t.cost);
   }
@@ -101,11 +103,21 @@ std::int32_t NbvPlanner::Nearest(const Eigen::Vector3d& p) const noexcept {
   std::int32_t best = -1;
   double best_d = 0;
   for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    if (nodes_[i].dead) continue;
     const double d = (nodes_[i].pose.position - p).squaredNorm();
     if (best < 0 || d < best_d) {
       best = static_cast<std::int32_t>(i);
       best_d = d;
     }
+  }
+  return best;
+}
+
+std::int32_t NbvPlanner::Best() const noexcept {
+  std::int32_t best = -1;
+  for (std::size_t i = 0; i < nodes_.size(); ++i) {
+    if (static_cast<std::int32_t>(i) == root_ || nodes_[i].dead) continue;
+    if (best < 0 || nodes_[i].value > nodes_[static_cast<std::size_t>(best)].value) best = static_cast<std::int32_t>(i);
   }
   return best;
 }
@@ -172,6 +184,14 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
       Reset(current);
     }
   }
+  if (cc.CheckPose(current) != Blocked::kNo) {
+    // The vehicle sits where the map says it cannot be (e.g. unobserved water around it): no
+    // edge could leave it. Say so instead of claiming that exploration is complete.
+    step.start_blocked = true;
+    step.next = current;
+    step.nodes = nodes_.size();
+    return step;
+  }
   // The map changed since the gains were computed. As Bircher et al. do, the rest of the
   // previous best branch is re-evaluated against the new map; every other kept edge is kept for
   // its geometry (extension, revisit paths) with its stale gain dropped.
@@ -232,10 +252,24 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
     (void)nodes_.PushBack(node);
     ++step.added;
   }
+  // The best branch, its edges re-checked against the current map (kept edges were checked
+  // against an older one): a blocked edge kills its subtree and the next best is taken.
   std::int32_t best = -1;
-  for (std::size_t i = 0; i < nodes_.size(); ++i) {
-    if (static_cast<std::int32_t>(i) == root_) continue;
-    if (best < 0 || nodes_[i].value > nodes_[static_cast<std::size_t>(best)].value) best = static_cast<std::int32_t>(i);
+  for (;;) {
+    best = Best();
+    if (best < 0 || nodes_[static_cast<std::size_t>(best)].value < options_.min_gain) break;
+    bool blocked = false;
+    for (std::int32_t cur = best; nodes_[static_cast<std::size_t>(cur)].parent >= 0;
+         cur = nodes_[static_cast<std::size_t>(cur)].parent) {
+      TreeNode& t = nodes_[static_cast<std::size_t>(cur)];
+      if (cc.CheckEdge(nodes_[static_cast<std::size_t>(t.parent)].pose, t.pose) != Blocked::kNo) {
+        t.dead = true;
+        blocked = true;
+        ++stats_.dead_edges;
+      }
+    }
+    if (!blocked) break;
+    Recompute();
   }
   best_ = best;
   step.nodes = nodes_.size();

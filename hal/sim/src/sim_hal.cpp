@@ -175,7 +175,10 @@ void SimHal::Move(double dt) noexcept {
   } else if (len > 0 && in_contact_ && (state_.position - contact_point_).norm() > 0.1) {
     in_contact_ = false;
   }
-  blocked_us_ = in_contact_ ? blocked_us_ + options_.physics_step_us : 0;
+  // Time pressed against the surface: grows while blocked, holds while slipping within the
+  // contact episode, and ends with it.
+  if (!in_contact_) blocked_us_ = 0;
+  else if (blocked) blocked_us_ += options_.physics_step_us;
   // A waypoint the vehicle cannot reach (inside or too close to a surface) is given up after
   // kGiveUpBlockedUs of contact, so that the trajectory ends and the status says so.
   if (have_trajectory_ && !status_.idle && blocked_us_ >= kGiveUpBlockedUs) {
@@ -342,6 +345,8 @@ hal::NextResult SimHal::DoNext(hal::SensorSample& out, std::int64_t) noexcept {
 
 Status SimHal::DoSend(const hal::Trajectory& command) noexcept {
   holding_ = false;
+  blocked_us_ = 0;
+  in_contact_ = false;
   trajectory_ = command;
   have_trajectory_ = true;
   status_.trajectory_id = command.id;

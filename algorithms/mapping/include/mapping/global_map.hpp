@@ -64,7 +64,8 @@ class GlobalMap {
 
   /// Fuses submap `id` (0 ≤ id < max_submaps) at `pose`, or, when it is fused already and the
   /// pose moved by more than `tol_m` / `tol_rad`, re-fuses it there. Returns true when the
-  /// grid changed. `map` must be the same object each time for a given id.
+  /// grid changed. `map` must be the same object each time for a given id, and closed: a map
+  /// that gained scans after it was fused is a programming error (asserted).
   bool Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pose3& pose,
             double tol_m = 0.0, double tol_rad = 0.0);
   /// Removes submap `id`'s contribution.
@@ -120,6 +121,7 @@ class GlobalMap {
   struct Fused {
     bool fused = false;
     geometry::Pose3 pose;
+    std::uint32_t scans = 0;  // the submap map must not change once fused
   };
   void Apply(const SubmapMap& map, const geometry::Pose3& pose, float sign);
   void CountCell(const Cell& c, int delta) noexcept;

@@ -28,8 +28,9 @@ class SubmapMap {
   /// every beam's voxels from the origin to the return are observed free and the return's voxel
   /// occupied; a beam with no return clears free space up to the fan's max range, no hit.
   void InsertScan(const hal::SonarScan& scan, const geometry::Pose3& sonar_in_base);
-  /// Marks the voxels inside the vehicle's box (size_m, centred on `vehicle_in_base`) free: the
-  /// vehicle was there, so that water is free even where the sonar never looked (behind it).
+  /// Marks the voxels of the vehicle box's axis-aligned bound (size_m, centred on and turned
+  /// with `vehicle_in_base`) free: the vehicle was there, so that water is free even where the
+  /// sonar never looked (behind it). It is the region the collision checker asks about.
   void InsertVehicle(const geometry::Pose3& vehicle_in_base, const Eigen::Vector3d& size_m);
   /// Clears the map for reuse.
   void Clear();

@@ -41,11 +41,13 @@ struct TreeNode {
   double gain = 0;           ///< Unknown voxels swept by the edge from the parent.
   double cost = 0;           ///< Path length from the root, m.
   double value = 0;          ///< Bircher's accumulated discounted gain.
+  bool dead = false;         ///< The edge from the parent became blocked (or the parent is dead).
 };
 
 /// The result of one planning call.
 struct NbvStep {
   bool complete = false;     ///< No branch worth more than min_gain: exploration is done.
+  bool start_blocked = false;  ///< The vehicle's own pose is not free in the map: no plan.
   PlanPose next;             ///< First edge of the best branch: the pose to go to.
   double best_value = 0;
   std::int32_t best_node = -1;
@@ -59,6 +61,7 @@ struct NbvStats {
   std::uint64_t samples = 0;
   std::uint64_t blocked_edges = 0;
   std::uint64_t capacity_resets = 0;  ///< Tree pruned to its best branch when full.
+  std::uint64_t dead_edges = 0;       ///< Kept edges found blocked by the grown map.
   std::uint64_t gain_rays = 0;
 };
 
@@ -94,7 +97,8 @@ class NbvPlanner {
   void Reset(const PlanPose& root);
   void Reroot(std::int32_t node);
   void Recompute();  // cost and value of every node, top-down
-  std::int32_t Nearest(const Eigen::Vector3d& p) const noexcept;
+  std::int32_t Nearest(const Eigen::Vector3d& p) const noexcept;  // alive nodes only
+  std::int32_t Best() const noexcept;
   void BeginGain() noexcept;
   void SweepPose(const PlanPose& pose, std::uint32_t& count) noexcept;
 
