@@ -8,6 +8,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <sstream>
 
@@ -78,18 +79,21 @@ void AllocFloats(dds_sequence_float& s, std::uint32_t n) {
   s._release = true;
 }
 
-dds_qos_t* SensorQos(std::uint32_t depth) {
-  dds_qos_t* q = dds_create_qos();
-  dds_qset_reliability(q, DDS_RELIABILITY_BEST_EFFORT, 0);
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, static_cast<std::int32_t>(depth));
+// A QoS object, deleted when it goes out of scope.
+using Qos = std::unique_ptr<dds_qos_t, decltype(&dds_delete_qos)>;
+
+Qos SensorQos(std::uint32_t depth) {
+  Qos q(dds_create_qos(), &dds_delete_qos);
+  dds_qset_reliability(q.get(), DDS_RELIABILITY_BEST_EFFORT, 0);
+  dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, static_cast<std::int32_t>(depth));
   return q;
 }
 
-dds_qos_t* CommandQos() {
-  dds_qos_t* q = dds_create_qos();
-  dds_qset_reliability(q, DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
-  dds_qset_durability(q, DDS_DURABILITY_TRANSIENT_LOCAL);
-  dds_qset_history(q, DDS_HISTORY_KEEP_LAST, 1);
+Qos CommandQos() {
+  Qos q(dds_create_qos(), &dds_delete_qos);
+  dds_qset_reliability(q.get(), DDS_RELIABILITY_RELIABLE, DDS_SECS(1));
+  dds_qset_durability(q.get(), DDS_DURABILITY_TRANSIENT_LOCAL);
+  dds_qset_history(q.get(), DDS_HISTORY_KEEP_LAST, 1);
   return q;
 }
 
@@ -214,6 +218,16 @@ Status ReadLoopbackConfig(const std::string& path, std::string& xml) {
 
 namespace {
 
+Status OpenParticipant(const DdsOptions& o, DdsState& s);
+void PrepareSamples(DdsState& s);
+
+// A fresh state with its preallocated samples, the participant and the topics.
+Status OpenState(const DdsOptions& o, std::unique_ptr<DdsState>& state) {
+  state = std::make_unique<DdsState>();
+  PrepareSamples(*state);
+  return OpenParticipant(o, *state);
+}
+
 Status OpenParticipant(const DdsOptions& o, DdsState& s) {
   std::string xml;
   GLOSSY_RETURN_IF_ERROR(ReadLoopbackConfig(o.config_file, xml));
@@ -264,40 +278,24 @@ void PrepareSamples(DdsState& s) {
 DdsHal::DdsHal(const DdsOptions& options)
     : hal::SensorSource(options.validation), options_(options) {}
 
-DdsHal::~DdsHal() { delete state_; }
+DdsHal::~DdsHal() = default;
 
 Status DdsHal::Open() {
-  delete state_;
-  state_ = new DdsState();
-  PrepareSamples(*state_);
-  GLOSSY_RETURN_IF_ERROR(OpenParticipant(options_, *state_));
+  GLOSSY_RETURN_IF_ERROR(OpenState(options_, state_));
   DdsState& s = *state_;
-  dds_qos_t* q = SensorQos(options_.history_depth);
+  const Qos q = SensorQos(options_.history_depth);
   s.waitset = dds_create_waitset(s.participant);
-  if (s.waitset < 0) {
-    dds_delete_qos(q);
-    return DdsError("create_waitset", s.waitset);
-  }
+  if (s.waitset < 0) return DdsError("create_waitset", s.waitset);
   for (int k = 0; k < hal::kStreamCount; ++k) {
-    s.readers[k] = dds_create_reader(s.participant, s.topics[k], q, nullptr);
-    if (s.readers[k] < 0) {
-      dds_delete_qos(q);
-      return DdsError("dds_create_reader", kTopic[k], s.readers[k]);
-    }
+    s.readers[k] = dds_create_reader(s.participant, s.topics[k], q.get(), nullptr);
+    if (s.readers[k] < 0) return DdsError("dds_create_reader", kTopic[k], s.readers[k]);
     const dds_entity_t cond = dds_create_readcondition(s.readers[k], DDS_ANY_STATE);
-    if (cond < 0) {
-      dds_delete_qos(q);
-      return DdsError("dds_create_readcondition", cond);
-    }
+    if (cond < 0) return DdsError("dds_create_readcondition", cond);
     if (const dds_return_t rc = dds_waitset_attach(s.waitset, cond, k); rc < 0) {
-      dds_delete_qos(q);
       return DdsError("dds_waitset_attach", rc);
     }
   }
-  dds_delete_qos(q);
-  dds_qos_t* cq = CommandQos();
-  s.traj_writer = dds_create_writer(s.participant, s.traj_topic, cq, nullptr);
-  dds_delete_qos(cq);
+  s.traj_writer = dds_create_writer(s.participant, s.traj_topic, CommandQos().get(), nullptr);
   if (s.traj_writer < 0) return DdsError("dds_create_writer", kTrajectoryTopic, s.traj_writer);
   return Status::Ok();
 }
@@ -500,26 +498,17 @@ Status DdsHal::DoSend(const hal::Trajectory& command) noexcept {
 // ---------------------------------------------------------------- DdsVehicleLink
 
 DdsVehicleLink::DdsVehicleLink(const DdsOptions& options) : options_(options) {}
-DdsVehicleLink::~DdsVehicleLink() { delete state_; }
+DdsVehicleLink::~DdsVehicleLink() = default;
 
 Status DdsVehicleLink::Open() {
-  delete state_;
-  state_ = new DdsState();
-  PrepareSamples(*state_);
-  GLOSSY_RETURN_IF_ERROR(OpenParticipant(options_, *state_));
+  GLOSSY_RETURN_IF_ERROR(OpenState(options_, state_));
   DdsState& s = *state_;
-  dds_qos_t* q = SensorQos(options_.history_depth);
+  const Qos q = SensorQos(options_.history_depth);
   for (int k = 0; k < hal::kStreamCount; ++k) {
-    s.writers[k] = dds_create_writer(s.participant, s.topics[k], q, nullptr);
-    if (s.writers[k] < 0) {
-      dds_delete_qos(q);
-      return DdsError("dds_create_writer", kTopic[k], s.writers[k]);
-    }
+    s.writers[k] = dds_create_writer(s.participant, s.topics[k], q.get(), nullptr);
+    if (s.writers[k] < 0) return DdsError("dds_create_writer", kTopic[k], s.writers[k]);
   }
-  dds_delete_qos(q);
-  dds_qos_t* cq = CommandQos();
-  s.traj_reader = dds_create_reader(s.participant, s.traj_topic, cq, nullptr);
-  dds_delete_qos(cq);
+  s.traj_reader = dds_create_reader(s.participant, s.traj_topic, CommandQos().get(), nullptr);
   if (s.traj_reader < 0) return DdsError("dds_create_reader", kTrajectoryTopic, s.traj_reader);
   return Status::Ok();
 }

@@ -7,6 +7,7 @@
 
 #include <array>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 #include "hal/interfaces.hpp"
@@ -62,7 +63,7 @@ class DdsHal final : public hal::SensorSource, public hal::CommandSink {
   void Drain() noexcept;
 
   DdsOptions options_;
-  DdsState* state_ = nullptr;
+  std::unique_ptr<DdsState> state_;
 };
 
 /// Vehicle side: publishes sensor samples, receives trajectory commands.
@@ -84,7 +85,7 @@ class DdsVehicleLink {
 
  private:
   DdsOptions options_;
-  DdsState* state_ = nullptr;
+  std::unique_ptr<DdsState> state_;
 };
 
 /// Reads a Cyclone XML configuration and checks that it keeps DDS on the loopback interface
