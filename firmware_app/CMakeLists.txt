@@ -4,7 +4,7 @@
 add_library(glossy_app STATIC src/memory_layout.cpp src/startup.cpp src/components.cpp)
 target_include_directories(glossy_app PUBLIC include)
 target_link_libraries(glossy_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap glossy_mapping
-                      glossy_planning)
+                      glossy_planning glossy_sim glossy_dds)
 glossy_target_warnings(glossy_app)
 
 add_executable(glossyd src/glossyd_main.cpp)

@@ -1,12 +1,11 @@
 // SPDX-License-Identifier: MIT
 #include "app/components.hpp"
 
-#include <numbers>
+#include "sim/sim_hal.hpp"
 
 namespace glossy::app {
 namespace {
 Eigen::Vector3d V(const config::Vec3& v) { return {v[0], v[1], v[2]}; }
-constexpr double kDeg = std::numbers::pi / 180.0;
 }  // namespace
 
 mapping::GlobalMapOptions MapOptionsFromConfig(const config::Config& c, const Eigen::Vector3d& start) {
@@ -30,17 +29,24 @@ planning::NbvOptions NbvOptionsFromConfig(const config::Config& c) {
   o.speed_mps = c.planner.virtual_velocity_mps;
   o.scan_period_s = 1.0 / c.hal.sim.sonar_rate_hz;
   o.beam_stride = static_cast<int>(c.planner.gain_beam_stride);
-  o.fan.beam_count = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
-  o.fan.fov_rad = c.hal.sonar.fov_deg * kDeg;
-  o.fan.beam_width_rad = c.hal.sonar.beam_width_deg * kDeg;
-  o.fan.min_range_m = c.hal.sonar.min_range_m;
-  o.fan.max_range_m = c.hal.sonar.max_range_m;
-  o.fan.mount = {c.hal.sonar.mount_position_m[0], c.hal.sonar.mount_position_m[1],
-                 c.hal.sonar.mount_position_m[2], c.hal.sonar.mount_rpy_deg[0] * kDeg,
-                 c.hal.sonar.mount_rpy_deg[1] * kDeg, c.hal.sonar.mount_rpy_deg[2] * kDeg};
+  o.fan = sim::SonarFanFromConfig(c);
   o.max_nodes = static_cast<std::size_t>(c.capacities.rrt_max_nodes);
   o.seed = c.hal.seed;
   return o;
+}
+
+dds_hal::DdsOptions DdsOptionsFromConfig(const config::Config& c) {
+  const sim::SimOptions s = sim::SimOptionsFromConfig(c);  // the nominal sensor periods
+  dds_hal::DdsOptions d;
+  d.config_file = c.hal.dds_config_file;
+  d.domain_id = static_cast<std::uint32_t>(c.hal.dds_domain_id);
+  d.history_depth = static_cast<std::uint32_t>(c.queues.sonar_depth);
+  d.attitude_period_us = s.attitude_period_us;
+  d.depth_period_us = s.depth_period_us;
+  d.sonar_period_us = s.sonar_period_us;
+  d.validation = s.validation;
+  d.fan = s.fan;
+  return d;
 }
 
 }  // namespace glossy::app

@@ -14,6 +14,7 @@
 #include <sstream>
 #include <thread>
 
+#include "app/components.hpp"
 #include "dds_hal/dds_hal.hpp"
 #include "hal_contract.hpp"
 #include "sim_support.hpp"
@@ -89,15 +90,8 @@ class Vehicle {
 dds_hal::DdsOptions Options() {
   config::Config c = DefaultConfig();
   c.hal.dds_config_file = kLoopback;
-  const sim::SimOptions o = sim::SimOptionsFromConfig(c);
-  dds_hal::DdsOptions d;
-  d.config_file = c.hal.dds_config_file;
+  dds_hal::DdsOptions d = app::DdsOptionsFromConfig(c);
   d.history_depth = 64;
-  d.attitude_period_us = o.attitude_period_us;
-  d.depth_period_us = o.depth_period_us;
-  d.sonar_period_us = o.sonar_period_us;
-  d.validation = o.validation;
-  d.fan = o.fan;
   return d;
 }
 

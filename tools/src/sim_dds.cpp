@@ -9,6 +9,7 @@
 #include <csignal>
 #include <cstdio>
 
+#include "app/components.hpp"
 #include "app/startup.hpp"
 #include "dds_hal/dds_hal.hpp"
 #include "replay/recorder.hpp"
@@ -31,25 +32,12 @@ void SleepUntil(std::int64_t wall_us, const hal::SteadyClock& clock) {
 
 }  // namespace
 
-dds_hal::DdsOptions DdsOptionsFromConfig(const config::Config& c, const sim::SimOptions& o) {
-  dds_hal::DdsOptions d;
-  d.config_file = c.hal.dds_config_file;
-  d.domain_id = static_cast<std::uint32_t>(c.hal.dds_domain_id);
-  d.history_depth = static_cast<std::uint32_t>(c.queues.sonar_depth);
-  d.attitude_period_us = o.attitude_period_us;
-  d.depth_period_us = o.depth_period_us;
-  d.sonar_period_us = o.sonar_period_us;
-  d.validation = o.validation;
-  d.fan = o.fan;
-  return d;
-}
-
 int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions o,
               const hal::Trajectory& plan, const SimDdsOptions& dds) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   hal::SteadyClock clock;
-  dds_hal::DdsVehicleLink link(DdsOptionsFromConfig(c, o));
+  dds_hal::DdsVehicleLink link(app::DdsOptionsFromConfig(c));
   if (Status s = link.Open(); !s.ok()) {
     std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
     return app::kExitFailure;

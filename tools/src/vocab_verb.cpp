@@ -12,6 +12,7 @@
 #include "nav/dead_reckoning.hpp"
 #include "replay/log_format.hpp"
 #include "replay/replay_hal.hpp"
+#include "sim/sim_hal.hpp"
 #include "submap/submap_builder.hpp"
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
@@ -34,10 +35,7 @@ constexpr const char* kUsage =
     "scans; a point cloud file is one submap. Defaults: seed 1, radii 0.15/0.3/0.3 m,\n"
     "threshold 1e-4.\n";
 
-int Usage(const std::string& e) {
-  std::fprintf(stderr, "glossy vocab: %s\n%s", e.c_str(), kUsage);
-  return app::kExitUsage;
-}
+int Usage(const std::string& message) { return UsageError("vocab", message, kUsage); }
 
 // Appends the SHOT descriptors at the keypoints of `cloud` to `out`; returns how many.
 Result<std::size_t> Describe(features::PointCloud cloud, double normal_r, double shot_r,
@@ -69,9 +67,7 @@ Result<LogCount> DescribeLog(const std::string& path, const config::Config& c, d
                              double shot_r, const features::HarrisOptions& harris,
                              std::vector<float>& out) {
   replay::ReplayOptions ro;
-  ro.validation.beams_per_scan = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
-  ro.validation.water_density_kgm3 = c.hal.water_density_kgm3;
-  ro.validation.atmospheric_pressure_pa = c.hal.atmospheric_pressure_pa;
+  ro.validation = sim::ValidationFromConfig(c);
   replay::ReplayHal replay(ro);
   GLOSSY_RETURN_IF_ERROR(replay.Open(path));
   const std::size_t scans = static_cast<std::size_t>(c.capacities.scans_per_submap);

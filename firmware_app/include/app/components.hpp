@@ -2,6 +2,7 @@
 #pragma once
 
 #include "config/config.hpp"
+#include "dds_hal/dds_hal.hpp"
 #include "mapping/global_map.hpp"
 #include "planning/nbv.hpp"
 
@@ -13,5 +14,9 @@ mapping::GlobalMapOptions MapOptionsFromConfig(const config::Config& c, const Ei
 
 /// The next-best-view planner's settings (planner.*, hal.sonar.*, capacities.rrt_max_nodes).
 planning::NbvOptions NbvOptionsFromConfig(const config::Config& c);
+
+/// The DDS link's settings: hal.dds_config_file and domain, history depth (queues.sonar_depth),
+/// the nominal sensor periods, validation and the sonar fan.
+dds_hal::DdsOptions DdsOptionsFromConfig(const config::Config& c);
 
 }  // namespace glossy::app

@@ -42,20 +42,32 @@ NoiseModel Calibrate(const config::Vec3& xyh_variance, const config::Vec3& zpr_v
   return n;
 }
 
+hal::ValidationOptions ValidationFromConfig(const config::Config& c) {
+  hal::ValidationOptions v;
+  v.beams_per_scan = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
+  v.water_density_kgm3 = c.hal.water_density_kgm3;
+  v.atmospheric_pressure_pa = c.hal.atmospheric_pressure_pa;
+  return v;
+}
+
+hal::SonarFan SonarFanFromConfig(const config::Config& c) {
+  hal::SonarFan f;
+  f.beam_count = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
+  f.fov_rad = c.hal.sonar.fov_deg * kDeg;
+  f.beam_width_rad = c.hal.sonar.beam_width_deg * kDeg;
+  f.min_range_m = c.hal.sonar.min_range_m;
+  f.max_range_m = c.hal.sonar.max_range_m;
+  f.mount = {c.hal.sonar.mount_position_m[0], c.hal.sonar.mount_position_m[1],
+             c.hal.sonar.mount_position_m[2], c.hal.sonar.mount_rpy_deg[0] * kDeg,
+             c.hal.sonar.mount_rpy_deg[1] * kDeg, c.hal.sonar.mount_rpy_deg[2] * kDeg};
+  return f;
+}
+
 SimOptions SimOptionsFromConfig(const config::Config& c) {
   SimOptions o;
   const config::SimConfig& s = c.hal.sim;
-  o.validation.beams_per_scan = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
-  o.validation.water_density_kgm3 = c.hal.water_density_kgm3;
-  o.validation.atmospheric_pressure_pa = c.hal.atmospheric_pressure_pa;
-  o.fan.beam_count = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
-  o.fan.fov_rad = c.hal.sonar.fov_deg * kDeg;
-  o.fan.beam_width_rad = c.hal.sonar.beam_width_deg * kDeg;
-  o.fan.min_range_m = c.hal.sonar.min_range_m;
-  o.fan.max_range_m = c.hal.sonar.max_range_m;
-  o.fan.mount = {c.hal.sonar.mount_position_m[0], c.hal.sonar.mount_position_m[1],
-                 c.hal.sonar.mount_position_m[2], c.hal.sonar.mount_rpy_deg[0] * kDeg,
-                 c.hal.sonar.mount_rpy_deg[1] * kDeg, c.hal.sonar.mount_rpy_deg[2] * kDeg};
+  o.validation = ValidationFromConfig(c);
+  o.fan = SonarFanFromConfig(c);
   o.physics_step_us = std::max<std::int64_t>(1, std::llround(1e6 / s.physics_rate_hz));
   o.dvl_period_us = PeriodUs(s.dvl_rate_hz, o.physics_step_us);
   o.attitude_period_us = PeriodUs(s.attitude_rate_hz, o.physics_step_us);

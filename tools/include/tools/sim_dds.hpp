@@ -4,7 +4,6 @@
 #include <string>
 
 #include "config/config.hpp"
-#include "dds_hal/dds_hal.hpp"
 #include "hal/messages.hpp"
 #include "sim/sim_hal.hpp"
 
@@ -16,9 +15,6 @@ struct SimDdsOptions {
   double wait_subscriber_s = 0;       ///< Wait up to this long for a sonar subscriber first.
   std::string record;                 ///< Optional log of what the vehicle published.
 };
-
-/// DDS options (loopback configuration, domain, periods, fan) from the configuration.
-dds_hal::DdsOptions DdsOptionsFromConfig(const config::Config& c, const sim::SimOptions& o);
 
 /// `glossy sim --dds`: the simulated vehicle as a separate process on DDS (loopback config).
 int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions o,
