@@ -12,6 +12,7 @@
 #include "mapping/submap_map.hpp"
 #include "nav/dead_reckoning.hpp"
 #include "replay/replay_hal.hpp"
+#include "sim/sim_hal.hpp"
 #include "submap/submap_builder.hpp"
 #include "tools/verbs.hpp"
 
@@ -26,14 +27,7 @@ constexpr const char* kUsage =
     "writes DIR/map.bt (octovis reads it) and DIR/map.ply (occupied voxel centres). Poses come\n"
     "from dead reckoning (default) or from the simulator's ground truth in the log (--poses true).\n";
 
-int Usage(const std::string& e) {
-  std::fprintf(stderr, "glossy map: %s\n%s", e.c_str(), kUsage);
-  return app::kExitUsage;
-}
-
-geometry::Pose3 ToPose(const hal::PoseXyzRpy& p) {
-  return {geometry::FromEulerZYX(p.roll_rad, p.pitch_rad, p.yaw_rad), geometry::Vec3(p.x_m, p.y_m, p.z_m)};
-}
+int Usage(const std::string& message) { return UsageError("map", message, kUsage); }
 
 }  // namespace
 
@@ -67,18 +61,19 @@ int RunMap(int argc, char** argv) {
   if (!app::LoadOrReport("glossy map", cargs, c)) return app::kExitFailure;
   const auto t0 = std::chrono::steady_clock::now();
 
-  replay::LogReader reader;
-  if (Status s = reader.Open(log); !s.ok()) {
+  // Samples through the HAL's own replay (validation, depth from pressure, counters); the
+  // log's ground truth through its evaluation-only side channel.
+  replay::ReplayOptions ro;
+  ro.validation = sim::ValidationFromConfig(c);
+  replay::ReplayHal replay(ro);
+  if (Status s = replay.Open(log); !s.ok()) {
     std::fprintf(stderr, "glossy map: %s\n", s.c_str());
     return app::kExitFailure;
   }
-  hal::ValidationOptions vo;
-  vo.beams_per_scan = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
-  vo.water_density_kgm3 = c.hal.water_density_kgm3;
-  vo.atmospheric_pressure_pa = c.hal.atmospheric_pressure_pa;
+  hal::LatestTruth truth;
+  if (use_truth) replay.SetTruthSink(&truth);
+  hal::SensorSource& sensors = replay;
   nav::DeadReckoning dr;
-  hal::TrueScan truth{};
-  bool have_truth = false;
   std::vector<std::unique_ptr<mapping::SubmapMap>> submaps;
   std::vector<geometry::Pose3> bases;
   std::vector<std::byte> memory;
@@ -87,43 +82,25 @@ int RunMap(int argc, char** argv) {
   bool global_ready = false;
   geometry::Pose3 base_inverse;
   std::uint32_t scans_in_submap = 0;
-  std::uint64_t scans = 0, rejected = 0, no_pose = 0;
+  std::uint64_t scans = 0, no_pose = 0;
   bool capped = false;
   const auto per_submap = static_cast<std::uint32_t>(c.capacities.scans_per_submap);
   const Eigen::Vector3d vehicle_box(c.planner.vehicle_box_m[0], c.planner.vehicle_box_m[1],
                                     c.planner.vehicle_box_m[2]);
 
-  replay::Record rec;
-  replay::ReadOutcome o;
-  while ((o = reader.Next(rec)) == replay::ReadOutcome::kRecord) {
-    if (rec.type == static_cast<std::uint16_t>(replay::RecordType::kTrueScan)) {
-      have_truth = replay::DecodeTrueScan(rec.stamp_us, rec.payload, truth).ok();
-      continue;
-    }
-    if (rec.type < 1 || rec.type > 5) continue;
-    hal::SensorSample s;
-    if (Status st = replay::DecodeSample(static_cast<replay::RecordType>(rec.type), rec.stamp_us, rec.payload, s);
-        !st.ok()) {
-      std::fprintf(stderr, "glossy map: %s: byte %llu: %s\n", log.c_str(),
-                   static_cast<unsigned long long>(rec.offset), st.c_str());
-      return app::kExitFailure;
-    }
-    hal::RejectReason why{};
-    if (!hal::CheckSample(s, vo, why)) {
-      ++rejected;
-      continue;
-    }
-    if (auto* d = std::get_if<hal::DepthSample>(&s)) d->depth_m = hal::DepthFromPressure(d->pressure_pa, vo);
+  hal::SensorSample s;
+  hal::NextResult r;
+  while ((r = sensors.Next(s, 0)).outcome == hal::NextOutcome::kSample) {
     dr.OnSample(s);
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr) continue;
     geometry::Pose3 vehicle;
     if (use_truth) {
-      if (!have_truth || truth.seq != scan->seq || truth.stamp_us != scan->stamp_us) {
+      if (!truth.Matches(*scan)) {
         ++no_pose;
         continue;
       }
-      vehicle = ToPose(truth.vehicle);
+      vehicle = submap::ToPose3(truth.Scan().vehicle);
     } else {
       if (!dr.Ready()) {
         ++no_pose;
@@ -158,9 +135,10 @@ int RunMap(int argc, char** argv) {
       scans_in_submap = 0;
     }
   }
-  if (o == replay::ReadOutcome::kError) {
-    std::fprintf(stderr, "glossy map: %s (mapping the good prefix)\n", reader.Error().c_str());
-  }
+  const bool damaged = r.outcome == hal::NextOutcome::kError;
+  if (damaged) std::fprintf(stderr, "glossy map: %s (mapping the good prefix)\n", r.status.c_str());
+  std::uint64_t rejected = 0;
+  for (int k = 0; k < hal::kStreamCount; ++k) rejected += sensors.Stats(static_cast<hal::Stream>(k)).TotalRejected();
   if (capped) {
     std::fprintf(stderr, "glossy map: %s: capacities.max_submaps (%llu) reached; the rest of the log is not mapped\n",
                  log.c_str(), static_cast<unsigned long long>(c.capacities.max_submaps));
@@ -194,8 +172,8 @@ int RunMap(int argc, char** argv) {
               static_cast<unsigned long long>(n.occupied), static_cast<unsigned long long>(n.free),
               n.ObservedFraction(), static_cast<unsigned long long>(global.Stats().out_of_volume),
               global.OctreeNodes(), global.OctreeBytes(), bt.c_str(), ply.c_str(),
-              o == replay::ReadOutcome::kError ? "false" : "true", capped ? "true" : "false", seconds);
-  return o == replay::ReadOutcome::kError ? app::kExitFailure : app::kExitOk;
+              damaged ? "false" : "true", capped ? "true" : "false", seconds);
+  return damaged ? app::kExitFailure : app::kExitOk;
 }
 
 }  // namespace glossy::tools

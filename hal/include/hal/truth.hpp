@@ -38,4 +38,29 @@ class TruthSink {
   virtual void OnTrueScan(const TrueScan& scan) = 0;
 };
 
+/// A TruthSink that keeps the latest true pose and true scan (evaluation code, tests, tools).
+class LatestTruth final : public TruthSink {
+ public:
+  void OnTruePose(const TruePose& pose) override {
+    pose_ = pose;
+    ++poses_;
+  }
+  void OnTrueScan(const TrueScan& scan) override {
+    scan_ = scan;
+    ++scans_;
+  }
+  [[nodiscard]] const TruePose& Pose() const noexcept { return pose_; }
+  [[nodiscard]] const TrueScan& Scan() const noexcept { return scan_; }
+  [[nodiscard]] std::uint64_t Scans() const noexcept { return scans_; }
+  /// True when the latest true scan is the one of `scan` (same seq and stamp).
+  [[nodiscard]] bool Matches(const SonarScan& scan) const noexcept {
+    return scans_ > 0 && scan_.seq == scan.seq && scan_.stamp_us == scan.stamp_us;
+  }
+
+ private:
+  TruePose pose_{};
+  TrueScan scan_{};
+  std::uint64_t poses_ = 0, scans_ = 0;
+};
+
 }  // namespace glossy::hal

@@ -115,6 +115,16 @@ std::int64_t MonotonicUs() {
 }
 }  // namespace
 
+void ReplayHal::ForwardTruth(const Record& r) noexcept {
+  if (r.type == static_cast<std::uint16_t>(RecordType::kTruePose)) {
+    hal::TruePose p;
+    if (DecodeTruePose(r.stamp_us, r.payload, p).ok()) truth_->OnTruePose(p);
+  } else if (r.type == static_cast<std::uint16_t>(RecordType::kTrueScan)) {
+    hal::TrueScan s;
+    if (DecodeTrueScan(r.stamp_us, r.payload, s).ok()) truth_->OnTrueScan(s);
+  }
+}
+
 hal::NextResult ReplayHal::DoNext(hal::SensorSample& out, std::int64_t timeout_us) noexcept {
   while (!have_pending_) {
     if (failed_) return {hal::NextOutcome::kEndOfStream, {}};
@@ -128,6 +138,7 @@ hal::NextResult ReplayHal::DoNext(hal::SensorSample& out, std::int64_t timeout_u
     if (r.type < static_cast<std::uint16_t>(RecordType::kDvl) ||
         r.type > static_cast<std::uint16_t>(RecordType::kStatus)) {
       ++skipped_;  // commands, ground truth and types this build does not know
+      if (truth_ != nullptr) ForwardTruth(r);
       continue;
     }
     Status s = DecodeSample(static_cast<RecordType>(r.type), r.stamp_us, r.payload, pending_);

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "hal/interfaces.hpp"
+#include "hal/truth.hpp"
 #include "replay/log_format.hpp"
 
 namespace glossy::replay {
@@ -66,8 +67,10 @@ struct ReplayOptions {
   bool recorded_speed = false;  ///< Pace samples by their stamps instead of as fast as possible.
 };
 
-/// Replays the sensor samples of a log; ground truth and commands in it are never delivered.
-/// Commands sent to it are counted and dropped.
+/// Replays the sensor samples of a log; ground truth and commands in it are never delivered as
+/// samples. Evaluation code may attach a TruthSink to receive the log's ground truth, in log
+/// order (a scan's TrueScan comes just before the scan). Commands sent to it are counted and
+/// dropped.
 class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
  public:
   explicit ReplayHal(const ReplayOptions& options) : hal::SensorSource(options.validation), options_(options) {}
@@ -75,6 +78,8 @@ class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
   [[nodiscard]] Status Open(const std::string& path) { return reader_.Open(path); }
   /// The reader (header, error, good bytes).
   [[nodiscard]] const LogReader& Reader() const noexcept { return reader_; }
+  /// Gives the log's ground-truth records to `sink` (evaluation only); nullptr stops it.
+  void SetTruthSink(hal::TruthSink* sink) noexcept { truth_ = sink; }
   /// Records skipped because they are not samples (truth, commands, unknown types). After an
   /// error the stream ends: the good prefix, one kError naming the file and byte, then the end.
   [[nodiscard]] std::uint64_t Skipped() const noexcept { return skipped_; }
@@ -82,9 +87,11 @@ class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
  private:
   hal::NextResult DoNext(hal::SensorSample& out, std::int64_t timeout_us) noexcept override;
   Status DoSend(const hal::Trajectory&) noexcept override { return Status::Ok(); }
+  void ForwardTruth(const Record& r) noexcept;
 
   ReplayOptions options_;
   LogReader reader_;
+  hal::TruthSink* truth_ = nullptr;
   std::uint64_t skipped_ = 0;
   bool failed_ = false;  // an error was reported; the stream has ended
   bool have_pending_ = false;
