@@ -147,12 +147,12 @@ glossy_add_gtest(NAME hal_tests LABEL unit
 
 glossy_add_gtest(NAME sim_calibration_tests LABEL functional TIMEOUT 300
   SOURCES hal/sim_calibration_test.cpp support/gtest_main.cpp
-  LIBS glossy_sim glossy_nav glossy_replay glossy_config)
+  LIBS glossy_sim glossy_nav glossy_submap glossy_replay glossy_config)
 
 # DdsHal against `glossy sim --dds`, inside a loopback-only network namespace (exit 77: skipped).
 add_executable(dds_tests hal/dds_test.cpp support/gtest_main.cpp)
 glossy_target_warnings(dds_tests)
-target_link_libraries(dds_tests PRIVATE glossy_dds glossy_sim glossy_replay glossy_config glossy_test_support
+target_link_libraries(dds_tests PRIVATE glossy_app glossy_dds glossy_sim glossy_replay glossy_config glossy_test_support
                       GTest::gtest nlohmann_json::nlohmann_json glossy_alloc_hook)
 target_compile_definitions(dds_tests PRIVATE GLOSSY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            GLOSSY_TOOL="$<TARGET_FILE:glossy>")

@@ -10,21 +10,13 @@
 #include "geometry/se3.hpp"
 #include "nav/dead_reckoning.hpp"
 #include "sim/surveys.hpp"
+#include "submap/submap_builder.hpp"
 #include "sim_support.hpp"
 
 namespace glossy::sim {
 namespace {
 
-struct ScanTruth final : hal::TruthSink {
-  hal::TrueScan scan;
-  void OnTruePose(const hal::TruePose&) override {}
-  void OnTrueScan(const hal::TrueScan& s) override { scan = s; }
-};
 
-geometry::Pose3 ToPose(const hal::PoseXyzRpy& p) {
-  return {geometry::FromEulerZYX(p.roll_rad, p.pitch_rad, p.yaw_rad),
-          geometry::Vec3(p.x_m, p.y_m, p.z_m)};
-}
 
 void CheckWithin20Percent(const char* what, double measured, double expected) {
   EXPECT_GT(measured, 0.8 * expected) << what << ": " << measured << " vs " << expected;
@@ -36,7 +28,7 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
   SimOptions o = SimOptionsFromConfig(c);
   o.seed = 2024;
   SimHal sim(glossy::testing::TankWorld(), o);
-  ScanTruth truth;
+  hal::LatestTruth truth;
   sim.SetTruthSink(&truth);
   hal::CommandSink& commands = sim;
   hal::SensorSource& sensors = sim;
@@ -64,9 +56,9 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
     dr.OnSample(s);
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr || scan->seq % scans_per_submap != 0 || !dr.Ready()) continue;
-    ASSERT_EQ(truth.scan.seq, scan->seq);
+    ASSERT_EQ(truth.Scan().seq, scan->seq);
     const geometry::Pose3 est = dr.Pose3At(scan->stamp_us);
-    const geometry::Pose3 tru = ToPose(truth.scan.vehicle);
+    const geometry::Pose3 tru = submap::ToPose3(truth.Scan().vehicle);
     zpr_err.push_back(geometry::AbsoluteZPR(est) - geometry::AbsoluteZPR(tru));
     if (have_prev) {
       Eigen::Vector3d e = geometry::RelativeXYH(prev_est, est) - geometry::RelativeXYH(prev_true, tru);

@@ -19,17 +19,7 @@ namespace {
 using glossy::testing::DefaultConfig;
 using glossy::testing::TankWorld;
 
-// Keeps the latest truth.
-struct TruthTap final : hal::TruthSink {
-  hal::TruePose pose;
-  hal::TrueScan scan;
-  int scans = 0;
-  void OnTruePose(const hal::TruePose& p) override { pose = p; }
-  void OnTrueScan(const hal::TrueScan& s) override {
-    scan = s;
-    ++scans;
-  }
-};
+using TruthTap = hal::LatestTruth;
 
 void RunFor(SimHal& sim, std::int64_t us) {
   hal::SensorSample s;
@@ -55,12 +45,12 @@ TEST(SimHal, FollowsWaypointsWithinLimits) {
   hal::SensorSample s;
   while (sim.SimTimeUs() < 40000000) {
     ASSERT_EQ(sim.Next(s, 0).outcome, hal::NextOutcome::kSample);
-    max_speed = std::max(max_speed, std::fabs(truth.pose.u_mps));
+    max_speed = std::max(max_speed, std::fabs(truth.Pose().u_mps));
   }
-  EXPECT_NEAR(truth.pose.pose.x_m, 1.5, 0.05);
-  EXPECT_NEAR(truth.pose.pose.y_m, -1.0, 0.05);
-  EXPECT_NEAR(truth.pose.pose.z_m, 1.2, 0.05);
-  EXPECT_NEAR(truth.pose.pose.yaw_rad, 1.0, 0.04);
+  EXPECT_NEAR(truth.Pose().pose.x_m, 1.5, 0.05);
+  EXPECT_NEAR(truth.Pose().pose.y_m, -1.0, 0.05);
+  EXPECT_NEAR(truth.Pose().pose.z_m, 1.2, 0.05);
+  EXPECT_NEAR(truth.Pose().pose.yaw_rad, 1.0, 0.04);
   EXPECT_LE(max_speed, o.max_velocity_mps.x() + 1e-9);
   EXPECT_TRUE(sim.CurrentStatus().idle);
   EXPECT_EQ(sim.CurrentStatus().collisions, 0U);
@@ -74,8 +64,8 @@ TEST(SimHal, StopsAtTheWallAndReportsTheCollision) {
   ASSERT_TRUE(static_cast<hal::CommandSink&>(sim).Send(OneWaypoint(0, -4.8, 0.8, 0)).ok());
   RunFor(sim, 60000000);
   // The wall is at y = −3.5; the vehicle keeps its collision radius from it.
-  EXPECT_GT(truth.pose.pose.y_m, -3.5 + o.collision_radius_m - 0.05);
-  EXPECT_LT(truth.pose.pose.y_m, -3.5 + o.collision_radius_m + 0.05);
+  EXPECT_GT(truth.Pose().pose.y_m, -3.5 + o.collision_radius_m - 0.05);
+  EXPECT_LT(truth.Pose().pose.y_m, -3.5 + o.collision_radius_m + 0.05);
   EXPECT_TRUE(sim.CurrentStatus().collision);
   EXPECT_EQ(sim.CurrentStatus().collisions, 1U);
   // The unreachable waypoint was given up: the trajectory is over, and the status says why.
@@ -101,10 +91,10 @@ TEST(SimHal, SonarRangesMatchTheGeometryWithSigmaR) {
     ASSERT_EQ(sim.Next(s, 0).outcome, hal::NextOutcome::kSample);
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr) continue;
-    const Mat3 Rv = geometry::FromEulerZYX(truth.scan.vehicle.roll_rad, truth.scan.vehicle.pitch_rad,
-                                           truth.scan.vehicle.yaw_rad);
+    const Mat3 Rv = geometry::FromEulerZYX(truth.Scan().vehicle.roll_rad, truth.Scan().vehicle.pitch_rad,
+                                           truth.Scan().vehicle.yaw_rad);
     const Mat3 Rs = Rv * geometry::FromEulerZYX(0, -60 * M_PI / 180, 0);
-    const Vec3 origin = Vec3(truth.scan.vehicle.x_m, truth.scan.vehicle.y_m, truth.scan.vehicle.z_m) +
+    const Vec3 origin = Vec3(truth.Scan().vehicle.x_m, truth.Scan().vehicle.y_m, truth.Scan().vehicle.z_m) +
                         Rv * Vec3(0.5, 0, 0.2);
     for (int i = 0; i < 96; ++i) {
       const double a = -0.5 * o.fan.fov_rad + o.fan.fov_rad * i / 95.0;

@@ -45,11 +45,7 @@ const TankSubmaps& Submaps(std::size_t n) {
   cache = TankSubmaps{};
   const config::Config c = Defaults();
   sim::SimHal simhal(Tank(), sim::SimOptionsFromConfig(c));
-  struct Truth final : hal::TruthSink {
-    hal::TrueScan scan;
-    void OnTruePose(const hal::TruePose&) override {}
-    void OnTrueScan(const hal::TrueScan& s) override { scan = s; }
-  } truth;
+  hal::LatestTruth truth;
   simhal.SetTruthSink(&truth);
   hal::Trajectory lawn, perim;
   (void)sim::MakeSurvey("lawnmower", Tank(), 0.3, lawn);
@@ -67,9 +63,7 @@ const TankSubmaps& Submaps(std::size_t n) {
     (void)simhal.Next(s, 0);
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr) continue;
-    const auto& v = truth.scan.vehicle;
-    const geometry::Pose3 vehicle{geometry::FromEulerZYX(v.roll_rad, v.pitch_rad, v.yaw_rad),
-                                  geometry::Vec3(v.x_m, v.y_m, v.z_m)};
+    const geometry::Pose3 vehicle = submap::ToPose3(truth.Scan().vehicle);
     if (in_submap == 0) {
       cache.maps.push_back(std::make_unique<mapping::SubmapMap>(c.map.voxel_resolution_m));
       cache.bases.push_back(vehicle);

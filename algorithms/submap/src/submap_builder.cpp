@@ -11,10 +11,12 @@ Eigen::Vector3d BeamDirection(const hal::SonarFan& fan, int i) noexcept {
   return {std::cos(a), 0.0, std::sin(a)};
 }
 
-geometry::Pose3 MountPose(const hal::SonarFan& fan) noexcept {
-  return {geometry::FromEulerZYX(fan.mount.roll_rad, fan.mount.pitch_rad, fan.mount.yaw_rad),
-          geometry::Vec3(fan.mount.x_m, fan.mount.y_m, fan.mount.z_m)};
+geometry::Pose3 ToPose3(const hal::PoseXyzRpy& p) noexcept {
+  return {geometry::FromEulerZYX(p.roll_rad, p.pitch_rad, p.yaw_rad),
+          geometry::Vec3(p.x_m, p.y_m, p.z_m)};
 }
+
+geometry::Pose3 MountPose(const hal::SonarFan& fan) noexcept { return ToPose3(fan.mount); }
 
 std::size_t SubmapBuilder::RequiredBytes(std::size_t scans_per_submap, std::size_t beams) noexcept {
   return (scans_per_submap * beams + scans_per_submap) * sizeof(Eigen::Vector3f) +

@@ -61,11 +61,7 @@ const Recorded& TankSubmaps() {
     Recorded r;
     const config::Config c = glossy::testing::DefaultConfig();
     sim::SimHal simhal(glossy::testing::TankWorld(), sim::SimOptionsFromConfig(c));
-    struct Truth final : hal::TruthSink {
-      hal::TrueScan scan;
-      void OnTruePose(const hal::TruePose&) override {}
-      void OnTrueScan(const hal::TrueScan& s) override { scan = s; }
-    } truth;
+    hal::LatestTruth truth;
     simhal.SetTruthSink(&truth);
     hal::Trajectory t;
     (void)sim::MakeSurvey("lawnmower", glossy::testing::TankWorld(), 0.3, t);
@@ -76,9 +72,7 @@ const Recorded& TankSubmaps() {
       (void)simhal.Next(s, 0);
       const auto* scan = std::get_if<hal::SonarScan>(&s);
       if (scan == nullptr) continue;
-      const auto& v = truth.scan.vehicle;
-      const geometry::Pose3 vehicle{geometry::FromEulerZYX(v.roll_rad, v.pitch_rad, v.yaw_rad),
-                                    geometry::Vec3(v.x_m, v.y_m, v.z_m)};
+      const geometry::Pose3 vehicle = submap::ToPose3(truth.Scan().vehicle);
       if (r.scans.empty() || r.scans.back().size() == 100) {
         r.maps.push_back(std::make_unique<SubmapMap>(0.15));
         r.bases.push_back(vehicle);

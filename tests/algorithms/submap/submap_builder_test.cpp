@@ -12,16 +12,7 @@
 namespace glossy::submap {
 namespace {
 
-struct Truth final : hal::TruthSink {
-  hal::TrueScan scan;
-  void OnTruePose(const hal::TruePose&) override {}
-  void OnTrueScan(const hal::TrueScan& s) override { scan = s; }
-};
 
-geometry::Pose3 ToPose(const hal::PoseXyzRpy& p) {
-  return {geometry::FromEulerZYX(p.roll_rad, p.pitch_rad, p.yaw_rad),
-          geometry::Vec3(p.x_m, p.y_m, p.z_m)};
-}
 
 // With true vehicle poses, every submap point lies within a few σ_r of the simulator's true
 // return, and submaps close every scans_per_submap scans.
@@ -29,7 +20,7 @@ TEST(SubmapBuilder, PointsMatchTheSimulatorsTrueReturns) {
   const config::Config c = glossy::testing::DefaultConfig({"hal.sim.dropout_probability=0"});
   sim::SimOptions o = sim::SimOptionsFromConfig(c);
   sim::SimHal simhal(glossy::testing::TankWorld(), o);
-  Truth truth;
+  hal::LatestTruth truth;
   simhal.SetTruthSink(&truth);
   hal::Trajectory t;
   ASSERT_TRUE(sim::MakeSurvey("perimeter", glossy::testing::TankWorld(), 0.3, t).ok());
@@ -48,16 +39,16 @@ TEST(SubmapBuilder, PointsMatchTheSimulatorsTrueReturns) {
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr) continue;
     const std::size_t before = builder.Current().scans == 100 ? 0 : builder.Current().points.size();
-    const bool done = builder.AddScan(*scan, ToPose(truth.scan.vehicle));
+    const bool done = builder.AddScan(*scan, ToPose3(truth.Scan().vehicle));
     const Submap& m = builder.Current();
     std::size_t k = before;
     for (int i = 0; i < 96; ++i) {
       if (scan->range_m[static_cast<std::size_t>(i)] == 0.0F) continue;
-      ASSERT_EQ(truth.scan.hit[static_cast<std::size_t>(i)], 1);
+      ASSERT_EQ(truth.Scan().hit[static_cast<std::size_t>(i)], 1);
       const Eigen::Vector3d world = m.base_pose.Transform(m.points[k++].cast<double>());
-      const Eigen::Vector3d expected(truth.scan.point_m[3 * static_cast<std::size_t>(i)],
-                                     truth.scan.point_m[3 * static_cast<std::size_t>(i) + 1],
-                                     truth.scan.point_m[3 * static_cast<std::size_t>(i) + 2]);
+      const Eigen::Vector3d expected(truth.Scan().point_m[3 * static_cast<std::size_t>(i)],
+                                     truth.Scan().point_m[3 * static_cast<std::size_t>(i) + 1],
+                                     truth.Scan().point_m[3 * static_cast<std::size_t>(i) + 2]);
       worst = std::max(worst, (world - expected).norm());
       ++checked;
     }
