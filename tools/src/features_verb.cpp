@@ -26,10 +26,7 @@ constexpr const char* kUsage =
 
 double D(float x) { return static_cast<double>(x); }
 
-int Usage(const std::string& e) {
-  std::fprintf(stderr, "glossy features: %s\n%s", e.c_str(), kUsage);
-  return app::kExitUsage;
-}
+int Usage(const std::string& message) { return UsageError("features", message, kUsage); }
 
 std::FILE* Open(const std::string& path) {
   std::FILE* f = std::fopen(path.c_str(), "w");

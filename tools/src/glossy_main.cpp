@@ -35,6 +35,15 @@ void PrintUsage(std::FILE* out) {
 
 }  // namespace
 
+namespace glossy::tools {
+
+int UsageError(const char* verb, const std::string& message, const char* usage) {
+  std::fprintf(stderr, "glossy %s: %s\n%s", verb, message.c_str(), usage);
+  return app::kExitUsage;
+}
+
+}  // namespace glossy::tools
+
 int main(int argc, char** argv) {
   if (argc < 2) {
     PrintUsage(stderr);

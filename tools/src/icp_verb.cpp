@@ -23,10 +23,7 @@ constexpr const char* kUsage =
     "point-to-plane and the degeneracy test) over --normal-radius, by default 5 times the\n"
     "target's median point spacing.\n";
 
-int Usage(const std::string& e) {
-  std::fprintf(stderr, "glossy icp: %s\n%s", e.c_str(), kUsage);
-  return app::kExitUsage;
-}
+int Usage(const std::string& message) { return UsageError("icp", message, kUsage); }
 
 bool ParsePositive(const char* text, double* out) {
   char* end = nullptr;

@@ -20,10 +20,7 @@ constexpr const char* kUsage =
     "export writes DIR/{dvl,attitude,depth,sonar,status,trajectory,true_pose,true_scan}.csv\n"
     "(sonar and true_scan one row per beam) from the good prefix.\n";
 
-int Usage(const std::string& e) {
-  std::fprintf(stderr, "glossy log: %s\n%s", e.c_str(), kUsage);
-  return app::kExitUsage;
-}
+int Usage(const std::string& message) { return UsageError("log", message, kUsage); }
 
 const char* SourceName(replay::LogSource s) {
   switch (s) {

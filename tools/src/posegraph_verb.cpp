@@ -33,10 +33,7 @@ struct Args {
   std::uint64_t pose = 0;
 };
 
-int Usage(const std::string& error) {
-  std::fprintf(stderr, "glossy posegraph: %s\n%s", error.c_str(), kUsage);
-  return app::kExitUsage;
-}
+int Usage(const std::string& message) { return UsageError("posegraph", message, kUsage); }
 
 // The solver and graph of a g2o file, with their arena.
 struct Loaded {

@@ -28,10 +28,7 @@ constexpr const char* kUsage =
     "--wait-subscriber waits up to S seconds for a sonar subscriber before starting. Defaults: world hal.world_file, seed hal.seed,\n"
     "survey perimeter, speed 0.3 m/s.\n";
 
-int Usage(const std::string& e) {
-  std::fprintf(stderr, "glossy sim: %s\n%s", e.c_str(), kUsage);
-  return app::kExitUsage;
-}
+int Usage(const std::string& message) { return UsageError("sim", message, kUsage); }
 
 bool ParseNumber(const char* text, double lo, double hi, double* out) {
   char* end = nullptr;

@@ -1,9 +1,14 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <string>
+
 #include "app/startup.hpp"
 
 namespace glossy::tools {
+
+/// Prints "glossy VERB: MESSAGE" and the verb's usage text to stderr; returns the usage exit code.
+int UsageError(const char* verb, const std::string& message, const char* usage);
 
 /// `glossy config check|print [--config FILE] [--set path=value]...`
 int RunConfig(int argc, char** argv);
