@@ -4,7 +4,8 @@
 // to 1/32 per axis, summed in double. Their significant bits relative to the
 // largest stay far below double's 53, so the sums are exact and independent of order, and taking
 // a contribution out restores the previous sum bit for bit (the re-fusion test checks equality
-// with a fusion from scratch). A cell whose count returns to 0 is reset to unknown.
+// with a fusion from scratch): a cell whose contributions are all taken out is back to zero
+// weight, unknown.
 #include "mapping/global_map.hpp"
 
 #include <cstdio>
@@ -144,13 +145,10 @@ void GlobalMap::Apply(const SubmapMap& map, const geometry::Pose3& pose, float s
                 if (sign > 0) {
                   cell.log_odds += w * lo;
                   cell.weight += w;
-                  ++cell.count;
                   ++stats_.voxels_added;
                 } else {
                   cell.log_odds -= w * lo;
                   cell.weight -= w;
-                  --cell.count;
-                  if (cell.count == 0) cell.log_odds = cell.weight = 0;
                 }
                 CountCell(cell, +1);
               }

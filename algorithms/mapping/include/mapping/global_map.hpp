@@ -113,11 +113,10 @@ class GlobalMap {
  private:
   struct Cell {
     double log_odds = 0;       // sum of weighted contributions (exact: see global_map.cpp)
-    double weight = 0;         // sum of the overlap weights
-    std::uint32_t count = 0;   // contributions; 0 = nothing at all
+    double weight = 0;         // sum of the overlap weights (exact, so 0 again when all are out)
   };
   // Known once at least half a voxel's worth of observed volume fell into it.
-  static bool Known(const Cell& c) noexcept { return c.count > 0 && c.weight >= 0.5; }
+  static bool Known(const Cell& c) noexcept { return c.weight >= 0.5; }
   struct Fused {
     bool fused = false;
     geometry::Pose3 pose;
