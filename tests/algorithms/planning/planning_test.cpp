@@ -297,7 +297,13 @@ TEST(Revisit, PathFromTheCachedTreeReachesTheCandidateCollisionFree) {
     for (const TreeNode& n : planner.Nodes()) in_tree = in_tree || (n.pose.position - path[k].position).norm() < 1e-12;
     EXPECT_TRUE(in_tree) << k;
   }
-  EXPECT_GE(planner.PathGain(std::span<const PlanPose>(path.data(), path.size())), 0U);
+  // GETSENSORINFOGAIN along the path counts each voxel once: at least the last edge's gain, at
+  // most the sum over its edges.
+  const std::uint32_t whole = planner.PathGain(std::span<const PlanPose>(path.data(), path.size()));
+  std::uint32_t sum = 0;
+  for (std::size_t e = 0; e + 1 < path.size(); ++e) sum += planner.EdgeGain(path[e], path[e + 1]);
+  EXPECT_GE(whole, planner.EdgeGain(path[path.size() - 2], path[path.size() - 1]));
+  EXPECT_LE(whole, sum);
 }
 
 }  // namespace
