@@ -19,6 +19,10 @@ mapping::GlobalMapOptions MapOptionsFromConfig(const config::Config& c, const Ei
   return o;
 }
 
+mapping::SubmapMapCapacity SubmapMapCapacityFromConfig(const config::Config& c) {
+  return {2 * c.capacities.scans_per_submap, c.capacities.scans_per_submap * c.capacities.beams_per_scan};
+}
+
 planning::NbvOptions NbvOptionsFromConfig(const config::Config& c) {
   planning::NbvOptions o;
   o.extension_m = c.planner.rrt_extension_m;

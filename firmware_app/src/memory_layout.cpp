@@ -92,6 +92,9 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
        "PoseGraph::RequiredBytes(max_submaps, max_factors)"},
       {"slam.solver", slam::PoseGraphSolver::RequiredBytes(solver),
        "PoseGraphSolver::RequiredBytes(max_submaps, max_factors, max_factor_blocks)"},
+      {"map.submaps", cap.max_submaps * mapping::SubmapMap::RequiredBytes(SubmapMapCapacityFromConfig(c)),
+       "max_submaps x SubmapMap::RequiredBytes(2 x scans_per_submap observations, "
+       "scans_per_submap x beams_per_scan ranges)"},
       {"map.global", mapping::GlobalMap::RequiredBytes(map_options),
        "GlobalMap::RequiredBytes(map volume / voxel_resolution_m, max_submaps)"},
       {"planner.rrt", planning::NbvPlanner::RequiredBytes(nbv_options, mapping::GlobalMap::CellCount(map_options)),

@@ -33,7 +33,7 @@ const sim::World& Tank() {
 
 // Submaps of the tank from the simulator along alternating surveys (true poses).
 struct TankSubmaps {
-  std::vector<std::unique_ptr<mapping::SubmapMap>> maps;
+  std::vector<std::unique_ptr<mapping::OwnedSubmapMap>> maps;
   std::vector<geometry::Pose3> bases;
   std::vector<hal::SonarScan> scans;             // the first submap's scans
   std::vector<geometry::Pose3> scan_sonar_poses;  // their sonar poses in its base frame
@@ -65,7 +65,8 @@ const TankSubmaps& Submaps(std::size_t n) {
     if (scan == nullptr) continue;
     const geometry::Pose3 vehicle = submap::ToPose3(truth.Scan().vehicle);
     if (in_submap == 0) {
-      cache.maps.push_back(std::make_unique<mapping::SubmapMap>(c.map.voxel_resolution_m));
+      cache.maps.push_back(std::make_unique<mapping::OwnedSubmapMap>(c.map.voxel_resolution_m,
+                                                                     app::SubmapMapCapacityFromConfig(c)));
       cache.bases.push_back(vehicle);
       base_inv = vehicle.Inverse();
     }
@@ -81,12 +82,59 @@ const TankSubmaps& Submaps(std::size_t n) {
   return cache;
 }
 
-void BM_InsertScan(benchmark::State& state) {
+// The per-scan path: a scan recorded into its submap map (a copy, no allocation).
+void BM_RecordScan(benchmark::State& state) {
   const TankSubmaps& t = Submaps(1);
-  mapping::SubmapMap map(0.15);
+  mapping::OwnedSubmapMap map(0.15, app::SubmapMapCapacityFromConfig(Defaults()));
   std::size_t k = 0;
   for (auto _ : state) {
-    map.InsertScan(t.scans[k], t.scan_sonar_poses[k]);
+    benchmark::DoNotOptimize(map.InsertScan(t.scans[k], t.scan_sonar_poses[k]));
+    if (++k == t.scans.size()) {
+      k = 0;
+      state.PauseTiming();
+      map.Clear();
+      state.ResumeTiming();
+    }
+  }
+}
+BENCHMARK(BM_RecordScan)->Name("maps/record_96_beam_scan")->Unit(benchmark::kMicrosecond);
+
+// Ray insertion into the global grid at the submap's pose: one iteration fuses a whole
+// 100-scan submap (its scans only) into an empty grid; per_scan is the time per scan.
+void BM_InsertScan(benchmark::State& state) {
+  const TankSubmaps& t = Submaps(1);
+  const config::Config c = Defaults();
+  const mapping::GlobalMapOptions o = app::MapOptionsFromConfig(c, Tank().start_position);
+  std::vector<std::byte> memory(mapping::GlobalMap::RequiredBytes(o));
+  alloc::Arena arena(memory);
+  mapping::GlobalMap global;
+  if (!global.Init(arena, o).ok()) state.SkipWithError("init");
+  mapping::OwnedSubmapMap map(0.15, app::SubmapMapCapacityFromConfig(c));
+  for (std::size_t k = 0; k < t.scans.size(); ++k) (void)map.InsertScan(t.scans[k], t.scan_sonar_poses[k]);
+  for (auto _ : state) {
+    global.Fuse(0, map, t.bases[0]);
+    state.PauseTiming();
+    global.Remove(0, map);
+    state.ResumeTiming();
+  }
+  const auto scans = static_cast<double>(map.Scans());
+  state.counters["per_scan"] = benchmark::Counter(scans, benchmark::Counter::kIsIterationInvariantRate |
+                                                               benchmark::Counter::kInvert);
+  state.counters["voxels_per_scan"] =
+      static_cast<double>(global.Stats().voxels_added) / (scans * static_cast<double>(state.iterations()));
+}
+BENCHMARK(BM_InsertScan)->Name("maps/insert_100_scans_96_beams")->Unit(benchmark::kMillisecond);
+
+// Ray insertion of one scan into the submap's own OctoMap (OctoMap's computeRayKeys/updateNode).
+void BM_InsertScanOctoMap(benchmark::State& state) {
+  const TankSubmaps& t = Submaps(1);
+  mapping::OwnedSubmapMap map(0.15, app::SubmapMapCapacityFromConfig(Defaults()));
+  std::size_t k = 0;
+  for (auto _ : state) {
+    state.PauseTiming();
+    (void)map.InsertScan(t.scans[k], t.scan_sonar_poses[k]);
+    state.ResumeTiming();
+    benchmark::DoNotOptimize(map.Tree().size());
     if (++k == t.scans.size()) {
       k = 0;
       state.PauseTiming();
@@ -96,35 +144,65 @@ void BM_InsertScan(benchmark::State& state) {
   }
   state.counters["beams"] = 96;
 }
-BENCHMARK(BM_InsertScan)->Name("maps/insert_96_beam_scan")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_InsertScanOctoMap)->Name("maps/octomap_insert_96_beam_scan")->Unit(benchmark::kMicrosecond);
 
 // Every submap's pose moves (a loop closure): take each out and fuse it again.
+// The first n tank submaps fused at their true poses into a global map of the default volume.
+struct FusedTank {
+  config::Config c = Defaults();
+  std::vector<std::byte> memory;
+  alloc::Arena arena;
+  mapping::GlobalMap map;
+  FusedTank(benchmark::State& state, std::size_t n) {
+    c.capacities.max_submaps = 200;
+    const mapping::GlobalMapOptions o = app::MapOptionsFromConfig(c, Tank().start_position);
+    memory.resize(mapping::GlobalMap::RequiredBytes(o));
+    arena.Init(memory);
+    if (!map.Init(arena, o).ok()) state.SkipWithError("init");
+    const TankSubmaps& t = Submaps(n);
+    for (std::uint32_t i = 0; i < n; ++i) map.Fuse(i, *t.maps[i], t.bases[i]);
+  }
+  // Moves the first `moving` submaps by `shift` in x, in one batch.
+  void Move(std::size_t moving, double shift, std::vector<mapping::SubmapAt>& batch) {
+    const TankSubmaps& t = Submaps(moving);
+    batch.resize(moving);
+    for (std::uint32_t i = 0; i < moving; ++i) {
+      batch[i] = {i, t.maps[i].get(), t.bases[i]};
+      batch[i].pose.t.x() += shift;
+    }
+    map.FuseAll(batch, c.map.refusion_tolerance_m, c.map.refusion_tolerance_rad);
+  }
+};
+
 void BM_Refuse(benchmark::State& state) {
   const auto n = static_cast<std::size_t>(state.range(0));
-  const TankSubmaps& t = Submaps(n);
-  config::Config c = Defaults();
-  c.capacities.max_submaps = 200;
-  const mapping::GlobalMapOptions o = app::MapOptionsFromConfig(c, Tank().start_position);
-  std::vector<std::byte> memory(mapping::GlobalMap::RequiredBytes(o));
-  alloc::Arena arena(memory);
-  mapping::GlobalMap map;
-  if (!map.Init(arena, o).ok()) state.SkipWithError("init");
-  for (std::uint32_t i = 0; i < n; ++i) map.Fuse(i, *t.maps[i], t.bases[i]);
+  FusedTank f(state, n);
+  std::vector<mapping::SubmapAt> batch;
   double shift = 0;
   for (auto _ : state) {
     shift = shift > 0 ? -0.1 : 0.1;  // twice map.refusion_tolerance_m: every submap re-fuses
-    for (std::uint32_t i = 0; i < n; ++i) {
-      geometry::Pose3 p = t.bases[i];
-      p.t.x() += shift;
-      map.Fuse(i, *t.maps[i], p, c.map.refusion_tolerance_m, c.map.refusion_tolerance_rad);
-    }
+    f.Move(n, shift, batch);
   }
   state.counters["submaps"] = static_cast<double>(n);
   state.counters["refusions_per_iteration"] =
-      static_cast<double>(map.Stats().refusions) / static_cast<double>(state.iterations());
-  state.counters["known_voxels"] = static_cast<double>(map.Counts().known);
+      static_cast<double>(f.map.Stats().refusions) / static_cast<double>(state.iterations());
+  state.counters["known_voxels"] = static_cast<double>(f.map.Counts().known);
+  state.counters["rebuilds"] = static_cast<double>(f.map.Stats().rebuilds);
 }
 BENCHMARK(BM_Refuse)->Name("maps/refuse_all_moved")->Arg(25)->Arg(100)->Unit(benchmark::kMillisecond);
+
+// One of n submaps moves (a small loop closure): taken out and fused again in place.
+void BM_RefuseOne(benchmark::State& state) {
+  FusedTank f(state, static_cast<std::size_t>(state.range(0)));
+  std::vector<mapping::SubmapAt> batch;
+  double shift = 0;
+  for (auto _ : state) {
+    shift = shift > 0 ? -0.1 : 0.1;
+    f.Move(1, shift, batch);
+  }
+  state.counters["rebuilds"] = static_cast<double>(f.map.Stats().rebuilds);
+}
+BENCHMARK(BM_RefuseOne)->Name("maps/refuse_one_moved")->Arg(25)->Unit(benchmark::kMillisecond);
 
 // A half-explored tank: 12 submaps (about half of the paper's 25) fused at their true poses.
 struct Planning {

@@ -74,7 +74,7 @@ int RunMap(int argc, char** argv) {
   if (use_truth) replay.SetTruthSink(&truth);
   hal::SensorSource& sensors = replay;
   nav::DeadReckoning dr;
-  std::vector<std::unique_ptr<mapping::SubmapMap>> submaps;
+  std::vector<std::unique_ptr<mapping::OwnedSubmapMap>> submaps;
   std::vector<geometry::Pose3> bases;
   std::vector<std::byte> memory;
   alloc::Arena arena;
@@ -123,7 +123,8 @@ int RunMap(int argc, char** argv) {
         capped = true;  // capacities.max_submaps reached: the rest of the log is not mapped
         break;
       }
-      submaps.push_back(std::make_unique<mapping::SubmapMap>(c.map.voxel_resolution_m));
+      submaps.push_back(std::make_unique<mapping::OwnedSubmapMap>(c.map.voxel_resolution_m,
+                                                                  app::SubmapMapCapacityFromConfig(c)));
       bases.push_back(vehicle);
       base_inverse = vehicle.Inverse();
     }

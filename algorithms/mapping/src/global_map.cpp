@@ -1,15 +1,19 @@
 // SPDX-License-Identifier: MIT
-// Exactness of re-fusion: contributions are OctoMap's float log-odds (sums of hit/miss
-// increments, within the submap maps' clamping range of ±13.8) times overlap weights quantised
-// to 1/32 per axis, summed in double. Their significant bits relative to the
-// largest stay far below double's 53, so the sums are exact and independent of order, and taking
-// a contribution out restores the previous sum bit for bit (the re-fusion test checks equality
-// with a fusion from scratch): a cell whose contributions are all taken out is back to zero
-// weight, unknown.
+// Exactness of re-fusion: a voxel's log-odds is a sum of OctoMap's two float increments (hit
+// +0.847, miss −0.405), one per observation that touched it, summed in double. With fewer than
+// 2^28 terms the sums need fewer than double's 53 significant bits, so they are exact and
+// independent of order, and taking a submap's contribution out (the same traversal with the
+// sign turned) restores the previous sum bit for bit: the re-fusion test checks equality with a
+// fusion from scratch, and a voxel whose observations are all taken out is unknown again.
 #include "mapping/global_map.hpp"
 
+#include <array>
 #include <cstdio>
 #include <fstream>
+#include <cstddef>
+#include <limits>
+
+#include "submap/submap_builder.hpp"
 
 namespace glossy::mapping {
 namespace {
@@ -37,7 +41,7 @@ std::size_t GlobalMap::CellCount(const GlobalMapOptions& o) noexcept {
 }
 
 std::size_t GlobalMap::RequiredBytes(const GlobalMapOptions& o) noexcept {
-  return CellCount(o) * sizeof(Cell) + o.max_submaps * sizeof(Fused) + 2 * 64;
+  return CellCount(o) * (sizeof(Cell) + sizeof(std::uint32_t)) + o.max_submaps * sizeof(Fused) + 3 * 64;
 }
 
 Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {
@@ -52,8 +56,11 @@ Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {
   const std::size_t n = static_cast<std::size_t>(dims_.x()) * static_cast<std::size_t>(dims_.y()) *
                         static_cast<std::size_t>(dims_.z());
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(cells_, n));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(stamps_, n));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(fused_, o.max_submaps));
   for (Cell& c : cells_) c = Cell{};
+  for (std::uint32_t& t : stamps_) t = 0;
+  stamp_ = 0;
   for (Fused& f : fused_) f = Fused{};
   counts_ = {};
   counts_.voxels = n;
@@ -90,69 +97,149 @@ void GlobalMap::CountCell(const Cell& c, int delta) noexcept {
   else counts_.free += d;
 }
 
-// Each local voxel spreads its log-odds over the world voxels its transformed box overlaps,
-// weighted by the overlap (per axis, the rotated voxel taken as an axis-aligned cube of the
-// same size), so a map shifted or rotated against the grid is resampled instead of snapped.
-// Overlaps are quantised to 1/32 per axis, which keeps every product and sum exact in double.
-void GlobalMap::Apply(const SubmapMap& map, const geometry::Pose3& pose, float sign) {
-  const octomap::OcTree& tree = map.Tree();
+void GlobalMap::NextStamp() noexcept {
+  if (++stamp_ != 0) return;
+  for (std::uint32_t& t : stamps_) t = 0;  // after 2^32 observations: start the stamps again
+  stamp_ = 1;
+}
+
+void GlobalMap::Touch(const Eigen::Vector3i& key, float log_odds, int sign) noexcept {
+  const Eigen::Vector3i c = key - origin_key_;
+  if ((c.array() < 0).any() || (c.array() >= dims_.array()).any()) {
+    if (sign > 0) ++stats_.out_of_volume;
+    return;
+  }
+  TouchIndex((static_cast<std::size_t>(c.z()) * static_cast<std::size_t>(dims_.y()) +
+              static_cast<std::size_t>(c.y())) * static_cast<std::size_t>(dims_.x()) +
+                 static_cast<std::size_t>(c.x()),
+             log_odds, sign);
+}
+
+inline void GlobalMap::TouchIndex(std::size_t index, float log_odds, int sign) noexcept {
+  if (stamps_[index] == stamp_) return;  // an observation counts once per voxel
+  stamps_[index] = stamp_;
+  Cell& cell = cells_[index];
+  CountCell(cell, -1);
+  cell.log_odds += sign * static_cast<double>(log_odds);
+  cell.observations += sign;
+  CountCell(cell, +1);
+  if (sign > 0) ++stats_.voxels_added;
+}
+
+namespace {
+
+// The axis whose voxel boundary the ray meets first; ties broken as OctoMap's computeRayKeys.
+inline int NearestAxis(const double (&t_max)[3]) noexcept {
+  if (t_max[0] < t_max[1]) return t_max[0] < t_max[2] ? 0 : 2;
+  return t_max[1] < t_max[2] ? 1 : 2;
+}
+
+}  // namespace
+
+// The voxels a segment crosses from `from`'s voxel up to, not including, `to`'s, each missed:
+// the 3D DDA of OctoMap's computeRayKeys, on linear grid indices. Each step moves one axis
+// towards the end, so the end's voxel is reached after as many steps as the keys differ by
+// (Manhattan); a segment that leaves the volume (convex) does not come back, and the voxels it
+// would still cross are counted as rejected. A segment that starts outside takes the checked
+// path (Touch per voxel).
+void GlobalMap::MissAlong(const Eigen::Vector3d& from, const Eigen::Vector3d& to, int sign) noexcept {
   const double res = options_.resolution_m;
-  const double local_res = tree.getResolution();
-  GLOSSY_ASSERT(local_res <= 2.0 * res, "submap voxels (%g m) coarser than twice the global (%g m)",
-                local_res, res);
-  const unsigned max_depth = tree.getTreeDepth();
-  for (auto it = tree.begin_leafs(), end = tree.end_leafs(); it != end; ++it) {
-    const double lo = static_cast<double>(it->getLogOdds());
-    const int per_axis = 1 << (max_depth - it.getDepth());  // a pruned leaf covers per_axis³ voxels
-    const octomap::point3d c = it.getCoordinate();
-    const Eigen::Vector3d corner =
-        Eigen::Vector3d(c.x(), c.y(), c.z()) - Eigen::Vector3d::Constant(0.5 * local_res * per_axis);
-    for (int i = 0; i < per_axis; ++i)
-      for (int j = 0; j < per_axis; ++j)
-        for (int k = 0; k < per_axis; ++k) {
-          const Eigen::Vector3d local = corner + local_res * Eigen::Vector3d(i + 0.5, j + 0.5, k + 0.5);
-          const Eigen::Vector3d world = pose.Transform(local);
-          // The local cube [world ± local_res/2] overlaps up to 3 world cells per axis; each
-          // overlap is a fraction of a world voxel, quantised to 1/32.
-          int first[3], cells[3];
-          double share[3][3];
-          for (int a = 0; a < 3; ++a) {
-            const double lo_edge = (world[a] - 0.5 * local_res) / res;
-            const double hi_edge = (world[a] + 0.5 * local_res) / res;
-            first[a] = static_cast<int>(std::floor(lo_edge));
-            cells[a] = 0;
-            for (int n = 0; n < 3; ++n) {
-              const double from = std::max(lo_edge, static_cast<double>(first[a] + n));
-              const double to = std::min(hi_edge, static_cast<double>(first[a] + n + 1));
-              share[a][n] = to > from ? std::round((to - from) * 32.0) / 32.0 : 0.0;
-              if (share[a][n] > 0) cells[a] = n + 1;
-            }
-          }
-          for (int dz = 0; dz < cells[2]; ++dz)
-            for (int dy = 0; dy < cells[1]; ++dy)
-              for (int dx = 0; dx < cells[0]; ++dx) {
-                const double w = share[0][dx] * share[1][dy] * share[2][dz];
-                if (w == 0) continue;
-                const Eigen::Vector3d centre =
-                    (Eigen::Vector3d(first[0] + dx, first[1] + dy, first[2] + dz).array() + 0.5) * res;
-                std::size_t index = 0;
-                if (!Index(centre, index)) {
-                  if (sign > 0) ++stats_.out_of_volume;
-                  continue;
-                }
-                Cell& cell = cells_[index];
-                CountCell(cell, -1);
-                if (sign > 0) {
-                  cell.log_odds += w * lo;
-                  cell.weight += w;
-                  ++stats_.voxels_added;
-                } else {
-                  cell.log_odds -= w * lo;
-                  cell.weight -= w;
-                }
-                CountCell(cell, +1);
-              }
-        }
+  const Eigen::Vector3i key = Key(from), end = Key(to);
+  int steps = (end - key).cwiseAbs().sum();
+  if (steps == 0) return;
+  Eigen::Vector3d dir = to - from;
+  dir /= dir.norm();
+  const std::ptrdiff_t stride[3] = {1, dims_.x(), static_cast<std::ptrdiff_t>(dims_.x()) * dims_.y()};
+  int c[3], step[3];
+  double t_max[3], t_delta[3];
+  std::ptrdiff_t index = 0, index_step[3];
+  bool inside = true;
+  for (int a = 0; a < 3; ++a) {
+    c[a] = key[a] - origin_key_[a];
+    inside = inside && c[a] >= 0 && c[a] < dims_[a];
+    index += c[a] * stride[a];
+    if (dir[a] == 0) {
+      step[a] = 0;
+      t_max[a] = t_delta[a] = std::numeric_limits<double>::max();
+    } else {
+      step[a] = dir[a] > 0 ? 1 : -1;
+      t_max[a] = ((key[a] + (step[a] > 0 ? 1 : 0)) * res - from[a]) / dir[a];
+      t_delta[a] = res / std::abs(dir[a]);
+    }
+    index_step[a] = step[a] * stride[a];
+  }
+  if (!inside) {  // the checked path
+    Eigen::Vector3i k = key;
+    for (; steps > 0; --steps) {
+      Touch(k, kMissLogOdds, sign);
+      const int a = NearestAxis(t_max);
+      k[a] += step[a];
+      t_max[a] += t_delta[a];
+    }
+    return;
+  }
+  for (; steps > 0; --steps) {
+    TouchIndex(static_cast<std::size_t>(index), kMissLogOdds, sign);
+    const int a = NearestAxis(t_max);
+    c[a] += step[a];
+    index += index_step[a];
+    t_max[a] += t_delta[a];
+    if (static_cast<unsigned>(c[a]) >= static_cast<unsigned>(dims_[a])) {  // left the volume
+      if (sign > 0) stats_.out_of_volume += static_cast<std::uint64_t>(steps - 1);
+      return;
+    }
+  }
+}
+
+// A scan as OctoMap inserts one: each return's voxel is hit, the voxels from the sonar to it
+// are missed, a beam with no return misses up to max range including its last voxel, and a
+// voxel both hit and crossed in the scan counts as hit (the hits go first; each voxel is
+// touched once per scan).
+void GlobalMap::ApplyScan(const SubmapMap& map, const Observation& o, const geometry::Pose3& pose,
+                          int sign) {
+  const Eigen::Matrix3d R = pose.R * o.pose.R;
+  // Ray ends in float, as OctoMap keeps coordinates: a point on a voxel boundary falls on the
+  // side it does in an OctoMap.
+  const Eigen::Vector3d origin = pose.Transform(o.pose.t).cast<float>().cast<double>();
+  const std::span<const float> ranges = map.Ranges(o);
+  std::array<Eigen::Vector3d, hal::kMaxBeams> ends;
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
+    const double r = hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m;
+    ends[i] = (origin + r * (R * submap::BeamDirection(o.fan, static_cast<int>(i)))).cast<float>().cast<double>();
+    if (hit) Touch(Key(ends[i]), kHitLogOdds, sign);
+  }
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    MissAlong(origin, ends[i], sign);
+    if (ranges[i] == hal::SonarScan::kNoReturn) Touch(Key(ends[i]), kMissLogOdds, sign);
+  }
+}
+
+void GlobalMap::Apply(const SubmapMap& map, std::size_t from, std::size_t to,
+                      const geometry::Pose3& pose, int sign) {
+  const std::span<const Observation> observations = map.Observations();
+  for (std::size_t n = from; n < to; ++n) {
+    const Observation& o = observations[n];
+    NextStamp();
+    switch (o.kind) {
+      case Observation::Kind::kScan:
+        ApplyScan(map, o, pose, sign);
+        break;
+      case Observation::Kind::kVehicle: {
+        // The world-axis-aligned bound of the box at its world pose.
+        const Eigen::Matrix3d R = pose.R * o.pose.R;
+        const Eigen::Vector3d centre = pose.Transform(o.pose.t);
+        const Eigen::Vector3d half = R.cwiseAbs() * (0.5 * o.size_m);
+        const Eigen::Vector3i lo = Key(centre - half), hi = Key(centre + half);
+        for (int z = lo.z(); z <= hi.z(); ++z)
+          for (int y = lo.y(); y <= hi.y(); ++y)
+            for (int x = lo.x(); x <= hi.x(); ++x) Touch({x, y, z}, kMissLogOdds, sign);
+        break;
+      }
+      case Observation::Kind::kVoxel:
+        Touch(Key(pose.Transform(o.pose.t)), o.hit ? kHitLogOdds : kMissLogOdds, sign);
+        break;
+    }
   }
   dirty_ = true;
 }
@@ -161,29 +248,85 @@ bool GlobalMap::Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pos
                      double tol_m, double tol_rad) {
   GLOSSY_ASSERT(id < fused_.size(), "submap id %u beyond the global map's %zu", id, fused_.size());
   Fused& f = fused_[id];
-  if (f.fused) {
-    GLOSSY_ASSERT(map.Scans() == f.scans, "submap %u changed (%u scans, fused with %u) since it was fused",
-                  id, map.Scans(), f.scans);
-    if (!Moved(f.pose, pose, tol_m, tol_rad)) return false;
-    Apply(map, f.pose, -1.0F);
-    ++stats_.refusions;
-  } else {
+  const std::size_t n = map.Observations().size();
+  if (!f.fused) {
+    Apply(map, 0, n, pose, +1);
     ++stats_.submaps_fused;
+    f = Fused{true, &map, pose, n, map.Generation()};
+    return n > 0;
   }
-  Apply(map, pose, 1.0F);
-  f.fused = true;
-  f.pose = pose;
-  f.scans = map.Scans();
+  GLOSSY_ASSERT(f.map == &map && map.Generation() == f.generation && n >= f.observations,
+                "submap %u is not the map it was fused with, or was cleared since", id);
+  if (Moved(f.pose, pose, tol_m, tol_rad)) {
+    Apply(map, 0, f.observations, f.pose, -1);
+    Apply(map, 0, n, pose, +1);
+    ++stats_.refusions;
+    f.pose = pose;
+    f.observations = n;
+    return true;
+  }
+  if (n == f.observations) return false;
+  Apply(map, f.observations, n, f.pose, +1);  // new observations, at the pose it is fused at
+  f.observations = n;
   return true;
+}
+
+bool GlobalMap::MovedFrom(const Fused& f, const geometry::Pose3& pose, double tol_m,
+                          double tol_rad) const noexcept {
+  return f.fused && Moved(f.pose, pose, tol_m, tol_rad);
+}
+
+std::size_t GlobalMap::FuseAll(std::span<const SubmapAt> batch, double tol_m, double tol_rad) {
+  std::size_t moved = 0;
+  for (const SubmapAt& s : batch) {
+    GLOSSY_ASSERT(s.id < fused_.size() && s.map != nullptr, "submap id %u beyond the global map's %zu",
+                  s.id, fused_.size());
+    moved += MovedFrom(fused_[s.id], s.pose, tol_m, tol_rad) ? 1 : 0;
+  }
+  std::size_t changed = 0;
+  if (2 * moved <= stats_.submaps_fused) {
+    for (const SubmapAt& s : batch) changed += Fuse(s.id, *s.map, s.pose, tol_m, tol_rad) ? 1 : 0;
+    return changed;
+  }
+  // Rebuild: the grid emptied, then every fused submap added once at its pose (the batch's new
+  // one where it moved), then the batch's new submaps.
+  for (Cell& c : cells_) c = Cell{};
+  const std::uint64_t voxels = counts_.voxels;
+  counts_ = {};
+  counts_.voxels = voxels;
+  for (const SubmapAt& s : batch) {
+    Fused& f = fused_[s.id];
+    if (!f.fused) continue;
+    GLOSSY_ASSERT(f.map == s.map && s.map->Generation() == f.generation &&
+                      s.map->Observations().size() >= f.observations,
+                  "submap %u is not the map it was fused with, or was cleared since", s.id);
+    if (Moved(f.pose, s.pose, tol_m, tol_rad)) {
+      f.pose = s.pose;
+      ++stats_.refusions;
+      ++changed;
+    } else if (s.map->Observations().size() > f.observations) {
+      ++changed;
+    }
+    f.observations = s.map->Observations().size();
+  }
+  for (Fused& f : fused_) {
+    if (f.fused) Apply(*f.map, 0, f.observations, f.pose, +1);
+  }
+  for (const SubmapAt& s : batch) {
+    if (!fused_[s.id].fused) changed += Fuse(s.id, *s.map, s.pose) ? 1 : 0;
+  }
+  ++stats_.rebuilds;
+  dirty_ = true;
+  return changed;
 }
 
 void GlobalMap::Remove(std::uint32_t id, const SubmapMap& map) {
   GLOSSY_ASSERT(id < fused_.size(), "submap id %u beyond the global map's %zu", id, fused_.size());
   Fused& f = fused_[id];
   if (!f.fused) return;
-  GLOSSY_ASSERT(map.Scans() == f.scans, "submap %u changed since it was fused", id);
-  Apply(map, f.pose, -1.0F);
-  f.fused = false;
+  GLOSSY_ASSERT(map.Generation() == f.generation, "submap %u was cleared since it was fused", id);
+  Apply(map, 0, f.observations, f.pose, -1);
+  f = Fused{};
   --stats_.submaps_fused;
 }
 

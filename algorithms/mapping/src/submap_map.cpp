@@ -20,36 +20,112 @@ octomap::point3d ToPoint(const Eigen::Vector3d& v) {
 
 }  // namespace
 
-SubmapMap::SubmapMap(double resolution_m) : tree_(resolution_m) {
-  // No clamping: a submap's log-odds are the plain sum of its scans' evidence, so the global
-  // map's sum over submaps is the sum over all scans, whatever the order (clamping would make
-  // the fused map depend on how scans were grouped into submaps).
+std::size_t SubmapMap::RequiredBytes(const SubmapMapCapacity& c) noexcept {
+  return c.observations * sizeof(Observation) + c.ranges * sizeof(float) + alignof(Observation) +
+         alignof(float);
+}
+
+SubmapMap::SubmapMap(double resolution_m) : resolution_m_(resolution_m), tree_(resolution_m) {
+  // Clamping widened to ±13.8 log-odds: a voxel's log-odds stay the sum of its observations'
+  // evidence unless it is seen the same way in more than about 16 scans.
   tree_.setClampingThresMin(1e-6);
   tree_.setClampingThresMax(1.0 - 1e-6);
-  free_.reserve(1 << 14);
-  occupied_.reserve(hal::kMaxBeams);
+}
+
+Status SubmapMap::Init(alloc::Arena& arena, const SubmapMapCapacity& c) {
+  GLOSSY_RETURN_IF_ERROR(observations_.Init(arena, c.observations));
+  return ranges_.Init(arena, c.ranges);
+}
+
+bool SubmapMap::InsertScan(const hal::SonarScan& scan, const geometry::Pose3& sonar_in_base) noexcept {
+  const auto beams = static_cast<std::uint16_t>(std::min<int>(scan.fan.beam_count, hal::kMaxBeams));
+  if (observations_.size() == observations_.capacity() ||
+      ranges_.size() + beams > ranges_.capacity()) {
+    ++dropped_;
+    return false;
+  }
+  Observation o;
+  o.kind = Observation::Kind::kScan;
+  o.beams = beams;
+  o.first_range = static_cast<std::uint32_t>(ranges_.size());
+  o.pose = sonar_in_base;
+  o.fan = scan.fan;
+  for (std::uint16_t i = 0; i < beams; ++i) (void)ranges_.PushBack(scan.range_m[i]);
+  (void)observations_.PushBack(o);
+  ++scans_;
+  return true;
+}
+
+bool SubmapMap::InsertVehicle(const geometry::Pose3& vehicle_in_base, const Eigen::Vector3d& size_m) noexcept {
+  Observation o;
+  o.kind = Observation::Kind::kVehicle;
+  o.pose = vehicle_in_base;
+  o.size_m = size_m;
+  if (observations_.PushBack(o)) return true;
+  ++dropped_;
+  return false;
+}
+
+bool SubmapMap::InsertVoxel(const Eigen::Vector3d& p, bool occupied) noexcept {
+  Observation o;
+  o.kind = Observation::Kind::kVoxel;
+  o.hit = occupied;
+  o.pose.t = p;
+  if (observations_.PushBack(o)) return true;
+  ++dropped_;
+  return false;
 }
 
 void SubmapMap::Clear() {
-  tree_.clear();
+  observations_.Clear();
+  ranges_.Clear();
   scans_ = 0;
+  ++generation_;
+  tree_.clear();
+  in_tree_ = 0;
 }
 
-void SubmapMap::InsertScan(const hal::SonarScan& scan, const geometry::Pose3& sonar_in_base) {
+const octomap::OcTree& SubmapMap::Tree() const {
+  for (; in_tree_ < observations_.size(); ++in_tree_) InsertIntoTree(observations_[in_tree_]);
+  return tree_;
+}
+
+void SubmapMap::InsertIntoTree(const Observation& o) const {
+  switch (o.kind) {
+    case Observation::Kind::kVoxel: {
+      octomap::OcTreeKey key;
+      if (tree_.coordToKeyChecked(ToPoint(o.pose.t), key)) tree_.updateNode(key, o.hit, false);
+      return;
+    }
+    case Observation::Kind::kVehicle: {
+      // The box's axis-aligned bound, cell by cell.
+      const Eigen::Vector3d half = o.pose.R.cwiseAbs() * (0.5 * o.size_m);
+      const Eigen::Vector3i lo = ((o.pose.t - half) / resolution_m_).array().floor().cast<int>();
+      const Eigen::Vector3i hi = ((o.pose.t + half) / resolution_m_).array().floor().cast<int>();
+      for (int z = lo.z(); z <= hi.z(); ++z) {
+        for (int y = lo.y(); y <= hi.y(); ++y) {
+          for (int x = lo.x(); x <= hi.x(); ++x) {
+            const Eigen::Vector3d c = (Eigen::Vector3d(x, y, z).array() + 0.5) * resolution_m_;
+            octomap::OcTreeKey key;
+            if (tree_.coordToKeyChecked(ToPoint(c), key)) tree_.updateNode(key, false, false);
+          }
+        }
+      }
+      return;
+    }
+    case Observation::Kind::kScan:
+      break;
+  }
   free_.clear();
   occupied_.clear();
-  const Eigen::Vector3d origin = sonar_in_base.t;
-  const octomap::point3d o = ToPoint(origin);
-  const int n = std::min<int>(scan.fan.beam_count, hal::kMaxBeams);
-  for (int i = 0; i < n; ++i) {
-    const Eigen::Vector3d dir = sonar_in_base.R * submap::BeamDirection(scan.fan, i);
-    const float r = scan.range_m[static_cast<std::size_t>(i)];
-    const bool hit = r != hal::SonarScan::kNoReturn;
-    const Eigen::Vector3d end = origin + (hit ? static_cast<double>(r) : scan.fan.max_range_m) * dir;
+  const octomap::point3d origin = ToPoint(o.pose.t);
+  const std::span<const float> ranges = Ranges(o);
+  for (std::size_t i = 0; i < ranges.size(); ++i) {
+    const Eigen::Vector3d dir = o.pose.R * submap::BeamDirection(o.fan, static_cast<int>(i));
+    const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
+    const Eigen::Vector3d end = o.pose.t + (hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m) * dir;
     // computeRayKeys gives the voxels from the origin up to, not including, the end voxel.
-    if (tree_.computeRayKeys(o, ToPoint(end), ray_)) {
-      free_.insert(free_.end(), ray_.begin(), ray_.end());
-    }
+    if (tree_.computeRayKeys(origin, ToPoint(end), ray_)) free_.insert(free_.end(), ray_.begin(), ray_.end());
     octomap::OcTreeKey key;
     if (tree_.coordToKeyChecked(ToPoint(end), key)) {
       if (hit) occupied_.push_back(key);
@@ -62,36 +138,16 @@ void SubmapMap::InsertScan(const hal::SonarScan& scan, const geometry::Pose3& so
   occupied_.erase(std::unique(occupied_.begin(), occupied_.end()), occupied_.end());
   // A voxel both crossed and hit in one scan counts as hit (OctoMap's own rule).
   for (const octomap::OcTreeKey& k : free_) {
-    if (!std::binary_search(occupied_.begin(), occupied_.end(), k, KeyLess)) {
-      tree_.updateNode(k, false, false);
-    }
+    if (!std::binary_search(occupied_.begin(), occupied_.end(), k, KeyLess)) tree_.updateNode(k, false, false);
   }
   for (const octomap::OcTreeKey& k : occupied_) tree_.updateNode(k, true, false);
-  ++scans_;
-}
-
-void SubmapMap::InsertVehicle(const geometry::Pose3& vehicle_in_base, const Eigen::Vector3d& size_m) {
-  // The box's axis-aligned bound, cell by cell: the same region the collision checker demands
-  // to be known around the vehicle.
-  const double res = tree_.getResolution();
-  const Eigen::Vector3d half = vehicle_in_base.R.cwiseAbs() * (0.5 * size_m);
-  const Eigen::Vector3i lo = ((vehicle_in_base.t - half) / res).array().floor().cast<int>();
-  const Eigen::Vector3i hi = ((vehicle_in_base.t + half) / res).array().floor().cast<int>();
-  for (int z = lo.z(); z <= hi.z(); ++z) {
-    for (int y = lo.y(); y <= hi.y(); ++y) {
-      for (int x = lo.x(); x <= hi.x(); ++x) {
-        const Eigen::Vector3d c = (Eigen::Vector3d(x, y, z).array() + 0.5) * res;
-        octomap::OcTreeKey key;
-        if (tree_.coordToKeyChecked(ToPoint(c), key)) tree_.updateNode(key, false, false);
-      }
-    }
-  }
 }
 
 Occupancy SubmapMap::State(const Eigen::Vector3d& p) const {
-  const octomap::OcTreeNode* node = tree_.search(ToPoint(p));
+  const octomap::OcTree& tree = Tree();
+  const octomap::OcTreeNode* node = tree.search(ToPoint(p));
   if (node == nullptr) return Occupancy::kUnknown;
-  return tree_.isNodeOccupied(node) ? Occupancy::kOccupied : Occupancy::kFree;
+  return tree.isNodeOccupied(node) ? Occupancy::kOccupied : Occupancy::kFree;
 }
 
 }  // namespace glossy::mapping

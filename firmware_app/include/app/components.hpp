@@ -12,6 +12,10 @@ namespace glossy::app {
 /// `start` (the vehicle's start position, world frame).
 mapping::GlobalMapOptions MapOptionsFromConfig(const config::Config& c, const Eigen::Vector3d& start);
 
+/// One submap map's storage: a scan and a vehicle box for each of capacities.scans_per_submap
+/// scans, capacities.beams_per_scan ranges each.
+mapping::SubmapMapCapacity SubmapMapCapacityFromConfig(const config::Config& c);
+
 /// The next-best-view planner's settings (planner.*, hal.sonar.*, capacities.rrt_max_nodes).
 planning::NbvOptions NbvOptionsFromConfig(const config::Config& c);
 

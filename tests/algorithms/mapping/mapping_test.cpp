@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "../../hal/sim_support.hpp"
+#include "alloc/allocation_counter.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
 #include "sim/surveys.hpp"
@@ -25,8 +26,10 @@ hal::SonarScan OneBeamScan(float range) {
   return s;
 }
 
+SubmapMapCapacity ForScans(std::size_t scans) { return {2 * scans, scans * hal::kMaxBeams}; }
+
 TEST(SubmapMap, RayInsertionMarksTheHitOccupiedAndTheRayFree) {
-  SubmapMap m(0.15);
+  OwnedSubmapMap m(0.15, ForScans(1));
   geometry::Pose3 sonar;  // at the origin, beam along +x
   sonar.t = Eigen::Vector3d(0.07, 0.07, 0.07);
   m.InsertScan(OneBeamScan(3.0F), sonar);
@@ -35,7 +38,7 @@ TEST(SubmapMap, RayInsertionMarksTheHitOccupiedAndTheRayFree) {
   EXPECT_EQ(m.State({3.5, 0.07, 0.07}), Occupancy::kUnknown);   // behind the hit
   EXPECT_EQ(m.State({1.0, 0.5, 0.07}), Occupancy::kUnknown);    // off the ray
 
-  SubmapMap clear(0.15);
+  OwnedSubmapMap clear(0.15, ForScans(1));
   clear.InsertScan(OneBeamScan(hal::SonarScan::kNoReturn), sonar);
   int occupied = 0;
   for (auto it = clear.Tree().begin_leafs(); it != clear.Tree().end_leafs(); ++it) {
@@ -49,7 +52,7 @@ TEST(SubmapMap, RayInsertionMarksTheHitOccupiedAndTheRayFree) {
 // Three submaps of the tank from the simulator (true poses), with the scans kept to rebuild a
 // single world map for comparison.
 struct Recorded {
-  std::vector<std::unique_ptr<SubmapMap>> maps;
+  std::vector<std::unique_ptr<OwnedSubmapMap>> maps;
   std::vector<geometry::Pose3> bases;
   std::vector<std::vector<std::pair<hal::SonarScan, geometry::Pose3>>> scans;  // sonar in base
 };
@@ -74,7 +77,7 @@ const Recorded& TankSubmaps() {
       if (scan == nullptr) continue;
       const geometry::Pose3 vehicle = submap::ToPose3(truth.Scan().vehicle);
       if (r.scans.empty() || r.scans.back().size() == 100) {
-        r.maps.push_back(std::make_unique<SubmapMap>(0.15));
+        r.maps.push_back(std::make_unique<OwnedSubmapMap>(0.15, ForScans(100)));
         r.bases.push_back(vehicle);
         r.scans.emplace_back();
         base = vehicle;
@@ -110,25 +113,25 @@ struct Grid {
   }
 };
 
-// Voxel-wise agreement of the fused map with one world map built from every scan at the same
-// poses: over voxels known in either, the share with the same state.
+// Voxel-wise agreement of the fused map with one world map built by OctoMap from every scan at
+// the same poses: over the voxels known in either, the share with the same state (a voxel known
+// in one map only counts as a disagreement).
 double Agreement(const GlobalMap& fused, const std::vector<geometry::Pose3>& bases) {
   const Recorded& rec = TankSubmaps();
-  SubmapMap world(0.15);  // base frame = world here
+  OwnedSubmapMap world(0.15, ForScans(kSubmaps * 100));  // base frame = world here
   for (std::size_t m = 0; m < rec.scans.size(); ++m) {
-    for (const auto& [scan, sonar] : rec.scans[m]) world.InsertScan(scan, bases[m] * sonar);
+    for (const auto& [scan, sonar] : rec.scans[m]) (void)world.InsertScan(scan, bases[m] * sonar);
   }
-  std::size_t same = 0, total = 0, either = 0;
+  std::size_t same = 0, either = 0, both = 0;
   for (std::size_t i = 0; i < fused.Size(); ++i) {
     const Occupancy a = fused.Observed(i), b = world.State(fused.Center(i));
     if (a == Occupancy::kUnknown && b == Occupancy::kUnknown) continue;
     ++either;
-    if (a == Occupancy::kUnknown || b == Occupancy::kUnknown) continue;
-    ++total;
+    both += a != Occupancy::kUnknown && b != Occupancy::kUnknown ? 1 : 0;
     same += a == b ? 1 : 0;
   }
-  std::printf("known in either %zu, in both %zu, same state %zu\n", either, total, same);
-  return total == 0 ? 0.0 : static_cast<double>(same) / static_cast<double>(total);
+  std::printf("known in either %zu, in both %zu, same state %zu\n", either, both, same);
+  return either == 0 ? 0.0 : static_cast<double>(same) / static_cast<double>(either);
 }
 
 std::vector<geometry::Pose3> Moved(const std::vector<geometry::Pose3>& bases) {
@@ -141,46 +144,113 @@ std::vector<geometry::Pose3> Moved(const std::vector<geometry::Pose3>& bases) {
   return out;
 }
 
-// Base poses on the grid: translation a whole number of voxels, yaw a multiple of 90°.
-std::vector<geometry::Pose3> GridAligned(const std::vector<geometry::Pose3>& bases) {
+// Base poses turned by a large yaw (0.7–2.5 rad) about the tank's centre axis.
+std::vector<geometry::Pose3> Turned(const std::vector<geometry::Pose3>& bases) {
   std::vector<geometry::Pose3> out;
   for (std::size_t m = 0; m < bases.size(); ++m) {
-    geometry::Pose3 p;
-    p.R = geometry::FromEulerZYX(0, 0, 1.5707963267948966 * static_cast<double>(m % 4));
-    p.t = ((bases[m].t / 0.15).array().round() * 0.15).matrix() + Eigen::Vector3d(0.45, -0.3, 0.15);
-    out.push_back(p);
+    const geometry::Pose3 turn{geometry::FromEulerZYX(0, 0, 0.7 + 0.2 * static_cast<double>(m)),
+                               geometry::Vec3(0.05, -0.08, 0.02)};
+    out.push_back(turn * bases[m]);
   }
   return out;
 }
 
 TEST(GlobalMap, FusionAgreesWithAWorldMapOfAllScans) {
   const Recorded& rec = TankSubmaps();
-  // On the grid (whole voxels, multiples of 90°) fusing the submap maps is building the map
-  // from every scan: only voxel-boundary rounding of the ray keys differs.
+  // The submaps' scans re-cast in the world grid at their poses give the map OctoMap builds from
+  // all scans; OctoMap's clamping of the reference at ±13.8 log-odds is the only difference
+  // found (a voxel hit in more than 16 scans and then crossed by many more stays occupied in the
+  // unclamped sums, turns free in the reference).
   {
     Grid g;
-    const auto poses = GridAligned(rec.bases);
+    const auto poses = Turned(rec.bases);
     for (std::uint32_t m = 0; m < rec.maps.size(); ++m) g.map.Fuse(m, *rec.maps[m], poses[m]);
     const double a = Agreement(g.map, poses);
-    std::printf("agreement at grid-aligned poses: %.5f\n", a);
-    EXPECT_GE(a, 0.999);
+    std::printf("agreement at turned poses: %.5f\n", a);
+    EXPECT_GE(a, 0.99);
     EXPECT_GT(g.map.Counts().occupied, 1000U);
     EXPECT_GT(g.map.Counts().free, 10000U);
     EXPECT_EQ(g.map.Counts().known, g.map.Counts().occupied + g.map.Counts().free);
   }
-  // Off the grid (the true poses, and poses moved by a loop-closure-like correction) the submap
-  // grids are shifted and rotated against the world grid, and surface voxels quantise
-  // differently: 97–98 % of the voxels known in both agree (docs/maps.md).
   Grid g;
   for (std::uint32_t m = 0; m < rec.maps.size(); ++m) g.map.Fuse(m, *rec.maps[m], rec.bases[m]);
   const double a = Agreement(g.map, rec.bases);
-  std::printf("agreement at true poses: %.4f\n", a);
-  EXPECT_GE(a, 0.96);
+  std::printf("agreement at true poses: %.5f\n", a);
+  EXPECT_GE(a, 0.999);
+  // Re-fused at poses moved by a loop-closure-like correction (0.03–0.3 rad, 0.1–2 m).
   const std::vector<geometry::Pose3> moved = Moved(rec.bases);
   for (std::uint32_t m = 0; m < rec.maps.size(); ++m) g.map.Fuse(m, *rec.maps[m], moved[m]);
+  EXPECT_EQ(g.map.Stats().refusions, kSubmaps);
   const double b = Agreement(g.map, moved);
-  std::printf("agreement at moved poses: %.4f\n", b);
-  EXPECT_GE(b, 0.95);
+  std::printf("agreement at moved poses: %.5f\n", b);
+  EXPECT_GE(b, 0.99);
+}
+
+TEST(GlobalMap, ScanRaysAreCastInTheWorldGridAtTheSubmapsPose) {
+  // OctoMap's sensor model, exactly.
+  const octomap::OcTree tree(0.15);
+  EXPECT_EQ(kHitLogOdds, tree.getProbHitLog());
+  EXPECT_EQ(kMissLogOdds, tree.getProbMissLog());
+  OwnedSubmapMap m(0.15, ForScans(4));
+  geometry::Pose3 sonar;  // beam along the base's +x
+  ASSERT_TRUE(m.InsertScan(OneBeamScan(2.0F), sonar));
+  ASSERT_TRUE(m.InsertScan(OneBeamScan(hal::SonarScan::kNoReturn), sonar));
+  // The base turned by 90° about z and placed at (1.07, −2.93, 1.07): the beams run along +y.
+  const geometry::Pose3 base{geometry::FromEulerZYX(0, 0, 1.5707963267948966), Eigen::Vector3d(1.07, -2.93, 1.07)};
+  Grid g;
+  ASSERT_TRUE(g.map.Fuse(0, m, base));
+  const auto at = [&](double y) {
+    std::size_t i = 0;
+    EXPECT_TRUE(g.map.Index({1.07, y, 1.07}, i));
+    return g.map.Observed(i);
+  };
+  EXPECT_EQ(at(-0.93), Occupancy::kOccupied);  // hit once, crossed once by the max-range beam
+  for (double y = -2.9; y < -1.0; y += 0.15) EXPECT_EQ(at(y), Occupancy::kFree) << y;
+  for (double y = -0.75; y < 2.95; y += 0.15) EXPECT_EQ(at(y), Occupancy::kFree) << y;  // max range clears
+  EXPECT_EQ(at(3.5), Occupancy::kUnknown);  // beyond max range
+  std::size_t off = 0;
+  ASSERT_TRUE(g.map.Index({1.5, -1.0, 1.07}, off));
+  EXPECT_EQ(g.map.Observed(off), Occupancy::kUnknown);  // off the rays
+  // The hit voxel holds +0.847 − 0.405: occupied. Two more scans crossing it make it free, as in
+  // OctoMap (the submap's own tree says the same).
+  EXPECT_EQ(m.State({2.07, 0.0, 0.0}), Occupancy::kOccupied);
+  ASSERT_TRUE(m.InsertScan(OneBeamScan(hal::SonarScan::kNoReturn), sonar));
+  ASSERT_TRUE(m.InsertScan(OneBeamScan(hal::SonarScan::kNoReturn), sonar));
+  ASSERT_TRUE(g.map.Fuse(0, m, base));
+  EXPECT_EQ(at(-0.93), Occupancy::kFree);
+  EXPECT_EQ(m.State({2.07, 0.0, 0.0}), Occupancy::kFree);
+}
+
+TEST(GlobalMap, FusingScanByScanEqualsFusingTheWholeSubmap) {
+  const Recorded& rec = TankSubmaps();
+  Grid whole, growing;
+  whole.map.Fuse(0, *rec.maps[0], rec.bases[0]);
+  OwnedSubmapMap m(0.15, ForScans(100));
+  {
+    // The per-scan path (record, fuse into the grid) allocates nothing.
+    alloc::ScopedAllocationCounter allocations;
+    for (const auto& [scan, sonar] : rec.scans[0]) {
+      ASSERT_TRUE(m.InsertScan(scan, sonar));
+      EXPECT_TRUE(growing.map.Fuse(0, m, rec.bases[0], 0.05, 0.01));
+    }
+    EXPECT_TRUE(alloc::AllocationHookInstalled());
+    EXPECT_EQ(allocations.allocations(), 0U);
+  }
+  EXPECT_FALSE(growing.map.Fuse(0, m, rec.bases[0], 0.05, 0.01));  // nothing new, not moved
+  std::size_t differ = 0;
+  for (std::size_t i = 0; i < whole.map.Size(); ++i) differ += whole.map.Observed(i) != growing.map.Observed(i) ? 1 : 0;
+  EXPECT_EQ(differ, 0U);
+  EXPECT_EQ(growing.map.Counts().known, whole.map.Counts().known);
+  EXPECT_EQ(growing.map.Stats().refusions, 0U);
+  // A full map refuses more, and says so.
+  OwnedSubmapMap small(0.15, ForScans(1));
+  ASSERT_TRUE(small.InsertScan(rec.scans[0][0].first, rec.scans[0][0].second));
+  EXPECT_FALSE(small.InsertScan(rec.scans[0][1].first, rec.scans[0][1].second));
+  EXPECT_EQ(small.Dropped(), 1U);
+  EXPECT_EQ(small.Stats().capacity, 2U);
+  EXPECT_EQ(small.Stats().used, 1U);
+  EXPECT_EQ(small.Stats().overflows, 1U);
+  EXPECT_EQ(small.Scans(), 1U);
 }
 
 TEST(GlobalMap, RefusionEqualsFusionFromScratchAndSkipsWhatDidNotMove) {
@@ -210,6 +280,34 @@ TEST(GlobalMap, RefusionEqualsFusionFromScratchAndSkipsWhatDidNotMove) {
   // Removing every submap leaves nothing known.
   for (std::uint32_t m = 0; m < rec.maps.size(); ++m) incremental.map.Remove(m, *rec.maps[m]);
   EXPECT_EQ(incremental.map.Counts().known, 0U);
+}
+
+TEST(GlobalMap, BatchRefusionEqualsFusionFromScratchWhetherItRebuildsOrNot) {
+  const Recorded& rec = TankSubmaps();
+  const std::vector<geometry::Pose3> moved = Moved(rec.bases);
+  const auto same = [](const GlobalMap& a, const GlobalMap& b) {
+    std::size_t differ = 0;
+    for (std::size_t i = 0; i < a.Size(); ++i) differ += a.Observed(i) != b.Observed(i) ? 1 : 0;
+    return differ == 0 && a.Counts().known == b.Counts().known && a.Counts().occupied == b.Counts().occupied;
+  };
+  for (const std::size_t moving : {std::size_t{2}, kSubmaps}) {  // few moved: in place; most: rebuilt
+    Grid batch, scratch;
+    for (std::uint32_t m = 0; m < kSubmaps; ++m) batch.map.Fuse(m, *rec.maps[m], rec.bases[m]);
+    std::vector<SubmapAt> at;
+    std::vector<geometry::Pose3> used = rec.bases;
+    for (std::uint32_t m = 0; m < moving; ++m) {
+      at.push_back({m, rec.maps[m].get(), moved[m]});
+      used[m] = moved[m];
+    }
+    EXPECT_EQ(batch.map.FuseAll(at, 0.01, 0.005), moving);
+    EXPECT_EQ(batch.map.Stats().rebuilds, moving == kSubmaps ? 1U : 0U);
+    EXPECT_EQ(batch.map.Stats().refusions, moving);
+    for (std::uint32_t m = 0; m < kSubmaps; ++m) scratch.map.Fuse(m, *rec.maps[m], used[m]);
+    EXPECT_TRUE(same(batch.map, scratch.map)) << moving << " moved";
+    // And back: every submap taken out leaves nothing known.
+    for (std::uint32_t m = 0; m < kSubmaps; ++m) batch.map.Remove(m, *rec.maps[m]);
+    EXPECT_EQ(batch.map.Counts().known, 0U);
+  }
 }
 
 TEST(GlobalMap, VoxelsOutsideTheVolumeAreRejectedAndCounted) {

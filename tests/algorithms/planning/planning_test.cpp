@@ -65,14 +65,15 @@ struct Scene {
   alloc::Arena arena;
   mapping::GlobalMap map;
   CollisionChecker cc{Eigen::Vector3d(0.9, 0.6, 0.5)};
-  std::vector<std::unique_ptr<mapping::SubmapMap>> submaps;
+  std::vector<std::unique_ptr<mapping::OwnedSubmapMap>> submaps;
   Scene() : memory(mapping::GlobalMap::RequiredBytes(RoomMap()) + (8 << 20)), arena(memory) {
     EXPECT_TRUE(map.Init(arena, RoomMap()).ok());
     cc.Update(map);
   }
   // Ray-casts the room with `fan` from each pose into one new submap (base = world) and fuses it.
   void Observe(const std::vector<PlanPose>& poses, const hal::SonarFan& fan) {
-    auto m = std::make_unique<mapping::SubmapMap>(0.15);
+    auto m = std::make_unique<mapping::OwnedSubmapMap>(
+        0.15, mapping::SubmapMapCapacity{2 * poses.size(), poses.size() * hal::kMaxBeams});
     for (const PlanPose& p : poses) {
       hal::SonarScan scan;
       scan.fan = fan;
@@ -142,11 +143,11 @@ TEST(Gain, EdgeIntoFullyKnownSpaceIsZeroAndIntoUnknownIsNot) {
   const std::uint32_t before = planner.EdgeGain(a, b);
   EXPECT_GT(before, 100U);
   // Make every voxel of the volume known: free inside the room, occupied at its walls.
-  mapping::SubmapMap all(0.15);
+  mapping::OwnedSubmapMap all(0.15, {s.map.Size(), 0});
   for (std::size_t i = 0; i < s.map.Size(); ++i) {
     const Eigen::Vector3d c = s.map.Center(i);
     const bool wall = (c.cwiseAbs().head<2>().array() > 2.95).any() || c.z() < 0.05 || c.z() > 2.95;
-    const_cast<octomap::OcTree&>(all.Tree()).updateNode(octomap::point3d(static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z())), wall);
+    ASSERT_TRUE(all.InsertVoxel(c, wall));
   }
   s.map.Fuse(0, all, geometry::Pose3::Identity());
   EXPECT_EQ(s.map.Counts().known, s.map.Counts().voxels);
@@ -218,15 +219,12 @@ TEST(Nbv, KeptEdgesThatTheMapNowBlocksAreNotExecuted) {
   ASSERT_FALSE(first.complete);
   // An obstacle appears near the far end of the edge the planner chose.
   ASSERT_GT((first.next.position - current.position).norm(), 0.7);
-  mapping::SubmapMap wall(0.15);
+  mapping::OwnedSubmapMap wall(0.15, {125, 0});
   const Eigen::Vector3d mid = current.position + 0.95 * (first.next.position - current.position);
   for (double d = -0.15; d <= 0.15; d += 0.075) {
     for (double e = -0.15; e <= 0.15; e += 0.075) {
       const Eigen::Vector3d q = mid + Eigen::Vector3d(d, e, 0);
-      for (int k = 0; k < 5; ++k) {
-        const_cast<octomap::OcTree&>(wall.Tree()).updateNode(
-            octomap::point3d(static_cast<float>(q.x()), static_cast<float>(q.y()), static_cast<float>(q.z())), true);
-      }
+      for (int k = 0; k < 5; ++k) ASSERT_TRUE(wall.InsertVoxel(q, true));
     }
   }
   s.map.Fuse(static_cast<std::uint32_t>(s.submaps.size()), wall, geometry::Pose3::Identity());
@@ -244,7 +242,7 @@ TEST(Nbv, KeptEdgesThatTheMapNowBlocksAreNotExecuted) {
 TEST(Collision, TheVehiclesOwnBoxIsFreeAtAnyHeading) {
   for (double yaw : {0.0, 0.3, 0.785, 2.0}) {
     Scene s;
-    mapping::SubmapMap body(0.15);
+    mapping::OwnedSubmapMap body(0.15, {1, 0});
     const geometry::Pose3 at{geometry::FromEulerZYX(0, 0, yaw), Eigen::Vector3d(2.2, -1.9, 0.97)};
     body.InsertVehicle(at, Eigen::Vector3d(0.9, 0.6, 0.5));
     s.map.Fuse(0, body, geometry::Pose3::Identity());

@@ -1,11 +1,13 @@
 // SPDX-License-Identifier: MIT
 // The global virtual occupancy grid map (Ho et al. [9], ARCHITECTURE.md §4.8): the fusion of all
-// submap maps at their current base-pose estimates. Each submap's voxels add their log-odds to
-// the world voxel their centre falls in at the submap's pose; when a pose changes (a loop
-// closure) the submap's old contribution is taken out and the new one added, so the result
-// equals a fusion from scratch. The map volume (Table III) is a dense grid from an arena, so
-// the worst case is bounded by the volume; voxels outside it are rejected and counted. An
-// OctoMap mirror of the grid serves export (.bt) and FCL collision checks.
+// submap maps at their current base-pose estimates. A submap contributes its observations
+// re-cast in the world grid at its pose (each scan's rays, its vehicle boxes, single voxels),
+// with OctoMap's sensor model and per-scan rule, so its log-odds are those a map built from every
+// scan at those poses would have; when a pose changes (a loop closure) the submap's old
+// contribution is taken out and the new one added, so the result equals a fusion from scratch.
+// The map volume (Table III) is a dense grid from an arena, so the worst case is bounded by the
+// volume; voxels outside it are rejected and counted. An OctoMap mirror of the grid serves
+// export (.bt) and FCL collision checks.
 #pragma once
 
 #include <octomap/OcTree.h>
@@ -48,8 +50,16 @@ struct MapCounts {
 struct FusionStats {
   std::uint64_t submaps_fused = 0;     ///< Submaps that contribute now.
   std::uint64_t refusions = 0;         ///< Submaps moved and fused again.
+  std::uint64_t rebuilds = 0;          ///< FuseAll batches that rebuilt the grid.
   std::uint64_t voxels_added = 0;      ///< Voxel contributions added (all time).
   std::uint64_t out_of_volume = 0;     ///< Contributions outside the volume, rejected (all time).
+};
+
+/// A submap and its (new) base pose, for GlobalMap::FuseAll.
+struct SubmapAt {
+  std::uint32_t id = 0;
+  const SubmapMap* map = nullptr;
+  geometry::Pose3 pose;
 };
 
 /// The global map.
@@ -62,12 +72,18 @@ class GlobalMap {
   /// Takes the grid from `arena`.
   [[nodiscard]] Status Init(alloc::Arena& arena, const GlobalMapOptions& o);
 
-  /// Fuses submap `id` (0 ≤ id < max_submaps) at `pose`, or, when it is fused already and the
-  /// pose moved by more than `tol_m` / `tol_rad`, re-fuses it there. Returns true when the
-  /// grid changed. `map` must be the same object each time for a given id, and closed: a map
-  /// that gained scans after it was fused is a programming error (asserted).
+  /// Fuses submap `id` (0 ≤ id < max_submaps) at `pose`. When it is fused already: if the pose
+  /// moved by more than `tol_m` / `tol_rad` it is re-fused there (old contribution out, all its
+  /// observations in at `pose`); otherwise only the observations recorded since the last call
+  /// are added, at the pose it is fused at. Returns true when the grid changed. `map` must be
+  /// the same object each time for a given id and not cleared meanwhile (asserted).
   bool Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pose3& pose,
             double tol_m = 0.0, double tol_rad = 0.0);
+  /// Re-fuses a batch of submaps at new poses (after a loop closure), each as Fuse would. When
+  /// more than half of the fused submaps moved, the grid is rebuilt from every fused submap
+  /// instead (one pass each rather than out and in for each moved one); the result is the same
+  /// voxel for voxel. Returns how many submaps moved or gained observations.
+  std::size_t FuseAll(std::span<const SubmapAt> batch, double tol_m = 0.0, double tol_rad = 0.0);
   /// Removes submap `id`'s contribution.
   void Remove(std::uint32_t id, const SubmapMap& map);
 
@@ -112,26 +128,43 @@ class GlobalMap {
 
  private:
   struct Cell {
-    double log_odds = 0;       // sum of weighted contributions (exact: see global_map.cpp)
-    double weight = 0;         // sum of the overlap weights (exact, so 0 again when all are out)
+    double log_odds = 0;            // sum of the observations' log-odds (exact: global_map.cpp)
+    std::int32_t observations = 0;  // observations that touched it (0 again when all are out)
   };
-  // Known once at least half a voxel's worth of observed volume fell into it.
-  static bool Known(const Cell& c) noexcept { return c.weight >= 0.5; }
+  static bool Known(const Cell& c) noexcept { return c.observations > 0; }
   struct Fused {
     bool fused = false;
+    const SubmapMap* map = nullptr;
     geometry::Pose3 pose;
-    std::uint32_t scans = 0;  // the submap map must not change once fused
+    std::size_t observations = 0;   // how many of the map's observations are in the grid
+    std::uint32_t generation = 0;   // the map's generation then
   };
-  void Apply(const SubmapMap& map, const geometry::Pose3& pose, float sign);
+  // Adds (sign +1) or takes out (−1) observations [from, to) of `map` at `pose`.
+  void Apply(const SubmapMap& map, std::size_t from, std::size_t to, const geometry::Pose3& pose,
+             int sign);
+  void ApplyScan(const SubmapMap& map, const Observation& o, const geometry::Pose3& pose, int sign);
+  // One observation's evidence for the voxel with world key `key`, once per observation.
+  void Touch(const Eigen::Vector3i& key, float log_odds, int sign) noexcept;
+  void TouchIndex(std::size_t index, float log_odds, int sign) noexcept;
+  // Misses the voxels from `from`'s up to, not including, `to`'s (world keys, any distance).
+  void MissAlong(const Eigen::Vector3d& from, const Eigen::Vector3d& to, int sign) noexcept;
+  void NextStamp() noexcept;
   void CountCell(const Cell& c, int delta) noexcept;
+  [[nodiscard]] bool MovedFrom(const Fused& f, const geometry::Pose3& pose, double tol_m,
+                               double tol_rad) const noexcept;
+  [[nodiscard]] Eigen::Vector3i Key(const Eigen::Vector3d& p) const noexcept {
+    return (p / options_.resolution_m).array().floor().cast<int>();
+  }
 
   GlobalMapOptions options_;
   Eigen::Vector3i dims_ = Eigen::Vector3i::Zero();
   Eigen::Vector3i origin_key_ = Eigen::Vector3i::Zero();  // voxel index of cell (0,0,0)
   std::span<Cell> cells_;
+  std::span<std::uint32_t> stamps_;  // per voxel, the last observation that touched it
   std::span<Fused> fused_;
   MapCounts counts_;
   FusionStats stats_;
+  std::uint32_t stamp_ = 0;
   bool dirty_ = true;
   std::shared_ptr<octomap::OcTree> octree_;
 };
