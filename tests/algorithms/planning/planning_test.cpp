@@ -54,7 +54,7 @@ mapping::GlobalMapOptions RoomMap() {
   o.volume_max_m = Eigen::Vector3d(3.3, 3.3, 3.3);
   o.resolution_m = 0.15;
   o.initial_free_center_m = Eigen::Vector3d(0, 0, 1.5);
-  o.initial_free_size_m = Eigen::Vector3d(2, 2, 1.6);
+  o.initial_free_size_m = Eigen::Vector3d(3, 3, 4);
   o.max_submaps = 400;
   return o;
 }
@@ -115,7 +115,7 @@ struct Scene {
 TEST(Collision, WallsRejectUnknownRejectsKnownFreeAccepts) {
   Scene s;
   const PlanPose start{{0, 0, 1.5}, 0};
-  // Nothing observed: only the initial free space (2 × 2 × 1.6 m) is free.
+  // Nothing observed: only the initial free space (3 × 3 × 4 m around the start) is free.
   EXPECT_EQ(s.cc.CheckEdge(start, {{0.3, 0.2, 1.5}, 0.5}), Blocked::kNo);
   EXPECT_EQ(s.cc.CheckEdge(start, {{2.0, 0, 1.5}, 0}), Blocked::kUnknown);
   s.LookAround(start.position);
@@ -200,9 +200,11 @@ TEST(Nbv, ExplorationRaisesTheObservedFractionMonotonicallyAndTerminates) {
   std::printf("NBV: %d steps, room observed %.3f, tree %zu nodes, %llu blocked samples\n", steps,
               observed, planner.Nodes().size(), static_cast<unsigned long long>(planner.Stats().blocked_edges));
   EXPECT_TRUE(complete) << "exploration did not terminate in 300 steps";
-  // The sonar looks forward and a little down; unknown space counts as an obstacle, so the
-  // vehicle cannot climb into what it has not seen: a third of the room is what it reaches.
-  EXPECT_GT(observed, 0.3);
+  // The fan is 29° tall and looks forward, 10° down; unknown space is an obstacle outside the
+  // initial free space (the whole water column around the start, as Table III's 3 × 3 × 4 m),
+  // so what stays unknown is what the fan cannot reach from known free space (corners, the
+  // room's top and floor far from the start): about a fifth.
+  EXPECT_GT(observed, 0.7);
 }
 
 TEST(Nbv, KeptEdgesThatTheMapNowBlocksAreNotExecuted) {
