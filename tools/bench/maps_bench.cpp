@@ -120,8 +120,9 @@ void BM_InsertScan(benchmark::State& state) {
   const auto scans = static_cast<double>(map.Scans());
   state.counters["per_scan"] = benchmark::Counter(scans, benchmark::Counter::kIsIterationInvariantRate |
                                                                benchmark::Counter::kInvert);
-  state.counters["voxels_per_scan"] =
-      static_cast<double>(global.Stats().voxels_added) / (scans * static_cast<double>(state.iterations()));
+  const double fused_scans = scans * static_cast<double>(state.iterations());
+  state.counters["voxels_per_scan"] = static_cast<double>(global.Stats().voxels_added) / fused_scans;
+  state.counters["ray_steps_per_scan"] = static_cast<double>(global.Stats().ray_voxels) / fused_scans;
 }
 BENCHMARK(BM_InsertScan)->Name("maps/insert_100_scans_96_beams")->Unit(benchmark::kMillisecond);
 

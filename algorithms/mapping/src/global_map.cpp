@@ -49,6 +49,9 @@ Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {
     return Status::Error(ErrorCode::kInvalidArgument, "global map: empty volume or bad resolution");
   }
   options_ = o;
+  key_space_.setResolution(o.resolution_m);
+  octo_offset_ = key_space_.coordToKey(0.0);  // OctoMap's key of the voxel [0, res)
+  inverse_resolution_ = 1.0 / o.resolution_m;  // OctoMap's resolution_factor
   for (int a = 0; a < 3; ++a) {
     origin_key_[a] = static_cast<int>(std::floor(o.volume_min_m[a] / o.resolution_m));
     dims_[a] = static_cast<int>(std::ceil(o.volume_max_m[a] / o.resolution_m)) - origin_key_[a];
@@ -72,7 +75,7 @@ Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {
 bool GlobalMap::Index(const Eigen::Vector3d& p, std::size_t& index) const noexcept {
   Eigen::Vector3i c;
   for (int a = 0; a < 3; ++a) {
-    const double k = std::floor(p[a] / options_.resolution_m) - origin_key_[a];
+    const double k = std::floor(inverse_resolution_ * p[a]) - origin_key_[a];
     if (!(k >= 0 && k < dims_[a])) return false;
     c[a] = static_cast<int>(k);
   }
@@ -103,6 +106,15 @@ void GlobalMap::NextStamp() noexcept {
   stamp_ = 1;
 }
 
+void GlobalMap::TouchPoint(const octomap::point3d& p, float log_odds, int sign) noexcept {
+  octomap::OcTreeKey k;
+  if (!key_space_.coordToKeyChecked(p, k)) {
+    if (sign > 0) ++stats_.out_of_volume;
+    return;
+  }
+  Touch(Eigen::Vector3i(k[0] - octo_offset_, k[1] - octo_offset_, k[2] - octo_offset_), log_odds, sign);
+}
+
 void GlobalMap::Touch(const Eigen::Vector3i& key, float log_odds, int sign) noexcept {
   const Eigen::Vector3i c = key - origin_key_;
   if ((c.array() < 0).any() || (c.array() >= dims_.array()).any()) {
@@ -126,92 +138,44 @@ inline void GlobalMap::TouchIndex(std::size_t index, float log_odds, int sign) n
   if (sign > 0) ++stats_.voxels_added;
 }
 
-namespace {
-
-// The axis whose voxel boundary the ray meets first; ties broken as OctoMap's computeRayKeys.
-inline int NearestAxis(const double (&t_max)[3]) noexcept {
-  if (t_max[0] < t_max[1]) return t_max[0] < t_max[2] ? 0 : 2;
-  return t_max[1] < t_max[2] ? 1 : 2;
-}
-
-}  // namespace
-
-// The voxels a segment crosses from `from`'s voxel up to, not including, `to`'s, each missed:
-// the 3D DDA of OctoMap's computeRayKeys, on linear grid indices. Each step moves one axis
-// towards the end, so the end's voxel is reached after as many steps as the keys differ by
-// (Manhattan); a segment that leaves the volume (convex) does not come back, and the voxels it
-// would still cross are counted as rejected. A segment that starts outside takes the checked
-// path (Touch per voxel).
-void GlobalMap::MissAlong(const Eigen::Vector3d& from, const Eigen::Vector3d& to, int sign) noexcept {
-  const double res = options_.resolution_m;
-  const Eigen::Vector3i key = Key(from), end = Key(to);
-  int steps = (end - key).cwiseAbs().sum();
-  if (steps == 0) return;
-  Eigen::Vector3d dir = to - from;
-  dir /= dir.norm();
-  const std::ptrdiff_t stride[3] = {1, dims_.x(), static_cast<std::ptrdiff_t>(dims_.x()) * dims_.y()};
-  int c[3], step[3];
-  double t_max[3], t_delta[3];
-  std::ptrdiff_t index = 0, index_step[3];
-  bool inside = true;
-  for (int a = 0; a < 3; ++a) {
-    c[a] = key[a] - origin_key_[a];
-    inside = inside && c[a] >= 0 && c[a] < dims_[a];
-    index += c[a] * stride[a];
-    if (dir[a] == 0) {
-      step[a] = 0;
-      t_max[a] = t_delta[a] = std::numeric_limits<double>::max();
-    } else {
-      step[a] = dir[a] > 0 ? 1 : -1;
-      t_max[a] = ((key[a] + (step[a] > 0 ? 1 : 0)) * res - from[a]) / dir[a];
-      t_delta[a] = res / std::abs(dir[a]);
-    }
-    index_step[a] = step[a] * stride[a];
-  }
-  if (!inside) {  // the checked path
-    Eigen::Vector3i k = key;
-    for (; steps > 0; --steps) {
-      Touch(k, kMissLogOdds, sign);
-      const int a = NearestAxis(t_max);
-      k[a] += step[a];
-      t_max[a] += t_delta[a];
-    }
-    return;
-  }
-  for (; steps > 0; --steps) {
-    TouchIndex(static_cast<std::size_t>(index), kMissLogOdds, sign);
-    const int a = NearestAxis(t_max);
-    c[a] += step[a];
-    index += index_step[a];
-    t_max[a] += t_delta[a];
-    if (static_cast<unsigned>(c[a]) >= static_cast<unsigned>(dims_[a])) {  // left the volume
-      if (sign > 0) stats_.out_of_volume += static_cast<std::uint64_t>(steps - 1);
-      return;
-    }
-  }
-}
-
-// A scan as OctoMap inserts one: each return's voxel is hit, the voxels from the sonar to it
-// are missed, a beam with no return misses up to max range including its last voxel, and a
-// voxel both hit and crossed in the scan counts as hit (the hits go first; each voxel is
-// touched once per scan).
+// A scan as OctoMap inserts one (OccupancyOcTreeBase::computeUpdate): each return's voxel is
+// hit, the voxels from the sonar to it (OctoMap's own computeRayKeys, so the very voxels an
+// OctoMap would update, coordinates in float as OctoMap keeps them) are missed, a beam with no
+// return misses up to max range including its last voxel, and a voxel both hit and crossed in
+// the scan counts as hit (the hits go first; each voxel is touched once per scan).
 void GlobalMap::ApplyScan(const SubmapMap& map, const Observation& o, const geometry::Pose3& pose,
                           int sign) {
   const Eigen::Matrix3d R = pose.R * o.pose.R;
-  // Ray ends in float, as OctoMap keeps coordinates: a point on a voxel boundary falls on the
-  // side it does in an OctoMap.
-  const Eigen::Vector3d origin = pose.Transform(o.pose.t).cast<float>().cast<double>();
+  const Eigen::Vector3d origin = pose.Transform(o.pose.t);
+  const octomap::point3d from = ToPoint(origin);
   const std::span<const float> ranges = map.Ranges(o);
-  std::array<Eigen::Vector3d, hal::kMaxBeams> ends;
+  std::array<octomap::point3d, hal::kMaxBeams> ends;
   for (std::size_t i = 0; i < ranges.size(); ++i) {
     const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
     const double r = hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m;
-    ends[i] = (origin + r * (R * submap::BeamDirection(o.fan, static_cast<int>(i)))).cast<float>().cast<double>();
-    if (hit) Touch(Key(ends[i]), kHitLogOdds, sign);
+    ends[i] = ToPoint(origin + r * (R * submap::BeamDirection(o.fan, static_cast<int>(i))));
+    if (hit) TouchPoint(ends[i], kHitLogOdds, sign);
   }
+  const Eigen::Vector3i offset = origin_key_ + Eigen::Vector3i::Constant(octo_offset_);
+  const auto nx = static_cast<std::size_t>(dims_.x()), ny = static_cast<std::size_t>(dims_.y());
   for (std::size_t i = 0; i < ranges.size(); ++i) {
-    MissAlong(origin, ends[i], sign);
-    if (ranges[i] == hal::SonarScan::kNoReturn) Touch(Key(ends[i]), kMissLogOdds, sign);
+    if (!key_space_.computeRayKeys(from, ends[i], ray_)) {  // beyond OctoMap's key range
+      if (sign > 0) ++stats_.out_of_volume;
+      continue;
+    }
+    if (sign > 0) stats_.ray_voxels += ray_.size();
+    for (const octomap::OcTreeKey& k : ray_) {
+      const int x = k[0] - offset.x(), y = k[1] - offset.y(), z = k[2] - offset.z();
+      if (static_cast<unsigned>(x) >= static_cast<unsigned>(dims_.x()) ||
+          static_cast<unsigned>(y) >= static_cast<unsigned>(dims_.y()) ||
+          static_cast<unsigned>(z) >= static_cast<unsigned>(dims_.z())) {
+        if (sign > 0) ++stats_.out_of_volume;
+        continue;
+      }
+      TouchIndex((static_cast<std::size_t>(z) * ny + static_cast<std::size_t>(y)) * nx + static_cast<std::size_t>(x),
+                 kMissLogOdds, sign);
+    }
+    if (ranges[i] == hal::SonarScan::kNoReturn) TouchPoint(ends[i], kMissLogOdds, sign);
   }
 }
 
@@ -226,18 +190,25 @@ void GlobalMap::Apply(const SubmapMap& map, std::size_t from, std::size_t to,
         ApplyScan(map, o, pose, sign);
         break;
       case Observation::Kind::kVehicle: {
-        // The world-axis-aligned bound of the box at its world pose.
+        // The world-axis-aligned bound of the box at its world pose, clipped to the volume.
         const Eigen::Matrix3d R = pose.R * o.pose.R;
         const Eigen::Vector3d centre = pose.Transform(o.pose.t);
         const Eigen::Vector3d half = R.cwiseAbs() * (0.5 * o.size_m);
-        const Eigen::Vector3i lo = Key(centre - half), hi = Key(centre + half);
-        for (int z = lo.z(); z <= hi.z(); ++z)
-          for (int y = lo.y(); y <= hi.y(); ++y)
-            for (int x = lo.x(); x <= hi.x(); ++x) Touch({x, y, z}, kMissLogOdds, sign);
+        const Eigen::Vector3i lo = Key(centre - half) - origin_key_, hi = Key(centre + half) - origin_key_;
+        const Eigen::Vector3i in_lo = lo.cwiseMax(0), in_hi = hi.cwiseMin(dims_ - Eigen::Vector3i::Ones());
+        const std::uint64_t all = static_cast<std::uint64_t>((hi - lo + Eigen::Vector3i::Ones()).cast<std::int64_t>().prod());
+        std::uint64_t inside = 0;
+        if ((in_lo.array() <= in_hi.array()).all()) {
+          inside = static_cast<std::uint64_t>((in_hi - in_lo + Eigen::Vector3i::Ones()).cast<std::int64_t>().prod());
+          for (int z = in_lo.z(); z <= in_hi.z(); ++z)
+            for (int y = in_lo.y(); y <= in_hi.y(); ++y)
+              for (int x = in_lo.x(); x <= in_hi.x(); ++x) Touch(Eigen::Vector3i(x, y, z) + origin_key_, kMissLogOdds, sign);
+        }
+        if (sign > 0) stats_.out_of_volume += all - inside;
         break;
       }
       case Observation::Kind::kVoxel:
-        Touch(Key(pose.Transform(o.pose.t)), o.hit ? kHitLogOdds : kMissLogOdds, sign);
+        TouchPoint(ToPoint(pose.Transform(o.pose.t)), o.hit ? kHitLogOdds : kMissLogOdds, sign);
         break;
     }
   }
@@ -252,7 +223,11 @@ bool GlobalMap::Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pos
   if (!f.fused) {
     Apply(map, 0, n, pose, +1);
     ++stats_.submaps_fused;
-    f = Fused{true, &map, pose, n, map.Generation()};
+    f.fused = true;
+    f.map = &map;
+    f.pose = pose;
+    f.observations = n;
+    f.generation = map.Generation();
     return n > 0;
   }
   GLOSSY_ASSERT(f.map == &map && map.Generation() == f.generation && n >= f.observations,
@@ -277,11 +252,15 @@ bool GlobalMap::MovedFrom(const Fused& f, const geometry::Pose3& pose, double to
 }
 
 std::size_t GlobalMap::FuseAll(std::span<const SubmapAt> batch, double tol_m, double tol_rad) {
+  ++batch_mark_;
   std::size_t moved = 0;
   for (const SubmapAt& s : batch) {
     GLOSSY_ASSERT(s.id < fused_.size() && s.map != nullptr, "submap id %u beyond the global map's %zu",
                   s.id, fused_.size());
-    moved += MovedFrom(fused_[s.id], s.pose, tol_m, tol_rad) ? 1 : 0;
+    Fused& f = fused_[s.id];
+    GLOSSY_ASSERT(f.batch_mark != batch_mark_, "submap %u twice in one batch", s.id);
+    f.batch_mark = batch_mark_;
+    moved += MovedFrom(f, s.pose, tol_m, tol_rad) ? 1 : 0;
   }
   std::size_t changed = 0;
   if (2 * moved <= stats_.submaps_fused) {
@@ -290,16 +269,11 @@ std::size_t GlobalMap::FuseAll(std::span<const SubmapAt> batch, double tol_m, do
   }
   // Rebuild: the grid emptied, then every fused submap added once at its pose (the batch's new
   // one where it moved), then the batch's new submaps.
-  for (Cell& c : cells_) c = Cell{};
-  const std::uint64_t voxels = counts_.voxels;
-  counts_ = {};
-  counts_.voxels = voxels;
   for (const SubmapAt& s : batch) {
     Fused& f = fused_[s.id];
     if (!f.fused) continue;
-    GLOSSY_ASSERT(f.map == s.map && s.map->Generation() == f.generation &&
-                      s.map->Observations().size() >= f.observations,
-                  "submap %u is not the map it was fused with, or was cleared since", s.id);
+    GLOSSY_ASSERT(f.map == s.map && s.map->Observations().size() >= f.observations,
+                  "submap %u is not the map it was fused with", s.id);
     if (Moved(f.pose, s.pose, tol_m, tol_rad)) {
       f.pose = s.pose;
       ++stats_.refusions;
@@ -309,8 +283,15 @@ std::size_t GlobalMap::FuseAll(std::span<const SubmapAt> batch, double tol_m, do
     }
     f.observations = s.map->Observations().size();
   }
-  for (Fused& f : fused_) {
-    if (f.fused) Apply(*f.map, 0, f.observations, f.pose, +1);
+  for (Cell& c : cells_) c = Cell{};
+  const std::uint64_t voxels = counts_.voxels;
+  counts_ = {};
+  counts_.voxels = voxels;
+  for (std::uint32_t id = 0; id < fused_.size(); ++id) {
+    const Fused& f = fused_[id];
+    if (!f.fused) continue;
+    GLOSSY_ASSERT(f.map->Generation() == f.generation, "submap %u was cleared since it was fused", id);
+    Apply(*f.map, 0, f.observations, f.pose, +1);
   }
   for (const SubmapAt& s : batch) {
     if (!fused_[s.id].fused) changed += Fuse(s.id, *s.map, s.pose) ? 1 : 0;
@@ -324,7 +305,8 @@ void GlobalMap::Remove(std::uint32_t id, const SubmapMap& map) {
   GLOSSY_ASSERT(id < fused_.size(), "submap id %u beyond the global map's %zu", id, fused_.size());
   Fused& f = fused_[id];
   if (!f.fused) return;
-  GLOSSY_ASSERT(map.Generation() == f.generation, "submap %u was cleared since it was fused", id);
+  GLOSSY_ASSERT(f.map == &map && map.Generation() == f.generation,
+                "submap %u is not the map it was fused with, or was cleared since", id);
   Apply(map, 0, f.observations, f.pose, -1);
   f = Fused{};
   --stats_.submaps_fused;
@@ -364,7 +346,8 @@ bool GlobalMap::CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& di
 std::shared_ptr<const octomap::OcTree> GlobalMap::Octree() {
   if (!dirty_ && octree_ != nullptr) return octree_;
   auto tree = std::make_shared<octomap::OcTree>(options_.resolution_m);
-  // The mirror keeps the sums as they are (no clamping), so its occupancy equals the grid's.
+  // The mirror's clamping is widened to ±27.6 log-odds (OctoMap clamps whatever it is given), so
+  // its values are the grid's sums up to there and its occupancy (the sign) is the grid's.
   tree->setClampingThresMin(1e-12);
   tree->setClampingThresMax(1.0 - 1e-12);
   for (std::size_t i = 0; i < cells_.size(); ++i) {

@@ -98,16 +98,17 @@ void SubmapMap::InsertIntoTree(const Observation& o) const {
       return;
     }
     case Observation::Kind::kVehicle: {
-      // The box's axis-aligned bound, cell by cell.
+      // The box's axis-aligned bound, voxel by voxel (OctoMap's keys, as the global map's).
       const Eigen::Vector3d half = o.pose.R.cwiseAbs() * (0.5 * o.size_m);
-      const Eigen::Vector3i lo = ((o.pose.t - half) / resolution_m_).array().floor().cast<int>();
-      const Eigen::Vector3i hi = ((o.pose.t + half) / resolution_m_).array().floor().cast<int>();
-      for (int z = lo.z(); z <= hi.z(); ++z) {
-        for (int y = lo.y(); y <= hi.y(); ++y) {
-          for (int x = lo.x(); x <= hi.x(); ++x) {
-            const Eigen::Vector3d c = (Eigen::Vector3d(x, y, z).array() + 0.5) * resolution_m_;
-            octomap::OcTreeKey key;
-            if (tree_.coordToKeyChecked(ToPoint(c), key)) tree_.updateNode(key, false, false);
+      const Eigen::Vector3d lo = o.pose.t - half, hi = o.pose.t + half;
+      octomap::OcTreeKey from, to;
+      if (!tree_.coordToKeyChecked(lo.x(), lo.y(), lo.z(), from) || !tree_.coordToKeyChecked(hi.x(), hi.y(), hi.z(), to)) return;
+      for (unsigned z = from[2]; z <= to[2]; ++z) {
+        for (unsigned y = from[1]; y <= to[1]; ++y) {
+          for (unsigned x = from[0]; x <= to[0]; ++x) {
+            tree_.updateNode(octomap::OcTreeKey(static_cast<octomap::key_type>(x), static_cast<octomap::key_type>(y),
+                                                static_cast<octomap::key_type>(z)),
+                             false, false);
           }
         }
       }

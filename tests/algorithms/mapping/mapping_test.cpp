@@ -113,6 +113,22 @@ struct Grid {
   }
 };
 
+// Voxels whose summed log-odds or observation count differ between two grids (exact compare).
+std::size_t Differing(const GlobalMap& a, const GlobalMap& b) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < a.Size(); ++i) {
+    n += a.LogOdds(i) != b.LogOdds(i) || a.Observations(i) != b.Observations(i) ? 1 : 0;
+  }
+  return n;
+}
+
+// Voxels that hold anything (a log-odds or an observation).
+std::size_t Holding(const GlobalMap& g) {
+  std::size_t n = 0;
+  for (std::size_t i = 0; i < g.Size(); ++i) n += g.LogOdds(i) != 0.0 || g.Observations(i) != 0 ? 1 : 0;
+  return n;
+}
+
 // Voxel-wise agreement of the fused map with one world map built by OctoMap from every scan at
 // the same poses: over the voxels known in either, the share with the same state (a voxel known
 // in one map only counts as a disagreement).
@@ -144,6 +160,19 @@ std::vector<geometry::Pose3> Moved(const std::vector<geometry::Pose3>& bases) {
   return out;
 }
 
+// Base poses on the grid: translation a whole number of voxels, yaw a multiple of 90° (rays run
+// in voxel boundary planes: the rounding of every coordinate matters).
+std::vector<geometry::Pose3> GridAligned(const std::vector<geometry::Pose3>& bases) {
+  std::vector<geometry::Pose3> out;
+  for (std::size_t m = 0; m < bases.size(); ++m) {
+    geometry::Pose3 p;
+    p.R = geometry::FromEulerZYX(0, 0, 1.5707963267948966 * static_cast<double>(m % 4));
+    p.t = ((bases[m].t / 0.15).array().round() * 0.15).matrix() + Eigen::Vector3d(0.45, -0.3, 0.15);
+    out.push_back(p);
+  }
+  return out;
+}
+
 // Base poses turned by a large yaw (0.7–2.5 rad) about the tank's centre axis.
 std::vector<geometry::Pose3> Turned(const std::vector<geometry::Pose3>& bases) {
   std::vector<geometry::Pose3> out;
@@ -161,12 +190,11 @@ TEST(GlobalMap, FusionAgreesWithAWorldMapOfAllScans) {
   // all scans; OctoMap's clamping of the reference at ±13.8 log-odds is the only difference
   // found (a voxel hit in more than 16 scans and then crossed by many more stays occupied in the
   // unclamped sums, turns free in the reference).
-  {
+  for (const auto& poses : {GridAligned(rec.bases), Turned(rec.bases)}) {
     Grid g;
-    const auto poses = Turned(rec.bases);
     for (std::uint32_t m = 0; m < rec.maps.size(); ++m) g.map.Fuse(m, *rec.maps[m], poses[m]);
     const double a = Agreement(g.map, poses);
-    std::printf("agreement at turned poses: %.5f\n", a);
+    std::printf("agreement at grid-aligned / turned poses: %.5f\n", a);
     EXPECT_GE(a, 0.99);
     EXPECT_GT(g.map.Counts().occupied, 1000U);
     EXPECT_GT(g.map.Counts().free, 10000U);
@@ -237,9 +265,7 @@ TEST(GlobalMap, FusingScanByScanEqualsFusingTheWholeSubmap) {
     EXPECT_EQ(allocations.allocations(), 0U);
   }
   EXPECT_FALSE(growing.map.Fuse(0, m, rec.bases[0], 0.05, 0.01));  // nothing new, not moved
-  std::size_t differ = 0;
-  for (std::size_t i = 0; i < whole.map.Size(); ++i) differ += whole.map.Observed(i) != growing.map.Observed(i) ? 1 : 0;
-  EXPECT_EQ(differ, 0U);
+  EXPECT_EQ(Differing(whole.map, growing.map), 0U);
   EXPECT_EQ(growing.map.Counts().known, whole.map.Counts().known);
   EXPECT_EQ(growing.map.Stats().refusions, 0U);
   // A full map refuses more, and says so.
@@ -269,45 +295,67 @@ TEST(GlobalMap, RefusionEqualsFusionFromScratchAndSkipsWhatDidNotMove) {
   nudged.t += Eigen::Vector3d(0.001, 0, 0);
   EXPECT_FALSE(incremental.map.Fuse(2, *rec.maps[2], nudged, 0.01, 0.005));
   for (std::uint32_t m = 0; m < rec.maps.size(); ++m) scratch.map.Fuse(m, *rec.maps[m], used[m]);
-  std::size_t differ = 0;
-  for (std::size_t i = 0; i < scratch.map.Size(); ++i) {
-    differ += incremental.map.Observed(i) != scratch.map.Observed(i) ? 1 : 0;
-  }
-  EXPECT_EQ(differ, 0U);
+  EXPECT_GT(Holding(scratch.map), 10000U);
+  EXPECT_EQ(Differing(incremental.map, scratch.map), 0U);  // the sums, bit for bit
   EXPECT_EQ(incremental.map.Counts().known, scratch.map.Counts().known);
   EXPECT_EQ(incremental.map.Counts().occupied, scratch.map.Counts().occupied);
   EXPECT_EQ(incremental.map.Stats().refusions, kSubmaps - 1);
-  // Removing every submap leaves nothing known.
+  // Removing every submap leaves every sum at exactly zero.
   for (std::uint32_t m = 0; m < rec.maps.size(); ++m) incremental.map.Remove(m, *rec.maps[m]);
   EXPECT_EQ(incremental.map.Counts().known, 0U);
+  EXPECT_EQ(Holding(incremental.map), 0U);
 }
 
 TEST(GlobalMap, BatchRefusionEqualsFusionFromScratchWhetherItRebuildsOrNot) {
   const Recorded& rec = TankSubmaps();
   const std::vector<geometry::Pose3> moved = Moved(rec.bases);
-  const auto same = [](const GlobalMap& a, const GlobalMap& b) {
-    std::size_t differ = 0;
-    for (std::size_t i = 0; i < a.Size(); ++i) differ += a.Observed(i) != b.Observed(i) ? 1 : 0;
-    return differ == 0 && a.Counts().known == b.Counts().known && a.Counts().occupied == b.Counts().occupied;
-  };
-  for (const std::size_t moving : {std::size_t{2}, kSubmaps}) {  // few moved: in place; most: rebuilt
+  // Submaps 0–8 fused; each batch moves the first `moving` of them and brings submap 9, new.
+  for (const std::size_t moving : {std::size_t{2}, std::size_t{7}}) {  // 2 of 9: in place; 7: rebuilt
     Grid batch, scratch;
-    for (std::uint32_t m = 0; m < kSubmaps; ++m) batch.map.Fuse(m, *rec.maps[m], rec.bases[m]);
+    for (std::uint32_t m = 0; m + 1 < kSubmaps; ++m) batch.map.Fuse(m, *rec.maps[m], rec.bases[m]);
     std::vector<SubmapAt> at;
     std::vector<geometry::Pose3> used = rec.bases;
     for (std::uint32_t m = 0; m < moving; ++m) {
       at.push_back({m, rec.maps[m].get(), moved[m]});
       used[m] = moved[m];
     }
-    EXPECT_EQ(batch.map.FuseAll(at, 0.01, 0.005), moving);
-    EXPECT_EQ(batch.map.Stats().rebuilds, moving == kSubmaps ? 1U : 0U);
+    at.push_back({kSubmaps - 1, rec.maps[kSubmaps - 1].get(), rec.bases[kSubmaps - 1]});
+    EXPECT_EQ(batch.map.FuseAll(at, 0.01, 0.005), moving + 1);
+    EXPECT_EQ(batch.map.Stats().rebuilds, moving == 7 ? 1U : 0U);
     EXPECT_EQ(batch.map.Stats().refusions, moving);
+    EXPECT_EQ(batch.map.Stats().submaps_fused, kSubmaps);
     for (std::uint32_t m = 0; m < kSubmaps; ++m) scratch.map.Fuse(m, *rec.maps[m], used[m]);
-    EXPECT_TRUE(same(batch.map, scratch.map)) << moving << " moved";
-    // And back: every submap taken out leaves nothing known.
+    EXPECT_EQ(Differing(batch.map, scratch.map), 0U) << moving << " moved";
+    EXPECT_EQ(batch.map.Counts().known, scratch.map.Counts().known);
+    EXPECT_EQ(batch.map.Counts().occupied, scratch.map.Counts().occupied);
+    // And back: every submap taken out leaves every sum at zero.
     for (std::uint32_t m = 0; m < kSubmaps; ++m) batch.map.Remove(m, *rec.maps[m]);
+    EXPECT_EQ(Holding(batch.map), 0U);
     EXPECT_EQ(batch.map.Counts().known, 0U);
   }
+}
+
+TEST(GlobalMap, RaysLeavingTheVolumeCountTheVoxelsTheyWouldHaveCrossed) {
+  // One max-range beam (6 m) along +x from x = 2.07: the volume ends at x = 5 (voxel 33 is its
+  // last), the ray's voxels run from 13 (2.07 / 0.15) to 53 (8.07 / 0.15), the last included.
+  OwnedSubmapMap m(0.15, ForScans(1));
+  geometry::Pose3 sonar;
+  sonar.t = Eigen::Vector3d(2.07, 0.07, 1.07);
+  ASSERT_TRUE(m.InsertScan(OneBeamScan(hal::SonarScan::kNoReturn), sonar));
+  Grid g;
+  ASSERT_TRUE(g.map.Fuse(0, m, geometry::Pose3::Identity()));
+  EXPECT_EQ(g.map.Stats().out_of_volume, 53U - 34U + 1U);
+  EXPECT_EQ(g.map.Counts().known, 34U - 13U);
+  EXPECT_EQ(g.map.Counts().free, 34U - 13U);
+  // A vehicle box partly out of the volume: 0.9 × 0.6 × 0.45 m at (4.98, 0.07, 1.1) spans
+  // 4.53–5.43 m in x (voxels 30–36, the last three beyond), 5 voxels in y, 4 in z.
+  OwnedSubmapMap box(0.15, {1, 0});
+  ASSERT_TRUE(box.InsertVehicle({Eigen::Matrix3d::Identity(), Eigen::Vector3d(4.98, 0.07, 1.1)},
+                                Eigen::Vector3d(0.9, 0.6, 0.45)));
+  Grid h;
+  ASSERT_TRUE(h.map.Fuse(0, box, geometry::Pose3::Identity()));
+  EXPECT_EQ(h.map.Counts().known, 4U * 5U * 4U);
+  EXPECT_EQ(h.map.Stats().out_of_volume, 3U * 5U * 4U);
 }
 
 TEST(GlobalMap, VoxelsOutsideTheVolumeAreRejectedAndCounted) {

@@ -54,7 +54,7 @@ mapping::GlobalMapOptions RoomMap() {
   o.volume_max_m = Eigen::Vector3d(3.3, 3.3, 3.3);
   o.resolution_m = 0.15;
   o.initial_free_center_m = Eigen::Vector3d(0, 0, 1.5);
-  o.initial_free_size_m = Eigen::Vector3d(3, 3, 4);
+  o.initial_free_size_m = Eigen::Vector3d(3, 3, 2.5);
   o.max_submaps = 400;
   return o;
 }
@@ -115,7 +115,7 @@ struct Scene {
 TEST(Collision, WallsRejectUnknownRejectsKnownFreeAccepts) {
   Scene s;
   const PlanPose start{{0, 0, 1.5}, 0};
-  // Nothing observed: only the initial free space (3 × 3 × 4 m around the start) is free.
+  // Nothing observed: only the initial free space (3 × 3 × 2.5 m around the start) is free.
   EXPECT_EQ(s.cc.CheckEdge(start, {{0.3, 0.2, 1.5}, 0.5}), Blocked::kNo);
   EXPECT_EQ(s.cc.CheckEdge(start, {{2.0, 0, 1.5}, 0}), Blocked::kUnknown);
   s.LookAround(start.position);
@@ -186,6 +186,10 @@ TEST(Nbv, ExplorationRaisesTheObservedFractionMonotonicallyAndTerminates) {
     complete = step.complete;
     if (complete) break;
     ASSERT_EQ(s.cc.CheckEdge(current, step.next), Blocked::kNo) << "step " << steps;
+    // The vehicle's box stays in the water (the room is 6 × 6 m, 3 m deep).
+    EXPECT_TRUE((step.next.position.head<2>().cwiseAbs().array() < 3.0 - 0.3).all() &&
+                step.next.position.z() > 0.25 && step.next.position.z() < 2.75)
+        << "step " << steps << " to " << step.next.position.transpose();
     // Fly the edge, scanning at the planner's scan spacing.
     std::vector<PlanPose> poses;
     const double length = (step.next.position - current.position).norm();
@@ -201,10 +205,10 @@ TEST(Nbv, ExplorationRaisesTheObservedFractionMonotonicallyAndTerminates) {
               observed, planner.Nodes().size(), static_cast<unsigned long long>(planner.Stats().blocked_edges));
   EXPECT_TRUE(complete) << "exploration did not terminate in 300 steps";
   // The fan is 29° tall and looks forward, 10° down; unknown space is an obstacle outside the
-  // initial free space (the whole water column around the start, as Table III's 3 × 3 × 4 m),
-  // so what stays unknown is what the fan cannot reach from known free space (corners, the
-  // room's top and floor far from the start): about a fifth.
-  EXPECT_GT(observed, 0.7);
+  // initial free space (a 3 × 3 m column around the start, the water depth less the vehicle's
+  // half height: Table III's 3 × 3 × 4 m, cut to this 3 m room), so what stays unknown is what
+  // the fan cannot reach from known free space (corners, the top and floor far from the start).
+  EXPECT_GT(observed, 0.6);
 }
 
 TEST(Nbv, KeptEdgesThatTheMapNowBlocksAreNotExecuted) {

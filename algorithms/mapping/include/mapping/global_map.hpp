@@ -52,6 +52,7 @@ struct FusionStats {
   std::uint64_t refusions = 0;         ///< Submaps moved and fused again.
   std::uint64_t rebuilds = 0;          ///< FuseAll batches that rebuilt the grid.
   std::uint64_t voxels_added = 0;      ///< Voxel contributions added (all time).
+  std::uint64_t ray_voxels = 0;        ///< Voxels rays crossed before their ends, added (all time).
   std::uint64_t out_of_volume = 0;     ///< Contributions outside the volume, rejected (all time).
 };
 
@@ -92,6 +93,9 @@ class GlobalMap {
   [[nodiscard]] Occupancy State(const Eigen::Vector3d& p) const noexcept;
   /// Occupancy by voxel index (no initial-free-space rule).
   [[nodiscard]] Occupancy Observed(std::size_t index) const noexcept;
+  /// The summed log-odds of a voxel and how many observations touched it.
+  [[nodiscard]] double LogOdds(std::size_t index) const noexcept { return cells_[index].log_odds; }
+  [[nodiscard]] std::int32_t Observations(std::size_t index) const noexcept { return cells_[index].observations; }
   /// True when `p` lies in the initial free space.
   [[nodiscard]] bool InInitialFreeSpace(const Eigen::Vector3d& p) const noexcept;
   /// Casts a ray through the grid: the first occupied voxel within `max_range_m`, if any.
@@ -138,6 +142,7 @@ class GlobalMap {
     geometry::Pose3 pose;
     std::size_t observations = 0;   // how many of the map's observations are in the grid
     std::uint32_t generation = 0;   // the map's generation then
+    std::uint64_t batch_mark = 0;   // the last FuseAll batch that named it
   };
   // Adds (sign +1) or takes out (−1) observations [from, to) of `map` at `pose`.
   void Apply(const SubmapMap& map, std::size_t from, std::size_t to, const geometry::Pose3& pose,
@@ -146,14 +151,14 @@ class GlobalMap {
   // One observation's evidence for the voxel with world key `key`, once per observation.
   void Touch(const Eigen::Vector3i& key, float log_odds, int sign) noexcept;
   void TouchIndex(std::size_t index, float log_odds, int sign) noexcept;
-  // Misses the voxels from `from`'s up to, not including, `to`'s (world keys, any distance).
-  void MissAlong(const Eigen::Vector3d& from, const Eigen::Vector3d& to, int sign) noexcept;
+  void TouchPoint(const octomap::point3d& p, float log_odds, int sign) noexcept;
   void NextStamp() noexcept;
   void CountCell(const Cell& c, int delta) noexcept;
   [[nodiscard]] bool MovedFrom(const Fused& f, const geometry::Pose3& pose, double tol_m,
                                double tol_rad) const noexcept;
+  // World voxel key of `p` as OctoMap computes it (floor(p · 1/res)), less OctoMap's offset.
   [[nodiscard]] Eigen::Vector3i Key(const Eigen::Vector3d& p) const noexcept {
-    return (p / options_.resolution_m).array().floor().cast<int>();
+    return (inverse_resolution_ * p).array().floor().cast<int>();
   }
 
   GlobalMapOptions options_;
@@ -165,6 +170,13 @@ class GlobalMap {
   MapCounts counts_;
   FusionStats stats_;
   std::uint32_t stamp_ = 0;
+  std::uint64_t batch_mark_ = 0;
+  double inverse_resolution_ = 1.0 / 0.15;
+  // OctoMap's key arithmetic and ray traversal (an empty tree at the grid's resolution; its
+  // KeyRay is allocated once, at construction).
+  octomap::OcTree key_space_{0.15};
+  octomap::KeyRay ray_;
+  int octo_offset_ = 0;  // OctoMap's key of world voxel 0
   bool dirty_ = true;
   std::shared_ptr<octomap::OcTree> octree_;
 };
@@ -175,7 +187,7 @@ void GlobalMap::Traverse(const Eigen::Vector3d& origin, const Eigen::Vector3d& d
   const double res = options_.resolution_m;
   Eigen::Vector3i cell;
   for (int a = 0; a < 3; ++a) {
-    cell[a] = static_cast<int>(std::floor(origin[a] / res)) - origin_key_[a];
+    cell[a] = static_cast<int>(std::floor(inverse_resolution_ * origin[a])) - origin_key_[a];
   }
   Eigen::Vector3i step;
   Eigen::Vector3d t_max, t_delta;
