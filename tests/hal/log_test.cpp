@@ -99,19 +99,31 @@ TEST(Log, RoundTripsEveryRecordType) {
   EXPECT_EQ(counts[33], 30);
 }
 
+// Replays until something other than a sample, checking each sample against `sent` in order;
+// `count` is the number of samples delivered.
+hal::NextResult ReplayAgainst(ReplayHal& replay, const std::vector<hal::SensorSample>& sent, std::size_t& count) {
+  hal::SensorSample s;
+  hal::NextResult res;
+  count = 0;
+  while ((res = replay.Next(s, 0)).outcome == hal::NextOutcome::kSample) {
+    if (count >= sent.size()) {
+      ADD_FAILURE() << "more samples replayed than were sent";
+      break;
+    }
+    EXPECT_EQ(glossy::testing::SampleBytes(s), glossy::testing::SampleBytes(sent[count])) << count;
+    ++count;
+  }
+  return res;
+}
+
 TEST(Log, ReplayDeliversOnlySamplesInOrder) {
   const std::string path = TempPath("replay.log");
   const std::vector<hal::SensorSample> sent = RecordSim(path);
   ReplayHal replay({});
   ASSERT_TRUE(replay.Open(path).ok());
-  hal::SensorSample s;
   std::size_t k = 0;
-  hal::NextResult res;
-  while ((res = replay.Next(s, 0)).outcome == hal::NextOutcome::kSample) {
-    ASSERT_LT(k, sent.size());
-    EXPECT_EQ(glossy::testing::SampleBytes(s), glossy::testing::SampleBytes(sent[k]));
-    ++k;
-  }
+  const hal::NextResult res = ReplayAgainst(replay, sent, k);
+  ASSERT_LE(k, sent.size());
   EXPECT_EQ(res.outcome, hal::NextOutcome::kEndOfStream);
   EXPECT_EQ(k, sent.size());
   EXPECT_EQ(replay.Skipped(), 91U);  // 1 command + 60 true poses + 30 true scans
@@ -192,14 +204,10 @@ TEST(Log, ReplayReportsTheErrorAfterTheGoodPrefix) {
   WriteAll(path, bytes);
   ReplayHal replay({});
   ASSERT_TRUE(replay.Open(path).ok());
-  hal::SensorSample s;
   std::size_t k = 0;
-  hal::NextResult res;
-  while ((res = replay.Next(s, 0)).outcome == hal::NextOutcome::kSample) {
-    EXPECT_EQ(glossy::testing::SampleBytes(s), glossy::testing::SampleBytes(sent[k]));
-    ++k;
-  }
+  const hal::NextResult res = ReplayAgainst(replay, sent, k);
   EXPECT_GT(k, sent.size() / 3);
+  hal::SensorSample s;
   ASSERT_EQ(res.outcome, hal::NextOutcome::kError);
   EXPECT_NE(res.status.message().find("truncated"), std::string_view::npos) << res.status.c_str();
   EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kEndOfStream);

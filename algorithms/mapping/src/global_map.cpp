@@ -18,10 +18,6 @@
 namespace glossy::mapping {
 namespace {
 
-octomap::point3d ToPoint(const Eigen::Vector3d& v) {
-  return {static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z())};
-}
-
 bool Moved(const geometry::Pose3& a, const geometry::Pose3& b, double tol_m, double tol_rad) {
   const double dt = (a.t - b.t).norm();
   const double dr = geometry::LogSO3(a.R.transpose() * b.R).norm();
@@ -147,13 +143,13 @@ void GlobalMap::ApplyScan(const SubmapMap& map, const Observation& o, const geom
                           int sign) {
   const Eigen::Matrix3d R = pose.R * o.pose.R;
   const Eigen::Vector3d origin = pose.Transform(o.pose.t);
-  const octomap::point3d from = ToPoint(origin);
+  const octomap::point3d from = ToOctomap(origin);
   const std::span<const float> ranges = map.Ranges(o);
   std::array<octomap::point3d, hal::kMaxBeams> ends;
   for (std::size_t i = 0; i < ranges.size(); ++i) {
     const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
     const double r = hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m;
-    ends[i] = ToPoint(origin + r * (R * submap::BeamDirection(o.fan, static_cast<int>(i))));
+    ends[i] = ToOctomap(origin + r * (R * submap::BeamDirection(o.fan, static_cast<int>(i))));
     if (hit) TouchPoint(ends[i], kHitLogOdds, sign);
   }
   const Eigen::Vector3i offset = origin_key_ + Eigen::Vector3i::Constant(octo_offset_);
@@ -208,7 +204,7 @@ void GlobalMap::Apply(const SubmapMap& map, std::size_t from, std::size_t to,
         break;
       }
       case Observation::Kind::kVoxel:
-        TouchPoint(ToPoint(pose.Transform(o.pose.t)), o.hit ? kHitLogOdds : kMissLogOdds, sign);
+        TouchPoint(ToOctomap(pose.Transform(o.pose.t)), o.hit ? kHitLogOdds : kMissLogOdds, sign);
         break;
     }
   }
@@ -246,11 +242,6 @@ bool GlobalMap::Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pos
   return true;
 }
 
-bool GlobalMap::MovedFrom(const Fused& f, const geometry::Pose3& pose, double tol_m,
-                          double tol_rad) const noexcept {
-  return f.fused && Moved(f.pose, pose, tol_m, tol_rad);
-}
-
 std::size_t GlobalMap::FuseAll(std::span<const SubmapAt> batch, double tol_m, double tol_rad) {
   ++batch_mark_;
   std::size_t moved = 0;
@@ -260,7 +251,7 @@ std::size_t GlobalMap::FuseAll(std::span<const SubmapAt> batch, double tol_m, do
     Fused& f = fused_[s.id];
     GLOSSY_ASSERT(f.batch_mark != batch_mark_, "submap %u twice in one batch", s.id);
     f.batch_mark = batch_mark_;
-    moved += MovedFrom(f, s.pose, tol_m, tol_rad) ? 1 : 0;
+    moved += f.fused && Moved(f.pose, s.pose, tol_m, tol_rad) ? 1 : 0;
   }
   std::size_t changed = 0;
   if (2 * moved <= stats_.submaps_fused) {
@@ -352,7 +343,7 @@ std::shared_ptr<const octomap::OcTree> GlobalMap::Octree() {
   tree->setClampingThresMax(1.0 - 1e-12);
   for (std::size_t i = 0; i < cells_.size(); ++i) {
     if (!Known(cells_[i])) continue;
-    tree->setNodeValue(ToPoint(Center(i)), static_cast<float>(cells_[i].log_odds), true);
+    tree->setNodeValue(ToOctomap(Center(i)), static_cast<float>(cells_[i].log_odds), true);
   }
   tree->updateInnerOccupancy();
   octree_ = std::move(tree);

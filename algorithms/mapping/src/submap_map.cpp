@@ -14,10 +14,6 @@ bool KeyLess(const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
   return a[2] < b[2];
 }
 
-octomap::point3d ToPoint(const Eigen::Vector3d& v) {
-  return {static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z())};
-}
-
 }  // namespace
 
 std::size_t SubmapMap::RequiredBytes(const SubmapMapCapacity& c) noexcept {
@@ -94,7 +90,7 @@ void SubmapMap::InsertIntoTree(const Observation& o) const {
   switch (o.kind) {
     case Observation::Kind::kVoxel: {
       octomap::OcTreeKey key;
-      if (tree_.coordToKeyChecked(ToPoint(o.pose.t), key)) tree_.updateNode(key, o.hit, false);
+      if (tree_.coordToKeyChecked(ToOctomap(o.pose.t), key)) tree_.updateNode(key, o.hit, false);
       return;
     }
     case Observation::Kind::kVehicle: {
@@ -119,16 +115,16 @@ void SubmapMap::InsertIntoTree(const Observation& o) const {
   }
   free_.clear();
   occupied_.clear();
-  const octomap::point3d origin = ToPoint(o.pose.t);
+  const octomap::point3d origin = ToOctomap(o.pose.t);
   const std::span<const float> ranges = Ranges(o);
   for (std::size_t i = 0; i < ranges.size(); ++i) {
     const Eigen::Vector3d dir = o.pose.R * submap::BeamDirection(o.fan, static_cast<int>(i));
     const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
     const Eigen::Vector3d end = o.pose.t + (hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m) * dir;
     // computeRayKeys gives the voxels from the origin up to, not including, the end voxel.
-    if (tree_.computeRayKeys(origin, ToPoint(end), ray_)) free_.insert(free_.end(), ray_.begin(), ray_.end());
+    if (tree_.computeRayKeys(origin, ToOctomap(end), ray_)) free_.insert(free_.end(), ray_.begin(), ray_.end());
     octomap::OcTreeKey key;
-    if (tree_.coordToKeyChecked(ToPoint(end), key)) {
+    if (tree_.coordToKeyChecked(ToOctomap(end), key)) {
       if (hit) occupied_.push_back(key);
       else free_.push_back(key);  // a max-range beam clears its last voxel too: no hit
     }
@@ -146,7 +142,7 @@ void SubmapMap::InsertIntoTree(const Observation& o) const {
 
 Occupancy SubmapMap::State(const Eigen::Vector3d& p) const {
   const octomap::OcTree& tree = Tree();
-  const octomap::OcTreeNode* node = tree.search(ToPoint(p));
+  const octomap::OcTreeNode* node = tree.search(ToOctomap(p));
   if (node == nullptr) return Occupancy::kUnknown;
   return tree.isNodeOccupied(node) ? Occupancy::kOccupied : Occupancy::kFree;
 }

@@ -112,6 +112,18 @@ struct Scene {
   }
 };
 
+// A planner with its own arena, initialised on `map`; `ok` says whether Init succeeded.
+struct TestPlanner {
+  std::vector<std::byte> memory;
+  alloc::Arena arena;
+  NbvPlanner planner;
+  bool ok = false;
+  TestPlanner(const NbvOptions& o, const mapping::GlobalMap& map)
+      : memory(NbvPlanner::RequiredBytes(o, map.Size())), arena(memory) {
+    ok = planner.Init(arena, o, map).ok();
+  }
+};
+
 TEST(Collision, WallsRejectUnknownRejectsKnownFreeAccepts) {
   Scene s;
   const PlanPose start{{0, 0, 1.5}, 0};
@@ -135,10 +147,9 @@ TEST(Gain, EdgeIntoFullyKnownSpaceIsZeroAndIntoUnknownIsNot) {
   NbvOptions o;
   o.fan = Fan();
   o.max_nodes = 100;
-  std::vector<std::byte> mem(NbvPlanner::RequiredBytes(o, s.map.Size()));
-  alloc::Arena arena(mem);
-  NbvPlanner planner;
-  ASSERT_TRUE(planner.Init(arena, o, s.map).ok());
+  TestPlanner tp(o, s.map);
+  ASSERT_TRUE(tp.ok);
+  NbvPlanner& planner = tp.planner;
   const PlanPose a{{0, 0, 1.5}, 0}, b{{1.0, 0.5, 1.5}, 0.4};
   const std::uint32_t before = planner.EdgeGain(a, b);
   EXPECT_GT(before, 100U);
@@ -154,10 +165,9 @@ TEST(Gain, EdgeIntoFullyKnownSpaceIsZeroAndIntoUnknownIsNot) {
   EXPECT_EQ(planner.EdgeGain(a, b), 0U);
   // Gains count distinct voxels: a path back and forth gains no more than the path once.
   Scene fresh;
-  NbvPlanner p2;
-  std::vector<std::byte> mem2(NbvPlanner::RequiredBytes(o, fresh.map.Size()));
-  alloc::Arena arena2(mem2);
-  ASSERT_TRUE(p2.Init(arena2, o, fresh.map).ok());
+  TestPlanner tp2(o, fresh.map);
+  ASSERT_TRUE(tp2.ok);
+  NbvPlanner& p2 = tp2.planner;
   const PlanPose there[2] = {a, b};
   const PlanPose back[3] = {a, b, a};
   EXPECT_EQ(p2.PathGain(there), p2.EdgeGain(a, b));
@@ -172,10 +182,9 @@ TEST(Nbv, ExplorationRaisesTheObservedFractionMonotonicallyAndTerminates) {
   o.max_nodes = 2000;
   o.iterations = 30;
   o.min_gain = 30;
-  std::vector<std::byte> mem(NbvPlanner::RequiredBytes(o, s.map.Size()));
-  alloc::Arena arena(mem);
-  NbvPlanner planner;
-  ASSERT_TRUE(planner.Init(arena, o, s.map).ok());
+  TestPlanner tp(o, s.map);
+  ASSERT_TRUE(tp.ok);
+  NbvPlanner& planner = tp.planner;
   PlanPose current{{0, 0, 1.5}, 0};
   double observed = s.RoomObserved();
   EXPECT_EQ(observed, 0.0);
@@ -216,10 +225,9 @@ TEST(Nbv, KeptEdgesThatTheMapNowBlocksAreNotExecuted) {
   s.LookAround({0, 0, 1.5});
   NbvOptions o;
   o.fan = Fan();
-  std::vector<std::byte> mem(NbvPlanner::RequiredBytes(o, s.map.Size()));
-  alloc::Arena arena(mem);
-  NbvPlanner planner;
-  ASSERT_TRUE(planner.Init(arena, o, s.map).ok());
+  TestPlanner tp(o, s.map);
+  ASSERT_TRUE(tp.ok);
+  NbvPlanner& planner = tp.planner;
   const PlanPose current{{0, 0, 1.5}, 0};
   const NbvStep first = planner.Plan(current, s.cc);
   ASSERT_FALSE(first.complete);
@@ -266,10 +274,9 @@ TEST(Revisit, PathFromTheCachedTreeReachesTheCandidateCollisionFree) {
   NbvOptions o;
   o.fan = Fan();
   o.iterations = 200;
-  std::vector<std::byte> mem(NbvPlanner::RequiredBytes(o, s.map.Size()));
-  alloc::Arena arena(mem);
-  NbvPlanner planner;
-  ASSERT_TRUE(planner.Init(arena, o, s.map).ok());
+  TestPlanner tp(o, s.map);
+  ASSERT_TRUE(tp.ok);
+  NbvPlanner& planner = tp.planner;
   const PlanPose current{{0, 0, 1.5}, 0};
   (void)planner.Plan(current, s.cc);
   ASSERT_GT(planner.Nodes().size(), 20U);

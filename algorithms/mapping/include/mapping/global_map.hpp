@@ -154,8 +154,6 @@ class GlobalMap {
   void TouchPoint(const octomap::point3d& p, float log_odds, int sign) noexcept;
   void NextStamp() noexcept;
   void CountCell(const Cell& c, int delta) noexcept;
-  [[nodiscard]] bool MovedFrom(const Fused& f, const geometry::Pose3& pose, double tol_m,
-                               double tol_rad) const noexcept;
   // World voxel key of `p` as OctoMap computes it (floor(p · 1/res)), less OctoMap's offset.
   [[nodiscard]] Eigen::Vector3i Key(const Eigen::Vector3d& p) const noexcept {
     return (inverse_resolution_ * p).array().floor().cast<int>();

@@ -27,6 +27,11 @@ namespace glossy::mapping {
 /// Occupancy of a voxel.
 enum class Occupancy : std::uint8_t { kUnknown = 0, kFree, kOccupied };
 
+/// A point as OctoMap takes it (float coordinates).
+inline octomap::point3d ToOctomap(const Eigen::Vector3d& v) noexcept {
+  return {static_cast<float>(v.x()), static_cast<float>(v.y()), static_cast<float>(v.z())};
+}
+
 /// OctoMap's sensor model (probabilities 0.7 / 0.4) as the float log-odds OctoMap adds.
 inline constexpr float kHitLogOdds = 0.84729786F;    // log(0.7 / 0.3)
 inline constexpr float kMissLogOdds = -0.40546511F;  // log(0.4 / 0.6)
