@@ -90,7 +90,8 @@ if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
   glossy_add_cli_test(glossy.vocab_info functional
     COMMAND $<TARGET_FILE:glossy> vocab info ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
     REGEX "\"ok\":true,\"words\":5,\"dimension\":352")
-  set_tests_properties(glossy.vocab_info PROPERTIES DEPENDS glossy.vocab_build)
+  set_tests_properties(glossy.vocab_build PROPERTIES FIXTURES_SETUP cli_bunny_vocab)
+  set_tests_properties(glossy.vocab_info PROPERTIES FIXTURES_REQUIRED cli_bunny_vocab)
 endif()
 glossy_add_cli_test(glossy.vocab_info_missing functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> vocab info /nonexistent.vocab REGEX "cannot open")

@@ -9,14 +9,16 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <unistd.h>
-
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
+#include "temp_path.hpp"
+
 namespace glossy::config {
 namespace {
+
+using glossy::testing::TempPath;
 
 LoadResult Load(std::vector<std::string> overrides, std::string file = "") {
   return LoadConfig({std::move(file), std::move(overrides)});
@@ -24,8 +26,7 @@ LoadResult Load(std::vector<std::string> overrides, std::string file = "") {
 
 // Writes `text` to a fresh file in the test's temporary directory.
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("glossy_config_test_" + std::to_string(::getpid()) + "_" + name);
+  const auto path = TempPath("config_test_" + name);
   std::ofstream(path) << text;
   return path.string();
 }

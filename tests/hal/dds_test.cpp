@@ -18,6 +18,7 @@
 #include "dds_hal/dds_hal.hpp"
 #include "hal_contract.hpp"
 #include "sim_support.hpp"
+#include "temp_path.hpp"
 
 extern char** environ;
 
@@ -30,7 +31,7 @@ const std::string kLoopback = std::string(GLOSSY_SOURCE_DIR) + "/config/dds/loop
 class Vehicle {
  public:
   Vehicle(const std::string& tag, std::vector<std::string> extra) {
-    out_ = (std::filesystem::temp_directory_path() / ("glossy_vehicle_" + tag + ".json")).string();
+    out_ = TempPath("vehicle_" + tag + ".json").string();
     std::vector<std::string> args = {GLOSSY_TOOL, "sim", "--dds", "--set",
                                      "hal.dds_config_file=\"" + kLoopback + "\"", "--world",
                                      std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json"};
@@ -126,7 +127,7 @@ TEST(DdsConfig, RefusesMissingOrNonLoopbackConfigurations) {
   EXPECT_NE(dds_hal::ReadLoopbackConfig("", xml).message().find("refusing to start"), std::string_view::npos);
   EXPECT_NE(dds_hal::ReadLoopbackConfig("/nonexistent.xml", xml).message().find("cannot open"),
             std::string_view::npos);
-  const auto path = std::filesystem::temp_directory_path() / "glossy_default_dds.xml";
+  const auto path = TempPath("default_dds.xml");
   std::ofstream(path) << "<CycloneDDS><Domain><General><AllowMulticast>true</AllowMulticast></General></Domain></CycloneDDS>";
   EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("not a loopback-only"),
             std::string_view::npos);

@@ -8,6 +8,7 @@
 #include "replay/replay_hal.hpp"
 #include "sim/surveys.hpp"
 #include "sim_support.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::testing {
 namespace {
@@ -43,7 +44,7 @@ struct ReplayBackend {
   static constexpr bool kReactsToCommands = false;
   std::unique_ptr<ReplayInstance> Make() {
     const std::string path =
-        (std::filesystem::temp_directory_path() / "glossy_contract_replay.log").string();
+        TempPath("contract_replay.log").string();
     {
       const config::Config c = DefaultConfig();
       sim::SimOptions o = sim::SimOptionsFromConfig(c);

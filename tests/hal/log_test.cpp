@@ -10,12 +10,13 @@
 #include "replay/recorder.hpp"
 #include "replay/replay_hal.hpp"
 #include "sim_support.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::replay {
 namespace {
 
 std::string TempPath(const std::string& name) {
-  return (std::filesystem::temp_directory_path() / ("glossy_log_test_" + name)).string();
+  return glossy::testing::TempPath("log_test_" + name).string();
 }
 
 std::vector<std::byte> ReadAll(const std::string& path) {

@@ -12,12 +12,14 @@
 #include "geometry/se3.hpp"
 #include "no_allocation.hpp"
 #include "sim_support.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::sim {
 namespace {
 
 using glossy::testing::DefaultConfig;
 using glossy::testing::TankWorld;
+using glossy::testing::TempPath;
 
 using TruthTap = hal::LatestTruth;
 
@@ -156,10 +158,9 @@ std::vector<std::byte> RecordSurvey(const std::string& path, std::uint64_t seed)
 }
 
 TEST(SimHal, SameSeedGivesByteIdenticalLogs) {
-  const auto dir = std::filesystem::temp_directory_path();
-  const auto a = RecordSurvey((dir / "glossy_det_a.log").string(), 5);
-  const auto b = RecordSurvey((dir / "glossy_det_b.log").string(), 5);
-  const auto c = RecordSurvey((dir / "glossy_det_c.log").string(), 6);
+  const auto a = RecordSurvey(TempPath("det_a.log").string(), 5);
+  const auto b = RecordSurvey(TempPath("det_b.log").string(), 5);
+  const auto c = RecordSurvey(TempPath("det_c.log").string(), 6);
   EXPECT_GT(a.size(), 100000U);
   EXPECT_TRUE(a == b);
   EXPECT_FALSE(a == c);
@@ -175,7 +176,7 @@ TEST(Surveys, BuildInsideTheTankAndReadFiles) {
   }
   ASSERT_TRUE(MakeSurvey("lawnmower", TankWorld(), 0.3, t).ok());
   EXPECT_GE(t.count, 4);
-  const auto path = std::filesystem::temp_directory_path() / "glossy_survey.json";
+  const auto path = TempPath("survey.json");
   std::ofstream(path) << R"({"speed_mps": 0.2, "waypoints": [[1, 0, 1, 90], [0, 1, 1, "x"]]})";
   Status s = MakeSurvey(path.string(), TankWorld(), 0.3, t);
   EXPECT_NE(s.message().find("waypoints[1]: must be [x, y, z, yaw_deg]"), std::string_view::npos)
@@ -196,7 +197,7 @@ TEST(HalMemory, SimRecordAndReplayDoNotAllocatePerSample) {
   SimOptions o = SimOptionsFromConfig(c);
   o.duration_us = 20000000;
   SimHal sim(TankWorld(), o);
-  const std::string path = (std::filesystem::temp_directory_path() / "glossy_noalloc.log").string();
+  const std::string path = TempPath("noalloc.log").string();
   replay::Recorder rec;
   ASSERT_TRUE(rec.Open(path, {replay::kVersion, 0, replay::LogSource::kSim}).ok());
   static_cast<hal::SensorSource&>(sim).SetObserver(&rec);

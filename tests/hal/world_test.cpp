@@ -8,8 +8,12 @@
 #include <fstream>
 #include <random>
 
+#include "temp_path.hpp"
+
 namespace glossy::sim {
 namespace {
+
+using glossy::testing::TempPath;
 
 World Parse(const std::string& text, Status* status = nullptr) {
   World w;
@@ -61,7 +65,7 @@ TEST(World, NormalFacesTheRayAndRangeLimitHolds) {
 
 // Writes a closed box as an OBJ and compares mesh ray casts against the box primitive.
 TEST(World, MeshMatchesPrimitiveAndBvhMatchesBruteForce) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "glossy_world_test";
+  const std::filesystem::path dir = TempPath("world_test");
   std::filesystem::create_directories(dir);
   {
     std::ofstream obj(dir / "cube.obj");
@@ -132,7 +136,7 @@ TEST(World, ErrorsNameTheFileAndPath) {
 }
 
 TEST(World, BadMeshFilesGiveLineNumbers) {
-  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "glossy_world_test";
+  const std::filesystem::path dir = TempPath("world_test");
   std::filesystem::create_directories(dir);
   {
     std::ofstream(dir / "bad.obj") << "v 0 0 0\nv 1 0 0\nf 1 2 7\n";

@@ -1,8 +1,6 @@
 // SPDX-License-Identifier: MIT
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <filesystem>
 #include <fstream>
 #include <cstring>
@@ -13,13 +11,15 @@
 #include "features/point_cloud_io.hpp"
 #include "no_allocation.hpp"
 #include "shared_data.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::features {
 namespace {
 
+using glossy::testing::TempPath;
+
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("glossy_pcd_test_" + std::to_string(::getpid()) + "_" + name);
+  const auto path = TempPath("pcd_test_" + name);
   std::ofstream(path, std::ios::binary) << text;
   return path.string();
 }

@@ -11,9 +11,12 @@
 #include "mapping/submap_map.hpp"
 #include "sim/surveys.hpp"
 #include "submap/submap_builder.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::mapping {
 namespace {
+
+using glossy::testing::TempPath;
 
 hal::SonarScan OneBeamScan(float range) {
   hal::SonarScan s;
@@ -388,17 +391,16 @@ TEST(GlobalMap, QueriesExportAndInitialFreeSpace) {
   EXPECT_LE((hit - from).norm(), (to - from).norm() + 0.15);
   EXPECT_FALSE(g.map.CastRay(from, (to - from).normalized(), 0.01, &hit) &&
                g.map.State(from) != Occupancy::kOccupied);
-  const auto dir = std::filesystem::temp_directory_path();
-  ASSERT_TRUE(g.map.WriteBt((dir / "glossy_map_test.bt").string()).ok());
+  ASSERT_TRUE(g.map.WriteBt(TempPath("map_test.bt").string()).ok());
   octomap::OcTree back(0.1);
-  ASSERT_TRUE(back.readBinary((dir / "glossy_map_test.bt").string()));
+  ASSERT_TRUE(back.readBinary(TempPath("map_test.bt").string()));
   EXPECT_DOUBLE_EQ(back.getResolution(), 0.15);
   std::size_t occupied = 0;
   for (auto it = back.begin_leafs(); it != back.end_leafs(); ++it) {
     if (back.isNodeOccupied(*it)) occupied += static_cast<std::size_t>(std::pow(8, back.getTreeDepth() - it.getDepth()));
   }
   EXPECT_EQ(occupied, g.map.Counts().occupied);
-  ASSERT_TRUE(g.map.WriteOccupiedPly((dir / "glossy_map_test.ply").string()).ok());
+  ASSERT_TRUE(g.map.WriteOccupiedPly(TempPath("map_test.ply").string()).ok());
   EXPECT_GT(g.map.OctreeNodes(), 0U);
 }
 

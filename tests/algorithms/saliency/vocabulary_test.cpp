@@ -3,20 +3,18 @@
 
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <filesystem>
 #include <fstream>
 #include <random>
 
 #include "no_allocation.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::saliency {
 namespace {
 
 std::string TempPath(const std::string& name) {
-  return (std::filesystem::temp_directory_path() /
-          ("glossy_vocab_" + std::to_string(::getpid()) + "_" + name)).string();
+  return glossy::testing::TempPath("vocab_" + name).string();
 }
 
 // n points in `clusters` tight blobs of dimension d.

@@ -3,8 +3,6 @@
 
 #include <gtest/gtest.h>
 
-#include <unistd.h>
-
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -13,16 +11,18 @@
 #include "shared_data.hpp"
 #include "slam/solver.hpp"
 #include "slam_fixture.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::slam {
 namespace {
+
+using glossy::testing::TempPath;
 
 using testing::Solved;
 using testing::SolveFile;
 
 std::string WriteTemp(const std::string& name, const std::string& text) {
-  const auto path = std::filesystem::temp_directory_path() /
-                    ("glossy_g2o_test_" + std::to_string(::getpid()) + "_" + name);
+  const auto path = TempPath("g2o_test_" + name);
   std::ofstream(path) << text;
   return path.string();
 }

@@ -10,6 +10,7 @@
 #include "slam/g2o_io.hpp"
 #include "slam/uncertainty.hpp"
 #include "slam_fixture.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::slam {
 namespace {
@@ -224,7 +225,7 @@ TEST(SolverRegression, ChordalInitialisationChecksTheFactorCapacity) {
   EXPECT_EQ(st.code(), ErrorCode::kCapacityExceeded) << st.message();
 }
 TEST(SolverRegression, G2oFixLinesAreChecked) {
-  const std::string path = ::testing::TempDir() + "glossy_fix.g2o";
+  const std::string path = glossy::testing::TempPath("fix.g2o").string();
   const std::string v0 = "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\n";
   std::ofstream(path) << v0 << "FIX 0 abc\n";
   Result<G2oGraph> r = ReadG2o(path);
