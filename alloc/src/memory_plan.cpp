@@ -22,6 +22,25 @@ MemoryPlan::~MemoryPlan() {
 }
 
 Status MemoryPlan::Add(std::string_view name, std::size_t bytes, std::string_view basis) {
+  return AddEntry(name, bytes, basis, /*heap=*/false);
+}
+
+Status MemoryPlan::AddHeapBound(std::string_view name, std::size_t bytes, std::string_view basis) {
+  return AddEntry(name, bytes, basis, /*heap=*/true);
+}
+
+void MemoryPlan::RecordHeapUse(std::string_view name, std::size_t bytes) noexcept {
+  for (Entry& e : entries_) {
+    if (!e.heap || e.name != name) continue;
+    e.heap_used = bytes;
+    e.heap_high_water = std::max(e.heap_high_water, bytes);
+    if (bytes > e.bytes) ++e.heap_over;
+    return;
+  }
+}
+
+Status MemoryPlan::AddEntry(std::string_view name, std::size_t bytes, std::string_view basis,
+                            bool heap) {
   if (sealed_ || region_ != nullptr) {
     return Status::Error(ErrorCode::kFailedPrecondition,
                          "memory plan: cannot add '%.*s' after Reserve", static_cast<int>(name.size()),
@@ -44,12 +63,19 @@ Status MemoryPlan::Add(std::string_view name, std::size_t bytes, std::string_vie
   e.name = name;
   e.basis = basis;
   e.bytes = bytes;
+  e.heap = heap;
   return Status::Ok();
 }
 
 std::size_t MemoryPlan::TotalBytes() const noexcept {
   std::size_t total = 0;
-  for (const Entry& e : entries_) total += RoundUp(e.bytes, kAlignment);
+  for (const Entry& e : entries_) total += e.heap ? 0 : RoundUp(e.bytes, kAlignment);
+  return total;
+}
+
+std::size_t MemoryPlan::HeapBoundBytes() const noexcept {
+  std::size_t total = 0;
+  for (const Entry& e : entries_) total += e.heap ? e.bytes : 0;
   return total;
 }
 
@@ -57,7 +83,7 @@ Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
   if (region_ != nullptr) {
     return Status::Error(ErrorCode::kFailedPrecondition, "memory plan: reserved twice");
   }
-  const std::size_t total = TotalBytes();
+  const std::size_t total = BudgetedBytes();
   if (total > budget_bytes) {
     std::vector<const Entry*> by_size;
     for (const Entry& e : entries_) by_size.push_back(&e);
@@ -73,7 +99,7 @@ Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
                          "largest: %s",
                          total, FormatBytes(total).c_str(), budget_bytes, largest.c_str());
   }
-  const std::size_t bytes = std::max<std::size_t>(total, kAlignment);
+  const std::size_t bytes = std::max<std::size_t>(TotalBytes(), kAlignment);
   int flags = MAP_PRIVATE | MAP_ANONYMOUS;
   if (prefault) flags |= MAP_POPULATE;
   void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, flags, -1, 0);
@@ -85,6 +111,7 @@ Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
   region_bytes_ = bytes;
   std::size_t offset = 0;
   for (Entry& e : entries_) {
+    if (e.heap) continue;
     e.arena.Init(std::span<std::byte>(region_ + offset, e.bytes));
     offset += RoundUp(e.bytes, kAlignment);
   }
@@ -94,7 +121,7 @@ Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
 Arena* MemoryPlan::Get(std::string_view name) noexcept {
   if (region_ == nullptr) return nullptr;
   for (Entry& e : entries_) {
-    if (e.name == name) return &e.arena;
+    if (e.name == name) return e.heap ? nullptr : &e.arena;
   }
   return nullptr;
 }
@@ -108,8 +135,12 @@ std::vector<MemoryPlanLine> MemoryPlan::Report() const {
   std::vector<MemoryPlanLine> lines;
   lines.reserve(entries_.size());
   for (const Entry& e : entries_) {
-    lines.push_back({e.name, e.basis, e.bytes, e.arena.used(), e.arena.high_water(),
-                     e.arena.failures()});
+    if (e.heap) {
+      lines.push_back({e.name, e.basis, e.bytes, e.heap_used, e.heap_high_water, e.heap_over, true});
+    } else {
+      lines.push_back({e.name, e.basis, e.bytes, e.arena.used(), e.arena.high_water(),
+                       e.arena.failures(), false});
+    }
   }
   return lines;
 }
@@ -119,21 +150,21 @@ std::string MemoryPlan::FormatTable() const {
   for (const Entry& e : entries_) name_width = std::max(name_width, e.name.size());
   std::string out;
   char line[512];
-  std::snprintf(line, sizeof line, "%-*s %12s %12s %12s %8s  %s\n", static_cast<int>(name_width),
-                "arena", "bytes", "used", "high-water", "refused", "sized by");
+  std::snprintf(line, sizeof line, "%-*s %5s %12s %12s %12s %8s  %s\n", static_cast<int>(name_width),
+                "line", "kind", "bytes", "used", "high-water", "refused", "sized by");
   out += line;
   std::size_t used = 0;
-  for (const Entry& e : entries_) {
-    std::snprintf(line, sizeof line, "%-*s %12zu %12zu %12zu %8llu  %s\n",
-                  static_cast<int>(name_width), e.name.c_str(), e.bytes, e.arena.used(),
-                  e.arena.high_water(), static_cast<unsigned long long>(e.arena.failures()),
-                  e.basis.c_str());
+  for (const MemoryPlanLine& l : Report()) {
+    std::snprintf(line, sizeof line, "%-*s %5s %12zu %12zu %12zu %8llu  %s\n",
+                  static_cast<int>(name_width), l.name.c_str(), l.heap ? "heap" : "arena", l.bytes,
+                  l.used, l.high_water, static_cast<unsigned long long>(l.failures), l.basis.c_str());
     out += line;
-    used += e.arena.used();
+    used += l.used;
   }
-  std::snprintf(line, sizeof line, "%-*s %12zu %12zu  (%s planned, %s)\n",
-                static_cast<int>(name_width), "total", TotalBytes(), used,
-                FormatBytes(TotalBytes()).c_str(), region_ ? "reserved" : "not reserved");
+  std::snprintf(line, sizeof line, "%-*s %5s %12zu %12zu  (%s: %s in arenas, %s, + %s heap bounds)\n",
+                static_cast<int>(name_width), "total", "", BudgetedBytes(), used,
+                FormatBytes(BudgetedBytes()).c_str(), FormatBytes(TotalBytes()).c_str(),
+                region_ ? "reserved" : "not reserved", FormatBytes(HeapBoundBytes()).c_str());
   out += line;
   return out;
 }

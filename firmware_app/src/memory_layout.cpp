@@ -103,6 +103,14 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   for (const Line& line : lines) {
     GLOSSY_RETURN_IF_ERROR(plan.Add(line.name, line.bytes, line.basis));
   }
+  // Heap that OctoMap allocates itself, bounded by the map volume: the global map's mirror (the
+  // previous one lives on in the collision checker while the next is built) and the key-space
+  // tree and key ray the global map holds from construction.
+  GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound(
+      "map.octree", 2 * mapping::GlobalMap::OctreeBoundBytes(map_options),
+      "2 x GlobalMap::OctreeBoundBytes(map volume): OctoMap mirror, every voxel known, unpruned"));
+  GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound("map.octomap_keys", mapping::GlobalMap::FixedHeapBytes(),
+                                           "GlobalMap::FixedHeapBytes(): OctoMap key ray x 2"));
   return Status::Ok();
 }
 

@@ -96,6 +96,39 @@ TEST(MemoryPlan, ReportShowsUseAndHighWater) {
   EXPECT_NE(table.find("total"), std::string::npos);
 }
 
+TEST(MemoryPlan, HeapBoundsCountAgainstTheBudgetButAreNotCarved) {
+  MemoryPlan plan;
+  ASSERT_TRUE(plan.Add("scratch", 1000, "x").ok());
+  ASSERT_TRUE(plan.AddHeapBound("tree", 5000, "worst case").ok());
+  EXPECT_FALSE(plan.AddHeapBound("scratch", 1, "x").ok()) << "one name space for both kinds";
+  EXPECT_EQ(plan.TotalBytes(), 1024u);
+  EXPECT_EQ(plan.HeapBoundBytes(), 5000u);
+  EXPECT_EQ(plan.BudgetedBytes(), 6024u);
+  const Status over = plan.Reserve(6000, false);
+  ASSERT_FALSE(over.ok());
+  EXPECT_NE(std::string(over.message()).find("6024 bytes"), std::string::npos) << over.message();
+  EXPECT_NE(std::string(over.message()).find("tree"), std::string::npos) << over.message();
+  ASSERT_TRUE(plan.Reserve(6024, false).ok());
+  EXPECT_NE(plan.Get("scratch"), nullptr);
+  EXPECT_EQ(plan.Get("tree"), nullptr) << "a heap bound is not carved from the region";
+  plan.RecordHeapUse("tree", 3000);
+  plan.RecordHeapUse("tree", 6000);  // over its bound: counted
+  plan.RecordHeapUse("tree", 1000);
+  plan.RecordHeapUse("scratch", 999);  // not a heap line: ignored
+  const auto lines = plan.Report();
+  ASSERT_EQ(lines.size(), 2u);
+  EXPECT_FALSE(lines[0].heap);
+  EXPECT_EQ(lines[0].used, 0u);
+  EXPECT_TRUE(lines[1].heap);
+  EXPECT_EQ(lines[1].bytes, 5000u);
+  EXPECT_EQ(lines[1].used, 1000u);
+  EXPECT_EQ(lines[1].high_water, 6000u);
+  EXPECT_EQ(lines[1].failures, 1u);
+  const std::string table = plan.FormatTable();
+  EXPECT_NE(table.find(" heap "), std::string::npos) << table;
+  EXPECT_NE(table.find("worst case"), std::string::npos) << table;
+}
+
 TEST(MemoryPlan, SealMarksTheHeapSealed) {
   // Sealing is process-wide and permanent, so this runs in a child process.
   EXPECT_EXIT(

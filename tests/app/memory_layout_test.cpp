@@ -7,6 +7,8 @@
 #include <vector>
 
 #include "alloc/spsc_queue.hpp"
+#include "app/components.hpp"
+#include "mapping/global_map.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
 
@@ -31,8 +33,15 @@ TEST(MemoryLayout, DefaultPlanFitsItsBudgetAndReserves) {
   const config::Config c = Default();
   alloc::MemoryPlan plan;
   ASSERT_TRUE(PlanMemory(c, plan).ok());
-  EXPECT_LE(plan.TotalBytes(), c.memory.budget_bytes);
+  EXPECT_LE(plan.BudgetedBytes(), c.memory.budget_bytes);
   ASSERT_TRUE(plan.Reserve(c.memory.budget_bytes, false).ok());
+  // OctoMap's heap is budgeted from the map volume (global_map.hpp; the bound is checked against
+  // a full-volume mirror in mapping_tests), not carved.
+  const mapping::GlobalMapOptions map = MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+  EXPECT_EQ(Bytes(plan, "map.octree"), 2 * mapping::GlobalMap::OctreeBoundBytes(map));
+  EXPECT_EQ(plan.Get("map.octree"), nullptr);
+  EXPECT_EQ(plan.HeapBoundBytes(),
+            Bytes(plan, "map.octree") + mapping::GlobalMap::FixedHeapBytes());
   EXPECT_NE(plan.Get("queue.sonar"), nullptr);
   // The pose graph and its solver fit the lines sized by their RequiredBytes.
   slam::PoseGraph graph;

@@ -166,13 +166,14 @@ int RunMap(int argc, char** argv) {
   std::printf("{\"log\":\"%s\",\"poses\":\"%s\",\"submaps\":%zu,\"scans\":%llu,\"rejected\":%llu,"
               "\"scans_without_pose\":%llu,\"voxels\":{\"volume\":%llu,\"known\":%llu,\"occupied\":%llu,"
               "\"free\":%llu},\"observed_fraction\":%.4f,\"out_of_volume\":%llu,\"octree_nodes\":%zu,"
-              "\"octree_bytes\":%zu,\"bt\":\"%s\",\"ply\":\"%s\",\"complete\":%s,\"capped\":%s,\"time_s\":%.3f}\n",
+              "\"octree_bytes\":%zu,\"octree_bound_bytes\":%zu,\"bt\":\"%s\",\"ply\":\"%s\",\"complete\":%s,\"capped\":%s,\"time_s\":%.3f}\n",
               log.c_str(), poses.c_str(), submaps.size(), static_cast<unsigned long long>(scans),
               static_cast<unsigned long long>(rejected), static_cast<unsigned long long>(no_pose),
               static_cast<unsigned long long>(n.voxels), static_cast<unsigned long long>(n.known),
               static_cast<unsigned long long>(n.occupied), static_cast<unsigned long long>(n.free),
               n.ObservedFraction(), static_cast<unsigned long long>(global.Stats().out_of_volume),
-              global.OctreeNodes(), global.OctreeBytes(), bt.c_str(), ply.c_str(),
+              global.OctreeNodes(), global.OctreeBytes(),
+              mapping::GlobalMap::OctreeBoundBytes(global.Options()), bt.c_str(), ply.c_str(),
               damaged ? "false" : "true", capped ? "true" : "false", seconds);
   return damaged ? app::kExitFailure : app::kExitOk;
 }

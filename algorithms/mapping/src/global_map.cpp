@@ -7,6 +7,7 @@
 // fusion from scratch, and a voxel whose observations are all taken out is unknown again.
 #include "mapping/global_map.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <fstream>
@@ -17,6 +18,20 @@
 
 namespace glossy::mapping {
 namespace {
+
+// Bytes glibc's malloc (x86-64) takes for a request of n: a chunk of n plus its 8-byte header,
+// rounded up to 16, at least 32; requests from the mmap threshold (128 KiB unless glibc raised
+// it, in which case the chunk rule above applies and gives less) take whole pages.
+constexpr std::size_t MallocBytes(std::size_t n) noexcept {
+  if (n >= 128 * 1024) return (n + 16 + 4095) / 4096 * 4096;
+  return std::max<std::size_t>(32, (n + 8 + 15) / 16 * 16);
+}
+
+// An OcTree's own heap, empty: its key-ray buffer (one, OctoMap is built without OpenMP here),
+// the vector holding it, and a page for the small rest (the level-size table).
+constexpr std::size_t kTreeFixedBytes =
+    MallocBytes(GlobalMap::kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey)) +
+    MallocBytes(sizeof(octomap::KeyRay)) + 4096;
 
 bool Moved(const geometry::Pose3& a, const geometry::Pose3& b, double tol_m, double tol_rad) {
   const double dt = (a.t - b.t).norm();
@@ -38,6 +53,38 @@ std::size_t GlobalMap::CellCount(const GlobalMapOptions& o) noexcept {
 
 std::size_t GlobalMap::RequiredBytes(const GlobalMapOptions& o) noexcept {
   return CellCount(o) * (sizeof(Cell) + sizeof(std::uint32_t)) + o.max_submaps * sizeof(Fused) + 3 * 64;
+}
+
+std::size_t GlobalMap::OctreeBoundNodes(const GlobalMapOptions& o) noexcept {
+  // The mirror's leaves have OctoMap keys floor(c / res) + 32768 over the volume; a node s
+  // levels above the leaves holds keys k >> s, so per level the nodes are at most the product
+  // over the axes of the distinct k >> s (exact when every voxel is known and none pruned).
+  constexpr long kOffset = 32768;
+  std::size_t nodes = 0;
+  for (int s = 0; s <= 16; ++s) {
+    std::size_t level = 1;
+    for (int a = 0; a < 3; ++a) {
+      const long lo = static_cast<long>(std::floor(o.volume_min_m[a] / o.resolution_m)) + kOffset;
+      const long hi = std::max(lo + 1, static_cast<long>(std::ceil(o.volume_max_m[a] / o.resolution_m)) + kOffset) - 1;
+      level *= static_cast<std::size_t>((hi >> s) - (lo >> s) + 1);
+    }
+    nodes += level;
+  }
+  return nodes;
+}
+
+std::size_t GlobalMap::OctreeHeapBytes(std::size_t nodes, std::size_t leaves) noexcept {
+  return MallocBytes(sizeof(octomap::OcTree) + 32) + kTreeFixedBytes +
+         nodes * MallocBytes(sizeof(octomap::OcTreeNode)) +
+         (nodes - leaves) * MallocBytes(8 * sizeof(octomap::AbstractOcTreeNode*));
+}
+
+std::size_t GlobalMap::OctreeBoundBytes(const GlobalMapOptions& o) noexcept {
+  return OctreeHeapBytes(OctreeBoundNodes(o), CellCount(o));
+}
+
+std::size_t GlobalMap::FixedHeapBytes() noexcept {
+  return kTreeFixedBytes + MallocBytes(kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey));
 }
 
 Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {
@@ -65,6 +112,9 @@ Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {
   counts_.voxels = n;
   stats_ = {};
   dirty_ = true;
+  octree_.reset();
+  octree_bytes_ = 0;
+  octree_high_water_ = 0;
   return Status::Ok();
 }
 
@@ -346,13 +396,14 @@ std::shared_ptr<const octomap::OcTree> GlobalMap::Octree() {
     tree->setNodeValue(ToOctomap(Center(i)), static_cast<float>(cells_[i].log_odds), true);
   }
   tree->updateInnerOccupancy();
+  octree_bytes_ = OctreeHeapBytes(tree->size(), tree->getNumLeafNodes());
+  octree_high_water_ = std::max(octree_high_water_, octree_bytes_);
   octree_ = std::move(tree);
   dirty_ = false;
   return octree_;
 }
 
 std::size_t GlobalMap::OctreeNodes() const noexcept { return octree_ ? octree_->size() : 0; }
-std::size_t GlobalMap::OctreeBytes() const noexcept { return octree_ ? octree_->memoryUsage() : 0; }
 
 Status GlobalMap::WriteBt(const std::string& path) {
   const auto tree = Octree();

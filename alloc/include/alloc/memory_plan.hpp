@@ -19,7 +19,8 @@ struct MemoryPlanLine {
   std::size_t bytes = 0;  ///< Capacity.
   std::size_t used = 0;
   std::size_t high_water = 0;
-  std::uint64_t failures = 0;  ///< Allocations the sub-arena refused.
+  std::uint64_t failures = 0;  ///< Allocations the sub-arena refused (heap: uses over the bound).
+  bool heap = false;           ///< A heap bound (AddHeapBound), not a sub-arena.
 };
 
 /// The process's whole working memory: named sub-arenas whose sizes derive from the
@@ -38,13 +39,26 @@ class MemoryPlan {
   /// Plans a sub-arena of `bytes` named `name` (unique); `basis` explains its size.
   [[nodiscard]] Status Add(std::string_view name, std::size_t bytes, std::string_view basis);
 
-  /// Bytes the plan needs, sub-arenas rounded up to kAlignment.
+  /// Budgets heap that a library allocates itself (OctoMap's trees, say) whose worst case the
+  /// configuration bounds: counted against the budget and reported with its use, but not carved
+  /// from the region (Get returns nullptr for it). Its owner reports use with RecordHeapUse.
+  [[nodiscard]] Status AddHeapBound(std::string_view name, std::size_t bytes, std::string_view basis);
+
+  /// The owner of heap bound `name` reports that it holds `bytes` now (use and high-water;
+  /// a use over the bound is counted in the line's failures). Unknown names are ignored.
+  void RecordHeapUse(std::string_view name, std::size_t bytes) noexcept;
+
+  /// Bytes of the region: sub-arenas rounded up to kAlignment.
   [[nodiscard]] std::size_t TotalBytes() const noexcept;
+  /// Sum of the heap bounds.
+  [[nodiscard]] std::size_t HeapBoundBytes() const noexcept;
+  /// What the budget must hold: TotalBytes() + HeapBoundBytes().
+  [[nodiscard]] std::size_t BudgetedBytes() const noexcept { return TotalBytes() + HeapBoundBytes(); }
 
   /// Reserves the region and carves the sub-arenas. Fails, reserving nothing, when the plan
-  /// exceeds `budget_bytes` (the message gives the plan's size and its largest consumers) or
-  /// the operating system refuses the memory. `prefault` touches every page now so that no page
-  /// fault happens later.
+  /// (BudgetedBytes) exceeds `budget_bytes` (the message gives the plan's size and its largest
+  /// consumers) or the operating system refuses the memory. `prefault` touches every page now so
+  /// that no page fault happens later.
   [[nodiscard]] Status Reserve(std::size_t budget_bytes, bool prefault);
 
   /// The sub-arena named `name`, or nullptr when there is none or the plan is not reserved.
@@ -69,7 +83,12 @@ class MemoryPlan {
     std::string basis;
     std::size_t bytes = 0;
     Arena arena;
+    bool heap = false;
+    std::size_t heap_used = 0;
+    std::size_t heap_high_water = 0;
+    std::uint64_t heap_over = 0;
   };
+  Status AddEntry(std::string_view name, std::size_t bytes, std::string_view basis, bool heap);
 
   std::deque<Entry> entries_;
   std::byte* region_ = nullptr;

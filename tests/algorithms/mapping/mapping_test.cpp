@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include <gtest/gtest.h>
+#include <malloc.h>
 
+#include <cstdio>
 #include <filesystem>
 #include <memory>
 #include <vector>
@@ -402,6 +404,68 @@ TEST(GlobalMap, QueriesExportAndInitialFreeSpace) {
   EXPECT_EQ(occupied, g.map.Counts().occupied);
   ASSERT_TRUE(g.map.WriteOccupiedPly(TempPath("map_test.ply").string()).ok());
   EXPECT_GT(g.map.OctreeNodes(), 0U);
+}
+
+// The mirror's worst case (every voxel of the volume known and none pruned: a checkerboard) meets
+// the bound the memory plan budgets for it: the node count exactly, the heap within it.
+TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
+  GlobalMapOptions o;
+  o.volume_min_m = Eigen::Vector3d(-1.07, 0.4, -0.31);  // not on a coarser level's grid
+  o.volume_max_m = Eigen::Vector3d(5.9, 5.2, 2.6);  // the nodes outweigh the fixed key ray
+  o.max_submaps = 1;
+  std::vector<std::byte> memory(GlobalMap::RequiredBytes(o));
+  alloc::Arena arena(memory);
+  GlobalMap map;
+  ASSERT_TRUE(map.Init(arena, o).ok());
+  OwnedSubmapMap checker(0.15, {map.Size(), 0});
+  for (std::size_t i = 0; i < map.Size(); ++i) {
+    const Eigen::Vector3d c = map.Center(i);
+    const Eigen::Vector3i k = (c / 0.15).array().floor().cast<int>();
+    ASSERT_TRUE(checker.InsertVoxel(c, ((k.x() + k.y() + k.z()) & 1) != 0));
+  }
+  map.Fuse(0, checker, geometry::Pose3::Identity());
+  ASSERT_EQ(map.Counts().known, map.Size());
+
+  const struct mallinfo2 before = mallinfo2();
+  alloc::ScopedAllocationCounter counter;
+  const auto tree = map.Octree();
+  const std::size_t requested = counter.bytes();
+  const struct mallinfo2 after = mallinfo2();
+  EXPECT_EQ(tree->getNumLeafNodes(), map.Size());
+  EXPECT_EQ(tree->size(), GlobalMap::OctreeBoundNodes(o));
+  const std::size_t bound = GlobalMap::OctreeBoundBytes(o);
+  EXPECT_EQ(map.OctreeBytes(), bound);
+  EXPECT_EQ(map.OctreeHighWaterBytes(), bound);
+  EXPECT_LE(tree->memoryUsage(), bound);
+  EXPECT_LE(requested, bound);
+  EXPECT_GT(requested, bound / 2) << "the bound is loose";
+#ifndef __SANITIZE_ADDRESS__
+  // What glibc holds for it (ASan has its own allocator and reports nothing here).
+  const std::size_t held = (after.uordblks + after.hblkhd) - (before.uordblks + before.hblkhd);
+  EXPECT_LE(held, bound);
+  EXPECT_GT(held, bound * 9 / 10) << "the bound is loose";
+  std::printf("full-volume mirror: %zu voxels, %zu nodes, bound %zu B, glibc holds %zu B (%.1f %%)\n",
+              map.Size(), tree->size(), bound, held, 100.0 * static_cast<double>(held) / static_cast<double>(bound));
+#endif
+  // A partly known volume holds less, by the same measure.
+  map.Remove(0, checker);
+  OwnedSubmapMap half(0.15, {map.Size() / 2, 0});
+  for (std::size_t i = 0; i < map.Size() / 2; ++i) ASSERT_TRUE(half.InsertVoxel(map.Center(i), (i & 1) != 0));
+  map.Fuse(0, half, geometry::Pose3::Identity());
+  const auto smaller = map.Octree();
+  EXPECT_EQ(map.OctreeBytes(), GlobalMap::OctreeHeapBytes(smaller->size(), smaller->getNumLeafNodes()));
+  EXPECT_LT(map.OctreeBytes(), bound);
+  EXPECT_EQ(map.OctreeHighWaterBytes(), bound);
+}
+
+TEST(GlobalMap, FixedHeapIsWhatConstructionAllocates) {
+  EXPECT_EQ(octomap::KeyRay().sizeMax(), GlobalMap::kOctomapKeyRayKeys);
+  alloc::ScopedAllocationCounter counter;
+  {
+    const GlobalMap map;
+    EXPECT_LE(counter.bytes(), GlobalMap::FixedHeapBytes());
+    EXPECT_GT(counter.bytes(), 2 * GlobalMap::kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey));
+  }
 }
 
 }  // namespace

@@ -126,9 +126,27 @@ class GlobalMap {
   [[nodiscard]] Status WriteBt(const std::string& path);
   /// Writes the centres of occupied voxels as an ASCII PLY point cloud.
   [[nodiscard]] Status WriteOccupiedPly(const std::string& path) const;
-  /// Nodes and bytes of the OctoMap mirror (for the status page).
+  /// The OctoMap mirror (for the status page and the memory plan's map.octree line): its nodes,
+  /// the heap it holds (OctreeHeapBytes of its nodes), and the most it held since Init.
   [[nodiscard]] std::size_t OctreeNodes() const noexcept;
-  [[nodiscard]] std::size_t OctreeBytes() const noexcept;
+  [[nodiscard]] std::size_t OctreeBytes() const noexcept { return octree_bytes_; }
+  [[nodiscard]] std::size_t OctreeHighWaterBytes() const noexcept { return octree_high_water_; }
+
+  /// Heap of an OcTree with `nodes` nodes of which `leaves` are leaves: the nodes, the inner
+  /// nodes' arrays of eight child pointers, the tree object and its key-ray buffer, each
+  /// allocation as glibc's malloc stores it (OctoMap's memoryUsage() counts the nodes and
+  /// arrays without the allocator's share).
+  static std::size_t OctreeHeapBytes(std::size_t nodes, std::size_t leaves) noexcept;
+  /// The mirror lives on OctoMap's heap, not in an arena; these bound it for the memory plan.
+  /// Worst case for the volume of `o`: every voxel known and none pruned, so the voxels are
+  /// the leaves and, level by level up to the root, every inner node that can lie above them
+  /// exists.
+  static std::size_t OctreeBoundNodes(const GlobalMapOptions& o) noexcept;
+  static std::size_t OctreeBoundBytes(const GlobalMapOptions& o) noexcept;
+  /// Heap a GlobalMap holds from construction on: OctoMap's key-space tree and key ray.
+  static std::size_t FixedHeapBytes() noexcept;
+  /// OctoMap's KeyRay capacity (keys), private in OctoMap 1.9 (checked by a test).
+  static constexpr std::size_t kOctomapKeyRayKeys = 100000;
 
  private:
   struct Cell {
@@ -177,6 +195,8 @@ class GlobalMap {
   int octo_offset_ = 0;  // OctoMap's key of world voxel 0
   bool dirty_ = true;
   std::shared_ptr<octomap::OcTree> octree_;
+  std::size_t octree_bytes_ = 0;
+  std::size_t octree_high_water_ = 0;
 };
 
 template <class Visit>
