@@ -89,9 +89,15 @@ TYPED_TEST_P(HalContract, CommandSinkValidatesAndTheVehicleReacts) {
   if (!TypeParam::kReactsToCommands) return;
   hal::SensorSample s;
   bool reacted = false;
-  for (int i = 0; i < 2000 && !reacted; ++i) {
+  int quiet = 0;  // timeouts in a row: a silent vehicle ends the wait with a failure, not a hang
+  for (int i = 0; i < 2000 && !reacted && quiet < 3; ++i) {
     const hal::NextResult r = inst->sensors().Next(s, inst->timeout_us());
     if (r.outcome == hal::NextOutcome::kEndOfStream) break;
+    if (r.outcome != hal::NextOutcome::kSample) {
+      ++quiet;
+      continue;
+    }
+    quiet = 0;
     if (const auto* st = std::get_if<hal::VehicleStatus>(&s)) reacted = st->trajectory_id == 4242;
   }
   EXPECT_TRUE(reacted) << TypeParam::kName << ": no status with the new trajectory id";

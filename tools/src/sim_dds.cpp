@@ -48,6 +48,14 @@ int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions 
       timespec ts{0, 10000000};
       nanosleep(&ts, nullptr);
     }
+    // Discovery is two-way: our writer has matched the reader, but the reader may not have
+    // matched our writer yet, and best-effort samples it gets from a writer it does not know are
+    // dropped without a trace (nothing counts a scan missing before the first one it receives).
+    // Half a second covers the other half of the exchange on loopback.
+    if (link.SonarSubscribers() > 0) {
+      timespec settle{0, 500000000};
+      nanosleep(&settle, nullptr);
+    }
   }
   // Stamps are CLOCK_MONOTONIC, shared by every process of the machine: a restarted vehicle
   // continues forward in time (at --time-scale 1).
