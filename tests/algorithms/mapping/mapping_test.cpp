@@ -426,11 +426,16 @@ TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
   map.Fuse(0, checker, geometry::Pose3::Identity());
   ASSERT_EQ(map.Counts().known, map.Size());
 
-  const struct mallinfo2 before = mallinfo2();
+  // What glibc holds (in use from its heaps plus mmapped blocks); ASan has its own allocator.
+  auto glibc_held = [] {
+    const struct mallinfo2 m = mallinfo2();
+    return m.uordblks + m.hblkhd;
+  };
+  [[maybe_unused]] const std::size_t before = glibc_held();
   alloc::ScopedAllocationCounter counter;
   const auto tree = map.Octree();
   const std::size_t requested = counter.bytes();
-  const struct mallinfo2 after = mallinfo2();
+  [[maybe_unused]] const std::size_t after = glibc_held();
   EXPECT_EQ(tree->getNumLeafNodes(), map.Size());
   EXPECT_EQ(tree->size(), GlobalMap::OctreeBoundNodes(o));
   const std::size_t bound = GlobalMap::OctreeBoundBytes(o);
@@ -440,8 +445,7 @@ TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
   EXPECT_LE(requested, bound);
   EXPECT_GT(requested, bound / 2) << "the bound is loose";
 #ifndef __SANITIZE_ADDRESS__
-  // What glibc holds for it (ASan has its own allocator and reports nothing here).
-  const std::size_t held = (after.uordblks + after.hblkhd) - (before.uordblks + before.hblkhd);
+  const std::size_t held = after - before;
   EXPECT_LE(held, bound);
   EXPECT_GT(held, bound * 9 / 10) << "the bound is loose";
   std::printf("full-volume mirror: %zu voxels, %zu nodes, bound %zu B, glibc holds %zu B (%.1f %%)\n",
