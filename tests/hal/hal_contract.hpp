@@ -93,11 +93,12 @@ TYPED_TEST_P(HalContract, CommandSinkValidatesAndTheVehicleReacts) {
   for (int i = 0; i < 2000 && !reacted && quiet < 3; ++i) {
     const hal::NextResult r = inst->sensors().Next(s, inst->timeout_us());
     if (r.outcome == hal::NextOutcome::kEndOfStream) break;
-    if (r.outcome != hal::NextOutcome::kSample) {
+    if (r.outcome == hal::NextOutcome::kTimeout) {
       ++quiet;
       continue;
     }
     quiet = 0;
+    if (r.outcome != hal::NextOutcome::kSample) continue;
     if (const auto* st = std::get_if<hal::VehicleStatus>(&s)) reacted = st->trajectory_id == 4242;
   }
   EXPECT_TRUE(reacted) << TypeParam::kName << ": no status with the new trajectory id";

@@ -16,9 +16,12 @@ inline std::filesystem::path TestTempDirPath() {
   return std::filesystem::temp_directory_path() / ("glossy_test_" + std::to_string(::getpid()));
 }
 
-/// TestTempDirPath(), created on first use.
+/// TestTempDirPath(), created empty on first use (a failed run's directory under a reused
+/// process id is removed first).
 inline std::filesystem::path TestTempDir() {
   static const std::filesystem::path dir = [] {
+    std::error_code ec;
+    std::filesystem::remove_all(TestTempDirPath(), ec);
     std::filesystem::create_directories(TestTempDirPath());
     return TestTempDirPath();
   }();

@@ -7,6 +7,8 @@
 // fusion from scratch, and a voxel whose observations are all taken out is unknown again.
 #include "mapping/global_map.hpp"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <array>
 #include <cstdio>
@@ -19,19 +21,21 @@
 namespace glossy::mapping {
 namespace {
 
-// Bytes glibc's malloc (x86-64) takes for a request of n: a chunk of n plus its 8-byte header,
+// Bytes glibc's malloc (64-bit) takes for a request of n: a chunk of n plus its 8-byte header,
 // rounded up to 16, at least 32; requests from the mmap threshold (128 KiB unless glibc raised
-// it, in which case the chunk rule above applies and gives less) take whole pages.
-constexpr std::size_t MallocBytes(std::size_t n) noexcept {
-  if (n >= 128 * 1024) return (n + 16 + 4095) / 4096 * 4096;
+// it, in which case the chunk rule applies and gives less) take whole pages.
+std::size_t MallocBytes(std::size_t n) noexcept {
+  static const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  if (n >= 128 * 1024) return (n + 16 + page - 1) / page * page;
   return std::max<std::size_t>(32, (n + 8 + 15) / 16 * 16);
 }
 
 // An OcTree's own heap, empty: its key-ray buffer (one, OctoMap is built without OpenMP here),
-// the vector holding it, and a page for the small rest (the level-size table).
-constexpr std::size_t kTreeFixedBytes =
-    MallocBytes(GlobalMap::kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey)) +
-    MallocBytes(sizeof(octomap::KeyRay)) + 4096;
+// the vector holding it, and 4 KiB for the small rest (the level-size table).
+std::size_t TreeFixedBytes() noexcept {
+  return MallocBytes(GlobalMap::kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey)) +
+         MallocBytes(sizeof(octomap::KeyRay)) + 4096;
+}
 
 bool Moved(const geometry::Pose3& a, const geometry::Pose3& b, double tol_m, double tol_rad) {
   const double dt = (a.t - b.t).norm();
@@ -74,7 +78,7 @@ std::size_t GlobalMap::OctreeBoundNodes(const GlobalMapOptions& o) noexcept {
 }
 
 std::size_t GlobalMap::OctreeHeapBytes(std::size_t nodes, std::size_t leaves) noexcept {
-  return MallocBytes(sizeof(octomap::OcTree) + 32) + kTreeFixedBytes +
+  return MallocBytes(sizeof(octomap::OcTree) + 32) + TreeFixedBytes() +
          nodes * MallocBytes(sizeof(octomap::OcTreeNode)) +
          (nodes - leaves) * MallocBytes(8 * sizeof(octomap::AbstractOcTreeNode*));
 }
@@ -84,7 +88,7 @@ std::size_t GlobalMap::OctreeBoundBytes(const GlobalMapOptions& o) noexcept {
 }
 
 std::size_t GlobalMap::FixedHeapBytes() noexcept {
-  return kTreeFixedBytes + MallocBytes(kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey));
+  return TreeFixedBytes() + MallocBytes(kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey));
 }
 
 Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {

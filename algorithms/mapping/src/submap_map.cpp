@@ -21,12 +21,22 @@ std::size_t SubmapMap::RequiredBytes(const SubmapMapCapacity& c) noexcept {
          alignof(float);
 }
 
-SubmapMap::SubmapMap(double resolution_m) : resolution_m_(resolution_m), tree_(resolution_m) {
-  // Clamping widened to ±13.8 log-odds: a voxel's log-odds stay the sum of its observations'
-  // evidence unless it is seen the same way in more than about 16 scans.
-  tree_.setClampingThresMin(1e-6);
-  tree_.setClampingThresMax(1.0 - 1e-6);
-}
+struct SubmapMap::TreeCache {
+  explicit TreeCache(double resolution_m) : tree(resolution_m) {
+    // Clamping widened to ±13.8 log-odds: a voxel's log-odds stay the sum of its observations'
+    // evidence unless it is seen the same way in more than about 16 scans.
+    tree.setClampingThresMin(1e-6);
+    tree.setClampingThresMax(1.0 - 1e-6);
+  }
+  octomap::OcTree tree;
+  std::size_t in_tree = 0;  // observations inserted into tree
+  octomap::KeyRay ray;
+  std::vector<octomap::OcTreeKey> free, occupied;  // reused per scan
+};
+
+SubmapMap::SubmapMap(double resolution_m) noexcept : resolution_m_(resolution_m) {}
+
+SubmapMap::~SubmapMap() = default;
 
 Status SubmapMap::Init(alloc::Arena& arena, const SubmapMapCapacity& c) {
   GLOSSY_RETURN_IF_ERROR(observations_.Init(arena, c.observations));
@@ -77,20 +87,25 @@ void SubmapMap::Clear() {
   ranges_.Clear();
   scans_ = 0;
   ++generation_;
-  tree_.clear();
-  in_tree_ = 0;
+  if (cache_ != nullptr) {  // kept for the next Tree() call, emptied
+    cache_->tree.clear();
+    cache_->in_tree = 0;
+  }
 }
 
 const octomap::OcTree& SubmapMap::Tree() const {
-  for (; in_tree_ < observations_.size(); ++in_tree_) InsertIntoTree(observations_[in_tree_]);
-  return tree_;
+  if (cache_ == nullptr) cache_ = std::make_unique<TreeCache>(resolution_m_);
+  TreeCache& c = *cache_;
+  for (; c.in_tree < observations_.size(); ++c.in_tree) InsertIntoTree(c, observations_[c.in_tree]);
+  return c.tree;
 }
 
-void SubmapMap::InsertIntoTree(const Observation& o) const {
+void SubmapMap::InsertIntoTree(TreeCache& c, const Observation& o) const {
+  octomap::OcTree& tree = c.tree;
   switch (o.kind) {
     case Observation::Kind::kVoxel: {
       octomap::OcTreeKey key;
-      if (tree_.coordToKeyChecked(ToOctomap(o.pose.t), key)) tree_.updateNode(key, o.hit, false);
+      if (tree.coordToKeyChecked(ToOctomap(o.pose.t), key)) tree.updateNode(key, o.hit, false);
       return;
     }
     case Observation::Kind::kVehicle: {
@@ -98,11 +113,11 @@ void SubmapMap::InsertIntoTree(const Observation& o) const {
       const Eigen::Vector3d half = o.pose.R.cwiseAbs() * (0.5 * o.size_m);
       const Eigen::Vector3d lo = o.pose.t - half, hi = o.pose.t + half;
       octomap::OcTreeKey from, to;
-      if (!tree_.coordToKeyChecked(lo.x(), lo.y(), lo.z(), from) || !tree_.coordToKeyChecked(hi.x(), hi.y(), hi.z(), to)) return;
+      if (!tree.coordToKeyChecked(lo.x(), lo.y(), lo.z(), from) || !tree.coordToKeyChecked(hi.x(), hi.y(), hi.z(), to)) return;
       for (unsigned z = from[2]; z <= to[2]; ++z) {
         for (unsigned y = from[1]; y <= to[1]; ++y) {
           for (unsigned x = from[0]; x <= to[0]; ++x) {
-            tree_.updateNode(octomap::OcTreeKey(static_cast<octomap::key_type>(x), static_cast<octomap::key_type>(y),
+            tree.updateNode(octomap::OcTreeKey(static_cast<octomap::key_type>(x), static_cast<octomap::key_type>(y),
                                                 static_cast<octomap::key_type>(z)),
                              false, false);
           }
@@ -113,8 +128,8 @@ void SubmapMap::InsertIntoTree(const Observation& o) const {
     case Observation::Kind::kScan:
       break;
   }
-  free_.clear();
-  occupied_.clear();
+  c.free.clear();
+  c.occupied.clear();
   const octomap::point3d origin = ToOctomap(o.pose.t);
   const std::span<const float> ranges = Ranges(o);
   for (std::size_t i = 0; i < ranges.size(); ++i) {
@@ -122,22 +137,22 @@ void SubmapMap::InsertIntoTree(const Observation& o) const {
     const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
     const Eigen::Vector3d end = o.pose.t + (hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m) * dir;
     // computeRayKeys gives the voxels from the origin up to, not including, the end voxel.
-    if (tree_.computeRayKeys(origin, ToOctomap(end), ray_)) free_.insert(free_.end(), ray_.begin(), ray_.end());
+    if (tree.computeRayKeys(origin, ToOctomap(end), c.ray)) c.free.insert(c.free.end(), c.ray.begin(), c.ray.end());
     octomap::OcTreeKey key;
-    if (tree_.coordToKeyChecked(ToOctomap(end), key)) {
-      if (hit) occupied_.push_back(key);
-      else free_.push_back(key);  // a max-range beam clears its last voxel too: no hit
+    if (tree.coordToKeyChecked(ToOctomap(end), key)) {
+      if (hit) c.occupied.push_back(key);
+      else c.free.push_back(key);  // a max-range beam clears its last voxel too: no hit
     }
   }
-  std::sort(free_.begin(), free_.end(), KeyLess);
-  free_.erase(std::unique(free_.begin(), free_.end()), free_.end());
-  std::sort(occupied_.begin(), occupied_.end(), KeyLess);
-  occupied_.erase(std::unique(occupied_.begin(), occupied_.end()), occupied_.end());
+  std::sort(c.free.begin(), c.free.end(), KeyLess);
+  c.free.erase(std::unique(c.free.begin(), c.free.end()), c.free.end());
+  std::sort(c.occupied.begin(), c.occupied.end(), KeyLess);
+  c.occupied.erase(std::unique(c.occupied.begin(), c.occupied.end()), c.occupied.end());
   // A voxel both crossed and hit in one scan counts as hit (OctoMap's own rule).
-  for (const octomap::OcTreeKey& k : free_) {
-    if (!std::binary_search(occupied_.begin(), occupied_.end(), k, KeyLess)) tree_.updateNode(k, false, false);
+  for (const octomap::OcTreeKey& k : c.free) {
+    if (!std::binary_search(c.occupied.begin(), c.occupied.end(), k, KeyLess)) tree.updateNode(k, false, false);
   }
-  for (const octomap::OcTreeKey& k : occupied_) tree_.updateNode(k, true, false);
+  for (const octomap::OcTreeKey& k : c.occupied) tree.updateNode(k, true, false);
 }
 
 Occupancy SubmapMap::State(const Eigen::Vector3d& p) const {

@@ -2,6 +2,20 @@
 #include <gtest/gtest.h>
 #include <malloc.h>
 
+// glibc's own malloc is in use (mallinfo2 from 2.33 on), not a sanitizer's.
+#if defined(__GLIBC__) && __GLIBC_PREREQ(2, 33) && !defined(__SANITIZE_ADDRESS__) && \
+    !defined(__SANITIZE_THREAD__)
+#define GLOSSY_GLIBC_MALLOC 1
+#else
+#define GLOSSY_GLIBC_MALLOC 0
+#endif
+#if defined(__has_feature)
+#if __has_feature(address_sanitizer) || __has_feature(thread_sanitizer)
+#undef GLOSSY_GLIBC_MALLOC
+#define GLOSSY_GLIBC_MALLOC 0
+#endif
+#endif
+
 #include <cstdio>
 #include <filesystem>
 #include <memory>
@@ -32,6 +46,25 @@ hal::SonarScan OneBeamScan(float range) {
 }
 
 SubmapMapCapacity ForScans(std::size_t scans) { return {2 * scans, scans * hal::kMaxBeams}; }
+
+// Onboard, max_submaps maps live for the mission: none may hold heap beyond its arena share
+// (OctoMap's tree and key rays, 1.2 MB a map, are made only when Tree() is asked for).
+TEST(SubmapMap, HoldsNoHeapUntilItsOctomapIsAskedFor) {
+  std::vector<std::byte> memory(SubmapMap::RequiredBytes(ForScans(2)));
+  alloc::Arena arena(memory);
+  alloc::ScopedAllocationCounter counter;
+  {
+    SubmapMap m(0.15);
+    ASSERT_TRUE(m.Init(arena, ForScans(2)).ok());
+    EXPECT_TRUE(m.InsertScan(OneBeamScan(3.0F), geometry::Pose3::Identity()));
+    EXPECT_TRUE(m.InsertVehicle(geometry::Pose3::Identity(), Eigen::Vector3d(0.9, 0.6, 0.5)));
+    m.Clear();
+    EXPECT_EQ(counter.allocations(), 0U);
+    EXPECT_TRUE(m.InsertScan(OneBeamScan(3.0F), geometry::Pose3::Identity()));
+    EXPECT_EQ(m.State({3.07, 0.07, 0.07}), Occupancy::kOccupied);
+    EXPECT_GT(counter.allocations(), 0U) << "the OctoMap is made on demand";
+  }
+}
 
 TEST(SubmapMap, RayInsertionMarksTheHitOccupiedAndTheRayFree) {
   OwnedSubmapMap m(0.15, ForScans(1));
@@ -426,16 +459,20 @@ TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
   map.Fuse(0, checker, geometry::Pose3::Identity());
   ASSERT_EQ(map.Counts().known, map.Size());
 
-  // What glibc holds (in use from its heaps plus mmapped blocks); ASan has its own allocator.
+#if GLOSSY_GLIBC_MALLOC
+  // What glibc holds (in use from its heaps plus mmapped blocks).
   auto glibc_held = [] {
     const struct mallinfo2 m = mallinfo2();
     return m.uordblks + m.hblkhd;
   };
-  [[maybe_unused]] const std::size_t before = glibc_held();
+  const std::size_t before = glibc_held();
+#endif
   alloc::ScopedAllocationCounter counter;
   const auto tree = map.Octree();
   const std::size_t requested = counter.bytes();
-  [[maybe_unused]] const std::size_t after = glibc_held();
+#if GLOSSY_GLIBC_MALLOC
+  const std::size_t after = glibc_held();
+#endif
   EXPECT_EQ(tree->getNumLeafNodes(), map.Size());
   EXPECT_EQ(tree->size(), GlobalMap::OctreeBoundNodes(o));
   const std::size_t bound = GlobalMap::OctreeBoundBytes(o);
@@ -444,7 +481,7 @@ TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
   EXPECT_LE(tree->memoryUsage(), bound);
   EXPECT_LE(requested, bound);
   EXPECT_GT(requested, bound / 2) << "the bound is loose";
-#ifndef __SANITIZE_ADDRESS__
+#if GLOSSY_GLIBC_MALLOC
   const std::size_t held = after - before;
   EXPECT_LE(held, bound);
   EXPECT_GT(held, bound * 9 / 10) << "the bound is loose";

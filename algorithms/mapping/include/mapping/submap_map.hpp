@@ -2,8 +2,9 @@
 // A submap's local map (ARCHITECTURE.md §4.8): the observations of the submap in its base frame
 // (each sonar scan with its sensor origin, the vehicle's box at each scan, single voxel
 // observations), kept in arena storage, and an OctoMap of them (resolution 0.15 m) filled by ray
-// insertion. Adding an observation copies it and allocates nothing; the OctoMap is brought up
-// to date from the observations when it is asked for (OctoMap allocates its nodes itself).
+// insertion. Adding an observation copies it and allocates nothing; the OctoMap is made and
+// brought up to date from the observations only when it is asked for (tools and tests; OctoMap
+// allocates its nodes and 1.2 MB of key-ray buffers itself, so a map nobody asks holds no heap).
 // The global map re-casts the same observations in the world grid at the submap's pose, which
 // is what makes its fusion equal a map built from every scan (docs/maps.md).
 #pragma once
@@ -11,6 +12,7 @@
 #include <octomap/OcTree.h>
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -61,9 +63,10 @@ class SubmapMap {
   /// Arena bytes Init needs.
   static std::size_t RequiredBytes(const SubmapMapCapacity& c) noexcept;
   /// A map with voxels of `resolution_m` (Table III: 0.15 m); no storage until Init.
-  explicit SubmapMap(double resolution_m);
+  explicit SubmapMap(double resolution_m) noexcept;
   SubmapMap(const SubmapMap&) = delete;
   SubmapMap& operator=(const SubmapMap&) = delete;
+  ~SubmapMap();
   /// Takes storage for `c` from `arena`.
   [[nodiscard]] Status Init(alloc::Arena& arena, const SubmapMapCapacity& c);
 
@@ -102,14 +105,16 @@ class SubmapMap {
   [[nodiscard]] std::uint32_t Generation() const noexcept { return generation_; }
   [[nodiscard]] double Resolution() const noexcept { return resolution_m_; }
 
-  /// The OctoMap of the observations (base frame), brought up to date first (ray insertion of
-  /// what was recorded since the last call; allocates, so not for the per-scan path).
+  /// The OctoMap of the observations (base frame), made on the first call and brought up to
+  /// date (ray insertion of what was recorded since the last call); allocates, so not for the
+  /// onboard path (the global map re-casts the observations itself).
   [[nodiscard]] const octomap::OcTree& Tree() const;
   /// Occupancy of the voxel containing `p` (base frame), from Tree().
   [[nodiscard]] Occupancy State(const Eigen::Vector3d& p) const;
 
  private:
-  void InsertIntoTree(const Observation& o) const;
+  struct TreeCache;
+  void InsertIntoTree(TreeCache& c, const Observation& o) const;
 
   double resolution_m_;
   alloc::FixedVector<Observation> observations_;
@@ -117,11 +122,8 @@ class SubmapMap {
   std::uint32_t scans_ = 0;
   std::uint64_t dropped_ = 0;
   std::uint32_t generation_ = 0;
-  // The OctoMap is a cache of the observations, built lazily.
-  mutable octomap::OcTree tree_;
-  mutable std::size_t in_tree_ = 0;  // observations inserted into tree_
-  mutable octomap::KeyRay ray_;
-  mutable std::vector<octomap::OcTreeKey> free_, occupied_;  // reused per scan
+  // The OctoMap is a cache of the observations, made by the first Tree() call.
+  mutable std::unique_ptr<TreeCache> cache_;
 };
 
 /// A submap map with its own storage, taken from the heap at construction: for offline tools
