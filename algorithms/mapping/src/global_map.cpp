@@ -97,12 +97,13 @@ Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {
   }
   options_ = o;
   key_space_.setResolution(o.resolution_m);
-  octo_offset_ = key_space_.coordToKey(0.0);  // OctoMap's key of the voxel [0, res)
   inverse_resolution_ = 1.0 / o.resolution_m;  // OctoMap's resolution_factor
   for (int a = 0; a < 3; ++a) {
     origin_key_[a] = static_cast<int>(std::floor(o.volume_min_m[a] / o.resolution_m));
     dims_[a] = static_cast<int>(std::ceil(o.volume_max_m[a] / o.resolution_m)) - origin_key_[a];
   }
+  // OctoMap's key of world voxel 0 is coordToKey(0.0) (its voxel [0, res)).
+  grid_offset_ = origin_key_ + Eigen::Vector3i::Constant(key_space_.coordToKey(0.0));
   const std::size_t n = static_cast<std::size_t>(dims_.x()) * static_cast<std::size_t>(dims_.y()) *
                         static_cast<std::size_t>(dims_.z());
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(cells_, n));
@@ -129,9 +130,7 @@ bool GlobalMap::Index(const Eigen::Vector3d& p, std::size_t& index) const noexce
     if (!(k >= 0 && k < dims_[a])) return false;
     c[a] = static_cast<int>(k);
   }
-  index = (static_cast<std::size_t>(c.z()) * static_cast<std::size_t>(dims_.y()) +
-           static_cast<std::size_t>(c.y())) * static_cast<std::size_t>(dims_.x()) +
-          static_cast<std::size_t>(c.x());
+  index = CellIndex(c.x(), c.y(), c.z());
   return true;
 }
 
@@ -162,19 +161,18 @@ void GlobalMap::TouchPoint(const octomap::point3d& p, float log_odds, int sign) 
     if (sign > 0) ++stats_.out_of_volume;
     return;
   }
-  Touch(Eigen::Vector3i(k[0] - octo_offset_, k[1] - octo_offset_, k[2] - octo_offset_), log_odds, sign);
+  TouchKey(k, log_odds, sign);
 }
 
-void GlobalMap::Touch(const Eigen::Vector3i& key, float log_odds, int sign) noexcept {
-  const Eigen::Vector3i c = key - origin_key_;
-  if ((c.array() < 0).any() || (c.array() >= dims_.array()).any()) {
+void GlobalMap::TouchKey(const octomap::OcTreeKey& k, float log_odds, int sign) noexcept {
+  const int x = k[0] - grid_offset_.x(), y = k[1] - grid_offset_.y(), z = k[2] - grid_offset_.z();
+  if (static_cast<unsigned>(x) >= static_cast<unsigned>(dims_.x()) ||
+      static_cast<unsigned>(y) >= static_cast<unsigned>(dims_.y()) ||
+      static_cast<unsigned>(z) >= static_cast<unsigned>(dims_.z())) {
     if (sign > 0) ++stats_.out_of_volume;
     return;
   }
-  TouchIndex((static_cast<std::size_t>(c.z()) * static_cast<std::size_t>(dims_.y()) +
-              static_cast<std::size_t>(c.y())) * static_cast<std::size_t>(dims_.x()) +
-                 static_cast<std::size_t>(c.x()),
-             log_odds, sign);
+  TouchIndex(CellIndex(x, y, z), log_odds, sign);
 }
 
 inline void GlobalMap::TouchIndex(std::size_t index, float log_odds, int sign) noexcept {
@@ -206,25 +204,13 @@ void GlobalMap::ApplyScan(const SubmapMap& map, const Observation& o, const geom
     ends[i] = ToOctomap(origin + r * (R * submap::BeamDirection(o.fan, static_cast<int>(i))));
     if (hit) TouchPoint(ends[i], kHitLogOdds, sign);
   }
-  const Eigen::Vector3i offset = origin_key_ + Eigen::Vector3i::Constant(octo_offset_);
-  const auto nx = static_cast<std::size_t>(dims_.x()), ny = static_cast<std::size_t>(dims_.y());
   for (std::size_t i = 0; i < ranges.size(); ++i) {
     if (!key_space_.computeRayKeys(from, ends[i], ray_)) {  // beyond OctoMap's key range
       if (sign > 0) ++stats_.out_of_volume;
       continue;
     }
     if (sign > 0) stats_.ray_voxels += ray_.size();
-    for (const octomap::OcTreeKey& k : ray_) {
-      const int x = k[0] - offset.x(), y = k[1] - offset.y(), z = k[2] - offset.z();
-      if (static_cast<unsigned>(x) >= static_cast<unsigned>(dims_.x()) ||
-          static_cast<unsigned>(y) >= static_cast<unsigned>(dims_.y()) ||
-          static_cast<unsigned>(z) >= static_cast<unsigned>(dims_.z())) {
-        if (sign > 0) ++stats_.out_of_volume;
-        continue;
-      }
-      TouchIndex((static_cast<std::size_t>(z) * ny + static_cast<std::size_t>(y)) * nx + static_cast<std::size_t>(x),
-                 kMissLogOdds, sign);
-    }
+    for (const octomap::OcTreeKey& k : ray_) TouchKey(k, kMissLogOdds, sign);
     if (ranges[i] == hal::SonarScan::kNoReturn) TouchPoint(ends[i], kMissLogOdds, sign);
   }
 }
@@ -252,7 +238,7 @@ void GlobalMap::Apply(const SubmapMap& map, std::size_t from, std::size_t to,
           inside = static_cast<std::uint64_t>((in_hi - in_lo + Eigen::Vector3i::Ones()).cast<std::int64_t>().prod());
           for (int z = in_lo.z(); z <= in_hi.z(); ++z)
             for (int y = in_lo.y(); y <= in_hi.y(); ++y)
-              for (int x = in_lo.x(); x <= in_hi.x(); ++x) Touch(Eigen::Vector3i(x, y, z) + origin_key_, kMissLogOdds, sign);
+              for (int x = in_lo.x(); x <= in_hi.x(); ++x) TouchIndex(CellIndex(x, y, z), kMissLogOdds, sign);
         }
         if (sign > 0) stats_.out_of_volume += all - inside;
         break;

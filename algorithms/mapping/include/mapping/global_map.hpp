@@ -166,10 +166,17 @@ class GlobalMap {
   void Apply(const SubmapMap& map, std::size_t from, std::size_t to, const geometry::Pose3& pose,
              int sign);
   void ApplyScan(const SubmapMap& map, const Observation& o, const geometry::Pose3& pose, int sign);
-  // One observation's evidence for the voxel with world key `key`, once per observation.
-  void Touch(const Eigen::Vector3i& key, float log_odds, int sign) noexcept;
+  // One observation's evidence for a voxel, once per observation: by cell index, by OctoMap
+  // key, by point (the last two reject and count what lies outside the volume).
   void TouchIndex(std::size_t index, float log_odds, int sign) noexcept;
+  void TouchKey(const octomap::OcTreeKey& k, float log_odds, int sign) noexcept;
   void TouchPoint(const octomap::point3d& p, float log_odds, int sign) noexcept;
+  // Index of grid cell (x, y, z), each within dims_.
+  [[nodiscard]] std::size_t CellIndex(int x, int y, int z) const noexcept {
+    return (static_cast<std::size_t>(z) * static_cast<std::size_t>(dims_.y()) + static_cast<std::size_t>(y)) *
+               static_cast<std::size_t>(dims_.x()) +
+           static_cast<std::size_t>(x);
+  }
   void NextStamp() noexcept;
   void CountCell(const Cell& c, int delta) noexcept;
   // World voxel key of `p` as OctoMap computes it (floor(p · 1/res)), less OctoMap's offset.
@@ -192,7 +199,7 @@ class GlobalMap {
   // KeyRay is allocated once, at construction).
   octomap::OcTree key_space_{0.15};
   octomap::KeyRay ray_;
-  int octo_offset_ = 0;  // OctoMap's key of world voxel 0
+  Eigen::Vector3i grid_offset_ = Eigen::Vector3i::Zero();  // OctoMap's key of cell (0,0,0)
   bool dirty_ = true;
   std::shared_ptr<octomap::OcTree> octree_;
   std::size_t octree_bytes_ = 0;
