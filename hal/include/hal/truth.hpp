@@ -41,10 +41,7 @@ class TruthSink {
 /// A TruthSink that keeps the latest true pose and true scan (evaluation code, tests, tools).
 class LatestTruth final : public TruthSink {
  public:
-  void OnTruePose(const TruePose& pose) override {
-    pose_ = pose;
-    ++poses_;
-  }
+  void OnTruePose(const TruePose& pose) override { pose_ = pose; }
   void OnTrueScan(const TrueScan& scan) override {
     scan_ = scan;
     ++scans_;
@@ -60,7 +57,7 @@ class LatestTruth final : public TruthSink {
  private:
   TruePose pose_{};
   TrueScan scan_{};
-  std::uint64_t poses_ = 0, scans_ = 0;
+  std::uint64_t scans_ = 0;
 };
 
 }  // namespace glossy::hal

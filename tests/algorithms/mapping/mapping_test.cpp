@@ -87,7 +87,7 @@ TEST(SubmapMap, RayInsertionMarksTheHitOccupiedAndTheRayFree) {
   EXPECT_EQ(clear.State({6.4, 0.07, 0.07}), Occupancy::kUnknown);
 }
 
-// Three submaps of the tank from the simulator (true poses), with the scans kept to rebuild a
+// kSubmaps submaps of the tank from the simulator (true poses), with the scans kept to rebuild a
 // single world map for comparison.
 struct Recorded {
   std::vector<std::unique_ptr<OwnedSubmapMap>> maps;

@@ -12,8 +12,6 @@
 namespace glossy::submap {
 namespace {
 
-
-
 // With true vehicle poses, every submap point lies within a few σ_r of the simulator's true
 // return, and submaps close every scans_per_submap scans.
 TEST(SubmapBuilder, PointsMatchTheSimulatorsTrueReturns) {
