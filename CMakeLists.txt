@@ -32,6 +32,7 @@ set(GLOSSY_SHARED_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/../shared/data" CACHE PA
 enable_testing()
 
 add_subdirectory(alloc)
+add_subdirectory(io)
 add_subdirectory(config)
 add_subdirectory(hal)
 add_subdirectory(algorithms)

@@ -9,7 +9,7 @@ glossy_target_warnings(glossy_hal)
 add_library(glossy_sim STATIC sim/src/world.cpp sim/src/sim_hal.cpp sim/src/surveys.cpp)
 target_include_directories(glossy_sim PUBLIC sim/include)
 target_link_libraries(glossy_sim PUBLIC glossy_hal glossy_geometry glossy_config Eigen3::Eigen
-                      PRIVATE nlohmann_json::nlohmann_json)
+                      PRIVATE glossy_io nlohmann_json::nlohmann_json)
 glossy_target_warnings(glossy_sim)
 
 add_library(glossy_replay STATIC replay/src/log_format.cpp replay/src/recorder.cpp

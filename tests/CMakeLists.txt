@@ -122,6 +122,7 @@ glossy_add_gtest(NAME slam_system_tests LABEL system TIMEOUT 900
 glossy_add_gtest(NAME slam_tests LABEL unit TIMEOUT 300
   SOURCES algorithms/slam/factors_test.cpp algorithms/slam/solver_test.cpp
           algorithms/slam/g2o_test.cpp algorithms/slam/solver_regression_test.cpp
+          algorithms/slam/ordering_test.cpp algorithms/slam/robustness_test.cpp
           support/gtest_main.cpp
   LIBS glossy_slam)
 
@@ -231,3 +232,7 @@ glossy_add_cli_test(glossy.map_bad_poses functional EXIT 2
 glossy_add_cli_test(glossy.map_foreign_file functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> map config/default.json --out ${CMAKE_CURRENT_BINARY_DIR}/cli_map_bad
   REGEX "config/default.json: byte 0: not a Glossy log")
+
+glossy_add_gtest(NAME io_tests LABEL unit
+  SOURCES io/io_test.cpp support/gtest_main.cpp
+  LIBS glossy_io)

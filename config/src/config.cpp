@@ -13,6 +13,9 @@
 #include <set>
 #include <sstream>
 
+#include "io/file.hpp"
+#include "io/json.hpp"
+
 extern "C" const unsigned char glossy_default_config_json[];
 extern "C" const unsigned long glossy_default_config_json_size;
 
@@ -356,7 +359,8 @@ bool IsField(const std::string& path) {
 void CheckKeys(const json& node, const std::string& prefix, const std::string& source,
                std::map<std::string, std::string>& origin, std::vector<ConfigError>& errors) {
   for (auto it = node.begin(); it != node.end(); ++it) {
-    const std::string path = prefix.empty() ? it.key() : prefix + "." + it.key();
+    const std::string key = io::Abbreviate(it.key());
+    const std::string path = prefix.empty() ? key : prefix + "." + key;
     if (it.key().find_first_of(".[]") != std::string::npos) {
       errors.push_back({path, "a key may not contain '.', '[' or ']' (nest objects instead; from " +
                                   source + ")"});
@@ -388,33 +392,17 @@ void MergeKnown(json& base, const json& patch, const std::string& prefix) {
   }
 }
 
-// Turns a byte offset of `text` into "line:column" (both 1-based).
-std::string LineColumn(std::string_view text, std::size_t byte) {
-  std::size_t line = 1, column = 1;
-  for (std::size_t i = 0; i < byte && i < text.size(); ++i) {
-    if (text[i] == '\n') {
-      ++line;
-      column = 1;
-    } else {
-      ++column;
-    }
-  }
-  return std::to_string(line) + ":" + std::to_string(column);
-}
-
 bool ParseDocument(std::string_view text, const std::string& source, json& out,
                    std::vector<ConfigError>& errors) {
-  try {
-    out = json::parse(text.begin(), text.end());
-  } catch (const json::parse_error& e) {
-    // nlohmann's byte is 1-based and points just past the offending character.
-    const std::size_t byte = e.byte > 0 ? e.byte - 1 : 0;
-    std::string what = e.what();
-    const std::size_t cut = what.find("parse error");
-    if (cut != std::string::npos) what = what.substr(cut);
-    errors.push_back({source + ":" + LineColumn(text, byte), "invalid JSON: " + what});
+  Result<json> parsed = io::ParseJson(text, source);
+  if (!parsed.ok()) {
+    // The message starts with the source (and line:column); keep that part as the error's place.
+    const std::string message(parsed.status().message());
+    const std::size_t cut = message.find(": ");
+    errors.push_back({message.substr(0, cut), cut == std::string::npos ? message : message.substr(cut + 2)});
     return false;
   }
+  out = std::move(*parsed);
   if (!out.is_object()) {
     errors.push_back({source, "the top level must be a JSON object, got " + Describe(out)});
     return false;
@@ -512,22 +500,19 @@ LoadResult LoadConfig(const LoadOptions& options) {
   CheckKeys(merged, "", "the embedded default", origin, errors);
 
   if (!options.file.empty()) {
-    std::error_code ec;
-    if (!std::filesystem::is_regular_file(options.file, ec)) {
-      errors.push_back({options.file, std::filesystem::exists(options.file, ec)
-                                          ? "not a regular file"
-                                          : "cannot open the configuration file (no such file)"});
+    Result<std::string> text = io::ReadRegularFile(options.file, io::kMaxJsonFileBytes, "configuration");
+    if (!text.ok()) {
+      const std::string message(text.status().message());
+      const std::size_t cut = message.find(": ");
+      errors.push_back({options.file, message.substr(cut + 2)});
       return result;
     }
-    std::ifstream in(options.file, std::ios::binary);
-    std::ostringstream text;
-    if (!in || !(text << in.rdbuf())) {
-      // An empty file also lands here; it is not a configuration either.
-      errors.push_back({options.file, in ? "empty file" : "cannot open the configuration file"});
+    if (text->empty()) {
+      errors.push_back({options.file, "empty file"});
       return result;
     }
     json file_json;
-    if (!ParseDocument(text.str(), options.file, file_json, errors)) return result;
+    if (!ParseDocument(*text, options.file, file_json, errors)) return result;
     CheckKeys(file_json, "", options.file, origin, errors);
     MergeKnown(merged, file_json, "");
   }
@@ -548,8 +533,17 @@ LoadResult LoadConfig(const LoadOptions& options) {
       errors.push_back({path, "value is not valid UTF-8 (from --set)"});
       continue;
     }
-    json value = json::parse(text, nullptr, /*allow_exceptions=*/false);
-    if (value.is_discarded()) value = text;  // a bare word is a string
+    Result<json> parsed = io::ParseJson(text, path);
+    json value;
+    if (parsed.ok()) {
+      value = std::move(*parsed);
+    } else if (json::accept(text)) {
+      // Valid JSON refused by the checks (too deep, overflowing, repeated keys): an error.
+      errors.push_back({path, std::string(parsed.status().message().substr(path.size() + 2)) + " (from --set)"});
+      continue;
+    } else {
+      value = text;  // a bare word is a string
+    }
     json* node = &merged;
     for (const std::string& key : Split(path)) node = &(*node)[key];
     *node = value;

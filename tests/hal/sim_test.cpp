@@ -184,6 +184,33 @@ TEST(Surveys, BuildInsideTheTankAndReadFiles) {
   EXPECT_FALSE(MakeSurvey("/nonexistent.json", TankWorld(), 0.3, t).ok());
 }
 
+// Issue 17: survey files a hostile user may write are refused, naming the field.
+TEST(Surveys, RefusesUnknownKeysFarWaypointsAndAbsurdSpeeds) {
+  hal::Trajectory t;
+  const auto path = TempPath("bad_survey.json");
+  const auto error = [&](const std::string& text) {
+    std::ofstream(path) << text;
+    return std::string(MakeSurvey(path.string(), TankWorld(), 0.3, t).message());
+  };
+  EXPECT_EQ(error(R"({"waypoints": [[1, 0, 1, 90]]})"), "");
+  EXPECT_NE(error(R"({"speed": 0.2, "waypoints": [[1, 0, 1, 90]]})")
+                .find("speed: unknown key (a survey has speed_mps and waypoints)"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"waypoints": [[1e300, 0, 1, 90]]})")
+                .find("waypoints[0]: [1e+300, 0, 1] lies outside the world's bounds"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"speed_mps": 1e300, "waypoints": [[1, 0, 1, 90]]})")
+                .find("speed_mps: must be a number in (0, 5]"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"speed_mps": 1e999, "waypoints": []})").find("number overflow"),
+            std::string::npos);
+  EXPECT_NE(error(R"({"waypoints": [[1, 0, 1, 90]], "waypoints": []})").find("duplicate key"),
+            std::string::npos);
+  EXPECT_NE(std::string(MakeSurvey("/dev/zero", TankWorld(), 0.3, t).message())
+                .find("/dev/zero: is a character device, not a survey file"),
+            std::string::npos);
+}
+
 }  // namespace
 }  // namespace glossy::sim
 

@@ -130,9 +130,44 @@ TEST(World, ErrorsNameTheFileAndPath) {
   EXPECT_NE(s.message().find("objects[0].file: /nonexistent/missing.ply: cannot open"),
             std::string_view::npos) << s.c_str();
   Parse("{not json", &s);
-  EXPECT_EQ(s.message(), "test.json: invalid JSON at byte 3");
+  EXPECT_EQ(s.message(),
+            "test.json:1:3: invalid JSON: syntax error while parsing object key - invalid literal; "
+            "last read: '{no'; expected string literal");
   Parse(R"({"bounds": {"min": [0,0,0], "max": [1,1,1]}, "start": {"position": [5,5,5]}, "objects": []})", &s);
   EXPECT_EQ(s.message(), "test.json: start.position: must lie inside bounds");
+}
+
+// Issue 17: worlds a hostile user may write.
+TEST(World, RefusesAStartInsideASolidAbsurdSizesAndRepeatedKeys) {
+  Status s;
+  Parse(R"({"bounds": {"min": [-5,-5,-5], "max": [5,5,5]}, "start": {"position": [1,1,1]},
+            "objects": [{"type":"sphere","center":[0,0,0],"radius":0.5},
+                        {"type":"box","center":[1,1,1.5],"size":[2,2,2],"yaw_deg":30}]})",
+        &s);
+  EXPECT_EQ(s.message(), "test.json: start.position: the vehicle would start inside the box objects[1]");
+  // No start: the default, the origin, is checked too.
+  Parse(One(R"({"type":"sphere","center":[0,0,0.2],"radius":0.5})"), &s);
+  EXPECT_EQ(s.message(),
+            "test.json: start.position (default [0, 0, 0]): the vehicle would start inside the "
+            "sphere objects[0]");
+  Parse(One(R"({"type":"cylinder","center":[0,0,0],"radius":0.2,"height":1,"axis":[1,0,0]})"), &s);
+  EXPECT_NE(s.message().find("inside the cylinder objects[0]"), std::string_view::npos) << s.c_str();
+  Parse(R"({"bounds": {"min": [1,1,1], "max": [5,5,5]}, "objects": []})", &s);
+  EXPECT_EQ(s.message(), "test.json: start.position: (default [0, 0, 0]) must lie inside bounds");
+  Parse(One(R"({"type":"sphere","center":[5,0,0],"radius":1e300})"), &s);
+  EXPECT_EQ(s.message(), "test.json: objects[0].radius: must lie within +-1e6 (m or deg)");
+  Parse(One(R"({"type":"sphere","center":[5,0,0],"radius":1e999})"), &s);
+  EXPECT_NE(s.message().find("test.json:1:"), std::string_view::npos) << s.c_str();
+  EXPECT_NE(s.message().find("number overflow"), std::string_view::npos) << s.c_str();
+  Parse(One(R"({"type":"sphere","center":[5,0,0],"radius":1,"radius":2})"), &s);
+  EXPECT_EQ(s.message(), "test.json: duplicate key \"radius\" in the object at .objects[0]");
+  Parse(std::string(100000, '['), &s);
+  EXPECT_NE(s.message().find("nested deeper than 64"), std::string_view::npos) << s.c_str();
+  Parse(One(R"({"type":"plane","point":[0,0,0],"normal":[0,0,1],")" + std::string(100000, 'k') +
+            R"(":3})"),
+        &s);
+  EXPECT_LT(s.message().size(), 150U);
+  EXPECT_NE(s.message().find("kkk... (100000 bytes): unknown key"), std::string_view::npos);
 }
 
 TEST(World, BadMeshFilesGiveLineNumbers) {

@@ -3,10 +3,11 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <numbers>
-#include <sstream>
+
+#include "io/file.hpp"
+#include "io/json.hpp"
 
 namespace glossy::sim {
 namespace {
@@ -24,22 +25,31 @@ double FreeDistance(const World& w, const Vec3& p, double a) {
   return w.Cast(p, dir, limit, hit) ? hit.distance_m : limit;
 }
 
-Status FromFile(const std::string& path, double speed, hal::Trajectory& out) {
-  std::ifstream in(path);
-  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open survey file", path.c_str());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(ss.str());
-  } catch (const nlohmann::json::parse_error& e) {
-    return Status::Error(ErrorCode::kParseError, "%s: invalid JSON at byte %zu", path.c_str(), e.byte);
-  }
+// Fastest survey speed accepted (m/s). The vehicle's own limits (hal.sim.max_velocity_mps)
+// clamp further; anything above this is a mistake in the file, not a plan.
+constexpr double kMaxSurveySpeed_mps = 5.0;
+
+Status FromFile(const std::string& path, const World& world, double speed,
+                hal::Trajectory& out) {
+  Result<std::string> text = io::ReadRegularFile(path, io::kMaxJsonFileBytes, "survey");
+  if (!text.ok()) return text.status();
+  Result<nlohmann::json> parsed = io::ParseJson(*text, path);
+  if (!parsed.ok()) return parsed.status();
+  const nlohmann::json& j = *parsed;
   if (!j.is_object())
     return Status::Error(ErrorCode::kParseError, "%s: the top level must be a JSON object", path.c_str());
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (it.key() != "speed_mps" && it.key() != "waypoints") {
+      return Status::Error(ErrorCode::kParseError,
+                           "%s: %s: unknown key (a survey has speed_mps and waypoints)",
+                           path.c_str(), io::Abbreviate(it.key()).c_str());
+    }
+  }
   if (auto s = j.find("speed_mps"); s != j.end()) {
-    if (!s->is_number() || s->get<double>() <= 0)
-      return Status::Error(ErrorCode::kParseError, "%s: speed_mps: must be a positive number", path.c_str());
+    if (!s->is_number() || !(s->get<double>() > 0) || !(s->get<double>() <= kMaxSurveySpeed_mps)) {
+      return Status::Error(ErrorCode::kParseError, "%s: speed_mps: must be a number in (0, %g]",
+                           path.c_str(), kMaxSurveySpeed_mps);
+    }
     speed = s->get<double>();
   }
   auto w = j.find("waypoints");
@@ -57,8 +67,20 @@ Status FromFile(const std::string& path, double speed, hal::Trajectory& out) {
                            "%s: waypoints[%zu]: must be [x, y, z, yaw_deg] (finite numbers)",
                            path.c_str(), i);
     }
-    out.waypoints[i] = {e[0].get<double>(), e[1].get<double>(), e[2].get<double>(),
-                        e[3].get<double>() * std::numbers::pi / 180.0, speed};
+    const Vec3 q(e[0].get<double>(), e[1].get<double>(), e[2].get<double>());
+    if (!(q.array() >= world.bounds_min.array()).all() ||
+        !(q.array() <= world.bounds_max.array()).all()) {
+      return Status::Error(ErrorCode::kOutOfRange,
+                           "%s: waypoints[%zu]: [%g, %g, %g] lies outside the world's bounds",
+                           path.c_str(), i, q.x(), q.y(), q.z());
+    }
+    const double yaw_deg = e[3].get<double>();
+    if (!(std::fabs(yaw_deg) <= 3600)) {
+      return Status::Error(ErrorCode::kOutOfRange,
+                           "%s: waypoints[%zu]: yaw_deg %g must lie within +-3600", path.c_str(), i,
+                           yaw_deg);
+    }
+    out.waypoints[i] = {q.x(), q.y(), q.z(), std::remainder(yaw_deg * std::numbers::pi / 180.0, 2 * std::numbers::pi), speed};
   }
   out.count = static_cast<std::uint16_t>(w->size());
   return Status::Ok();
@@ -110,7 +132,7 @@ Status MakeSurvey(const std::string& name, const World& world, double speed_mps,
     out.count = static_cast<std::uint16_t>(n);
     return Status::Ok();
   }
-  return FromFile(name, speed_mps, out);
+  return FromFile(name, world, speed_mps, out);
 }
 
 }  // namespace glossy::sim

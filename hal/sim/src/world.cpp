@@ -14,9 +14,15 @@
 #include <sstream>
 
 #include "geometry/se3.hpp"
+#include "io/file.hpp"
+#include "io/json.hpp"
 
 namespace glossy::sim {
 namespace {
+
+// Largest coordinate, size or angle a world file may give (1,000 km or degrees): beyond any
+// harbour, and small enough that ray casting stays accurate in double.
+constexpr double kMaxWorldExtent_m = 1e6;
 
 using nlohmann::json;
 constexpr double kEps = 1e-9;
@@ -177,6 +183,7 @@ bool Number(Ctx& c, const json& j, const std::string& path, double& out) {
   if (!j.is_number()) return c.Fail(path, "must be a number");
   out = j.get<double>();
   if (!std::isfinite(out)) return c.Fail(path, "must be finite");
+  if (std::fabs(out) > kMaxWorldExtent_m) return c.Fail(path, "must lie within +-1e6 (m or deg)");
   return true;
 }
 
@@ -207,9 +214,35 @@ bool OnlyKeys(Ctx& c, const json& obj, const std::string& path,
   for (auto it = obj.begin(); it != obj.end(); ++it) {
     bool known = false;
     for (const char* k : keys) known = known || it.key() == k;
-    if (!known) return c.Fail(path + "." + it.key(), "unknown key");
+    if (!known) return c.Fail(path + "." + io::Abbreviate(it.key()), "unknown key");
   }
   return true;
+}
+
+// "inside the box" (sphere, cylinder) when `p` lies in the closed solid `o`, else nullptr.
+// Planes, tank walls and meshes are two-sided surfaces here (the ray casts treat them so), with no
+// inside to start in.
+const char* StartInside(const WorldObject& o, const Vec3& p) {
+  switch (o.type) {
+    case WorldObject::Type::kSphere:
+      return (p - o.center).norm() <= o.radius ? "inside the sphere" : nullptr;
+    case WorldObject::Type::kBox: {
+      const Vec3 q = o.rotation.transpose() * (p - o.center);
+      return (q.array().abs() <= o.half_size.array()).all() ? "inside the box" : nullptr;
+    }
+    case WorldObject::Type::kCylinder: {
+      const Vec3 d = p - o.center;
+      const double along = d.dot(o.normal);
+      return std::fabs(along) <= o.half_height && (d - along * o.normal).norm() <= o.radius
+                 ? "inside the cylinder"
+                 : nullptr;
+    }
+    case WorldObject::Type::kPlane:
+    case WorldObject::Type::kCylinderWall:
+    case WorldObject::Type::kMesh:
+      return nullptr;
+  }
+  return nullptr;
 }
 
 Mat3 YawPitchRoll(double yaw_deg, double pitch_deg, double roll_deg) {
@@ -300,7 +333,11 @@ bool ParseObject(Ctx& c, const json& j, const std::string& p, const std::string&
     }
     const Mat3 R = YawPitchRoll(yaw, pitch, roll);
     const Vec3 t(pos[0], pos[1], pos[2]);
-    for (Vec3& q : corners) q = R * (scale * q) + t;
+    for (Vec3& q : corners) {
+      q = R * (scale * q) + t;
+      if (!(q.array().abs() <= kMaxWorldExtent_m).all())
+        return c.Fail(p, "a transformed mesh vertex lies beyond +-1e6 m");
+    }
     o.mesh = static_cast<int>(w.meshes.size());
     w.meshes.emplace_back().Build(std::move(corners));
   } else {
@@ -651,14 +688,16 @@ std::size_t World::TriangleCount() const noexcept {
 }
 
 Status ReadMesh(const std::string& path, std::vector<Vec3>& corners) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open", path.c_str());
   const std::string ext = std::filesystem::path(path).extension().string();
-  Status s = ext == ".obj" || ext == ".OBJ" ? ReadObj(path, in, corners)
-             : ext == ".ply" || ext == ".PLY"
-                 ? ReadPlyMesh(path, in, corners)
-                 : Status::Error(ErrorCode::kInvalidArgument,
-                                 "%s: unknown mesh format (use .ply or .obj)", path.c_str());
+  const bool obj = ext == ".obj" || ext == ".OBJ", ply = ext == ".ply" || ext == ".PLY";
+  if (!obj && !ply) {
+    return Status::Error(ErrorCode::kInvalidArgument, "%s: unknown mesh format (use .ply or .obj)",
+                         path.c_str());
+  }
+  Result<std::string> text = io::ReadRegularFile(path, io::kMaxGeometryFileBytes, "mesh");
+  if (!text.ok()) return text.status();
+  std::istringstream in(std::move(*text));
+  Status s = obj ? ReadObj(path, in, corners) : ReadPlyMesh(path, in, corners);
   if (s.ok() && corners.empty())
     return Status::Error(ErrorCode::kParseError, "%s: mesh has no triangles", path.c_str());
   return s;
@@ -666,13 +705,9 @@ Status ReadMesh(const std::string& path, std::vector<Vec3>& corners) {
 
 Status ParseWorld(const std::string& text, const std::string& source, const std::string& base_dir,
                   World& world) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    return Status::Error(ErrorCode::kParseError, "%s: invalid JSON at byte %zu", source.c_str(),
-                         e.byte);
-  }
+  Result<json> parsed = io::ParseJson(text, source);
+  if (!parsed.ok()) return parsed.status();
+  const json& j = *parsed;
   Ctx c{source, Status::Ok()};
   world = World();
   if (!j.is_object()) {
@@ -705,11 +740,13 @@ Status ParseWorld(const std::string& text, const std::string& source, const std:
     }
     world.start_position = Vec3(p[0], p[1], p[2]);
     world.start_yaw_rad = yaw * std::numbers::pi / 180.0;
-    if (!(world.start_position.array() > world.bounds_min.array()).all() ||
-        !(world.start_position.array() < world.bounds_max.array()).all()) {
-      c.Fail(".start.position", "must lie inside bounds");
-      return c.error;
-    }
+  }
+  // The default start (the origin) must meet the same conditions as a given one.
+  if (!(world.start_position.array() > world.bounds_min.array()).all() ||
+      !(world.start_position.array() < world.bounds_max.array()).all()) {
+    c.Fail(".start.position", j.contains("start") ? "must lie inside bounds"
+                                                  : "(default [0, 0, 0]) must lie inside bounds");
+    return c.error;
   }
   auto objs = j.find("objects");
   if (objs == j.end() || !objs->is_array()) { c.Fail(".objects", "missing or not an array"); return c.error; }
@@ -717,15 +754,22 @@ Status ParseWorld(const std::string& text, const std::string& source, const std:
     if (!ParseObject(c, (*objs)[i], ".objects[" + std::to_string(i) + "]", base_dir, world))
       return c.error;
   }
+  for (std::size_t i = 0; i < world.objects.size(); ++i) {
+    if (const char* where = StartInside(world.objects[i], world.start_position)) {
+      const std::string what = std::string("the vehicle would start ") + where + " objects[" +
+                               std::to_string(i) + "]";
+      c.Fail(j.contains("start") ? ".start.position" : ".start.position (default [0, 0, 0])",
+             what.c_str());
+      return c.error;
+    }
+  }
   return Status::Ok();
 }
 
 Status LoadWorld(const std::string& path, World& world) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open world file", path.c_str());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ParseWorld(ss.str(), path, std::filesystem::path(path).parent_path().string(), world);
+  Result<std::string> text = io::ReadRegularFile(path, io::kMaxJsonFileBytes, "world");
+  if (!text.ok()) return text.status();
+  return ParseWorld(*text, path, std::filesystem::path(path).parent_path().string(), world);
 }
 
 }  // namespace glossy::sim
