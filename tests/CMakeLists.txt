@@ -236,3 +236,17 @@ glossy_add_cli_test(glossy.map_foreign_file functional EXIT 1
 glossy_add_gtest(NAME io_tests LABEL unit
   SOURCES io/io_test.cpp support/gtest_main.cpp
   LIBS glossy_io)
+
+# Issue 17: hostile configuration files are located errors (exit 1), never a signal.
+glossy_add_cli_test(glossyd.config_deep_nesting functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --config tests/data/hostile/deep_nesting.json
+  REGEX "deep_nesting.json:1:65: JSON nested deeper than 64 levels")
+glossy_add_cli_test(glossy.config_number_overflow functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> config check --config tests/data/hostile/number_overflow.json
+  REGEX "number_overflow.json:1:[0-9]+: invalid JSON: number overflow parsing '1e999'")
+glossy_add_cli_test(glossy.config_duplicate_key functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> config check --config tests/data/hostile/duplicate_key.json
+  REGEX "duplicate key \"seed\" in the object at .hal")
+glossy_add_cli_test(glossy.config_device functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> config check --config /dev/zero
+  REGEX "/dev/zero: is a character device, not a configuration file")

@@ -420,6 +420,22 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
       errors.push_back({"map.voxel_resolution_m", "larger than the map volume along axis " +
                                                       std::to_string(i)});
     }
+    // OctoMap addresses voxels by 16-bit keys centred on the origin: it can hold only
+    // coordinates within [-32768, 32767] voxels (+-327.68 m at 1 cm).
+    const double reach_min = -32768.0 * c.map.voxel_resolution_m;
+    const double reach_max = 32767.0 * c.map.voxel_resolution_m;
+    if (c.map.volume_min_m[i] < reach_min || c.map.volume_max_m[i] > reach_max) {
+      std::string axis = "[";
+      axis += std::to_string(i);
+      axis += "]";
+      errors.push_back({"map.volume_min_m" + axis,
+                        "the map volume along axis " + std::to_string(i) + " (" +
+                            FormatNumber(c.map.volume_min_m[i]) + " to " +
+                            FormatNumber(c.map.volume_max_m[i]) +
+                            " m) exceeds what OctoMap's 16-bit keys reach at map.voxel_resolution_m " +
+                            FormatNumber(c.map.voxel_resolution_m) + " (" + FormatNumber(reach_min) +
+                            " to " + FormatNumber(reach_max) + " m)"});
+    }
   }
   // Each submap brings one odometry and one ZPR factor; the first pose also has a prior.
   const std::uint64_t needed = 2 * c.capacities.max_submaps + 1;

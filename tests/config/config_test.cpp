@@ -166,7 +166,55 @@ TEST(Config, InvalidUtf8IsAnErrorNotACrash) {
 TEST(Config, ADirectoryIsNotAConfigFile) {
   const LoadResult r = Load({}, std::filesystem::temp_directory_path().string());
   ASSERT_FALSE(r.ok());
-  EXPECT_NE(r.Message().find("not a regular file"), std::string::npos) << r.Message();
+  EXPECT_NE(r.Message().find("is a directory, not a configuration file"), std::string::npos)
+      << r.Message();
+}
+
+// Issue 17: inputs that crashed the loader or were silently taken.
+TEST(Config, HostileJsonIsALocatedError) {
+  // 100,000 levels of '[' overflowed the stack while the error message was built.
+  LoadResult r = Load({}, WriteTemp("deep.json", std::string(100000, '[')));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.Message().find("deep.json:1:65"), std::string::npos) << r.Message();
+  EXPECT_NE(r.Message().find("nested deeper than 64 levels"), std::string::npos) << r.Message();
+  // Numbers beyond a double aborted with nlohmann's out_of_range.
+  r = Load({}, WriteTemp("overflow.json", "{\"memory\": {\"budget_bytes\": 1e999}}"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.Message().find("overflow.json:1:"), std::string::npos) << r.Message();
+  EXPECT_NE(r.Message().find("number overflow parsing '1e999'"), std::string::npos);
+  r = Load({}, WriteTemp("digits.json", "{\"hal\": {\"seed\": " + std::string(400, '9') + "}}"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.Message().find("number overflow"), std::string::npos) << r.Message();
+  // A repeated key took the last value silently.
+  r = Load({}, WriteTemp("dup.json", R"({"hal": {"seed": 1, "seed": 2}})"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.Message().find("duplicate key \"seed\" in the object at .hal"), std::string::npos)
+      << r.Message();
+  // --set values go through the same checks.
+  r = Load({"map.volume_min_m=" + std::string(100, '[') + std::string(100, ']')});
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.Message().find("nested deeper"), std::string::npos) << r.Message();
+  // An unknown key is quoted cut, not in full.
+  r = Load({}, WriteTemp("longkey.json", "{\"" + std::string(1'000'000, 'k') + "\": 1}"));
+  ASSERT_FALSE(r.ok());
+  EXPECT_LT(r.Message().size(), 300U);
+  EXPECT_NE(r.Message().find("... (1000000 bytes)"), std::string::npos) << r.Message();
+  // Non-regular files are refused without being read.
+  r = Load({}, "/dev/zero");
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.Message().find("is a character device"), std::string::npos) << r.Message();
+}
+
+TEST(Config, AVolumeBeyondOctomapKeysIsRefused) {
+  // +-327.68 m is what 16-bit keys reach at 1 cm.
+  LoadResult r = Load({"map.voxel_resolution_m=0.01", "map.volume_min_m=[-400, -5, -1]",
+                       "map.volume_max_m=[5, 5, 3]"});
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(HasError(r, "map.volume_min_m[0]", "exceeds what OctoMap's 16-bit keys reach"))
+      << r.Message();
+  r = Load({"map.voxel_resolution_m=0.01", "map.volume_min_m=[-300, -5, -1]",
+            "map.volume_max_m=[300, 5, 3]"});
+  EXPECT_TRUE(r.ok()) << r.Message();
 }
 
 TEST(Config, ArrayElementErrorsNameTheirSource) {
