@@ -22,7 +22,7 @@ glossy_target_warnings(glossy_replay)
 idlc_generate(TARGET glossy_hauv_idl FILES dds/hauv.idl DEFAULT_EXTENSIBILITY final)
 add_library(glossy_dds STATIC dds/src/dds_hal.cpp)
 target_include_directories(glossy_dds PUBLIC dds/include)
-target_link_libraries(glossy_dds PUBLIC glossy_hal PRIVATE glossy_hauv_idl glossy_geometry
+target_link_libraries(glossy_dds PUBLIC glossy_hal PRIVATE glossy_hauv_idl glossy_geometry glossy_io
                       CycloneDDS::ddsc)
 # The generated header is not ours: include it as a system header (no warnings).
 target_include_directories(glossy_dds SYSTEM PRIVATE ${CMAKE_CURRENT_BINARY_DIR})

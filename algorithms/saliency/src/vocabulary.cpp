@@ -9,6 +9,7 @@
 #include <random>
 
 #include "alloc/crc32.hpp"
+#include "io/file.hpp"
 
 namespace glossy::saliency {
 namespace {
@@ -191,9 +192,9 @@ Status Vocabulary::Save(const std::string& path) const {
 }
 
 Result<Vocabulary> Vocabulary::Load(const std::string& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return Status::Error(ErrorCode::kIoError, "%s: cannot open", path.c_str());
-  const std::string b((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  Result<std::string> file = io::ReadRegularFile(path, io::kMaxVocabularyFileBytes, "vocabulary");
+  if (!file.ok()) return file.status();
+  const std::string& b = *file;
   auto fail = [&](std::size_t offset, const char* why) {
     return Status::Error(ErrorCode::kDataLoss, "%s: byte %zu: %s", path.c_str(), offset, why);
   };

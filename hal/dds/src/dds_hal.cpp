@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "geometry/se3.hpp"
+#include "io/file.hpp"
 #include "hauv.h"
 
 namespace glossy::dds_hal {
@@ -171,17 +172,18 @@ struct DdsState {
   }
 };
 
+// Largest DDS configuration read (the loopback one is under 2 KB).
+constexpr std::uint64_t kMaxDdsConfigBytes = 1ull << 20;
+
 Status ReadLoopbackConfig(const std::string& path, std::string& xml) {
   if (path.empty()) {
     return Status::Error(ErrorCode::kInvalidArgument,
                          "no DDS configuration file given (hal.dds_config_file); refusing to "
                          "start a participant on Cyclone's default configuration");
   }
-  std::ifstream in(path);
-  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open DDS configuration", path.c_str());
-  std::stringstream ss;
-  ss << in.rdbuf();
-  xml = ss.str();
+  Result<std::string> text = io::ReadRegularFile(path, kMaxDdsConfigBytes, "DDS configuration");
+  if (!text.ok()) return text.status();
+  xml = std::move(*text);
   // Every interface, interface address and peer must be the loopback; multicast must be off.
   auto refuse = [&](const char* why) {
     return Status::Error(ErrorCode::kInvalidArgument,

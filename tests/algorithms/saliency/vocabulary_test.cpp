@@ -106,6 +106,16 @@ TEST(Vocabulary, FileRoundTripAndCorruptionIsDetected) {
   EXPECT_NE(load_modified(bytes.substr(0, bytes.size() - 9)).find("truncated centres"), std::string::npos);
   EXPECT_NE(load_modified("GLVOCAX" + bytes.substr(7)).find("byte 0: not a Glossy vocabulary"), std::string::npos);
   EXPECT_NE(load_modified(bytes.substr(0, 10)).find("truncated header"), std::string::npos);
+  // Issue 17: a directory or device is refused by name, never read (a directory aborted with
+  // std::ios_base::failure in `glossy vocab info`, /dev/zero was read until memory ran out).
+  const Result<Vocabulary> dir = Vocabulary::Load(glossy::testing::TestTempDir().string());
+  ASSERT_FALSE(dir.ok());
+  EXPECT_NE(dir.status().message().find("is a directory, not a vocabulary file"),
+            std::string_view::npos)
+      << dir.status().c_str();
+  const Result<Vocabulary> dev = Vocabulary::Load("/dev/zero");
+  ASSERT_FALSE(dev.ok());
+  EXPECT_NE(dev.status().message().find("is a character device"), std::string_view::npos);
 }
 
 TEST(Vocabulary, BadTrainingInput) {
