@@ -6,6 +6,7 @@
 #include <string>
 #include <vector>
 
+#include "alloc/memory_plan.hpp"
 #include "slam/g2o_io.hpp"
 #include "slam/solver.hpp"
 #include "tools/verbs.hpp"
@@ -19,11 +20,15 @@ using slam::SolverOptions;
 
 constexpr const char* kUsage =
     "usage: glossy posegraph optimize IN.g2o [-o OUT.g2o] [--init file|chordal] [--solver gn|lm]\n"
-    "                                 [--max-iterations N]\n"
-    "       glossy posegraph marginals IN.g2o --pose ID [--solver gn|lm]\n"
+    "                                 [--max-iterations N] [--config FILE] [--set path=value]...\n"
+    "       glossy posegraph marginals IN.g2o --pose ID [--solver gn|lm] [--config FILE] ...\n"
     "Optimises from the file's vertices (first vertex fixed) and prints one JSON line.\n"
     "marginals prints the 6 x 6 covariance of vertex ID at the optimum, tangent order\n"
-    "[tx ty tz rx ry rz]: world-frame translation, body-frame rotation.\n";
+    "[tx ty tz rx ry rz]: world-frame translation, body-frame rotation.\n"
+    "The solver's memory is sized from the file (vertices, edges and the factor's exact fill)\n"
+    "and refused when it exceeds memory.budget_bytes of the configuration. Every vertex must\n"
+    "be linked through edges to the first vertex or a FIX one; a non-finite chi2, step or\n"
+    "pose is an error (exit 1, nothing written).\n";
 
 struct Args {
   std::string action, input, output;
@@ -41,17 +46,37 @@ struct Loaded {
   alloc::Arena arena;
   PoseGraph graph;
   PoseGraphSolver solver;
+  std::vector<std::uint64_t> ids;  // the file's vertex ids, by variable
 };
 
-bool Load(const slam::G2oGraph& g2o, Loaded& out) {
+// Sizes the arena from the file (the memory plan's arithmetic for a tool) and refuses it over
+// the budget; names the file's vertex ids in the solver's errors.
+bool Load(const std::string& path, const slam::G2oGraph& g2o, std::uint64_t budget_bytes,
+          Loaded& out) {
   const slam::G2oCapacities cap = slam::CapacitiesFor(g2o);
   const slam::PoseGraphSolver::Capacities sc{cap.variables, cap.factors, cap.factor_blocks};
-  out.memory.resize(slam::PoseGraph::RequiredBytes(cap.variables, cap.factors) +
-                    slam::PoseGraphSolver::RequiredBytes(sc));
+  const std::size_t graph_bytes = slam::PoseGraph::RequiredBytes(cap.variables, cap.factors);
+  const std::size_t solver_bytes =
+      slam::PoseGraphSolver::RequiredBytes(sc, PoseGraphSolver::Mode::kBatch);
+  const std::size_t bytes = graph_bytes + solver_bytes;
+  if (bytes > budget_bytes) {
+    std::fprintf(stderr,
+                 "glossy posegraph: %s: %zu vertices, %zu edges and %zu factor blocks need %zu "
+                 "bytes (%s: graph %zu, solver %zu) but memory.budget_bytes is %llu (%s)\n",
+                 path.c_str(), cap.variables, cap.factors, cap.factor_blocks, bytes,
+                 alloc::FormatBytes(bytes).c_str(), graph_bytes, solver_bytes,
+                 static_cast<unsigned long long>(budget_bytes),
+                 alloc::FormatBytes(static_cast<std::size_t>(budget_bytes)).c_str());
+    return false;
+  }
+  out.memory.resize(bytes);
   out.arena.Init(out.memory);
+  out.ids.reserve(g2o.vertices.size());
+  for (const slam::G2oGraph::Vertex& v : g2o.vertices) out.ids.push_back(v.id);
   Status s = out.graph.Init(out.arena, cap.variables, cap.factors);
-  if (s.ok()) s = out.solver.Init(out.arena, sc);
+  if (s.ok()) s = out.solver.Init(out.arena, sc, PoseGraphSolver::Mode::kBatch);
   if (s.ok()) s = slam::BuildPoseGraph(g2o, true, out.graph);
+  out.solver.SetVariableNames(out.ids);
   if (!s.ok()) std::fprintf(stderr, "glossy posegraph: %s\n", s.c_str());
   return s.ok();
 }
@@ -60,8 +85,14 @@ bool Load(const slam::G2oGraph& g2o, Loaded& out) {
 
 int RunPosegraph(int argc, char** argv) {
   Args a;
+  app::ConfigArgs cargs;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
+    std::string error;
+    if (cargs.Consume(argc, argv, i, error)) {
+      if (!error.empty()) return Usage(error);
+      continue;
+    }
     auto value = [&](const char* name) -> const char* {
       if (i + 1 >= argc) return nullptr;
       (void)name;
@@ -116,6 +147,9 @@ int RunPosegraph(int argc, char** argv) {
   if (a.input.empty()) return Usage("expected an input .g2o file");
   if (a.action == "marginals" && !a.has_pose) return Usage("marginals needs --pose ID");
 
+  config::Config config;
+  if (!app::LoadOrReport("glossy posegraph", cargs, config)) return app::kExitFailure;
+
   const auto start = std::chrono::steady_clock::now();
   const Result<slam::G2oGraph> g2o = slam::ReadG2o(a.input);
   if (!g2o.ok()) {
@@ -123,12 +157,12 @@ int RunPosegraph(int argc, char** argv) {
     return app::kExitFailure;
   }
   Loaded loaded;
-  if (!Load(*g2o, loaded)) return app::kExitFailure;
+  if (!Load(a.input, *g2o, config.memory.budget_bytes, loaded)) return app::kExitFailure;
   const auto loaded_at = std::chrono::steady_clock::now();
   if (a.init == "chordal") {
     const Status s = loaded.solver.InitializeChordal(loaded.graph);
     if (!s.ok()) {
-      std::fprintf(stderr, "glossy posegraph: chordal initialisation: %s\n", s.c_str());
+      std::fprintf(stderr, "glossy posegraph: %s\n", s.c_str());
       return app::kExitFailure;
     }
   }

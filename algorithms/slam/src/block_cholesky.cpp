@@ -3,20 +3,61 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <vector>
 
 namespace glossy::slam {
 
 std::size_t BlockCholesky::RequiredBytes(std::size_t max_columns, std::size_t max_blocks,
-                                         std::size_t max_entries) {
+                                         std::size_t max_entries, bool keep_values) {
   const std::size_t n = max_columns;
+  const std::size_t buffers = keep_values ? 2 : 1;
   return 4 * n * sizeof(std::int32_t) + (2 * (n + 1) + 3 * max_blocks) * sizeof(std::uint32_t) +
          ((n + 1) + max_entries + n) * sizeof(std::uint32_t) +
-         (2 * n + 4 * max_blocks) * sizeof(Mat6) + ((n + 1) + max_blocks) * sizeof(std::uint32_t) +
-         n + 24 * 64;
+         (2 * n + 2 * buffers * max_blocks) * sizeof(Mat6) +
+         (buffers - 1) * ((n + 1) + max_blocks) * sizeof(std::uint32_t) + n + 24 * 64;
+}
+
+std::size_t BlockCholesky::CountBlocks(
+    std::size_t n, std::span<const std::pair<std::uint32_t, std::uint32_t>> entries) {
+  // Rows of the strictly lower pattern, the elimination tree, then |row subtree| per row
+  // (the same walk as Analyze).
+  std::vector<std::uint32_t> row_ptr(n + 1, 0), cols(entries.size());
+  for (const auto& [row, col] : entries) {
+    GLOSSY_ASSERT(row > col && row < n, "pattern entry (%u, %u) of %zu", row, col, n);
+    ++row_ptr[row + 1];
+  }
+  for (std::size_t i = 0; i < n; ++i) row_ptr[i + 1] += row_ptr[i];
+  std::vector<std::uint32_t> cursor(row_ptr.begin(), row_ptr.end() - 1);
+  for (const auto& [row, col] : entries) cols[cursor[row]++] = col;
+  std::vector<std::int32_t> parent(n, -1), ancestor(n, -1), mark(n, -1);
+  for (std::size_t i = 0; i < n; ++i) {
+    for (std::uint32_t p = row_ptr[i]; p < row_ptr[i + 1]; ++p) {
+      std::int32_t k = static_cast<std::int32_t>(cols[p]);
+      while (k != -1 && k < static_cast<std::int32_t>(i)) {
+        const std::int32_t next = ancestor[static_cast<std::size_t>(k)];
+        ancestor[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i);
+        if (next == -1) parent[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i);
+        k = next;
+      }
+    }
+  }
+  std::size_t total = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    mark[i] = static_cast<std::int32_t>(i);
+    for (std::uint32_t p = row_ptr[i]; p < row_ptr[i + 1]; ++p) {
+      for (std::int32_t k = static_cast<std::int32_t>(cols[p]);
+           mark[static_cast<std::size_t>(k)] != static_cast<std::int32_t>(i);
+           k = parent[static_cast<std::size_t>(k)]) {
+        mark[static_cast<std::size_t>(k)] = static_cast<std::int32_t>(i);
+        ++total;
+      }
+    }
+  }
+  return total;
 }
 
 Status BlockCholesky::Init(alloc::Arena& arena, std::size_t max_columns, std::size_t max_blocks,
-                           std::size_t max_entries) {
+                           std::size_t max_entries, bool keep_values) {
   if (!l_diag_.empty()) {
     return Status::Error(ErrorCode::kFailedPrecondition, "cholesky: Init twice");
   }
@@ -37,10 +78,13 @@ Status BlockCholesky::Init(alloc::Arena& arena, std::size_t max_columns, std::si
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(h_diag_, n));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(l_off_, max_blocks));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(h_off_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_col_ptr_, n + 1));
-  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_row_idx_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_l_off_, max_blocks));
-  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_h_off_, max_blocks));
+  if (keep_values) {
+    GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_col_ptr_, n + 1));
+    GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_row_idx_, max_blocks));
+    GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_l_off_, max_blocks));
+    GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(old_h_off_, max_blocks));
+  }
+  keep_values_ = keep_values;
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(changed_, n));
   return Status::Ok();
 }
@@ -55,6 +99,10 @@ Status BlockCholesky::Analyze(std::size_t n,
   if (entries.size() > hrow_col_.size()) {
     return Status::Error(ErrorCode::kCapacityExceeded, "cholesky: %zu pattern entries, capacity %zu",
                          entries.size(), hrow_col_.size());
+  }
+  if (keep && !keep_values_) {
+    return Status::Error(ErrorCode::kFailedPrecondition,
+                         "cholesky: initialised without the buffers to keep values");
   }
   const std::size_t old_n = keep ? n_ : 0;
   if (keep) {
@@ -186,6 +234,7 @@ Result<std::size_t> BlockCholesky::Factorize(double lambda, std::span<std::uint8
     }
   }
   std::size_t recomputed = 0;
+  failed_column_ = -1;
   for (std::size_t j = 0; j < n_; ++j) {
     if (partial && !dirty[j]) continue;
     ++recomputed;
@@ -207,9 +256,15 @@ Result<std::size_t> BlockCholesky::Factorize(double lambda, std::span<std::uint8
         l_off_[static_cast<std::size_t>(map_[row_idx_[s2]])].noalias() -= l_off_[s2] * L_jk.transpose();
       }
     }
+    if (!D.allFinite()) {
+      for (std::size_t k = j; k < n_; ++k) changed_[k] = 1;
+      failed_column_ = static_cast<std::int64_t>(j);
+      return Status::Error(ErrorCode::kOutOfRange, "cholesky: column %zu is not finite", j);
+    }
     Eigen::LLT<Mat6> llt(D);
     if (llt.info() != Eigen::Success) {
       for (std::size_t k = j; k < n_; ++k) changed_[k] = 1;  // no valid factor from here on
+      failed_column_ = static_cast<std::int64_t>(j);
       return Status::Error(ErrorCode::kFailedPrecondition,
                            "cholesky: column %zu is not positive definite", j);
     }

@@ -3,13 +3,16 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
-#include <algorithm>
 #include <unordered_map>
+#include <vector>
+
+#include "slam/solver.hpp"
 
 namespace glossy::slam {
 namespace {
@@ -166,11 +169,37 @@ Status BuildPoseGraph(const G2oGraph& g2o, bool fix_first, PoseGraph& graph) {
   return Status::Ok();
 }
 
-G2oCapacities CapacitiesFor(const G2oGraph& g2o, std::size_t max_factor_blocks) {
+G2oCapacities CapacitiesFor(const G2oGraph& g2o, std::size_t max_factor_blocks, bool fix_first) {
   G2oCapacities c;
   c.variables = g2o.vertices.size();
   c.factors = g2o.edges.size();
-  c.factor_blocks = max_factor_blocks != 0 ? max_factor_blocks : 40 * c.variables + 64;
+  if (max_factor_blocks != 0) {
+    c.factor_blocks = max_factor_blocks;
+    return c;
+  }
+  // The variables and fixed flags as BuildPoseGraph makes them, then the solver's own
+  // ordering and symbolic analysis.
+  std::unordered_map<std::uint64_t, std::uint32_t> var;
+  std::vector<std::uint8_t> fixed(g2o.vertices.size(), 0);
+  for (std::size_t i = 0; i < g2o.vertices.size(); ++i) {
+    var.emplace(g2o.vertices[i].id, static_cast<std::uint32_t>(i));
+  }
+  if (fix_first && !fixed.empty()) fixed[0] = 1;
+  for (std::uint64_t id : g2o.fixed) {
+    const auto it = var.find(id);
+    if (it != var.end()) fixed[it->second] = 1;
+  }
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+  pairs.reserve(g2o.edges.size());
+  for (const G2oGraph::Edge& e : g2o.edges) {
+    const auto a = var.find(e.from), b = var.find(e.to);
+    if (a != var.end() && b != var.end()) pairs.emplace_back(a->second, b->second);
+  }
+  const Result<std::size_t> blocks =
+      PoseGraphSolver::FactorBlocksFor(g2o.vertices.size(), pairs, fixed);
+  // A failure here (capacity arithmetic) leaves the bound that always holds: a dense factor.
+  const std::size_t n = c.variables;
+  c.factor_blocks = blocks.ok() ? *blocks : n * (n - (n > 0 ? 1 : 0)) / 2;
   return c;
 }
 

@@ -1,31 +1,37 @@
 // SPDX-License-Identifier: MIT
 #include "slam/solver.hpp"
 
-#include <algorithm>
 #include <Eigen/LU>
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
+#include <vector>
 
 namespace glossy::slam {
 
-std::size_t PoseGraphSolver::RequiredBytes(const Capacities& c) {
+std::size_t PoseGraphSolver::RequiredBytes(const Capacities& c, Mode mode) {
   const std::size_t n = c.max_variables, f = c.max_factors;
-  return BlockCholesky::RequiredBytes(n, c.max_factor_blocks, f) +
-         MinimumDegreeOrdering::RequiredBytes(n) + n * (4 + 4 + 1 + 1 + 4) + 4 +
+  return BlockCholesky::RequiredBytes(n, c.max_factor_blocks, f, mode == Mode::kIncremental) +
+         MinimumDegreeOrdering::RequiredBytes(n, f) + n * (4 + 4 + 1 + 1 + 4 + 4 + 1) + 4 +
          f * (sizeof(std::pair<std::uint32_t, std::uint32_t>) + 8 + sizeof(Linearization) + 4 + 8) +
-         n * (2 * sizeof(Pose3) + 2 * sizeof(Vec6) + sizeof(Mat6)) + 16 * 64;
+         n * (2 * sizeof(Pose3) + 2 * sizeof(Vec6) + sizeof(Mat6)) + 18 * 64;
 }
 
-Status PoseGraphSolver::Init(alloc::Arena& arena, const Capacities& c) {
+Status PoseGraphSolver::Init(alloc::Arena& arena, const Capacities& c, Mode mode) {
   if (!pos_of_var_.empty()) {
     return Status::Error(ErrorCode::kFailedPrecondition, "solver: Init twice");
   }
   cap_ = c;
-  GLOSSY_RETURN_IF_ERROR(chol_.Init(arena, c.max_variables, c.max_factor_blocks, c.max_factors));
-  GLOSSY_RETURN_IF_ERROR(ordering_.Init(arena, c.max_variables));
+  mode_ = mode;
+  GLOSSY_RETURN_IF_ERROR(chol_.Init(arena, c.max_variables, c.max_factor_blocks, c.max_factors,
+                                    mode == Mode::kIncremental));
+  GLOSSY_RETURN_IF_ERROR(ordering_.Init(arena, c.max_variables, c.max_factors));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(pos_of_var_, c.max_variables));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(var_of_pos_, c.max_variables));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(flags_, c.max_variables));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(dirty_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(component_, c.max_variables));
+  GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(anchored_, c.max_variables));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(adj_ptr_, c.max_variables + 1));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(adj_factor_, 2 * c.max_factors));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(factor_epoch_, c.max_factors));
@@ -37,6 +43,100 @@ Status PoseGraphSolver::Init(alloc::Arena& arena, const Capacities& c) {
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(rhs_, c.max_variables));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(delta_, c.max_variables));
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(columns_, c.max_variables));
+  return Status::Ok();
+}
+
+Result<std::size_t> PoseGraphSolver::FactorBlocksFor(
+    std::size_t num_variables, std::span<const std::pair<std::uint32_t, std::uint32_t>> pairs,
+    std::span<const std::uint8_t> fixed) {
+  GLOSSY_ASSERT(fixed.size() >= num_variables, "%zu fixed flags for %zu variables", fixed.size(),
+                num_variables);
+  // As Reorder: compact indices of the free variables, the newest last, the ordering.
+  std::vector<std::int64_t> compact(num_variables, -1);
+  std::size_t num_free = 0;
+  for (std::size_t v = 0; v < num_variables; ++v) {
+    if (!fixed[v]) compact[v] = static_cast<std::int64_t>(num_free++);
+  }
+  std::vector<std::pair<std::uint32_t, std::uint32_t>> free_pairs;
+  for (const auto& [a, b] : pairs) {
+    GLOSSY_ASSERT(a < num_variables && b < num_variables, "pair (%u, %u) of %zu", a, b,
+                  num_variables);
+    if (compact[a] >= 0 && compact[b] >= 0 && a != b) {
+      free_pairs.emplace_back(static_cast<std::uint32_t>(compact[a]),
+                              static_cast<std::uint32_t>(compact[b]));
+    }
+  }
+  std::vector<std::byte> memory(MinimumDegreeOrdering::RequiredBytes(num_free, free_pairs.size()));
+  alloc::Arena arena(memory);
+  MinimumDegreeOrdering ordering;
+  GLOSSY_RETURN_IF_ERROR(ordering.Init(arena, num_free, free_pairs.size()));
+  std::vector<std::uint8_t> last(num_free, 0);
+  if (num_free > 0) last[num_free - 1] = 1;
+  std::vector<std::uint32_t> order(num_free), position(num_free);
+  GLOSSY_RETURN_IF_ERROR(ordering.Compute(num_free, free_pairs, last, order));
+  for (std::size_t p = 0; p < num_free; ++p) position[order[p]] = static_cast<std::uint32_t>(p);
+  for (auto& [a, b] : free_pairs) {
+    const std::uint32_t pa = position[a], pb = position[b];
+    a = std::max(pa, pb);
+    b = std::min(pa, pb);
+  }
+  return BlockCholesky::CountBlocks(num_free, free_pairs);
+}
+
+PoseGraphSolver::VariableName PoseGraphSolver::NameOf(std::uint32_t v) const {
+  VariableName name;
+  if (v < names_.size()) {
+    std::snprintf(name.text, sizeof(name.text), "vertex %llu",
+                  static_cast<unsigned long long>(names_[v]));
+  } else {
+    std::snprintf(name.text, sizeof(name.text), "variable %u", v);
+  }
+  return name;
+}
+
+Status PoseGraphSolver::CheckAnchored(const PoseGraph& graph) {
+  const auto n = static_cast<std::uint32_t>(graph.num_variables());
+  auto find = [&](std::uint32_t v) {
+    while (component_[v] != v) {
+      component_[v] = component_[component_[v]];  // path halving
+      v = component_[v];
+    }
+    return v;
+  };
+  for (std::uint32_t v = 0; v < n; ++v) {
+    component_[v] = v;
+    anchored_[v] = graph.fixed(v) ? 1 : 0;
+  }
+  for (const Factor& f : graph.factors()) {
+    if (f.type == FactorType::kPrior) anchored_[f.a] = 1;
+    if (IsUnary(f.type)) continue;
+    const std::uint32_t ra = find(f.a), rb = find(f.b);
+    if (ra != rb) component_[std::max(ra, rb)] = std::min(ra, rb);
+  }
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (anchored_[v]) anchored_[find(v)] = 1;
+  }
+  std::size_t loose = 0;
+  std::uint32_t first = 0;
+  for (std::uint32_t v = 0; v < n; ++v) {
+    if (anchored_[find(v)]) continue;
+    if (loose++ == 0) first = v;
+  }
+  if (loose == 0) return Status::Ok();
+  return Status::Error(ErrorCode::kFailedPrecondition,
+                       "%s is not connected through factors to a fixed vertex or a prior "
+                       "(%zu unanchored in all)",
+                       NameOf(first).text, loose);
+}
+
+Status PoseGraphSolver::CheckFinite(std::span<const Pose3> values, std::size_t n,
+                                    const char* what) const {
+  for (std::size_t v = 0; v < n; ++v) {
+    if (!values[v].t.allFinite() || !values[v].R.allFinite()) {
+      return Status::Error(ErrorCode::kOutOfRange, "%s: the value of %s is not finite", what,
+                           NameOf(static_cast<std::uint32_t>(v)).text);
+    }
+  }
   return Status::Ok();
 }
 
@@ -123,6 +223,7 @@ Status PoseGraphSolver::Analyze(const PoseGraph& graph, bool keep) {
     return Status::Error(ErrorCode::kCapacityExceeded, "solver: %zu factors, capacity %zu",
                          graph.num_factors(), cap_.max_factors);
   }
+  GLOSSY_RETURN_IF_ERROR(CheckAnchored(graph));
   std::size_t num_pairs = 0;
   for (const Factor& f : graph.factors()) {
     std::pair<std::uint32_t, std::uint32_t> block;
@@ -248,11 +349,22 @@ Status PoseGraphSolver::FactorizeAndSolve(double lambda, std::span<std::uint8_t>
   last_refactored_ = r.ok() ? *r : 0;
   if (!r.ok()) {
     factorized_ = false;
-    return r.status();
+    const std::int64_t column = chol_.failed_column();
+    if (column < 0) return r.status();
+    return Status::Error(r.status().code(), "%s: %s",
+                         NameOf(var_of_pos_[static_cast<std::size_t>(column)]).text,
+                         r.status().c_str());
   }
   factorized_ = lambda == 0;
   for (std::size_t p = 0; p < num_free_; ++p) delta_[p] = -rhs_[p];
   chol_.Solve(delta_.first(num_free_));
+  for (std::size_t p = 0; p < num_free_; ++p) {
+    if (!delta_[p].allFinite()) {
+      factorized_ = false;
+      return Status::Error(ErrorCode::kOutOfRange, "the step of %s is not finite",
+                           NameOf(var_of_pos_[p]).text);
+    }
+  }
   return Status::Ok();
 }
 
@@ -286,17 +398,38 @@ Result<SolveSummary> PoseGraphSolver::Optimize(PoseGraph& graph, const SolverOpt
                          graph.num_variables(), graph.num_factors(), cap_.max_variables,
                          cap_.max_factors);
   }
-  for (std::uint32_t v = 0; v < graph.num_variables(); ++v) lin_point_[v] = graph.value(v);
+  const std::size_t nv = graph.num_variables();
+  for (std::uint32_t v = 0; v < nv; ++v) lin_point_[v] = graph.value(v);
+  GLOSSY_RETURN_IF_ERROR(CheckFinite(lin_point_, nv, "initial values"));
   GLOSSY_RETURN_IF_ERROR(Reorder(graph));
   seen_factors_ = graph.num_factors();
   updates_since_batch_ = 0;
-  for (std::size_t i = 0; i < graph.num_factors(); ++i) Relinearize(graph, i);
-  Assemble(graph);
 
   SolveSummary summary;
   summary.factor_blocks = chol_.num_blocks();
   double chi2 = graph.Chi2();
   summary.initial_chi2 = chi2;
+  if (!std::isfinite(chi2)) {
+    // Name the first factor that is not finite itself, else the largest term of the sum.
+    std::size_t worst = 0;
+    double worst_chi2 = -1;
+    for (std::size_t i = 0; i < graph.num_factors(); ++i) {
+      const Factor& f = graph.factor(i);
+      const double c = FactorChi2(f, graph.value(f.a), graph.value(f.b));
+      if (!std::isfinite(c) || c > worst_chi2) {
+        worst = i;
+        worst_chi2 = c;
+        if (!std::isfinite(c)) break;
+      }
+    }
+    const Factor& f = graph.factor(worst);
+    return Status::Error(ErrorCode::kOutOfRange,
+                         "chi2 at the initial values is %g; factor %zu (%s%s%s) gives %g", chi2,
+                         worst, NameOf(f.a).text, IsUnary(f.type) ? "" : ", ",
+                         IsUnary(f.type) ? "" : NameOf(f.b).text, worst_chi2);
+  }
+  for (std::size_t i = 0; i < graph.num_factors(); ++i) Relinearize(graph, i);
+  Assemble(graph);
   const bool lm = options.method == SolverOptions::Method::kLevenbergMarquardt;
   double lambda = lm ? options.initial_lambda : 0.0;
   for (int iter = 0; iter < options.max_iterations; ++iter) {
@@ -305,13 +438,22 @@ Result<SolveSummary> PoseGraphSolver::Optimize(PoseGraph& graph, const SolverOpt
     if (!s.ok()) {
       if (!lm) return s;
       lambda = std::max(lambda * 10.0, 1e-9);
+      if (lambda > 1e12) break;
       continue;
     }
     ApplyStep(graph, candidate_);
     const double candidate_chi2 = Chi2At(graph, candidate_);
     const double step = MaxStep();
-    if (!lm || candidate_chi2 < chi2) {
-      for (std::uint32_t v = 0; v < graph.num_variables(); ++v) lin_point_[v] = candidate_[v];
+    const bool finite = std::isfinite(candidate_chi2) && CheckFinite(candidate_, nv, "").ok();
+    if (!finite && !lm) {
+      const Status bad = CheckFinite(candidate_, nv, "Gauss-Newton");
+      if (!bad.ok()) return bad;
+      return Status::Error(ErrorCode::kOutOfRange,
+                           "Gauss-Newton: chi2 after iteration %d is %g (from %g)", iter + 1,
+                           candidate_chi2, chi2);
+    }
+    if (finite && (!lm || candidate_chi2 < chi2)) {
+      for (std::uint32_t v = 0; v < nv; ++v) lin_point_[v] = candidate_[v];
       for (std::size_t i = 0; i < graph.num_factors(); ++i) Relinearize(graph, i);
       Assemble(graph);
       const double decrease = (chi2 - candidate_chi2) / std::max(chi2, 1e-300);
@@ -322,17 +464,21 @@ Result<SolveSummary> PoseGraphSolver::Optimize(PoseGraph& graph, const SolverOpt
         break;
       }
     } else {
-      if (step < options.step_tolerance) {
+      if (finite && step < options.step_tolerance) {
         summary.converged = true;
         break;
       }
-      lambda *= 10.0;
+      lambda *= 10.0;  // a rejected (or non-finite) step: damp more
       if (lambda > 1e12) break;
     }
   }
   // Leave an undamped factor of the final estimate for marginals.
   GLOSSY_RETURN_IF_ERROR(FactorizeAndSolve(0.0));
-  for (std::uint32_t v = 0; v < graph.num_variables(); ++v) graph.set_value(v, lin_point_[v]);
+  GLOSSY_RETURN_IF_ERROR(CheckFinite(lin_point_, nv, "solution"));
+  if (!std::isfinite(chi2)) {
+    return Status::Error(ErrorCode::kOutOfRange, "chi2 of the solution is %g", chi2);
+  }
+  for (std::uint32_t v = 0; v < nv; ++v) graph.set_value(v, lin_point_[v]);
   summary.final_chi2 = chi2;
   return summary;
 }
@@ -351,6 +497,10 @@ Result<UpdateSummary> PoseGraphSolver::Update(PoseGraph& graph, const Incrementa
 Result<UpdateSummary> PoseGraphSolver::UpdateImpl(PoseGraph& graph,
                                                   const IncrementalOptions& options) {
   UpdateSummary summary;
+  if (mode_ == Mode::kBatch) {
+    return Status::Error(ErrorCode::kFailedPrecondition,
+                         "solver: initialised for batch solves, Update needs kIncremental");
+  }
   if (graph.num_variables() > cap_.max_variables || graph.num_factors() > cap_.max_factors) {
     return Status::Error(ErrorCode::kCapacityExceeded, "solver: graph exceeds capacity");
   }
@@ -491,10 +641,38 @@ Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
       H.topLeftCorner<3, 3>() += weight * (pa > pb ? Mat3(Ja.transpose() * Jb) : Mat3(Jb.transpose() * Ja));
     }
   };
-  auto weights = [&](const Factor& f, double* kappa, double* tau) {
+  auto weights = [&](const Factor& f, double* kappa, double* tau) -> Status {
     const Mat6 I = f.sqrt_information.transpose() * f.sqrt_information;
     *tau = 3.0 / I.topLeftCorner<3, 3>().inverse().trace();
     *kappa = 3.0 / (2.0 * I.bottomRightCorner<3, 3>().inverse().trace());
+    if (std::isfinite(*tau) && std::isfinite(*kappa) && *tau > 0 && *kappa > 0) {
+      return Status::Ok();
+    }
+    return Status::Error(ErrorCode::kOutOfRange,
+                         "chordal initialisation: the weights of the factor between %s and %s "
+                         "are not finite (kappa %g, tau %g): its information is out of range",
+                         NameOf(f.a).text, NameOf(f.b).text, *kappa, *tau);
+  };
+  // Factorises and solves one stage; a column that is not positive definite or a solution
+  // that is not finite names its variable (the graph keeps its values).
+  auto solve_stage = [&](const char* stage) -> Status {
+    const Result<std::size_t> r = chol_.Factorize(0, {});
+    if (!r.ok()) {
+      const std::int64_t column = chol_.failed_column();
+      return Status::Error(
+          r.status().code(), "chordal initialisation (%s): %s: %s", stage,
+          column < 0 ? "?" : NameOf(var_of_pos_[static_cast<std::size_t>(column)]).text,
+          r.status().c_str());
+    }
+    chol_.Solve(columns_.first(num_free_), 0);
+    for (std::size_t p = 0; p < num_free_; ++p) {
+      if (!columns_[p].topLeftCorner<3, 3>().allFinite()) {
+        return Status::Error(ErrorCode::kOutOfRange,
+                             "chordal initialisation (%s): the solution for %s is not finite",
+                             stage, NameOf(var_of_pos_[p]).text);
+      }
+    }
+    return Status::Ok();
   };
   // Rotations: unknown X_v = R_vᵀ; residual (R_b − R_a R̃)ᵀ = −R̃ᵀ X_a + X_b.
   reset();
@@ -502,15 +680,23 @@ Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
     const Factor& fac = graph.factor(f);
     if (fac.type != FactorType::kBetween) continue;
     double kappa, tau;
-    weights(fac, &kappa, &tau);
+    GLOSSY_RETURN_IF_ERROR(weights(fac, &kappa, &tau));
     add(f, -fac.measured_pose.R.transpose(), Mat3::Identity(), graph.value(fac.a).R.transpose(),
         graph.value(fac.b).R.transpose(), Mat3::Zero(), kappa);
   }
-  GLOSSY_RETURN_IF_ERROR(chol_.Factorize(0, {}).status());
-  chol_.Solve(columns_.first(num_free_), 0);
+  GLOSSY_RETURN_IF_ERROR(solve_stage("rotations"));
+  for (std::size_t p = 0; p < num_free_; ++p) {
+    const Mat3 R = geometry::ProjectToSO3(columns_[p].topLeftCorner<3, 3>().transpose());
+    if (!R.allFinite()) {
+      return Status::Error(ErrorCode::kOutOfRange,
+                           "chordal initialisation: the rotation of %s is not finite",
+                           NameOf(var_of_pos_[p]).text);
+    }
+    columns_[p].topLeftCorner<3, 3>() = R;
+  }
   for (std::size_t p = 0; p < num_free_; ++p) {
     Pose3 x = graph.value(var_of_pos_[p]);
-    x.R = geometry::ProjectToSO3(columns_[p].topLeftCorner<3, 3>().transpose());
+    x.R = columns_[p].topLeftCorner<3, 3>();
     graph.set_value(var_of_pos_[p], x);
   }
   // Translations with the rotations fixed: residual t_b − t_a − R_a t̃ (one column used).
@@ -519,15 +705,14 @@ Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
     const Factor& fac = graph.factor(f);
     if (fac.type != FactorType::kBetween) continue;
     double kappa, tau;
-    weights(fac, &kappa, &tau);
+    GLOSSY_RETURN_IF_ERROR(weights(fac, &kappa, &tau));
     Mat3 Ta = Mat3::Zero(), Tb = Mat3::Zero(), C = Mat3::Zero();
     Ta.col(0) = graph.value(fac.a).t;
     Tb.col(0) = graph.value(fac.b).t;
     C.col(0) = -(graph.value(fac.a).R * fac.measured_pose.t);
     add(f, -Mat3::Identity(), Mat3::Identity(), Ta, Tb, C, tau);
   }
-  GLOSSY_RETURN_IF_ERROR(chol_.Factorize(0, {}).status());
-  chol_.Solve(columns_.first(num_free_), 0);
+  GLOSSY_RETURN_IF_ERROR(solve_stage("translations"));
   for (std::size_t p = 0; p < num_free_; ++p) {
     Pose3 x = graph.value(var_of_pos_[p]);
     x.t = columns_[p].block<3, 1>(0, 0);

@@ -17,7 +17,9 @@ namespace {
 using testing::SolveFile;
 
 double FeedIncrementally(const G2oGraph& g2o, std::size_t batch_interval, std::size_t* batches) {
-  const G2oCapacities cap = CapacitiesFor(g2o);
+  // Appending poses to the order makes more fill than the batch ordering that CapacitiesFor
+  // sizes by default: bound it at 40 blocks per vertex.
+  const G2oCapacities cap = CapacitiesFor(g2o, 40 * g2o.vertices.size() + 64);
   testing::Problem p(cap.variables, cap.factors, cap.factor_blocks);
   PoseGraph& graph = p.graph;
   PoseGraphSolver& solver = p.solver;

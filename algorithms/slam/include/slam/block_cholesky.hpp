@@ -26,14 +26,20 @@ class BlockCholesky {
   BlockCholesky(const BlockCholesky&) = delete;
   BlockCholesky& operator=(const BlockCholesky&) = delete;
 
-  /// Arena bytes (L and H are double-buffered so that Analyze can keep values) for
-  /// `max_columns` block columns, `max_blocks` off-diagonal blocks of L and
-  /// `max_entries` off-diagonal entries in the pattern of H given to Analyze.
+  /// Arena bytes for `max_columns` block columns, `max_blocks` off-diagonal blocks of L and
+  /// `max_entries` off-diagonal entries in the pattern of H given to Analyze. With
+  /// `keep_values` L and H are double-buffered (2 × 288 bytes more per block) so that Analyze
+  /// can carry values over; without it Analyze(…, keep = true) is refused.
   static std::size_t RequiredBytes(std::size_t max_columns, std::size_t max_blocks,
-                                   std::size_t max_entries);
+                                   std::size_t max_entries, bool keep_values = true);
 
   [[nodiscard]] Status Init(alloc::Arena& arena, std::size_t max_columns, std::size_t max_blocks,
-                            std::size_t max_entries);
+                            std::size_t max_entries, bool keep_values = true);
+
+  /// Off-diagonal blocks of L for an n-column pattern (as given to Analyze), without storage
+  /// from an arena: a sizing helper for tools, which allocates O(n + entries) on the heap.
+  [[nodiscard]] static std::size_t CountBlocks(
+      std::size_t n, std::span<const std::pair<std::uint32_t, std::uint32_t>> entries);
 
   /// Symbolic analysis of an n-column matrix whose strictly lower off-diagonal blocks are
   /// `entries` (row > column; duplicates allowed). Fails when L would exceed the block
@@ -55,7 +61,7 @@ class BlockCholesky {
   /// Factorizes H + λ·diag(H). `dirty` (size n, may be empty for all columns) marks columns
   /// whose H changed; they and their ancestors are recomputed, the rest kept. Returns the
   /// number of columns recomputed, or an error naming the column that was not positive
-  /// definite.
+  /// definite (also kept in failed_column()).
   [[nodiscard]] Result<std::size_t> Factorize(double lambda, std::span<std::uint8_t> dirty);
 
   /// Solves L Lᵀ x = r in place (r has n blocks).
@@ -72,9 +78,12 @@ class BlockCholesky {
   [[nodiscard]] std::size_t num_blocks() const { return n_ == 0 ? 0 : col_ptr_[n_]; }
   /// Elimination-tree parent of column j (-1 for a root).
   [[nodiscard]] std::int32_t parent(std::size_t j) const { return parent_[j]; }
+  /// The column the last failed Factorize stopped at (-1 after a success).
+  [[nodiscard]] std::int64_t failed_column() const { return failed_column_; }
 
  private:
   std::size_t n_ = 0;
+  std::int64_t failed_column_ = -1;
   std::span<std::int32_t> parent_, ancestor_, mark_, map_;
   std::span<std::uint32_t> col_ptr_, row_idx_;   // column structure of L (rows ascending)
   std::span<std::uint32_t> row_ptr_, row_slot_, row_col_;  // row j: slots and columns of L_jk
@@ -84,6 +93,7 @@ class BlockCholesky {
   std::span<std::uint32_t> old_col_ptr_, old_row_idx_;
   std::span<Mat6> old_l_off_, old_h_off_;
   std::span<std::uint8_t> changed_;  // columns whose L must be recomputed by the next Factorize
+  bool keep_values_ = true;
 };
 
 }  // namespace glossy::slam

@@ -38,12 +38,14 @@ struct G2oGraph {
 /// the first vertex and the FIX ones are fixed when `fix_first` is set (the usual gauge).
 [[nodiscard]] Status BuildPoseGraph(const G2oGraph& g2o, bool fix_first, PoseGraph& graph);
 
-/// Arena bytes of a PoseGraph and PoseGraphSolver able to hold `g2o` (the factor's fill is
-/// bounded by `max_factor_blocks`, 0 for a default of 40 blocks per vertex).
+/// Capacities of a PoseGraph and PoseGraphSolver able to hold `g2o` as BuildPoseGraph builds
+/// it with the same `fix_first`. The factor's fill is `max_factor_blocks`, or with 0 exactly
+/// what the solver's ordering gives (PoseGraphSolver::FactorBlocksFor).
 struct G2oCapacities {
   std::size_t variables = 0, factors = 0, factor_blocks = 0;
 };
-[[nodiscard]] G2oCapacities CapacitiesFor(const G2oGraph& g2o, std::size_t max_factor_blocks = 0);
+[[nodiscard]] G2oCapacities CapacitiesFor(const G2oGraph& g2o, std::size_t max_factor_blocks = 0,
+                                          bool fix_first = true);
 
 /// Writes vertices (with the given poses, in the graph's vertex order) and edges in g2o form.
 [[nodiscard]] Status WriteG2o(const std::string& path, const G2oGraph& graph,

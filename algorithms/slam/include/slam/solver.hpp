@@ -64,16 +64,38 @@ class PoseGraphSolver {
     std::size_t max_factor_blocks = 0;  ///< Off-diagonal blocks of L, fill included.
   };
 
+  /// kIncremental keeps the buffers that let Update re-analyse without losing values;
+  /// kBatch (Optimize, InitializeChordal and Marginal only) needs 576 bytes less per factor
+  /// block, and Update refuses to run.
+  enum class Mode : std::uint8_t { kIncremental, kBatch };
+
   PoseGraphSolver() = default;
   PoseGraphSolver(const PoseGraphSolver&) = delete;
   PoseGraphSolver& operator=(const PoseGraphSolver&) = delete;
 
   /// Arena bytes Init takes.
-  static std::size_t RequiredBytes(const Capacities& c);
+  static std::size_t RequiredBytes(const Capacities& c, Mode mode = Mode::kIncremental);
 
-  [[nodiscard]] Status Init(alloc::Arena& arena, const Capacities& c);
+  [[nodiscard]] Status Init(alloc::Arena& arena, const Capacities& c,
+                            Mode mode = Mode::kIncremental);
+
+  /// The exact number of off-diagonal blocks of L that Optimize (and the batch steps of
+  /// Update) will need for a graph of `num_variables` with binary factors on the variable
+  /// pairs `pairs` and the variables flagged in `fixed` (size num_variables) held fixed: the
+  /// same ordering and symbolic analysis, with O(n + pairs) heap memory (a sizing helper for
+  /// tools, so that Capacities::max_factor_blocks can be sized from the input).
+  [[nodiscard]] static Result<std::size_t> FactorBlocksFor(
+      std::size_t num_variables, std::span<const std::pair<std::uint32_t, std::uint32_t>> pairs,
+      std::span<const std::uint8_t> fixed);
+
+  /// Names for the variables in error messages ("vertex <names[v]>" instead of "variable v"),
+  /// for example the ids of a g2o file; the span must outlive the solver's use of it.
+  void SetVariableNames(std::span<const std::uint64_t> names) { names_ = names; }
 
   /// Batch optimisation of the whole graph from its current values (which it updates).
+  /// Fails, naming the variable, when a free variable is not connected through factors to a
+  /// fixed variable or a prior, and when χ², a step or a value is not finite (the graph then
+  /// keeps its values from before the call).
   [[nodiscard]] Result<SolveSummary> Optimize(PoseGraph& graph, const SolverOptions& options);
 
   /// Chordal initialisation for batch problems: rotations from the linear relaxation
@@ -112,6 +134,16 @@ class PoseGraphSolver {
   // Appends new free variables to the current order and re-analyses.
   Status Extend(const PoseGraph& graph);
   Status Analyze(const PoseGraph& graph, bool keep);
+  // A variable as errors name it ("vertex 17" or "variable 3").
+  struct VariableName {
+    char text[40];
+  };
+  VariableName NameOf(std::uint32_t v) const;
+  // Refuses a graph with a free variable that no chain of factors links to a fixed variable
+  // or a prior (the system would be singular there).
+  Status CheckAnchored(const PoseGraph& graph);
+  // Refuses non-finite values (the first variable that has one is named).
+  Status CheckFinite(std::span<const Pose3> values, std::size_t n, const char* what) const;
   // The (row, column) block of a binary factor between free variables; false otherwise.
   bool BlockOf(const Factor& f, std::pair<std::uint32_t, std::uint32_t>* block) const;
   // That block's slot in the factor's pattern, -1 when it has none (or no block).
@@ -135,6 +167,10 @@ class PoseGraphSolver {
   void SolveColumns(std::size_t p);
 
   Capacities cap_;
+  Mode mode_ = Mode::kIncremental;
+  std::span<const std::uint64_t> names_;
+  std::span<std::uint32_t> component_;
+  std::span<std::uint8_t> anchored_;
   BlockCholesky chol_;
   MinimumDegreeOrdering ordering_;
   std::span<std::int32_t> pos_of_var_;
