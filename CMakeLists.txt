@@ -33,6 +33,7 @@ enable_testing()
 
 add_subdirectory(alloc)
 add_subdirectory(io)
+add_subdirectory(status)
 add_subdirectory(config)
 add_subdirectory(hal)
 add_subdirectory(algorithms)

@@ -11,8 +11,8 @@ target_link_libraries(glossy_alloc PUBLIC Threads::Threads)
 glossy_target_warnings(glossy_alloc)
 add_library(glossy::alloc ALIAS glossy_alloc)
 
-# The counting operator new/delete; an object library so that linking it always replaces the
-# global allocation functions.
-add_library(glossy_alloc_hook OBJECT src/new_delete_hook.cpp)
+# The allocation-counting hook (malloc, its relatives and operator new; src/allocation_hook.cpp);
+# an object library so that linking it always takes effect.
+add_library(glossy_alloc_hook OBJECT src/allocation_hook.cpp)
 target_link_libraries(glossy_alloc_hook PUBLIC glossy_alloc)
 glossy_target_warnings(glossy_alloc_hook)

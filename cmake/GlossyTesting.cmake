@@ -17,5 +17,7 @@ function(glossy_add_gtest)
     GLOSSY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   gtest_discover_tests(${T_NAME}
     DISCOVERY_TIMEOUT 60
-    PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT})
+    PROPERTIES LABELS "${T_LABEL}" TIMEOUT ${T_TIMEOUT}
+               # GTEST_SKIP (absent reference data) shows as skipped in CTest, not as passed.
+               SKIP_REGULAR_EXPRESSION "  SKIPPED ]")
 endfunction()

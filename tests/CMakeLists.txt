@@ -3,36 +3,48 @@
 # components), system (slow, end to end).
 add_library(glossy_test_support INTERFACE)
 target_include_directories(glossy_test_support INTERFACE support)
-target_link_libraries(glossy_test_support INTERFACE GTest::gtest glossy_alloc)
+target_link_libraries(glossy_test_support INTERFACE GTest::gtest glossy_alloc Eigen3::Eigen)
 
 glossy_add_gtest(NAME alloc_tests LABEL unit
   SOURCES alloc/arena_test.cpp alloc/pool_test.cpp alloc/fixed_vector_test.cpp
           alloc/status_test.cpp alloc/memory_plan_test.cpp alloc/allocation_counter_test.cpp
           support/gtest_main.cpp
-  LIBS glossy_alloc)
+  LIBS glossy_alloc Eigen3::Eigen)
 
 glossy_add_gtest(NAME spsc_queue_tests LABEL unit TIMEOUT 300
   SOURCES alloc/spsc_queue_test.cpp support/gtest_main.cpp
   LIBS glossy_alloc)
+
+glossy_add_gtest(NAME status_tests LABEL unit
+  SOURCES status/publisher_test.cpp support/gtest_main.cpp
+  LIBS glossy_status)
 
 glossy_add_gtest(NAME config_tests LABEL unit
   SOURCES config/config_test.cpp app/memory_layout_test.cpp support/gtest_main.cpp
   LIBS glossy_config glossy_app nlohmann_json::nlohmann_json)
 
 # Programs as an operator runs them: exact exit code (a crash fails) and an output pattern.
+# REQUIRES lists files (the public reference data) without which the test reports SKIPPED
+# with the reason instead of running; it stays registered either way.
 function(glossy_add_cli_test name label)
-  cmake_parse_arguments(C "" "EXIT;REGEX" "COMMAND" ${ARGN})
+  cmake_parse_arguments(C "" "EXIT;REGEX" "COMMAND;REQUIRES" ${ARGN})
   if(NOT DEFINED C_EXIT)
     set(C_EXIT 0)
   endif()
   string(REPLACE ";" "|" cmd "${C_COMMAND}")
   set(args -DCMD=${cmd} -DEXIT=${C_EXIT})
+  if(DEFINED C_REQUIRES)
+    string(REPLACE ";" "|" requires "${C_REQUIRES}")
+    list(APPEND args "-DREQUIRES=${requires}")
+  endif()
+  # Last: a regex with an unbalanced '[' would swallow the list elements after it.
   if(DEFINED C_REGEX)
     list(APPEND args "-DREGEX=${C_REGEX}")
   endif()
   add_test(NAME ${name} COMMAND ${CMAKE_COMMAND} ${args} -P ${CMAKE_CURRENT_SOURCE_DIR}/expect_run.cmake
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(${name} PROPERTIES LABELS ${label} TIMEOUT 60)
+  set_tests_properties(${name} PROPERTIES LABELS ${label} TIMEOUT 60
+                       SKIP_REGULAR_EXPRESSION "SKIPPED: reference data")
 endfunction()
 
 glossy_add_cli_test(glossyd.default_plan functional
@@ -54,45 +66,39 @@ glossy_add_cli_test(glossy.config_check functional
   COMMAND $<TARGET_FILE:glossy> config check REGEX "\\{\"ok\":true,\"hash\":\"[0-9a-f]+\"\\}")
 glossy_add_cli_test(glossy.config_schema functional
   COMMAND $<TARGET_FILE:glossy> config schema REGEX "queues.sonar_depth +integer +\\[1, 65536\\]")
-# glossy posegraph on the public benchmarks (the test skips itself without ../shared/data).
-if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o")
-  glossy_add_cli_test(glossy.posegraph_optimize functional
-    COMMAND $<TARGET_FILE:glossy> posegraph optimize ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o
-            -o ${CMAKE_CURRENT_BINARY_DIR}/smallGrid3D.out.g2o --init chordal
-    REGEX "\"final_chi2\":1025\\.[34][0-9]*,\"iterations\":[0-9]+,\"converged\":true")
-  glossy_add_cli_test(glossy.posegraph_marginals functional
-    COMMAND $<TARGET_FILE:glossy> posegraph marginals ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o --pose 124
-    REGEX "\"covariance\":\\[\\[0\\.16")
-  glossy_add_cli_test(glossy.posegraph_fixed_pose functional EXIT 1
-    COMMAND $<TARGET_FILE:glossy> posegraph marginals ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o --pose 0
-    REGEX "vertex 0: solver: variable 0 is fixed")
-endif()
-if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
-  glossy_add_cli_test(glossy.icp_bun0_bun4 functional
-    COMMAND $<TARGET_FILE:glossy> icp ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
-            ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd --max-corr 0.05 --max-iter 50
-    REGEX "\"transform\":\\[0\\.88[0-9]*,.*\"converged\":true")
-endif()
-if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
-  glossy_add_cli_test(glossy.features_bun0 functional
-    COMMAND $<TARGET_FILE:glossy> features ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
-            --normal-radius 0.04 --shot-radius 0.04 --harris-radius 0.01 --harris-threshold 0
-            --shot-at all -o ${CMAKE_CURRENT_BINARY_DIR}/bun0
-    REGEX "\"points\":397,\"valid_normals\":397,.*\"shot_computed\":397,\"shot_valid\":397")
-endif()
-if(EXISTS "${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd")
-  glossy_add_cli_test(glossy.vocab_build functional
-    COMMAND $<TARGET_FILE:glossy> vocab build ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
-            ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd --words 5 --normal-radius 0.04
-            --shot-radius 0.04 --harris-radius 0.01 --harris-threshold 0
-            -o ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
-    REGEX "\"inputs\":2,\"submaps\":2,\"descriptors\":[1-9][0-9]*,\"words\":5")
-  glossy_add_cli_test(glossy.vocab_info functional
-    COMMAND $<TARGET_FILE:glossy> vocab info ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
-    REGEX "\"ok\":true,\"words\":5,\"dimension\":352")
-  set_tests_properties(glossy.vocab_build PROPERTIES FIXTURES_SETUP cli_bunny_vocab)
-  set_tests_properties(glossy.vocab_info PROPERTIES FIXTURES_REQUIRED cli_bunny_vocab)
-endif()
+# glossy posegraph on the public benchmarks (SKIPPED, with the reason, without ../shared/data).
+set(small_grid ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o)
+set(bunny ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd)
+glossy_add_cli_test(glossy.posegraph_optimize functional REQUIRES ${small_grid}
+  COMMAND $<TARGET_FILE:glossy> posegraph optimize ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o
+          -o ${CMAKE_CURRENT_BINARY_DIR}/smallGrid3D.out.g2o --init chordal
+  REGEX "\"final_chi2\":1025\\.[34][0-9]*,\"iterations\":[0-9]+,\"converged\":true")
+glossy_add_cli_test(glossy.posegraph_marginals functional REQUIRES ${small_grid}
+  COMMAND $<TARGET_FILE:glossy> posegraph marginals ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o --pose 124
+  REGEX "\"covariance\":\\[\\[0\\.16")
+glossy_add_cli_test(glossy.posegraph_fixed_pose functional EXIT 1 REQUIRES ${small_grid}
+  COMMAND $<TARGET_FILE:glossy> posegraph marginals ${GLOSSY_SHARED_DATA_DIR}/posegraphs/smallGrid3D.g2o --pose 0
+  REGEX "vertex 0: solver: variable 0 is fixed")
+glossy_add_cli_test(glossy.icp_bun0_bun4 functional REQUIRES ${bunny}
+  COMMAND $<TARGET_FILE:glossy> icp ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
+          ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd --max-corr 0.05 --max-iter 50
+  REGEX "\"transform\":\\[0\\.88[0-9]*,.*\"converged\":true")
+glossy_add_cli_test(glossy.features_bun0 functional REQUIRES ${bunny}
+  COMMAND $<TARGET_FILE:glossy> features ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
+          --normal-radius 0.04 --shot-radius 0.04 --harris-radius 0.01 --harris-threshold 0
+          --shot-at all -o ${CMAKE_CURRENT_BINARY_DIR}/bun0
+  REGEX "\"points\":397,\"valid_normals\":397,.*\"shot_computed\":397,\"shot_valid\":397")
+glossy_add_cli_test(glossy.vocab_build functional REQUIRES ${bunny}
+  COMMAND $<TARGET_FILE:glossy> vocab build ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun0.pcd
+          ${GLOSSY_SHARED_DATA_DIR}/pointclouds/bun4.pcd --words 5 --normal-radius 0.04
+          --shot-radius 0.04 --harris-radius 0.01 --harris-threshold 0
+          -o ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
+  REGEX "\"inputs\":2,\"submaps\":2,\"descriptors\":[1-9][0-9]*,\"words\":5")
+glossy_add_cli_test(glossy.vocab_info functional REQUIRES ${bunny}
+  COMMAND $<TARGET_FILE:glossy> vocab info ${CMAKE_CURRENT_BINARY_DIR}/bunny.vocab
+  REGEX "\"ok\":true,\"words\":5,\"dimension\":352")
+set_tests_properties(glossy.vocab_build PROPERTIES FIXTURES_SETUP cli_bunny_vocab)
+set_tests_properties(glossy.vocab_info PROPERTIES FIXTURES_REQUIRED cli_bunny_vocab)
 glossy_add_cli_test(glossy.vocab_info_missing functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> vocab info /nonexistent.vocab REGEX "cannot open")
 glossy_add_cli_test(glossy.features_usage functional EXIT 2 COMMAND $<TARGET_FILE:glossy> features x.pcd
@@ -105,6 +111,23 @@ glossy_add_cli_test(glossy.posegraph_missing_file functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> posegraph optimize /nonexistent.g2o REGEX "/nonexistent.g2o: cannot open")
 glossy_add_cli_test(glossy.posegraph_usage functional EXIT 2
   COMMAND $<TARGET_FILE:glossy> posegraph marginals x.g2o REGEX "marginals needs --pose ID")
+# Hostile inputs of issue 17: memory over the budget, non-finite values, an unanchored vertex.
+set(GLOSSY_SLAM_TEST_DATA ${CMAKE_CURRENT_SOURCE_DIR}/algorithms/slam/data)
+glossy_add_cli_test(glossy.posegraph_over_budget functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> posegraph optimize ${GLOSSY_SLAM_TEST_DATA}/disconnected.g2o
+          --set memory.budget_bytes=1000
+  REGEX "6 vertices, 4 edges and [0-9]+ factor blocks need [0-9]+ bytes .* but memory.budget_bytes is 1000")
+glossy_add_cli_test(glossy.posegraph_far_vertex functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> posegraph optimize ${GLOSSY_SLAM_TEST_DATA}/far_vertex.g2o --solver gn
+          -o ${CMAKE_CURRENT_BINARY_DIR}/far_vertex.out.g2o
+  REGEX "chi2 at the initial values is inf; factor [0-9]+ \\(vertex [12], vertex [23]\\)")
+glossy_add_cli_test(glossy.posegraph_huge_information functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> posegraph optimize ${GLOSSY_SLAM_TEST_DATA}/huge_information.g2o
+          --init chordal -o ${CMAKE_CURRENT_BINARY_DIR}/huge_information.out.g2o
+  REGEX "weights of the factor between vertex 0 and vertex 1 are not finite")
+glossy_add_cli_test(glossy.posegraph_disconnected functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> posegraph optimize ${GLOSSY_SLAM_TEST_DATA}/disconnected.g2o
+  REGEX "vertex 20 is not connected through factors to a fixed vertex or a prior")
 glossy_add_cli_test(glossy.unknown_verb functional EXIT 2 COMMAND $<TARGET_FILE:glossy> frobnicate)
 glossy_add_cli_test(glossy.bench_alloc_runs functional
   COMMAND $<TARGET_FILE:glossy> bench alloc --benchmark_filter=alloc/arena_allocate
@@ -234,7 +257,7 @@ glossy_add_cli_test(glossy.map_foreign_file functional EXIT 1
   REGEX "config/default.json: byte 0: not a Glossy log")
 
 glossy_add_gtest(NAME io_tests LABEL unit
-  SOURCES io/io_test.cpp support/gtest_main.cpp
+  SOURCES io/io_test.cpp io/ply_test.cpp support/gtest_main.cpp
   LIBS glossy_io)
 
 # Issue 17: hostile configuration files are located errors (exit 1), never a signal.
@@ -250,3 +273,53 @@ glossy_add_cli_test(glossy.config_duplicate_key functional EXIT 1
 glossy_add_cli_test(glossy.config_device functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> config check --config /dev/zero
   REGEX "/dev/zero: is a character device, not a configuration file")
+
+# The dependency direction of docs/ARCHITECTURE.md §2: no library includes a layer above it.
+add_test(NAME layers.check COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+         -P ${PROJECT_SOURCE_DIR}/cmake/check_layers.cmake)
+set_tests_properties(layers.check PROPERTIES LABELS unit TIMEOUT 60)
+
+# Hostile inputs (issue 17): logs crafted with the log-format writer and the Recorder by
+# hal_tests (HostileLog.WriteLogsForTheCliTests), read as an operator would.
+set(GLOSSY_HOSTILE_LOGS ${CMAKE_CURRENT_BINARY_DIR}/hostile_logs)
+glossy_add_cli_test(glossy.hostile_logs functional
+  COMMAND ${CMAKE_COMMAND} -E env GLOSSY_HOSTILE_LOG_DIR=${GLOSSY_HOSTILE_LOGS}
+          $<TARGET_FILE:hal_tests> --gtest_filter=HostileLog.WriteLogsForTheCliTests
+  REGEX "\\[  PASSED  \\] 1 test")
+set_tests_properties(glossy.hostile_logs PROPERTIES FIXTURES_SETUP cli_hostile_logs)
+glossy_add_cli_test(glossy.log_info_bad_boolean functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> log info ${GLOSSY_HOSTILE_LOGS}/bad_bool.log
+  REGEX "\"by_type\":\\{\"depth\":1\\}.*\"error\":\"[^\"]*bad_bool.log: byte 64: status payload is malformed")
+glossy_add_cli_test(glossy.log_info_97_beams functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> log info ${GLOSSY_HOSTILE_LOGS}/beams97.log
+  REGEX "\"error\":\"[^\"]*beams97.log: byte 64: sonar payload is malformed")
+glossy_add_cli_test(glossy.log_export_bad_boolean functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> log export ${GLOSSY_HOSTILE_LOGS}/bad_bool.log -o ${GLOSSY_HOSTILE_LOGS}/bad_bool_csv
+  REGEX "\"records\":1,\"complete\":false\\}.*bad_bool.log: byte 64: status payload is malformed")
+glossy_add_cli_test(glossy.map_every_scan_rejected functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> map ${GLOSSY_HOSTILE_LOGS}/absurd_fan.log --out ${GLOSSY_HOSTILE_LOGS}/absurd_fan_map
+  REGEX "absurd_fan.log: no sonar scan to map: 30 read, 30 rejected, 0 without a dead-reckoning pose; rejected: sonar 30 \\(out_of_range 30\\)")
+glossy_add_cli_test(glossy.map_nan_truth functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> map ${GLOSSY_HOSTILE_LOGS}/nan_truth.log --poses true --out ${GLOSSY_HOSTILE_LOGS}/nan_truth_map
+  REGEX "no sonar scan to map: 20 read, 0 rejected, 20 without a true pose; rejected: true_pose 20 \\(non_finite 20\\); true_scan 20 \\(non_finite 20\\)")
+set_tests_properties(glossy.log_info_bad_boolean glossy.log_info_97_beams glossy.log_export_bad_boolean
+  glossy.map_every_scan_rejected glossy.map_nan_truth PROPERTIES FIXTURES_REQUIRED cli_hostile_logs)
+glossy_add_cli_test(glossy.log_info_directory functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> log info ${CMAKE_CURRENT_BINARY_DIR}
+  REGEX "\"error\":\"[^\"]*: is a directory, not a log file\"")
+glossy_add_cli_test(glossy.map_directory functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> map ${CMAKE_CURRENT_BINARY_DIR} --out ${CMAKE_CURRENT_BINARY_DIR}/cli_map_dir
+  REGEX "glossy map: [^\n]*: is a directory, not a log file")
+# glossy map sizes its memory from the configuration and refuses a plan over memory.budget_bytes
+# before reading the log (it took 7.5 GB at 0.01 m before; a ±10 km volume aborted).
+glossy_add_cli_test(glossy.map_fine_voxels_over_budget functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> map ${CMAKE_CURRENT_BINARY_DIR}/cli_sim.log --poses true
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_map_fine --set map.voxel_resolution_m=0.01
+  REGEX "refusing to map [^\n]*cli_sim.log: memory plan needs [0-9]+ bytes \\([0-9.]+ GiB\\) but memory.budget_bytes is 268435456; largest: map.octree [0-9.]+ GiB, map.global")
+glossy_add_cli_test(glossy.map_huge_volume_over_budget functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> map ${CMAKE_CURRENT_BINARY_DIR}/cli_sim.log --poses true
+          --out ${CMAKE_CURRENT_BINARY_DIR}/cli_map_huge --set map.voxel_resolution_m=0.5
+          --set map.volume_min_m=[-10000,-10000,-10000] --set map.volume_max_m=[10000,10000,10000]
+  REGEX "memory plan needs [0-9]+ bytes \\([0-9.]+ PiB\\) but memory.budget_bytes is 268435456")
+set_tests_properties(glossy.map_fine_voxels_over_budget glossy.map_huge_volume_over_budget
+  PROPERTIES FIXTURES_REQUIRED cli_sim_log)

@@ -1,6 +1,17 @@
 # SPDX-License-Identifier: MIT
 # Script mode: runs CMD (a ;-list), requires exit code EXIT (default 0) and, when given, that the
-# combined stdout+stderr matches REGEX. A crash or any other exit code fails the test.
+# combined stdout+stderr matches REGEX. A crash or any other exit code fails the test. When a
+# file of REQUIRES (a |-list) is absent, prints "SKIPPED: reference data ..." (the test's
+# SKIP_REGULAR_EXPRESSION) with the reason and runs nothing.
+if(DEFINED REQUIRES)
+  string(REPLACE "|" ";" requires "${REQUIRES}")
+  foreach(file IN LISTS requires)
+    if(NOT EXISTS "${file}")
+      message(STATUS "SKIPPED: reference data ${file} is absent (../shared/data not present)")
+      return()
+    endif()
+  endforeach()
+endif()
 string(REPLACE "|" ";" cmd "${CMD}")
 execute_process(COMMAND ${cmd} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT DEFINED EXIT)

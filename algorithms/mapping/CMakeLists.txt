@@ -3,6 +3,6 @@
 add_library(glossy_mapping STATIC src/submap_map.cpp src/global_map.cpp)
 target_include_directories(glossy_mapping PUBLIC include)
 target_include_directories(glossy_mapping SYSTEM PUBLIC ${OCTOMAP_INCLUDE_DIRS})
-target_link_libraries(glossy_mapping PUBLIC glossy_alloc glossy_geometry glossy_hal glossy_submap
+target_link_libraries(glossy_mapping PUBLIC glossy_alloc glossy_geometry glossy_hal
                       ${OCTOMAP_LIBRARIES})
 glossy_target_warnings(glossy_mapping)

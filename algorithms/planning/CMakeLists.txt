@@ -2,5 +2,5 @@
 # planning: FCL collision checks, next-best-view RRT, sensor information gain, revisit paths.
 add_library(glossy_planning STATIC src/collision.cpp src/nbv.cpp)
 target_include_directories(glossy_planning PUBLIC include)
-target_link_libraries(glossy_planning PUBLIC glossy_mapping glossy_submap PRIVATE fcl)
+target_link_libraries(glossy_planning PUBLIC glossy_mapping PRIVATE fcl)
 glossy_target_warnings(glossy_planning)

@@ -9,5 +9,5 @@ add_library(glossy_slam STATIC
   src/solver.cpp
   src/uncertainty.cpp)
 target_include_directories(glossy_slam PUBLIC include)
-target_link_libraries(glossy_slam PUBLIC glossy_geometry glossy_alloc)
+target_link_libraries(glossy_slam PUBLIC glossy_geometry glossy_alloc PRIVATE glossy_io)
 glossy_target_warnings(glossy_slam)

@@ -7,13 +7,18 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 
 #include "alloc/allocation_counter.hpp"
+#include "alloc/checked_size.hpp"
 
 namespace glossy::alloc {
 namespace {
 
-constexpr std::size_t RoundUp(std::size_t n, std::size_t a) { return (n + a - 1) / a * a; }
+// A line's size for people: its bytes, or "overflows" when they do not fit in 64 bits.
+std::string LineSize(std::size_t bytes) {
+  return bytes == kSizeOverflow ? std::string("overflows") : FormatBytes(bytes);
+}
 
 }  // namespace
 
@@ -55,10 +60,8 @@ Status MemoryPlan::AddEntry(std::string_view name, std::size_t bytes, std::strin
                            static_cast<int>(name.size()), name.data());
     }
   }
-  if (bytes > SIZE_MAX / 4) {
-    return Status::Error(ErrorCode::kOutOfRange, "memory plan: '%.*s' asks for %zu bytes",
-                         static_cast<int>(name.size()), name.data(), bytes);
-  }
+  // Any size is planned, kSizeOverflow included: Reserve refuses what the budget cannot hold
+  // with the plan's true size (or that it overflows) and its largest lines.
   Entry& e = entries_.emplace_back();
   e.name = name;
   e.basis = basis;
@@ -68,15 +71,23 @@ Status MemoryPlan::AddEntry(std::string_view name, std::size_t bytes, std::strin
 }
 
 std::size_t MemoryPlan::TotalBytes() const noexcept {
-  std::size_t total = 0;
-  for (const Entry& e : entries_) total += e.heap ? 0 : RoundUp(e.bytes, kAlignment);
-  return total;
+  CheckedSize total;
+  for (const Entry& e : entries_) {
+    if (!e.heap) total += CheckedSize(e.bytes).RoundUp(kAlignment);
+  }
+  return total.value();
 }
 
 std::size_t MemoryPlan::HeapBoundBytes() const noexcept {
-  std::size_t total = 0;
-  for (const Entry& e : entries_) total += e.heap ? e.bytes : 0;
-  return total;
+  CheckedSize total;
+  for (const Entry& e : entries_) {
+    if (e.heap) total += CheckedSize(e.bytes);
+  }
+  return total.value();
+}
+
+std::size_t MemoryPlan::BudgetedBytes() const noexcept {
+  return (CheckedSize(TotalBytes()) + CheckedSize(HeapBoundBytes())).value();
 }
 
 Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
@@ -84,7 +95,7 @@ Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
     return Status::Error(ErrorCode::kFailedPrecondition, "memory plan: reserved twice");
   }
   const std::size_t total = BudgetedBytes();
-  if (total > budget_bytes) {
+  if (total == kSizeOverflow || total > budget_bytes) {
     std::vector<const Entry*> by_size;
     for (const Entry& e : entries_) by_size.push_back(&e);
     std::sort(by_size.begin(), by_size.end(),
@@ -92,7 +103,15 @@ Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
     std::string largest;
     for (std::size_t i = 0; i < by_size.size() && i < 3; ++i) {
       if (i > 0) largest += ", ";
-      largest += by_size[i]->name + " " + FormatBytes(by_size[i]->bytes);
+      largest += by_size[i]->name;
+      largest += ' ';
+      largest += LineSize(by_size[i]->bytes);
+    }
+    if (total == kSizeOverflow) {
+      return Status::Error(ErrorCode::kOutOfMemory,
+                           "memory plan overflows 64 bits (more than %zu bytes) but "
+                           "memory.budget_bytes is %zu; largest: %s",
+                           kSizeOverflow, budget_bytes, largest.c_str());
     }
     return Status::Error(ErrorCode::kOutOfMemory,
                          "memory plan needs %zu bytes (%s) but memory.budget_bytes is %zu; "
@@ -113,7 +132,7 @@ Status MemoryPlan::Reserve(std::size_t budget_bytes, bool prefault) {
   for (Entry& e : entries_) {
     if (e.heap) continue;
     e.arena.Init(std::span<std::byte>(region_ + offset, e.bytes));
-    offset += RoundUp(e.bytes, kAlignment);
+    offset += CheckedSize(e.bytes).RoundUp(kAlignment).value();  // the total fits: checked above
   }
   return Status::Ok();
 }
@@ -150,21 +169,36 @@ std::string MemoryPlan::FormatTable() const {
   for (const Entry& e : entries_) name_width = std::max(name_width, e.name.size());
   std::string out;
   char line[512];
-  std::snprintf(line, sizeof line, "%-*s %5s %12s %12s %12s %8s  %s\n", static_cast<int>(name_width),
-                "line", "kind", "bytes", "used", "high-water", "refused", "sized by");
+  std::snprintf(line, sizeof line, "%-*s %5s %20s %12s %12s %8s  %s\n",
+                static_cast<int>(name_width), "line", "kind", "bytes", "used", "high-water",
+                "refused", "sized by");
   out += line;
   std::size_t used = 0;
   for (const MemoryPlanLine& l : Report()) {
-    std::snprintf(line, sizeof line, "%-*s %5s %12zu %12zu %12zu %8llu  %s\n",
-                  static_cast<int>(name_width), l.name.c_str(), l.heap ? "heap" : "arena", l.bytes,
-                  l.used, l.high_water, static_cast<unsigned long long>(l.failures), l.basis.c_str());
+    char bytes[24];
+    if (l.bytes == kSizeOverflow) {
+      std::snprintf(bytes, sizeof bytes, "overflow");
+    } else {
+      std::snprintf(bytes, sizeof bytes, "%zu", l.bytes);
+    }
+    std::snprintf(line, sizeof line, "%-*s %5s %20s %12zu %12zu %8llu  %s\n",
+                  static_cast<int>(name_width), l.name.c_str(), l.heap ? "heap" : "arena", bytes,
+                  l.used, l.high_water, static_cast<unsigned long long>(l.failures),
+                  l.basis.c_str());
     out += line;
     used += l.used;
   }
-  std::snprintf(line, sizeof line, "%-*s %5s %12zu %12zu  (%s: %s in arenas, %s, + %s heap bounds)\n",
-                static_cast<int>(name_width), "total", "", BudgetedBytes(), used,
-                FormatBytes(BudgetedBytes()).c_str(), FormatBytes(TotalBytes()).c_str(),
-                region_ ? "reserved" : "not reserved", FormatBytes(HeapBoundBytes()).c_str());
+  char total[24];
+  if (BudgetedBytes() == kSizeOverflow) {
+    std::snprintf(total, sizeof total, "overflow");
+  } else {
+    std::snprintf(total, sizeof total, "%zu", BudgetedBytes());
+  }
+  std::snprintf(line, sizeof line,
+                "%-*s %5s %20s %12zu  (%s: %s in arenas, %s, + %s heap bounds)\n",
+                static_cast<int>(name_width), "total", "", total, used,
+                LineSize(BudgetedBytes()).c_str(), LineSize(TotalBytes()).c_str(),
+                region_ ? "reserved" : "not reserved", LineSize(HeapBoundBytes()).c_str());
   out += line;
   return out;
 }
@@ -178,8 +212,15 @@ std::string FormatBytes(std::size_t bytes) {
   } else if (bytes < 1024ull * 1024 * 1024) {
     std::snprintf(buf, sizeof buf, "%.2f MiB", static_cast<double>(bytes) / (1024.0 * 1024.0));
   } else {
-    std::snprintf(buf, sizeof buf, "%.2f GiB",
-                  static_cast<double>(bytes) / (1024.0 * 1024.0 * 1024.0));
+    // GiB up to EiB: the plan reports absurd configurations with their true size.
+    const char* units[] = {"GiB", "TiB", "PiB", "EiB"};
+    double v = static_cast<double>(bytes) / (1024.0 * 1024.0 * 1024.0);
+    std::size_t u = 0;
+    while (v >= 1024.0 && u + 1 < std::size(units)) {
+      v /= 1024.0;
+      ++u;
+    }
+    std::snprintf(buf, sizeof buf, "%.2f %s", v, units[u]);
   }
   return buf;
 }

@@ -4,6 +4,7 @@
 #include <cstdint>
 #include <string>
 
+#include "alloc/checked_size.hpp"
 #include "app/components.hpp"
 #include "hal/messages.hpp"
 #include "slam/pose_graph.hpp"
@@ -31,11 +32,16 @@ std::string Per(const std::string& count, std::size_t item_bytes) {
 
 std::size_t QueueBytes(std::uint64_t depth, std::size_t item_bytes) {
   // SpscQueue's slot: an 8-byte sequence number, then the item, padded to 8 bytes.
-  const std::size_t slot = (sizeof(std::uint64_t) + item_bytes + 7) / 8 * 8;
-  return depth * slot + 64;
+  const alloc::CheckedSize slot =
+      (alloc::CheckedSize(sizeof(std::uint64_t)) + item_bytes).RoundUp(8);
+  return (alloc::CheckedSize(depth) * slot + 64).value();
 }
 
 Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
+  // Every size is computed with alloc::CheckedSize (C below): a configuration whose sizes do not
+  // fit in 64 bits gives lines of alloc::kSizeOverflow, which Reserve refuses as an overflow
+  // naming them, instead of sizes wrapped modulo 2^64.
+  using C = alloc::CheckedSize;
   const auto& cap = c.capacities;
   const auto& q = c.queues;
   // The HAL's own sample types (issue 3) size the sensor queues.
@@ -44,8 +50,8 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   constexpr std::size_t kDepthSampleBytes = sizeof(hal::DepthSample);
   constexpr std::size_t kTrajectoryBytes = sizeof(hal::Trajectory);
   constexpr std::size_t scan_bytes = sizeof(hal::SonarScan);
-  const std::size_t points = cap.scans_per_submap * cap.beams_per_scan;  // per submap
-  const std::size_t word_bytes = (c.saliency.dictionary_size + 63) / 64 * 8;
+  const C points = C(cap.scans_per_submap) * cap.beams_per_scan;              // per submap
+  const std::size_t word_bytes = (c.saliency.dictionary_size + 63) / 64 * 8;  // <= 4096 words
   auto slot_of = [](std::size_t item) { return QueueBytes(1, item) - 64; };
   const std::size_t feature_point_bytes = kNormalBytes + kKdNodeBytes;
   const std::size_t icp_point_bytes = 2 * kPointBytes + 4;  // point, normal-less match, weight
@@ -53,10 +59,19 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   const planning::NbvOptions nbv_options = NbvOptionsFromConfig(c);
   const slam::PoseGraphSolver::Capacities solver{cap.max_submaps, cap.max_factors,
                                                  cap.max_factor_blocks};
+  // The planner's RequiredBytes is linear in the voxels (4 B each) plus its node capacity
+  // (bounded by the schema): with fewer than 2^61 voxels it cannot wrap.
+  const std::size_t cells = mapping::GlobalMap::CellCount(map_options);
+  const C planner_bytes = cells > alloc::kSizeOverflow / 8
+                              ? C::Overflow()
+                              : C(planning::NbvPlanner::RequiredBytes(nbv_options, cells));
+  // The builder's, the pose graph's and the solver's sizes are products of capacities the
+  // schema bounds (scans_per_submap <= 10^4, beams <= 96, max_submaps <= 10^5, max_factors <=
+  // 10^6, max_factor_blocks <= 10^7), far below 2^64.
 
   struct Line {
     const char* name;
-    std::size_t bytes;
+    C bytes;
     std::string basis;
   };
   const Line lines[] = {
@@ -72,42 +87,45 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
        Per("queues.command_depth", slot_of(kTrajectoryBytes))},
       {"queue.submaps", QueueBytes(q.submap_depth, sizeof(std::uint32_t)),
        Per("queues.submap_depth", slot_of(sizeof(std::uint32_t)))},
-      {"submap.builder", submap::SubmapBuilder::RequiredBytes(cap.scans_per_submap, cap.beams_per_scan),
+      {"submap.builder",
+       submap::SubmapBuilder::RequiredBytes(cap.scans_per_submap, cap.beams_per_scan),
        "SubmapBuilder::RequiredBytes(scans_per_submap, beams_per_scan)"},
-      {"submap.points", cap.max_submaps * points * kPointBytes,
+      {"submap.points", C(cap.max_submaps) * points * kPointBytes,
        Per("max_submaps x scans_per_submap x beams_per_scan", kPointBytes)},
-      {"submap.scan_poses", cap.max_submaps * cap.scans_per_submap * kScanPoseBytes,
+      {"submap.scan_poses", C(cap.max_submaps) * cap.scans_per_submap * kScanPoseBytes,
        Per("max_submaps x scans_per_submap", kScanPoseBytes)},
-      {"submap.words", cap.max_submaps * word_bytes, Per("max_submaps", word_bytes)},
-      {"features.scratch", points * feature_point_bytes + cap.max_keypoints_per_submap * kShotBytes,
+      {"submap.words", C(cap.max_submaps) * word_bytes, Per("max_submaps", word_bytes)},
+      {"features.scratch",
+       points * feature_point_bytes + C(cap.max_keypoints_per_submap) * kShotBytes,
        Per("scans_per_submap x beams_per_scan", feature_point_bytes) + " + " +
            Per("max_keypoints_per_submap", kShotBytes)},
       {"saliency.index",
-       c.saliency.dictionary_size * cap.max_submaps * sizeof(std::uint32_t) + cap.max_submaps * 16,
+       C(c.saliency.dictionary_size) * cap.max_submaps * sizeof(std::uint32_t) +
+           C(cap.max_submaps) * 16,
        Per("dictionary_size x max_submaps", sizeof(std::uint32_t)) + " + " +
            Per("max_submaps", 16)},
-      {"registration.scratch", 2 * points * icp_point_bytes,
+      {"registration.scratch", C(2) * points * icp_point_bytes,
        Per("2 x scans_per_submap x beams_per_scan", icp_point_bytes)},
       {"slam.graph", slam::PoseGraph::RequiredBytes(cap.max_submaps, cap.max_factors),
        "PoseGraph::RequiredBytes(max_submaps, max_factors)"},
       {"slam.solver", slam::PoseGraphSolver::RequiredBytes(solver),
        "PoseGraphSolver::RequiredBytes(max_submaps, max_factors, max_factor_blocks)"},
-      {"map.submaps", cap.max_submaps * mapping::SubmapMap::RequiredBytes(SubmapMapCapacityFromConfig(c)),
+      {"map.submaps",
+       C(cap.max_submaps) * mapping::SubmapMap::RequiredBytes(SubmapMapCapacityFromConfig(c)),
        "max_submaps x SubmapMap::RequiredBytes(2 x scans_per_submap observations, "
        "scans_per_submap x beams_per_scan ranges)"},
       {"map.global", mapping::GlobalMap::RequiredBytes(map_options),
        "GlobalMap::RequiredBytes(map volume / voxel_resolution_m, max_submaps)"},
-      {"planner.rrt", planning::NbvPlanner::RequiredBytes(nbv_options, mapping::GlobalMap::CellCount(map_options)),
-       "NbvPlanner::RequiredBytes(rrt_max_nodes, map voxels)"},
+      {"planner.rrt", planner_bytes, "NbvPlanner::RequiredBytes(rrt_max_nodes, map voxels)"},
   };
   for (const Line& line : lines) {
-    GLOSSY_RETURN_IF_ERROR(plan.Add(line.name, line.bytes, line.basis));
+    GLOSSY_RETURN_IF_ERROR(plan.Add(line.name, line.bytes.value(), line.basis));
   }
   // Heap that OctoMap allocates itself, bounded by the map volume: the global map's mirror (the
   // previous one lives on in the collision checker while the next is built) and the key-space
   // tree and key ray the global map holds from construction.
   GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound(
-      "map.octree", 2 * mapping::GlobalMap::OctreeBoundBytes(map_options),
+      "map.octree", (C(2) * mapping::GlobalMap::OctreeBoundBytes(map_options)).value(),
       "2 x GlobalMap::OctreeBoundBytes(map volume): OctoMap mirror, every voxel known, unpruned"));
   GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound("map.octomap_keys", mapping::GlobalMap::FixedHeapBytes(),
                                            "GlobalMap::FixedHeapBytes(): OctoMap key ray x 2"));

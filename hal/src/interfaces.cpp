@@ -18,6 +18,23 @@ bool AllFinite(T... v) noexcept {
 
 bool AngleOk(double a) noexcept { return std::fabs(a) <= 2.0 * std::numbers::pi; }
 
+// Roll and yaw within ±2π, pitch within ±π/2 (Euler ZYX), as attitude samples.
+bool AttitudeOk(double roll, double pitch, double yaw) noexcept {
+  return AngleOk(roll) && std::fabs(pitch) <= std::numbers::pi / 2 && AngleOk(yaw);
+}
+
+bool FinitePose(const PoseXyzRpy& p) noexcept {
+  return AllFinite(p.x_m, p.y_m, p.z_m, p.roll_rad, p.pitch_rad, p.yaw_rad);
+}
+
+bool WorldOk(double v) noexcept { return std::fabs(v) <= kMaxWorldCoordinateM; }
+
+// A world pose: finite (checked first), position within the world bound, attitude as above.
+bool WorldPoseOk(const PoseXyzRpy& p) noexcept {
+  return WorldOk(p.x_m) && WorldOk(p.y_m) && WorldOk(p.z_m) &&
+         AttitudeOk(p.roll_rad, p.pitch_rad, p.yaw_rad);
+}
+
 bool Check(const DvlSample& s, const ValidationOptions& o, RejectReason& r) noexcept {
   if (!AllFinite(s.vx_mps, s.vy_mps, s.vz_mps, s.altitude_m)) {
     r = RejectReason::kNonFinite;
@@ -37,8 +54,7 @@ bool Check(const AttitudeSample& s, const ValidationOptions&, RejectReason& r) n
     r = RejectReason::kNonFinite;
     return false;
   }
-  if (!AngleOk(s.roll_rad) || std::fabs(s.pitch_rad) > std::numbers::pi / 2 ||
-      !AngleOk(s.yaw_rad) || std::fabs(s.roll_rate_rps) > 20 ||
+  if (!AttitudeOk(s.roll_rad, s.pitch_rad, s.yaw_rad) || std::fabs(s.roll_rate_rps) > 20 ||
       std::fabs(s.pitch_rate_rps) > 20 || std::fabs(s.yaw_rate_rps) > 20) {
     r = RejectReason::kOutOfRange;
     return false;
@@ -59,22 +75,32 @@ bool Check(const DepthSample& s, const ValidationOptions& o, RejectReason& r) no
   return true;
 }
 
-bool Check(const SonarScan& s, const ValidationOptions& o, RejectReason& r) noexcept {
-  const SonarFan& f = s.fan;
+bool Fan(const SonarFan& f, const ValidationOptions& o, RejectReason& r) noexcept {
   if (f.beam_count == 0 || f.beam_count > kMaxBeams || f.beam_count != o.beams_per_scan) {
     r = RejectReason::kBadBeamCount;
     return false;
   }
-  if (!AllFinite(f.fov_rad, f.beam_width_rad, f.min_range_m, f.max_range_m, f.mount.x_m,
-                 f.mount.y_m, f.mount.z_m, f.mount.roll_rad, f.mount.pitch_rad, f.mount.yaw_rad)) {
+  if (!AllFinite(f.fov_rad, f.beam_width_rad, f.min_range_m, f.max_range_m) ||
+      !FinitePose(f.mount)) {
     r = RejectReason::kNonFinite;
     return false;
   }
-  if (!(f.fov_rad > 0 && f.fov_rad < std::numbers::pi) || !(f.beam_width_rad > 0) ||
-      !(f.min_range_m >= 0 && f.min_range_m < f.max_range_m)) {
+  const PoseXyzRpy& m = f.mount;
+  if (!(f.fov_rad > 0 && f.fov_rad < std::numbers::pi) ||
+      !(f.beam_width_rad > 0 && f.beam_width_rad <= kMaxBeamWidthRad) ||
+      !(f.min_range_m >= 0 && f.min_range_m < f.max_range_m && f.max_range_m <= kMaxSonarRangeM) ||
+      std::fabs(m.x_m) > kMaxMountOffsetM || std::fabs(m.y_m) > kMaxMountOffsetM ||
+      std::fabs(m.z_m) > kMaxMountOffsetM || !AngleOk(m.roll_rad) || !AngleOk(m.pitch_rad) ||
+      !AngleOk(m.yaw_rad)) {
     r = RejectReason::kOutOfRange;
     return false;
   }
+  return true;
+}
+
+bool Check(const SonarScan& s, const ValidationOptions& o, RejectReason& r) noexcept {
+  const SonarFan& f = s.fan;
+  if (!Fan(f, o, r)) return false;
   for (std::size_t i = 0; i < f.beam_count; ++i) {
     if (!Finite(static_cast<double>(s.range_m[i])) || !Finite(static_cast<double>(s.intensity[i]))) {
       r = RejectReason::kNonFinite;
@@ -152,6 +178,54 @@ double PressureAtDepth(double depth_m, const ValidationOptions& o) noexcept {
 bool CheckSample(const SensorSample& sample, const ValidationOptions& options,
                  RejectReason& reason) noexcept {
   return std::visit([&](const auto& s) { return Check(s, options, reason); }, sample);
+}
+
+bool CheckFan(const SonarFan& fan, const ValidationOptions& options,
+              RejectReason& reason) noexcept {
+  return Fan(fan, options, reason);
+}
+
+bool CheckTruePose(const TruePose& p, const ValidationOptions& o, RejectReason& r) noexcept {
+  if (!FinitePose(p.pose) || !AllFinite(p.u_mps, p.v_mps, p.w_mps)) {
+    r = RejectReason::kNonFinite;
+    return false;
+  }
+  if (!WorldPoseOk(p.pose) || std::fabs(p.u_mps) > o.max_speed_mps ||
+      std::fabs(p.v_mps) > o.max_speed_mps || std::fabs(p.w_mps) > o.max_speed_mps) {
+    r = RejectReason::kOutOfRange;
+    return false;
+  }
+  return true;
+}
+
+bool CheckTrueScan(const TrueScan& s, const ValidationOptions&, RejectReason& r) noexcept {
+  if (s.beam_count > kMaxBeams) {
+    r = RejectReason::kBadBeamCount;
+    return false;
+  }
+  if (!FinitePose(s.vehicle)) {
+    r = RejectReason::kNonFinite;
+    return false;
+  }
+  for (std::size_t i = 0; i < s.beam_count; ++i) {
+    if (!AllFinite(s.point_m[3 * i], s.point_m[3 * i + 1], s.point_m[3 * i + 2])) {
+      r = RejectReason::kNonFinite;
+      return false;
+    }
+  }
+  if (!WorldPoseOk(s.vehicle)) {
+    r = RejectReason::kOutOfRange;
+    return false;
+  }
+  for (std::size_t i = 0; i < s.beam_count; ++i) {
+    if (s.hit[i] > 1 || (s.hit[i] == 1 && !(WorldOk(static_cast<double>(s.point_m[3 * i])) &&
+                                            WorldOk(static_cast<double>(s.point_m[3 * i + 1])) &&
+                                            WorldOk(static_cast<double>(s.point_m[3 * i + 2]))))) {
+      r = RejectReason::kOutOfRange;
+      return false;
+    }
+  }
+  return true;
 }
 
 bool SensorSource::Accept(SensorSample& sample) noexcept {

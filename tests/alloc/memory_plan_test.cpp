@@ -3,10 +3,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 
 #include "alloc/allocation_counter.hpp"
+#include "alloc/checked_size.hpp"
 
 namespace glossy::alloc {
 namespace {
@@ -149,6 +151,62 @@ TEST(FormatBytes, PicksAUnit) {
   EXPECT_EQ(FormatBytes(512), "512 B");
   EXPECT_EQ(FormatBytes(2048), "2.0 KiB");
   EXPECT_EQ(FormatBytes(3 * 1024 * 1024), "3.00 MiB");
+}
+
+TEST(CheckedSize, OverflowIsDetectedAndSticky) {
+  const CheckedSize big = SIZE_MAX / 2 + 1;
+  EXPECT_TRUE((big * 2).overflowed());
+  EXPECT_TRUE((big + big).overflowed());
+  EXPECT_EQ((CheckedSize(1000) * 1000 + 24).value(), 1000024U);
+  EXPECT_TRUE(((big * 2) * 0).overflowed()) << "an overflow stays one";
+  EXPECT_TRUE(((big * 2) - big).overflowed());
+  EXPECT_EQ((CheckedSize(3) - 5).value(), 0U);
+  EXPECT_EQ(CheckedSize(65).RoundUp(64).value(), 128U);
+  EXPECT_TRUE(CheckedSize(SIZE_MAX - 3).RoundUp(64).overflowed());
+  EXPECT_TRUE(CheckedSize::FromDouble(1.8446744073709552e19).overflowed());
+  EXPECT_TRUE(CheckedSize::FromDouble(std::nan("")).overflowed());
+  EXPECT_TRUE(CheckedSize::FromDouble(-1.0).overflowed());
+  EXPECT_EQ(CheckedSize::FromDouble(1e15).value(), 1000000000000000U);
+}
+
+// A plan too large for 64 bits says so, naming the line; a plan that fits in 64 bits but not in
+// the budget gives its true size. Neither wraps modulo 2^64.
+TEST(MemoryPlan, ReportsTheTrueSizeOrThatItOverflowsNamingTheLine) {
+  {
+    MemoryPlan plan;
+    ASSERT_TRUE(plan.Add("queue.small", 1000, "x").ok());
+    ASSERT_TRUE(plan.Add("map.global", kSizeOverflow, "GlobalMap::RequiredBytes").ok());
+    EXPECT_EQ(plan.TotalBytes(), kSizeOverflow);
+    EXPECT_EQ(plan.BudgetedBytes(), kSizeOverflow);
+    const Status s = plan.Reserve(SIZE_MAX, false);  // not even an unlimited budget holds it
+    ASSERT_FALSE(s.ok());
+    const std::string m(s.message());
+    EXPECT_NE(m.find("memory plan overflows 64 bits"), std::string::npos) << m;
+    EXPECT_NE(m.find("largest: map.global overflows, queue.small"), std::string::npos) << m;
+    EXPECT_NE(plan.FormatTable().find("overflow"), std::string::npos);
+  }
+  {
+    // Two lines that fit, whose sum does not (each rounded to 64 bytes, summed checked).
+    MemoryPlan plan;
+    ASSERT_TRUE(plan.Add("a", SIZE_MAX / 2, "x").ok());
+    ASSERT_TRUE(plan.AddHeapBound("b", SIZE_MAX / 2 + 64, "x").ok());
+    EXPECT_NE(plan.TotalBytes(), kSizeOverflow);
+    EXPECT_EQ(plan.BudgetedBytes(), kSizeOverflow);
+    EXPECT_FALSE(plan.Reserve(64ull << 30, false).ok());
+  }
+  {
+    // 1.5e15 voxels of 20 bytes: 3e16 bytes, far beyond any budget, reported exactly.
+    MemoryPlan plan;
+    const std::size_t bytes = (CheckedSize(1500000000000000) * 20).value();
+    ASSERT_TRUE(plan.Add("map.global", bytes, "x").ok());
+    const Status s = plan.Reserve(268435456, false);
+    ASSERT_FALSE(s.ok());
+    const std::string m(s.message());
+    EXPECT_NE(m.find("needs 30000000000000000 bytes (26.65 PiB) but memory.budget_bytes is "
+                     "268435456; largest: map.global 26.65 PiB"),
+              std::string::npos)
+        << m;
+  }
 }
 
 }  // namespace

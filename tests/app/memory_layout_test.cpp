@@ -6,6 +6,7 @@
 #include <array>
 #include <vector>
 
+#include "alloc/checked_size.hpp"
 #include "alloc/spsc_queue.hpp"
 #include "app/components.hpp"
 #include "mapping/global_map.hpp"
@@ -81,6 +82,52 @@ TEST(MemoryLayout, QueueLinesCoverTheQueuesRealSize) {
     ExpectQueueFits<std::uint64_t>(depth);
     ExpectQueueFits<std::array<double, 8>>(depth);
     ExpectQueueFits<std::array<char, 900>>(depth);
+  }
+}
+
+// Sizes are computed with checked arithmetic: a volume whose grid needs more than 2^64 bytes
+// gives map.global (and what follows the voxel count) as an overflow, and the plan refuses it
+// naming the line; a huge volume that fits in 64 bits gives its true size, never one wrapped
+// modulo 2^64 (issue 17: "map.global asks for 5959535557742717696"). The configurations are
+// made in code, past the schema's key-range check, as a caller of PlanMemory could.
+TEST(MemoryLayout, HugeVolumesGiveTheTrueSizeOrAnOverflowNamingTheLine) {
+  config::Config c = Default();
+  c.map.voxel_resolution_m = 0.01;
+  for (int a = 0; a < 3; ++a) {
+    c.map.volume_min_m[static_cast<std::size_t>(a)] = -1e4;
+    c.map.volume_max_m[static_cast<std::size_t>(a)] = 1e4;
+  }
+  {
+    alloc::MemoryPlan plan;
+    ASSERT_TRUE(PlanMemory(c, plan).ok());
+    EXPECT_EQ(Bytes(plan, "map.global"), alloc::kSizeOverflow);  // 8e18 voxels x 20 B
+    EXPECT_EQ(Bytes(plan, "map.octree"), alloc::kSizeOverflow);
+    EXPECT_EQ(Bytes(plan, "planner.rrt"), alloc::kSizeOverflow);
+    const Status s = plan.Reserve(c.memory.budget_bytes, false);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(std::string(s.message()).find("overflows 64 bits"), std::string::npos) << s.c_str();
+    EXPECT_NE(std::string(s.message()).find("map.global overflows"), std::string::npos)
+        << s.c_str();
+  }
+  // ±10 km horizontally, 3.75 m deep: 2e6 x 2e6 x 375 voxels, 3e16 bytes, which fits.
+  c.map.volume_min_m[2] = -0.5;
+  c.map.volume_max_m[2] = 3.25;
+  {
+    alloc::MemoryPlan plan;
+    ASSERT_TRUE(PlanMemory(c, plan).ok());
+    const mapping::GlobalMapOptions map = MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+    const std::size_t cells = mapping::GlobalMap::CellCount(map);
+    EXPECT_EQ(cells, 2000000ull * 2000000ull * 375ull);
+    EXPECT_GT(Bytes(plan, "map.global"), cells * 20);
+    EXPECT_LT(Bytes(plan, "map.global"), cells * 20 + 1000000);
+    EXPECT_NE(Bytes(plan, "map.octree"), alloc::kSizeOverflow);
+    EXPECT_GT(Bytes(plan, "map.octree"), cells * 64);  // a 32-byte node and more per voxel, x 2
+    const Status s = plan.Reserve(c.memory.budget_bytes, false);
+    ASSERT_FALSE(s.ok());
+    EXPECT_NE(std::string(s.message())
+                  .find("memory plan needs " + std::to_string(plan.BudgetedBytes()) + " bytes"),
+              std::string::npos)
+        << s.c_str();
   }
 }
 

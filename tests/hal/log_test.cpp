@@ -1,10 +1,14 @@
 // SPDX-License-Identifier: MIT
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 
+#include <cmath>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 
 #include "alloc/crc32.hpp"
 #include "replay/recorder.hpp"
@@ -283,6 +287,263 @@ TEST(Log, RecordedSpeedPacesByStamps) {
   }
   const std::int64_t elapsed = clock.NowUs() - t0;
   EXPECT_GE(elapsed, (last - first) * 9 / 10);  // never faster than recorded
+}
+
+// ---- Hostile logs (issue 17). Each is crafted with the log-format writer (EncodeSample,
+// AppendRecord) or the Recorder, as a hostile user would write them.
+
+std::vector<std::byte> HeaderBytes() {
+  std::vector<std::byte> b(kHeaderBytes);
+  EncodeHeader({}, std::span<std::byte, kHeaderBytes>(b.data(), kHeaderBytes));
+  return b;
+}
+
+std::vector<std::byte> Payload(const hal::SensorSample& s) {
+  std::vector<std::byte> p(kMaxPayloadBytes);
+  RecordType t{};
+  p.resize(EncodeSample(s, p.data(), t));
+  return p;
+}
+
+// A scan every check accepts at the default configuration: 96 beams, all at 2 m.
+hal::SonarScan GoodScan(std::uint32_t seq, std::int64_t stamp_us) {
+  hal::SonarScan s;
+  s.seq = seq;
+  s.stamp_us = stamp_us;
+  s.fan = sim::SonarFanFromConfig(glossy::testing::DefaultConfig());
+  for (std::size_t i = 0; i < s.fan.beam_count; ++i) {
+    s.range_m[i] = 2.0F;
+    s.intensity[i] = 1.0F;
+  }
+  return s;
+}
+
+// A status record whose boolean `idle` byte is 2 (offset 12 of the payload).
+std::vector<std::byte> BadBoolLog(std::size_t& bad_at) {
+  std::vector<std::byte> b = HeaderBytes();
+  AppendRecord(b, 3, 100, DepthPayload(0, 110000));
+  hal::VehicleStatus st;
+  st.stamp_us = 200;
+  std::vector<std::byte> p = Payload(st);
+  p[12] = std::byte{2};
+  bad_at = b.size();
+  AppendRecord(b, 5, 200, p);
+  AppendRecord(b, 3, 300, DepthPayload(1, 110000));
+  return b;
+}
+
+// A sonar record of 97 beams, its length consistent with them (86 + 8 × 97 bytes).
+std::vector<std::byte> Beams97Log(std::size_t& bad_at) {
+  std::vector<std::byte> b = HeaderBytes();
+  AppendRecord(b, 3, 100, DepthPayload(0, 110000));
+  std::vector<std::byte> p = Payload(GoodScan(0, 200));
+  EXPECT_EQ(p.size(), 86U + 8U * 96U);  // docs/log-format.md: 86 + 8 n
+  const std::uint16_t n = 97;
+  std::memcpy(p.data() + 4, &n, 2);
+  p.resize(p.size() + 8);
+  bad_at = b.size();
+  AppendRecord(b, 4, 200, p);
+  return b;
+}
+
+// Every reader of a log (LogReader for glossy log info, the decoded records glossy log export
+// writes, ReplayHal for glossy map) stops at the same record with the same located error.
+void ExpectEveryReaderStopsAt(const std::string& path, std::size_t bad_at,
+                              const std::string& what) {
+  const std::string want = path + ": byte " + std::to_string(bad_at) + ": " + what;
+  LogReader r;
+  ASSERT_TRUE(r.Open(path).ok());
+  Record rec;
+  ReadOutcome o;
+  std::size_t good = 0;
+  while ((o = r.Next(rec)) == ReadOutcome::kRecord) {
+    EXPECT_FALSE(std::holds_alternative<std::monostate>(rec.value)) << "decoded";
+    ++good;
+  }
+  ASSERT_EQ(o, ReadOutcome::kError);
+  EXPECT_EQ(good, 1U);
+  EXPECT_NE(r.Error().message().find(want), std::string_view::npos) << r.Error().c_str();
+  ReplayHal replay({});
+  ASSERT_TRUE(replay.Open(path).ok());
+  hal::SensorSample s;
+  EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kSample);
+  const hal::NextResult res = replay.Next(s, 0);
+  ASSERT_EQ(res.outcome, hal::NextOutcome::kError);
+  EXPECT_EQ(std::string(res.status.message()), std::string(r.Error().message()));
+}
+
+TEST(HostileLog, EveryReaderRejectsABooleanByteOf2AndA97BeamScanAtTheSameByte) {
+  std::size_t bad_at = 0;
+  const std::string bool_path = TempPath("bad_bool.log");
+  WriteAll(bool_path, BadBoolLog(bad_at));
+  ExpectEveryReaderStopsAt(bool_path, bad_at, "status payload is malformed");
+  const std::string beams_path = TempPath("beams97.log");
+  WriteAll(beams_path, Beams97Log(bad_at));
+  ExpectEveryReaderStopsAt(beams_path, bad_at, "sonar payload is malformed");
+  // A true scan's hit flag is a boolean too.
+  hal::TrueScan ts;
+  ts.beam_count = 1;
+  std::vector<std::byte> p(kMaxPayloadBytes);
+  p.resize(EncodeTrueScan(ts, p.data()));
+  p[4 + 48 + 2] = std::byte{2};  // seq, vehicle pose, n, then the first hit byte
+  RecordValue v;
+  EXPECT_FALSE(DecodeRecord(static_cast<std::uint16_t>(RecordType::kTrueScan), 0, p, v).ok());
+}
+
+TEST(HostileLog, DirectoriesAndFifosAreRefusedAsLogsWithoutBlocking) {
+  const std::string dir = TempPath("a_directory.log");
+  std::filesystem::create_directories(dir);
+  LogReader r;
+  Status s = r.Open(dir);
+  EXPECT_NE(s.message().find(dir + ": is a directory, not a log file"), std::string_view::npos)
+      << s.c_str();
+  const std::string fifo = TempPath("a_fifo.log");
+  std::filesystem::remove(fifo);
+  ASSERT_EQ(mkfifo(fifo.c_str(), 0600), 0);
+  s = r.Open(fifo);  // no writer: a plain open would block here
+  EXPECT_NE(s.message().find("is a FIFO"), std::string_view::npos) << s.c_str();
+  ReplayHal replay({});
+  EXPECT_FALSE(replay.Open("/dev/zero").ok());
+}
+
+// A log whose sonar descriptions are absurd (mount offset 1e308, maximum range 1e308, beam width
+// 1e30, a NaN mount angle) and whose ground truth is NaN or far away, around valid records.
+void WriteAbsurdLog(const std::string& path) {
+  Recorder rec;
+  ASSERT_TRUE(rec.Open(path, {kVersion, 0, LogSource::kSim}).ok());
+  std::uint32_t seq = 0;
+  std::int64_t t = 100000;
+  auto scan = [&](auto&& spoil) {
+    hal::SonarScan s = GoodScan(seq++, t += 100000);
+    spoil(s.fan);
+    hal::TrueScan ts;
+    ts.stamp_us = s.stamp_us;
+    ts.seq = s.seq;
+    ts.beam_count = 96;
+    rec.OnTrueScan(ts);
+    rec.OnSample(s);
+  };
+  scan([](hal::SonarFan& f) { f.mount.x_m = 1e308; });
+  scan([](hal::SonarFan& f) { f.max_range_m = 1e308; });
+  scan([](hal::SonarFan& f) { f.beam_width_rad = 1e30; });
+  scan([](hal::SonarFan& f) { f.mount.pitch_rad = std::numeric_limits<double>::quiet_NaN(); });
+  scan([](hal::SonarFan&) {});  // valid
+  hal::TruePose p;
+  p.stamp_us = t;
+  rec.OnTruePose(p);  // valid
+  p.pose.x_m = std::numeric_limits<double>::quiet_NaN();
+  rec.OnTruePose(p);
+  p.pose.x_m = 1e300;
+  rec.OnTruePose(p);
+  hal::TrueScan ts;
+  ts.beam_count = 1;
+  ts.vehicle.yaw_rad = std::numeric_limits<double>::infinity();
+  rec.OnTrueScan(ts);
+  ts.vehicle.yaw_rad = 0;
+  ts.hit[0] = 1;
+  ts.point_m[0] = 1e30F;
+  rec.OnTrueScan(ts);
+  ASSERT_TRUE(rec.Close().ok());
+}
+
+TEST(HostileLog, AbsurdSonarFansAndGroundTruthAreRejectedAndCountedByReason) {
+  const std::string path = TempPath("absurd.log");
+  WriteAbsurdLog(path);
+  hal::LatestTruth truth;
+  ReplayOptions o;
+  o.validation = sim::ValidationFromConfig(glossy::testing::DefaultConfig());
+  ReplayHal replay(o);
+  replay.SetTruthSink(&truth);
+  ASSERT_TRUE(replay.Open(path).ok());
+  hal::SensorSample s;
+  int delivered = 0;
+  while (replay.Next(s, 0).outcome == hal::NextOutcome::kSample) ++delivered;
+  EXPECT_EQ(delivered, 1);
+  const hal::StreamStats& sonar =
+      static_cast<hal::SensorSource&>(replay).Stats(hal::Stream::kSonar);
+  EXPECT_EQ(sonar.received, 5U);
+  EXPECT_EQ(sonar.rejected[static_cast<std::size_t>(hal::RejectReason::kOutOfRange)], 3U);
+  EXPECT_EQ(sonar.rejected[static_cast<std::size_t>(hal::RejectReason::kNonFinite)], 1U);
+  const hal::StreamStats& poses = replay.TruePoseStats();
+  EXPECT_EQ(poses.received, 3U);
+  EXPECT_EQ(poses.delivered, 1U);
+  EXPECT_EQ(poses.rejected[static_cast<std::size_t>(hal::RejectReason::kNonFinite)], 1U);
+  EXPECT_EQ(poses.rejected[static_cast<std::size_t>(hal::RejectReason::kOutOfRange)], 1U);
+  const hal::StreamStats& scans = replay.TrueScanStats();
+  EXPECT_EQ(scans.received, 7U);
+  EXPECT_EQ(scans.delivered, 5U);
+  EXPECT_EQ(scans.rejected[static_cast<std::size_t>(hal::RejectReason::kNonFinite)], 1U);
+  EXPECT_EQ(scans.rejected[static_cast<std::size_t>(hal::RejectReason::kOutOfRange)], 1U);
+  EXPECT_EQ(truth.Scans(), 5U);  // only valid truth reaches the sink
+  EXPECT_TRUE(std::isfinite(truth.Pose().pose.x_m));
+
+  // The bounds themselves (docs/hal.md): just inside is accepted, just outside is not.
+  const hal::ValidationOptions v = o.validation;
+  hal::RejectReason reason{};
+  hal::SonarFan f = GoodScan(0, 1).fan;
+  EXPECT_TRUE(hal::CheckFan(f, v, reason));
+  f.max_range_m = hal::kMaxSonarRangeM;
+  EXPECT_TRUE(hal::CheckFan(f, v, reason));
+  f.max_range_m = std::nextafter(hal::kMaxSonarRangeM, 1e9);
+  EXPECT_FALSE(hal::CheckFan(f, v, reason));
+  f = GoodScan(0, 1).fan;
+  f.mount.z_m = -hal::kMaxMountOffsetM - 1e-9;
+  EXPECT_FALSE(hal::CheckFan(f, v, reason));
+  EXPECT_EQ(reason, hal::RejectReason::kOutOfRange);
+  hal::TruePose tp;
+  tp.u_mps = v.max_speed_mps * 1.01;
+  EXPECT_FALSE(hal::CheckTruePose(tp, v, reason));
+  tp.u_mps = 0;
+  tp.pose.pitch_rad = 2.0;
+  EXPECT_FALSE(hal::CheckTruePose(tp, v, reason));
+  tp.pose.pitch_rad = 0;
+  tp.pose.z_m = hal::kMaxWorldCoordinateM;
+  EXPECT_TRUE(hal::CheckTruePose(tp, v, reason));
+}
+
+// Writes the hostile logs the CLI tests of glossy log and glossy map read (tests/CMakeLists.txt)
+// into $GLOSSY_HOSTILE_LOG_DIR; skipped when it is not set.
+TEST(HostileLog, WriteLogsForTheCliTests) {
+  const char* dir = std::getenv("GLOSSY_HOSTILE_LOG_DIR");
+  if (dir == nullptr) GTEST_SKIP() << "GLOSSY_HOSTILE_LOG_DIR is not set";
+  std::filesystem::create_directories(dir);
+  const std::filesystem::path d(dir);
+  std::size_t bad_at = 0;
+  WriteAll((d / "bad_bool.log").string(), BadBoolLog(bad_at));
+  WriteAll((d / "beams97.log").string(), Beams97Log(bad_at));
+  // Every scan has an absurd fan.
+  {
+    Recorder rec;
+    ASSERT_TRUE(rec.Open((d / "absurd_fan.log").string(), {kVersion, 0, LogSource::kSim}).ok());
+    for (std::uint32_t i = 0; i < 30; ++i) {
+      hal::SonarScan s = GoodScan(i, 100000 * (i + 1));
+      if (i % 3 == 0) s.fan.mount.x_m = 1e308;
+      if (i % 3 == 1) s.fan.max_range_m = 1e308;
+      if (i % 3 == 2) s.fan.beam_width_rad = 1e30;
+      rec.OnSample(s);
+    }
+    ASSERT_TRUE(rec.Close().ok());
+  }
+  // Valid scans whose true scans (the poses of --poses true) are NaN.
+  {
+    Recorder rec;
+    ASSERT_TRUE(rec.Open((d / "nan_truth.log").string(), {kVersion, 0, LogSource::kSim}).ok());
+    for (std::uint32_t i = 0; i < 20; ++i) {
+      const hal::SonarScan s = GoodScan(i, 100000 * (i + 1));
+      hal::TruePose p;
+      p.stamp_us = s.stamp_us;
+      p.pose.x_m = std::numeric_limits<double>::quiet_NaN();
+      rec.OnTruePose(p);
+      hal::TrueScan ts;
+      ts.stamp_us = s.stamp_us;
+      ts.seq = s.seq;
+      ts.beam_count = 96;
+      ts.vehicle = p.pose;
+      rec.OnTrueScan(ts);
+      rec.OnSample(s);
+    }
+    ASSERT_TRUE(rec.Close().ok());
+  }
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "geometry/projections.hpp"
+#include "hal/sonar_geometry.hpp"
 #include "geometry/se3.hpp"
 #include "nav/dead_reckoning.hpp"
 #include "sim/surveys.hpp"
@@ -58,7 +59,7 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
     if (scan == nullptr || scan->seq % scans_per_submap != 0 || !dr.Ready()) continue;
     ASSERT_EQ(truth.Scan().seq, scan->seq);
     const geometry::Pose3 est = dr.Pose3At(scan->stamp_us);
-    const geometry::Pose3 tru = submap::ToPose3(truth.Scan().vehicle);
+    const geometry::Pose3 tru = hal::ToPose3(truth.Scan().vehicle);
     zpr_err.push_back(geometry::AbsoluteZPR(est) - geometry::AbsoluteZPR(tru));
     if (have_prev) {
       Eigen::Vector3d e = geometry::RelativeXYH(prev_est, est) - geometry::RelativeXYH(prev_true, tru);

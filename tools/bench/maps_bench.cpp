@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "app/components.hpp"
+#include "hal/sonar_geometry.hpp"
 #include "config/config.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
@@ -63,14 +64,14 @@ const TankSubmaps& Submaps(std::size_t n) {
     (void)simhal.Next(s, 0);
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr) continue;
-    const geometry::Pose3 vehicle = submap::ToPose3(truth.Scan().vehicle);
+    const geometry::Pose3 vehicle = hal::ToPose3(truth.Scan().vehicle);
     if (in_submap == 0) {
       cache.maps.push_back(std::make_unique<mapping::OwnedSubmapMap>(c.map.voxel_resolution_m,
                                                                      app::SubmapMapCapacityFromConfig(c)));
       cache.bases.push_back(vehicle);
       base_inv = vehicle.Inverse();
     }
-    const geometry::Pose3 sonar = base_inv * vehicle * submap::MountPose(scan->fan);
+    const geometry::Pose3 sonar = base_inv * vehicle * hal::MountPose(scan->fan);
     cache.maps.back()->InsertScan(*scan, sonar);
     cache.maps.back()->InsertVehicle(base_inv * vehicle, Eigen::Vector3d(0.9, 0.6, 0.5));
     if (cache.maps.size() == 1) {

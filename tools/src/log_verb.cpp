@@ -6,6 +6,7 @@
 #include <map>
 #include <string>
 
+#include "hal/sonar_geometry.hpp"
 #include "replay/replay_hal.hpp"
 #include "tools/verbs.hpp"
 
@@ -57,6 +58,8 @@ int Info(const std::string& path) {
                 JsonEscape(s.message()).c_str());
     return app::kExitFailure;
   }
+  // The reader decodes and checks every record as ReplayHal does (replay::DecodeRecord), so a
+  // log that glossy map or log export rejects is reported here with the same located error.
   std::map<std::string, std::uint64_t> counts;
   std::uint64_t records = 0;
   std::int64_t first = 0, last = 0;
@@ -126,26 +129,23 @@ int Export(const std::string& path, const std::string& dir) {
     std::fprintf(c.f, "%s\n", c.header);
   }
   std::uint64_t records = 0;
-  Status bad;
   replay::Record rec;
   replay::ReadOutcome o;
+  // The reader decodes every record (replay::DecodeRecord, as ReplayHal and glossy map read
+  // them): a malformed payload ends the good prefix with a located error.
   while ((o = r.Next(rec)) == replay::ReadOutcome::kRecord) {
     ++records;
-    const auto type = static_cast<replay::RecordType>(rec.type);
     const long long t = rec.stamp_us;
-    if (rec.type >= 1 && rec.type <= 5) {
-      hal::SensorSample s;
-      bad = replay::DecodeSample(type, rec.stamp_us, rec.payload, s);
-      if (!bad.ok()) break;
-      if (auto* d = std::get_if<hal::DvlSample>(&s)) {
+    if (const auto* s = std::get_if<hal::SensorSample>(&rec.value)) {
+      if (auto* d = std::get_if<hal::DvlSample>(s)) {
         std::fprintf(files[0].f, "%lld,%u,%.9g,%.9g,%.9g,%d,%.9g\n", t, d->seq, d->vx_mps, d->vy_mps,
                      d->vz_mps, d->bottom_lock ? 1 : 0, d->altitude_m);
-      } else if (auto* a = std::get_if<hal::AttitudeSample>(&s)) {
+      } else if (auto* a = std::get_if<hal::AttitudeSample>(s)) {
         std::fprintf(files[1].f, "%lld,%u,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", t, a->seq, a->roll_rad,
                      a->pitch_rad, a->yaw_rad, a->roll_rate_rps, a->pitch_rate_rps, a->yaw_rate_rps);
-      } else if (auto* p = std::get_if<hal::DepthSample>(&s)) {
+      } else if (auto* p = std::get_if<hal::DepthSample>(s)) {
         std::fprintf(files[2].f, "%lld,%u,%.9g\n", t, p->seq, p->pressure_pa);
-      } else if (auto* sc = std::get_if<hal::SonarScan>(&s)) {
+      } else if (auto* sc = std::get_if<hal::SonarScan>(s)) {
         const int n = sc->fan.beam_count;
         for (int i = 0; i < n; ++i) {
           const double angle = n > 1 ? -0.5 * sc->fan.fov_rad + sc->fan.fov_rad * i / (n - 1) : 0.0;
@@ -153,36 +153,28 @@ int Export(const std::string& path, const std::string& dir) {
                        static_cast<double>(sc->range_m[static_cast<std::size_t>(i)]),
                        static_cast<double>(sc->intensity[static_cast<std::size_t>(i)]));
         }
-      } else if (auto* st = std::get_if<hal::VehicleStatus>(&s)) {
+      } else if (auto* st = std::get_if<hal::VehicleStatus>(s)) {
         std::fprintf(files[4].f, "%lld,%u,%u,%u,%d,%d,%u,%u\n", t, st->seq, st->trajectory_id,
                      st->waypoint_index, st->idle ? 1 : 0, st->collision ? 1 : 0, st->collisions,
                      st->waypoints_abandoned);
       }
-    } else if (type == replay::RecordType::kTrajectory) {
-      hal::Trajectory tr;
-      bad = replay::DecodeTrajectory(rec.stamp_us, rec.payload, tr);
-      if (!bad.ok()) break;
-      for (int i = 0; i < tr.count; ++i) {
-        const hal::Waypoint& w = tr.waypoints[static_cast<std::size_t>(i)];
-        std::fprintf(files[5].f, "%lld,%u,%d,%.9g,%.9g,%.9g,%.9g,%.9g\n", t, tr.id, i, w.x_m, w.y_m,
-                     w.z_m, w.yaw_rad, w.speed_mps);
+    } else if (const auto* tr = std::get_if<hal::Trajectory>(&rec.value)) {
+      for (int i = 0; i < tr->count; ++i) {
+        const hal::Waypoint& w = tr->waypoints[static_cast<std::size_t>(i)];
+        std::fprintf(files[5].f, "%lld,%u,%d,%.9g,%.9g,%.9g,%.9g,%.9g\n", t, tr->id, i, w.x_m,
+                     w.y_m, w.z_m, w.yaw_rad, w.speed_mps);
       }
-    } else if (type == replay::RecordType::kTruePose) {
-      hal::TruePose p;
-      bad = replay::DecodeTruePose(rec.stamp_us, rec.payload, p);
-      if (!bad.ok()) break;
-      std::fprintf(files[6].f, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", t, p.pose.x_m,
-                   p.pose.y_m, p.pose.z_m, p.pose.roll_rad, p.pose.pitch_rad, p.pose.yaw_rad,
-                   p.u_mps, p.v_mps, p.w_mps);
-    } else if (type == replay::RecordType::kTrueScan) {
-      hal::TrueScan sc;
-      bad = replay::DecodeTrueScan(rec.stamp_us, rec.payload, sc);
-      if (!bad.ok()) break;
-      for (int i = 0; i < sc.beam_count; ++i) {
+    } else if (const auto* p = std::get_if<hal::TruePose>(&rec.value)) {
+      std::fprintf(files[6].f, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", t,
+                   p->pose.x_m, p->pose.y_m, p->pose.z_m, p->pose.roll_rad, p->pose.pitch_rad,
+                   p->pose.yaw_rad, p->u_mps, p->v_mps, p->w_mps);
+    } else if (const auto* sc = std::get_if<hal::TrueScan>(&rec.value)) {
+      for (int i = 0; i < sc->beam_count; ++i) {
         const auto k = static_cast<std::size_t>(i);
-        std::fprintf(files[7].f, "%lld,%u,%d,%d,%.7g,%.7g,%.7g\n", t, sc.seq, i, sc.hit[k],
-                     static_cast<double>(sc.point_m[3 * k]), static_cast<double>(sc.point_m[3 * k + 1]),
-                     static_cast<double>(sc.point_m[3 * k + 2]));
+        std::fprintf(files[7].f, "%lld,%u,%d,%d,%.7g,%.7g,%.7g\n", t, sc->seq, i, sc->hit[k],
+                     static_cast<double>(sc->point_m[3 * k]),
+                     static_cast<double>(sc->point_m[3 * k + 1]),
+                     static_cast<double>(sc->point_m[3 * k + 2]));
       }
     }
   }
@@ -191,12 +183,7 @@ int Export(const std::string& path, const std::string& dir) {
   std::printf("{\"file\":\"%s\",\"out\":\"%s\",\"records\":%llu,\"complete\":%s}\n",
               JsonEscape(path).c_str(), JsonEscape(dir).c_str(),
               static_cast<unsigned long long>(records),
-              o == replay::ReadOutcome::kEnd && bad.ok() ? "true" : "false");
-  if (!bad.ok()) {
-    std::fprintf(stderr, "glossy log: %s: byte %llu: %s\n", path.c_str(),
-                 static_cast<unsigned long long>(rec.offset), bad.c_str());
-    return app::kExitFailure;
-  }
+              o == replay::ReadOutcome::kEnd ? "true" : "false");
   if (o == replay::ReadOutcome::kError) {
     std::fprintf(stderr, "glossy log: %s\n", r.Error().c_str());
     return app::kExitFailure;

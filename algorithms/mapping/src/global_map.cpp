@@ -16,7 +16,8 @@
 #include <cstddef>
 #include <limits>
 
-#include "submap/submap_builder.hpp"
+#include "alloc/checked_size.hpp"
+#include "hal/sonar_geometry.hpp"
 
 namespace glossy::mapping {
 namespace {
@@ -45,18 +46,37 @@ bool Moved(const geometry::Pose3& a, const geometry::Pose3& b, double tol_m, dou
 
 }  // namespace
 
+namespace {
+
+// Voxel keys floor(min / res) .. ceil(max / res) of one axis as doubles, or false when they are
+// not finite or beyond ±2^62 (no map is that large; the sizes below then overflow).
+bool AxisKeys(double min_m, double max_m, double res_m, double& lo, double& hi) noexcept {
+  lo = std::floor(min_m / res_m);
+  hi = std::ceil(max_m / res_m);
+  constexpr double kLimit = 4611686018427387904.0;  // 2^62
+  return std::fabs(lo) < kLimit && std::fabs(hi) < kLimit;
+}
+
+}  // namespace
+
+// The sizes below are computed with alloc::CheckedSize: a volume too large for 64 bits gives
+// alloc::kSizeOverflow, which the memory plan reports as an overflow, never a wrapped size.
 std::size_t GlobalMap::CellCount(const GlobalMapOptions& o) noexcept {
-  std::size_t cells = 1;
+  alloc::CheckedSize cells = 1;
   for (int a = 0; a < 3; ++a) {
-    const auto lo = static_cast<long>(std::floor(o.volume_min_m[a] / o.resolution_m));
-    const auto hi = static_cast<long>(std::ceil(o.volume_max_m[a] / o.resolution_m));
-    cells *= static_cast<std::size_t>(std::max(1L, hi - lo));
+    double lo = 0, hi = 0;
+    if (!AxisKeys(o.volume_min_m[a], o.volume_max_m[a], o.resolution_m, lo, hi)) {
+      return alloc::kSizeOverflow;
+    }
+    cells *= alloc::CheckedSize::FromDouble(std::max(1.0, hi - lo));
   }
-  return cells;
+  return cells.value();
 }
 
 std::size_t GlobalMap::RequiredBytes(const GlobalMapOptions& o) noexcept {
-  return CellCount(o) * (sizeof(Cell) + sizeof(std::uint32_t)) + o.max_submaps * sizeof(Fused) + 3 * 64;
+  return (alloc::CheckedSize(CellCount(o)) * (sizeof(Cell) + sizeof(std::uint32_t)) +
+          alloc::CheckedSize(o.max_submaps) * sizeof(Fused) + 3 * 64)
+      .value();
 }
 
 std::size_t GlobalMap::OctreeBoundNodes(const GlobalMapOptions& o) noexcept {
@@ -64,27 +84,39 @@ std::size_t GlobalMap::OctreeBoundNodes(const GlobalMapOptions& o) noexcept {
   // levels above the leaves holds keys k >> s, so per level the nodes are at most the product
   // over the axes of the distinct k >> s (exact when every voxel is known and none pruned).
   constexpr long kOffset = 32768;
-  std::size_t nodes = 0;
+  std::array<long, 3> lo{}, hi{};
+  for (int a = 0; a < 3; ++a) {
+    double lo_key = 0, hi_key = 0;
+    if (!AxisKeys(o.volume_min_m[a], o.volume_max_m[a], o.resolution_m, lo_key, hi_key)) {
+      return alloc::kSizeOverflow;
+    }
+    const auto k = static_cast<std::size_t>(a);
+    lo[k] = static_cast<long>(lo_key) + kOffset;
+    hi[k] = std::max(lo[k] + 1, static_cast<long>(hi_key) + kOffset) - 1;
+  }
+  alloc::CheckedSize nodes;
   for (int s = 0; s <= 16; ++s) {
-    std::size_t level = 1;
-    for (int a = 0; a < 3; ++a) {
-      const long lo = static_cast<long>(std::floor(o.volume_min_m[a] / o.resolution_m)) + kOffset;
-      const long hi = std::max(lo + 1, static_cast<long>(std::ceil(o.volume_max_m[a] / o.resolution_m)) + kOffset) - 1;
-      level *= static_cast<std::size_t>((hi >> s) - (lo >> s) + 1);
+    alloc::CheckedSize level = 1;
+    for (std::size_t k = 0; k < 3; ++k) {
+      level *= static_cast<std::size_t>((hi[k] >> s) - (lo[k] >> s) + 1);
     }
     nodes += level;
   }
-  return nodes;
+  return nodes.value();
 }
 
 std::size_t GlobalMap::OctreeHeapBytes(std::size_t nodes, std::size_t leaves) noexcept {
-  return MallocBytes(sizeof(octomap::OcTree) + 32) + TreeFixedBytes() +
-         nodes * MallocBytes(sizeof(octomap::OcTreeNode)) +
-         (nodes - leaves) * MallocBytes(8 * sizeof(octomap::AbstractOcTreeNode*));
+  const alloc::CheckedSize n = nodes;
+  return (alloc::CheckedSize(MallocBytes(sizeof(octomap::OcTree) + 32)) + TreeFixedBytes() +
+          n * MallocBytes(sizeof(octomap::OcTreeNode)) +
+          (n - leaves) * MallocBytes(8 * sizeof(octomap::AbstractOcTreeNode*)))
+      .value();
 }
 
 std::size_t GlobalMap::OctreeBoundBytes(const GlobalMapOptions& o) noexcept {
-  return OctreeHeapBytes(OctreeBoundNodes(o), CellCount(o));
+  const std::size_t leaves = CellCount(o);
+  if (leaves == alloc::kSizeOverflow) return alloc::kSizeOverflow;
+  return OctreeHeapBytes(OctreeBoundNodes(o), leaves);
 }
 
 std::size_t GlobalMap::FixedHeapBytes() noexcept {
@@ -201,7 +233,7 @@ void GlobalMap::ApplyScan(const SubmapMap& map, const Observation& o, const geom
   for (std::size_t i = 0; i < ranges.size(); ++i) {
     const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
     const double r = hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m;
-    ends[i] = ToOctomap(origin + r * (R * submap::BeamDirection(o.fan, static_cast<int>(i))));
+    ends[i] = ToOctomap(origin + r * (R * hal::BeamDirection(o.fan, static_cast<int>(i))));
     if (hit) TouchPoint(ends[i], kHitLogOdds, sign);
   }
   for (std::size_t i = 0; i < ranges.size(); ++i) {

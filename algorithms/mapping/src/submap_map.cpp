@@ -3,7 +3,8 @@
 
 #include <algorithm>
 
-#include "submap/submap_builder.hpp"
+#include "alloc/checked_size.hpp"
+#include "hal/sonar_geometry.hpp"
 
 namespace glossy::mapping {
 namespace {
@@ -17,8 +18,9 @@ bool KeyLess(const octomap::OcTreeKey& a, const octomap::OcTreeKey& b) {
 }  // namespace
 
 std::size_t SubmapMap::RequiredBytes(const SubmapMapCapacity& c) noexcept {
-  return c.observations * sizeof(Observation) + c.ranges * sizeof(float) + alignof(Observation) +
-         alignof(float);
+  return (alloc::CheckedSize(c.observations) * sizeof(Observation) +
+          alloc::CheckedSize(c.ranges) * sizeof(float) + alignof(Observation) + alignof(float))
+      .value();
 }
 
 struct SubmapMap::TreeCache {
@@ -133,7 +135,7 @@ void SubmapMap::InsertIntoTree(TreeCache& c, const Observation& o) const {
   const octomap::point3d origin = ToOctomap(o.pose.t);
   const std::span<const float> ranges = Ranges(o);
   for (std::size_t i = 0; i < ranges.size(); ++i) {
-    const Eigen::Vector3d dir = o.pose.R * submap::BeamDirection(o.fan, static_cast<int>(i));
+    const Eigen::Vector3d dir = o.pose.R * hal::BeamDirection(o.fan, static_cast<int>(i));
     const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
     const Eigen::Vector3d end = o.pose.t + (hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m) * dir;
     // computeRayKeys gives the voxels from the origin up to, not including, the end voxel.

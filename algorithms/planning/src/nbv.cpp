@@ -6,7 +6,7 @@
 #include <numbers>
 
 #include "geometry/se3.hpp"
-#include "submap/submap_builder.hpp"
+#include "hal/sonar_geometry.hpp"
 
 namespace glossy::planning {
 namespace {
@@ -132,9 +132,9 @@ void NbvPlanner::BeginGain() noexcept {
 void NbvPlanner::SweepPose(const PlanPose& pose, std::uint32_t& count) noexcept {
   const hal::SonarFan& fan = options_.fan;
   const geometry::Pose3 vehicle{geometry::FromEulerZYX(0, 0, pose.yaw_rad), pose.position};
-  const geometry::Pose3 sonar = vehicle * submap::MountPose(fan);
+  const geometry::Pose3 sonar = vehicle * hal::MountPose(fan);
   for (int i = 0; i < fan.beam_count; i += options_.beam_stride) {
-    const Eigen::Vector3d dir = sonar.R * submap::BeamDirection(fan, i);
+    const Eigen::Vector3d dir = sonar.R * hal::BeamDirection(fan, i);
     ++stats_.gain_rays;
     map_->Traverse(sonar.t, dir, fan.max_range_m, [&](std::size_t cell) {
       const mapping::Occupancy o = map_->Observed(cell);

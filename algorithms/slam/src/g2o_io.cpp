@@ -12,6 +12,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "io/file.hpp"
 #include "slam/solver.hpp"
 
 namespace glossy::slam {
@@ -68,8 +69,9 @@ Result<Pose3> PoseFrom(const double* v, const std::string& path, std::size_t lin
 }  // namespace
 
 Result<G2oGraph> ReadG2o(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open", path.c_str());
+  Result<std::string> file = io::ReadRegularFile(path, io::kMaxPoseGraphFileBytes, "pose-graph");
+  if (!file.ok()) return file.status();
+  std::istringstream in(std::move(*file));
   G2oGraph g;
   std::unordered_map<std::uint64_t, std::size_t> index;
   std::string text;

@@ -3,20 +3,9 @@
 
 #include <cmath>
 
+#include "hal/sonar_geometry.hpp"
+
 namespace glossy::submap {
-
-Eigen::Vector3d BeamDirection(const hal::SonarFan& fan, int i) noexcept {
-  const int n = fan.beam_count;
-  const double a = n > 1 ? -0.5 * fan.fov_rad + fan.fov_rad * i / (n - 1) : 0.0;
-  return {std::cos(a), 0.0, std::sin(a)};
-}
-
-geometry::Pose3 ToPose3(const hal::PoseXyzRpy& p) noexcept {
-  return {geometry::FromEulerZYX(p.roll_rad, p.pitch_rad, p.yaw_rad),
-          geometry::Vec3(p.x_m, p.y_m, p.z_m)};
-}
-
-geometry::Pose3 MountPose(const hal::SonarFan& fan) noexcept { return ToPose3(fan.mount); }
 
 std::size_t SubmapBuilder::RequiredBytes(std::size_t scans_per_submap, std::size_t beams) noexcept {
   return (scans_per_submap * beams + scans_per_submap) * sizeof(Eigen::Vector3f) +
@@ -42,14 +31,14 @@ bool SubmapBuilder::AddScan(const hal::SonarScan& scan, const geometry::Pose3& v
     start_new_ = false;
   }
   // Sonar frame in the base frame.
-  const geometry::Pose3 sonar = base_inverse_ * vehicle * MountPose(scan.fan);
+  const geometry::Pose3 sonar = base_inverse_ * vehicle * hal::MountPose(scan.fan);
   const Eigen::Vector3f origin = sonar.t.cast<float>();
   (void)submap_.origins.PushBack(origin);
   const int n = scan.fan.beam_count <= hal::kMaxBeams ? scan.fan.beam_count : hal::kMaxBeams;
   for (int i = 0; i < n; ++i) {
     const float r = scan.range_m[static_cast<std::size_t>(i)];
     if (r == hal::SonarScan::kNoReturn) continue;
-    const Eigen::Vector3d p = sonar.Transform(static_cast<double>(r) * BeamDirection(scan.fan, i));
+    const Eigen::Vector3d p = sonar.Transform(static_cast<double>(r) * hal::BeamDirection(scan.fan, i));
     if (!submap_.points.PushBack(p.cast<float>())) ++dropped_;
   }
   ++submap_.scans;

@@ -6,15 +6,19 @@
 
 namespace glossy::alloc {
 
-/// Heap activity counted by the global operator new/delete replacement (target
-/// glossy_alloc_hook, linked into glossyd, the tools and the tests).
+/// Heap activity counted by the allocation hook (target glossy_alloc_hook, linked into glossyd,
+/// the tools and the tests) at the level of malloc: malloc, calloc, realloc, aligned_alloc,
+/// posix_memalign and free, so allocations by Eigen, OctoMap, FCL, Cyclone DDS and the C++
+/// library count as well as operator new. A realloc that moves counts as one allocation and one
+/// deallocation.
 struct AllocationCounts {
   std::uint64_t allocations = 0;
   std::uint64_t deallocations = 0;
   std::uint64_t bytes_allocated = 0;
 };
 
-/// True when the counting operator new/delete is linked into this program.
+/// True when the counting hook is linked into this program (and, in sanitizer builds, the
+/// sanitizer accepted its malloc/free hooks).
 [[nodiscard]] bool AllocationHookInstalled() noexcept;
 
 /// Heap activity of the calling thread since it started.

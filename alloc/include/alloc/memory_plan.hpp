@@ -36,7 +36,9 @@ class MemoryPlan {
   MemoryPlan& operator=(const MemoryPlan&) = delete;
   ~MemoryPlan();
 
-  /// Plans a sub-arena of `bytes` named `name` (unique); `basis` explains its size.
+  /// Plans a sub-arena of `bytes` named `name` (unique); `basis` explains its size. Any size is
+  /// accepted, alloc::kSizeOverflow (a size computed with CheckedSize that did not fit) too:
+  /// Reserve refuses a plan the budget cannot hold.
   [[nodiscard]] Status Add(std::string_view name, std::size_t bytes, std::string_view basis);
 
   /// Budgets heap that a library allocates itself (OctoMap's trees, say) whose worst case the
@@ -48,17 +50,19 @@ class MemoryPlan {
   /// a use over the bound is counted in the line's failures). Unknown names are ignored.
   void RecordHeapUse(std::string_view name, std::size_t bytes) noexcept;
 
-  /// Bytes of the region: sub-arenas rounded up to kAlignment.
+  /// Bytes of the region: sub-arenas rounded up to kAlignment. Sums are checked: a line of
+  /// alloc::kSizeOverflow bytes (a size that does not fit in 64 bits, see checked_size.hpp) or a
+  /// sum that does not fit makes the total kSizeOverflow, never a value wrapped modulo 2^64.
   [[nodiscard]] std::size_t TotalBytes() const noexcept;
-  /// Sum of the heap bounds.
+  /// Sum of the heap bounds (checked as TotalBytes).
   [[nodiscard]] std::size_t HeapBoundBytes() const noexcept;
-  /// What the budget must hold: TotalBytes() + HeapBoundBytes().
-  [[nodiscard]] std::size_t BudgetedBytes() const noexcept { return TotalBytes() + HeapBoundBytes(); }
+  /// What the budget must hold: TotalBytes() + HeapBoundBytes() (checked as TotalBytes).
+  [[nodiscard]] std::size_t BudgetedBytes() const noexcept;
 
   /// Reserves the region and carves the sub-arenas. Fails, reserving nothing, when the plan
-  /// (BudgetedBytes) exceeds `budget_bytes` (the message gives the plan's size and its largest
-  /// consumers) or the operating system refuses the memory. `prefault` touches every page now so
-  /// that no page fault happens later.
+  /// (BudgetedBytes) exceeds `budget_bytes` (the message gives the plan's true size, or that it
+  /// overflows 64 bits, the budget, and its three largest lines) or the operating system refuses
+  /// the memory. `prefault` touches every page now so that no page fault happens later.
   [[nodiscard]] Status Reserve(std::size_t budget_bytes, bool prefault);
 
   /// The sub-arena named `name`, or nullptr when there is none or the plan is not reserved.
@@ -96,7 +100,7 @@ class MemoryPlan {
   bool sealed_ = false;
 };
 
-/// Formats `bytes` for people: "512 B", "3.2 KiB", "21.97 MiB".
+/// Formats `bytes` for people: "512 B", "3.2 KiB", "21.97 MiB", up to "5.17 EiB".
 [[nodiscard]] std::string FormatBytes(std::size_t bytes);
 
 }  // namespace glossy::alloc

@@ -8,6 +8,7 @@
 
 #include "alloc/status.hpp"
 #include "hal/messages.hpp"
+#include "hal/truth.hpp"
 
 namespace glossy::hal {
 
@@ -24,6 +25,20 @@ inline constexpr int kRejectReasonCount = 5;
 inline constexpr int kJumpConfirmations = 3;
 /// Longest single wait of SensorSource::Next (longer timeouts are cut to it).
 inline constexpr std::int64_t kMaxWaitUs = 3600LL * 1000000;
+
+/// Physical bounds of the field checks (docs/hal.md, "Validation"). A profiling sonar's window
+/// ends within 500 m (hal.sonar.max_range_m's limit; the longest-range profilers reach about
+/// 200 m, and a 500 m ray crosses at most √3 · 500 / 0.01 ≈ 86,600 voxels, inside OctoMap's
+/// 100,000-key ray at the finest map resolution).
+inline constexpr double kMaxSonarRangeM = 500.0;
+/// Widest sonar beam (across the fan), rad: 90°.
+inline constexpr double kMaxBeamWidthRad = 1.5707963267948966;
+/// Largest offset of the sonar from the vehicle's body origin, m, per axis (as
+/// hal.sonar.mount_position_m); the mount's angles lie within ±2π.
+inline constexpr double kMaxMountOffsetM = 10.0;
+/// Largest |coordinate| of a true position or true return, m (the simulator's worlds are
+/// bounded by 10^6 m).
+inline constexpr double kMaxWorldCoordinateM = 1.0e6;
 
 /// Lower-case name of a reason ("time_backwards").
 const char* RejectReasonName(RejectReason r) noexcept;
@@ -160,6 +175,17 @@ class SteadyClock final : public Clock {
 /// Why `sample` is invalid, or nothing; checks fields only (not time order).
 [[nodiscard]] bool CheckSample(const SensorSample& sample, const ValidationOptions& options,
                                RejectReason& reason) noexcept;
+/// Checks a sonar fan's fields (beam count against options, geometry, mount) as CheckSample does.
+[[nodiscard]] bool CheckFan(const SonarFan& fan, const ValidationOptions& options,
+                            RejectReason& reason) noexcept;
+/// Checks ground truth the same way: finite, position within kMaxWorldCoordinateM, angles as
+/// attitude samples, velocities within options.max_speed_mps.
+[[nodiscard]] bool CheckTruePose(const TruePose& pose, const ValidationOptions& options,
+                                 RejectReason& reason) noexcept;
+/// Checks a true scan: beam count within kMaxBeams, its vehicle pose as CheckTruePose, hit flags
+/// 0 or 1, every point finite and every hit within kMaxWorldCoordinateM.
+[[nodiscard]] bool CheckTrueScan(const TrueScan& scan, const ValidationOptions& options,
+                                 RejectReason& reason) noexcept;
 
 /// The depth in metres of an absolute pressure.
 [[nodiscard]] double DepthFromPressure(double pressure_pa, const ValidationOptions& o) noexcept;

@@ -290,10 +290,33 @@ Status DecodeTrueScan(std::int64_t stamp_us, std::span<const std::byte> payload,
   if (out.beam_count > hal::kMaxBeams) return Bad("true_scan");
   for (int i = 0; i < out.beam_count; ++i) {
     const auto k = static_cast<std::size_t>(i);
-    r.Get(out.hit[k]);
+    bool hit = false;
+    r.GetBool(hit);  // a boolean: 0 or 1
+    out.hit[k] = hit ? 1 : 0;
     r.Get(out.point_m[3 * k]); r.Get(out.point_m[3 * k + 1]); r.Get(out.point_m[3 * k + 2]);
   }
   return r.Done() ? Status::Ok() : Bad("true_scan");
+}
+
+Status DecodeRecord(std::uint16_t type, std::int64_t stamp_us, std::span<const std::byte> payload,
+                    RecordValue& out) noexcept {
+  switch (static_cast<RecordType>(type)) {
+    case RecordType::kDvl:
+    case RecordType::kAttitude:
+    case RecordType::kDepth:
+    case RecordType::kSonar:
+    case RecordType::kStatus:
+      return DecodeSample(static_cast<RecordType>(type), stamp_us, payload,
+                          out.emplace<hal::SensorSample>());
+    case RecordType::kTrajectory:
+      return DecodeTrajectory(stamp_us, payload, out.emplace<hal::Trajectory>());
+    case RecordType::kTruePose:
+      return DecodeTruePose(stamp_us, payload, out.emplace<hal::TruePose>());
+    case RecordType::kTrueScan:
+      return DecodeTrueScan(stamp_us, payload, out.emplace<hal::TrueScan>());
+  }
+  out.emplace<std::monostate>();
+  return Status::Ok();
 }
 
 }  // namespace glossy::replay

@@ -3,11 +3,11 @@
 
 #include <time.h>
 
-#include <cerrno>
 #include <cstdarg>
 #include <cstring>
 
 #include "alloc/crc32.hpp"
+#include "io/file.hpp"
 
 namespace glossy::replay {
 
@@ -33,13 +33,17 @@ Status LogReader::OpenStream(std::FILE* f, const std::string& name) {
 }
 
 Status LogReader::Open(const std::string& path) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (f == nullptr) {
-    error_ = Status::Error(ErrorCode::kIoError, "%s: cannot open: %s", path.c_str(),
-                           std::strerror(errno));
+  // Regular files only (a directory would read as 0 bytes, a FIFO block, a device never end);
+  // a log is read as a stream with bounded memory, so its size is not limited.
+  Result<std::FILE*> f = io::OpenRegularFile(path, io::kUnbounded, "log");
+  if (!f.ok()) {
+    if (file_ != nullptr) std::fclose(file_);
+    file_ = nullptr;
+    name_ = path;
+    error_ = f.status();
     return error_;
   }
-  return OpenStream(f, path);
+  return OpenStream(*f, path);
 }
 
 Status LogReader::OpenMemory(std::span<const std::byte> bytes) {
@@ -99,10 +103,14 @@ ReadOutcome LogReader::Next(Record& out) noexcept {
                 RecordTypeName(type));
   }
   if (flags != 0) return Fail(ErrorCode::kDataLoss, "record flags %u are not 0", flags);
+  const std::span<const std::byte> payload(buffer_ + kRecordHeaderBytes, len);
+  if (Status s = DecodeRecord(type, stamp, payload, out.value); !s.ok()) {
+    return Fail(s.code(), "%s", s.c_str());
+  }
   out.type = type;
   out.stamp_us = stamp;
   out.offset = offset_;
-  out.payload = std::span<const std::byte>(buffer_ + kRecordHeaderBytes, len);
+  out.payload = payload;
   offset_ += kRecordHeaderBytes + rest;
   return ReadOutcome::kRecord;
 }
@@ -116,12 +124,25 @@ std::int64_t MonotonicUs() {
 }  // namespace
 
 void ReplayHal::ForwardTruth(const Record& r) noexcept {
-  if (r.type == static_cast<std::uint16_t>(RecordType::kTruePose)) {
-    hal::TruePose p;
-    if (DecodeTruePose(r.stamp_us, r.payload, p).ok()) truth_->OnTruePose(p);
-  } else if (r.type == static_cast<std::uint16_t>(RecordType::kTrueScan)) {
-    hal::TrueScan s;
-    if (DecodeTrueScan(r.stamp_us, r.payload, s).ok()) truth_->OnTrueScan(s);
+  // Ground truth is range-checked like samples (hal::CheckTruePose / CheckTrueScan) and counted
+  // by reason; only valid truth reaches the sink.
+  hal::RejectReason reason{};
+  if (const auto* p = std::get_if<hal::TruePose>(&r.value)) {
+    ++true_pose_stats_.received;
+    if (!hal::CheckTruePose(*p, Options(), reason)) {
+      ++true_pose_stats_.rejected[static_cast<std::size_t>(reason)];
+      return;
+    }
+    ++true_pose_stats_.delivered;
+    if (truth_ != nullptr) truth_->OnTruePose(*p);
+  } else if (const auto* s = std::get_if<hal::TrueScan>(&r.value)) {
+    ++true_scan_stats_.received;
+    if (!hal::CheckTrueScan(*s, Options(), reason)) {
+      ++true_scan_stats_.rejected[static_cast<std::size_t>(reason)];
+      return;
+    }
+    ++true_scan_stats_.delivered;
+    if (truth_ != nullptr) truth_->OnTrueScan(*s);
   }
 }
 
@@ -138,16 +159,13 @@ hal::NextResult ReplayHal::DoNext(hal::SensorSample& out, std::int64_t timeout_u
     if (r.type < static_cast<std::uint16_t>(RecordType::kDvl) ||
         r.type > static_cast<std::uint16_t>(RecordType::kStatus)) {
       ++skipped_;  // commands, ground truth and types this build does not know
-      if (truth_ != nullptr) ForwardTruth(r);
+      ForwardTruth(r);
       continue;
     }
-    Status s = DecodeSample(static_cast<RecordType>(r.type), r.stamp_us, r.payload, pending_);
-    if (!s.ok()) {
-      failed_ = true;
-      return {hal::NextOutcome::kError,
-              Status::Error(ErrorCode::kDataLoss, "%s: byte %llu: %s", reader_.Name().c_str(),
-                            static_cast<unsigned long long>(r.offset), s.c_str())};
-    }
+    // The reader decoded the payload (a malformed one ended reading above).
+    const auto* sample = std::get_if<hal::SensorSample>(&r.value);
+    if (sample == nullptr) continue;  // cannot happen: types 1-5 decode to samples
+    pending_ = *sample;
     have_pending_ = true;
   }
   if (options_.recorded_speed) {

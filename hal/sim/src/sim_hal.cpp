@@ -6,6 +6,7 @@
 #include <numbers>
 
 #include "geometry/se3.hpp"
+#include "hal/sonar_geometry.hpp"
 
 namespace glossy::sim {
 namespace {
@@ -229,15 +230,14 @@ void SimHal::CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept {
   const hal::SonarFan& fan = options_.fan;
   scan.fan = fan;
   const Mat3 Rv = geometry::FromEulerZYX(state_.roll_rad, state_.pitch_rad, state_.yaw_rad);
-  const Mat3 Rs = Rv * geometry::FromEulerZYX(fan.mount.roll_rad, fan.mount.pitch_rad,
-                                              fan.mount.yaw_rad);
-  const Vec3 origin = state_.position + Rv * Vec3(fan.mount.x_m, fan.mount.y_m, fan.mount.z_m);
+  const geometry::Pose3 mount = hal::MountPose(fan);
+  const Mat3 Rs = Rv * mount.R;
+  const Vec3 origin = state_.position + Rv * mount.t;
   truth.beam_count = fan.beam_count;
   truth.vehicle = TruePoseNow();
   const int n = fan.beam_count;
   for (int i = 0; i < n; ++i) {
-    const double a = n > 1 ? -0.5 * fan.fov_rad + fan.fov_rad * i / (n - 1) : 0.0;
-    const Vec3 dir = Rs * Vec3(std::cos(a), 0, std::sin(a));
+    const Vec3 dir = Rs * hal::BeamDirection(fan, i);
     RayHit hit;
     ++rays_;
     const auto k = static_cast<std::size_t>(i);

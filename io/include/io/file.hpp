@@ -14,8 +14,9 @@ namespace glossy::io {
 inline constexpr std::uint64_t kMaxJsonFileBytes = 16ull << 20;
 /// Largest point-cloud or mesh file read (PCD, PLY, OBJ).
 inline constexpr std::uint64_t kMaxGeometryFileBytes = 1ull << 30;
-/// Largest pose-graph file read (g2o text).
-inline constexpr std::uint64_t kMaxPoseGraphFileBytes = 512ull << 20;
+/// Largest pose-graph file read (g2o text; ~70 bytes make the shortest edge line and a parsed
+/// edge holds ~400, so the parse holds at most ~6x this; the public benchmarks are under 10 MB).
+inline constexpr std::uint64_t kMaxPoseGraphFileBytes = 64ull << 20;
 /// Largest vocabulary file read.
 inline constexpr std::uint64_t kMaxVocabularyFileBytes = 64ull << 20;
 /// No bound on the size: for files read as a stream with bounded memory (logs).

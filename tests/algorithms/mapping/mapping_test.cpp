@@ -22,11 +22,11 @@
 #include <vector>
 
 #include "../../hal/sim_support.hpp"
+#include "hal/sonar_geometry.hpp"
 #include "alloc/allocation_counter.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
 #include "sim/surveys.hpp"
-#include "submap/submap_builder.hpp"
 #include "temp_path.hpp"
 
 namespace glossy::mapping {
@@ -113,14 +113,14 @@ const Recorded& TankSubmaps() {
       (void)simhal.Next(s, 0);
       const auto* scan = std::get_if<hal::SonarScan>(&s);
       if (scan == nullptr) continue;
-      const geometry::Pose3 vehicle = submap::ToPose3(truth.Scan().vehicle);
+      const geometry::Pose3 vehicle = hal::ToPose3(truth.Scan().vehicle);
       if (r.scans.empty() || r.scans.back().size() == 100) {
         r.maps.push_back(std::make_unique<OwnedSubmapMap>(0.15, ForScans(100)));
         r.bases.push_back(vehicle);
         r.scans.emplace_back();
         base = vehicle;
       }
-      const geometry::Pose3 sonar = base.Inverse() * vehicle * submap::MountPose(scan->fan);
+      const geometry::Pose3 sonar = base.Inverse() * vehicle * hal::MountPose(scan->fan);
       r.maps.back()->InsertScan(*scan, sonar);
       r.scans.back().emplace_back(*scan, sonar);
     }
@@ -493,8 +493,14 @@ TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
   OwnedSubmapMap half(0.15, {map.Size() / 2, 0});
   for (std::size_t i = 0; i < map.Size() / 2; ++i) ASSERT_TRUE(half.InsertVoxel(map.Center(i), (i & 1) != 0));
   map.Fuse(0, half, geometry::Pose3::Identity());
+  // Measured, not recomputed: what the smaller mirror's build asked of malloc lies within what
+  // the map reports for it (the report models glibc's chunks, so it is the larger).
+  alloc::ScopedAllocationCounter small_counter;
   const auto smaller = map.Octree();
-  EXPECT_EQ(map.OctreeBytes(), GlobalMap::OctreeHeapBytes(smaller->size(), smaller->getNumLeafNodes()));
+  const std::size_t small_requested = small_counter.bytes();
+  EXPECT_LE(small_requested, map.OctreeBytes());
+  EXPECT_GT(small_requested, map.OctreeBytes() / 2) << "the report is loose";
+  EXPECT_LT(smaller->size(), tree->size());
   EXPECT_LT(map.OctreeBytes(), bound);
   EXPECT_EQ(map.OctreeHighWaterBytes(), bound);
 }

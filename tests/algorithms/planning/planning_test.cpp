@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "mapping/global_map.hpp"
+#include "hal/sonar_geometry.hpp"
 #include "planning/collision.hpp"
 #include "planning/nbv.hpp"
 #include "sim/world.hpp"
-#include "submap/submap_builder.hpp"
 
 namespace glossy::planning {
 namespace {
@@ -78,10 +78,10 @@ struct Scene {
       hal::SonarScan scan;
       scan.fan = fan;
       const geometry::Pose3 vehicle{geometry::FromEulerZYX(0, 0, p.yaw_rad), p.position};
-      const geometry::Pose3 sonar = vehicle * submap::MountPose(fan);
+      const geometry::Pose3 sonar = vehicle * hal::MountPose(fan);
       for (int i = 0; i < fan.beam_count; ++i) {
         sim::RayHit hit;
-        const Eigen::Vector3d d = sonar.R * submap::BeamDirection(fan, i);
+        const Eigen::Vector3d d = sonar.R * hal::BeamDirection(fan, i);
         scan.range_m[static_cast<std::size_t>(i)] =
             Room().Cast(sonar.t, d, fan.max_range_m, hit) ? static_cast<float>(hit.distance_m) : 0.0F;
       }
@@ -175,7 +175,7 @@ TEST(Gain, EdgeIntoFullyKnownSpaceIsZeroAndIntoUnknownIsNot) {
   EXPECT_GE(p2.PathGain(back), p2.PathGain(there));
 }
 
-TEST(Nbv, ExplorationRaisesTheObservedFractionMonotonicallyAndTerminates) {
+TEST(Nbv, ExplorationObservesMostOfTheRoomAndTerminates) {
   Scene s;
   NbvOptions o;
   o.fan = Fan();
@@ -189,7 +189,7 @@ TEST(Nbv, ExplorationRaisesTheObservedFractionMonotonicallyAndTerminates) {
   double observed = s.RoomObserved();
   EXPECT_EQ(observed, 0.0);
   bool complete = false;
-  int steps = 0;
+  int steps = 0, idle_steps = 0;
   for (; steps < 300 && !complete; ++steps) {
     const NbvStep step = planner.Plan(current, s.cc);
     complete = step.complete;
@@ -206,12 +206,19 @@ TEST(Nbv, ExplorationRaisesTheObservedFractionMonotonicallyAndTerminates) {
     for (int k = 1; k <= scans; ++k) poses.push_back(Interpolate(current, step.next, static_cast<double>(k) / scans));
     s.Observe(poses, o.fan);
     current = step.next;
+    // Every executed step had a gain of at least min_gain unknown voxels. The gain counts
+    // voxels the fan sweeps, not those it can see past the walls, so a step may add nothing to
+    // the room (the old check here, observed >= before, could not fail: known stays known).
     const double now = s.RoomObserved();
-    EXPECT_GE(now, observed) << "step " << steps;
+    if (!(now > observed)) ++idle_steps;
     observed = now;
   }
-  std::printf("NBV: %d steps, room observed %.3f, tree %zu nodes, %llu blocked samples\n", steps,
-              observed, planner.Nodes().size(), static_cast<unsigned long long>(planner.Stats().blocked_edges));
+  std::printf("NBV: %d steps (%d observed nothing new), room observed %.3f, tree %zu nodes, "
+              "%llu blocked samples\n",
+              steps, idle_steps, observed, planner.Nodes().size(),
+              static_cast<unsigned long long>(planner.Stats().blocked_edges));
+  // 58 of 121 steps observed nothing new in the room when this check was written.
+  EXPECT_LT(idle_steps, steps * 6 / 10);
   EXPECT_TRUE(complete) << "exploration did not terminate in 300 steps";
   // The fan is 29° tall and looks forward, 10° down; unknown space is an obstacle outside the
   // initial free space (a 3 × 3 m column around the start, the water depth less the vehicle's

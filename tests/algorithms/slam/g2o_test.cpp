@@ -63,6 +63,18 @@ TEST(G2o, BadInputNamesTheLine) {
   EXPECT_FALSE(ReadG2o("/nonexistent/x.g2o").ok());
 }
 
+// Issue 17: a directory or a device is refused by name and never read.
+TEST(G2o, NonRegularFilesAreRefused) {
+  Result<G2oGraph> dir = ReadG2o(glossy::testing::TestTempDir().string());
+  ASSERT_FALSE(dir.ok());
+  EXPECT_NE(dir.status().message().find("is a directory, not a pose-graph file"),
+            std::string_view::npos)
+      << dir.status().c_str();
+  Result<G2oGraph> dev = ReadG2o("/dev/zero");
+  ASSERT_FALSE(dev.ok());
+  EXPECT_NE(dev.status().message().find("is a character device"), std::string_view::npos);
+}
+
 TEST(G2o, RoundTripThroughWrite) {
   const std::string text = "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nVERTEX_SE3:QUAT 5 1 2 3 0 0 0.6 0.8\n"
                            "EDGE_SE3:QUAT 0 5 1 2 3 0 0 0.6 0.8" + std::string(kInfo) + "\n";

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "../../hal/sim_support.hpp"
+#include "hal/sonar_geometry.hpp"
 #include "no_allocation.hpp"
 #include "sim/surveys.hpp"
 
@@ -37,7 +38,7 @@ TEST(SubmapBuilder, PointsMatchTheSimulatorsTrueReturns) {
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr) continue;
     const std::size_t before = builder.Current().scans == 100 ? 0 : builder.Current().points.size();
-    const bool done = builder.AddScan(*scan, ToPose3(truth.Scan().vehicle));
+    const bool done = builder.AddScan(*scan, hal::ToPose3(truth.Scan().vehicle));
     const Submap& m = builder.Current();
     std::size_t k = before;
     for (int i = 0; i < 96; ++i) {

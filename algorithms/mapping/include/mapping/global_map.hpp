@@ -66,7 +66,9 @@ struct SubmapAt {
 /// The global map.
 class GlobalMap {
  public:
-  /// Voxels of the volume of `o`.
+  /// Voxels of the volume of `o`. This and the other sizes below (RequiredBytes, OctreeBound…,
+  /// OctreeHeapBytes) are computed with checked arithmetic: alloc::kSizeOverflow when the true
+  /// value does not fit in 64 bits, never a value wrapped modulo 2^64.
   static std::size_t CellCount(const GlobalMapOptions& o) noexcept;
   /// Arena bytes Init needs for `o`.
   static std::size_t RequiredBytes(const GlobalMapOptions& o) noexcept;

@@ -60,7 +60,7 @@ struct SubmapMapCapacity {
 /// The local map of one submap.
 class SubmapMap {
  public:
-  /// Arena bytes Init needs.
+  /// Arena bytes Init needs (alloc::kSizeOverflow when they do not fit in 64 bits).
   static std::size_t RequiredBytes(const SubmapMapCapacity& c) noexcept;
   /// A map with voxels of `resolution_m` (Table III: 0.15 m); no storage until Init.
   explicit SubmapMap(double resolution_m) noexcept;

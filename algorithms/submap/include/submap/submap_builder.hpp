@@ -52,11 +52,4 @@ class SubmapBuilder {
   std::uint64_t dropped_ = 0;
 };
 
-/// The direction of beam `i` of `fan` in the sonar frame (unit; x forward, z down).
-Eigen::Vector3d BeamDirection(const hal::SonarFan& fan, int i) noexcept;
-/// A position + Euler ZYX pose of the HAL as a rigid transform.
-geometry::Pose3 ToPose3(const hal::PoseXyzRpy& p) noexcept;
-/// The sonar frame in the body frame.
-geometry::Pose3 MountPose(const hal::SonarFan& fan) noexcept;
-
 }  // namespace glossy::submap

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
+#include <variant>
 
 #include "alloc/status.hpp"
 #include "hal/messages.hpp"
@@ -57,7 +58,20 @@ std::size_t EncodeTrajectory(const hal::Trajectory& t, std::byte* out) noexcept;
 std::size_t EncodeTruePose(const hal::TruePose& p, std::byte* out) noexcept;
 std::size_t EncodeTrueScan(const hal::TrueScan& s, std::byte* out) noexcept;
 
-/// Decodes a payload of the given type; fails when its length does not match its content.
+/// A record's payload decoded: a sensor sample, a command, ground truth, or nothing (a type this
+/// build does not know).
+using RecordValue =
+    std::variant<std::monostate, hal::SensorSample, hal::Trajectory, hal::TruePose, hal::TrueScan>;
+
+/// Decodes the payload of a record of `type` with the Decode… function of its type; a type this
+/// build does not know gives std::monostate. The one decoding every reader of a log goes
+/// through (LogReader::Next calls it, so ReplayHal, glossy log and glossy map agree on what is
+/// malformed); the message names the record type and what is wrong.
+[[nodiscard]] Status DecodeRecord(std::uint16_t type, std::int64_t stamp_us,
+                                  std::span<const std::byte> payload, RecordValue& out) noexcept;
+
+/// Decodes a payload of the given type; fails when its length does not match its content (or a
+/// boolean byte is not 0 or 1, or a count exceeds its maximum).
 [[nodiscard]] Status DecodeSample(RecordType type, std::int64_t stamp_us,
                                   std::span<const std::byte> payload,
                                   hal::SensorSample& out) noexcept;

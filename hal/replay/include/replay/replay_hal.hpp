@@ -14,12 +14,14 @@
 
 namespace glossy::replay {
 
-/// One record as read; `payload` points into the reader's buffer until the next call.
+/// One record as read; `payload` points into the reader's buffer until the next call, `value`
+/// is the payload decoded (DecodeRecord).
 struct Record {
   std::uint16_t type = 0;
   std::int64_t stamp_us = 0;
   std::uint64_t offset = 0;  ///< Byte offset of the record in the file.
   std::span<const std::byte> payload;
+  RecordValue value;  ///< std::monostate for a type this build does not know.
 };
 
 /// How LogReader::Next ended.
@@ -33,13 +35,16 @@ class LogReader {
   LogReader(const LogReader&) = delete;
   LogReader& operator=(const LogReader&) = delete;
 
-  /// Opens a file and checks its header; errors are prefixed with the path.
+  /// Opens a file and checks its header; errors are prefixed with the path. Only regular files
+  /// are read (io::OpenRegularFile: a directory, device or FIFO is refused, without blocking).
   [[nodiscard]] Status Open(const std::string& path);
   /// Reads a log held in memory (the bytes must outlive the reader).
   [[nodiscard]] Status OpenMemory(std::span<const std::byte> bytes);
   /// The header read by Open.
   [[nodiscard]] const LogHeader& Header() const noexcept { return header_; }
-  /// Reads the next record. After kError, Error() says why; later calls return kError again.
+  /// Reads the next record and decodes its payload (DecodeRecord): a record that is truncated,
+  /// too long, fails its CRC, has flags or does not decode ends reading with kError. After
+  /// kError, Error() says why; later calls return kError again.
   ReadOutcome Next(Record& out) noexcept;
   /// The error that ended reading ("log.bin: byte 1234: record CRC mismatch (type sonar)").
   [[nodiscard]] const Status& Error() const noexcept { return error_; }
@@ -83,6 +88,10 @@ class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
   /// Records skipped because they are not samples (truth, commands, unknown types). After an
   /// error the stream ends: the good prefix, one kError naming the file and byte, then the end.
   [[nodiscard]] std::uint64_t Skipped() const noexcept { return skipped_; }
+  /// The log's ground truth read so far: received, delivered (valid; given to the truth sink
+  /// when one is attached) and rejected per reason by hal::CheckTruePose / CheckTrueScan.
+  [[nodiscard]] const hal::StreamStats& TruePoseStats() const noexcept { return true_pose_stats_; }
+  [[nodiscard]] const hal::StreamStats& TrueScanStats() const noexcept { return true_scan_stats_; }
 
  private:
   hal::NextResult DoNext(hal::SensorSample& out, std::int64_t timeout_us) noexcept override;
@@ -93,6 +102,7 @@ class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
   LogReader reader_;
   hal::TruthSink* truth_ = nullptr;
   std::uint64_t skipped_ = 0;
+  hal::StreamStats true_pose_stats_{}, true_scan_stats_{};
   bool failed_ = false;  // an error was reported; the stream has ended
   bool have_pending_ = false;
   bool pending_paced_ = false;

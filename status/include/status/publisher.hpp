@@ -1,0 +1,78 @@
+// SPDX-License-Identifier: MIT
+#pragma once
+
+#include <array>
+#include <atomic>
+#include <cstdint>
+#include <cstring>
+#include <type_traits>
+
+namespace glossy::status {
+
+/// Hands a value of T from one writer thread to any number of reader threads (a sequence lock).
+/// Publish never blocks and never waits for readers; a reader copies the value and retries when
+/// a publish overlapped its copy, so it never sees a torn value. The value is held as relaxed
+/// atomic words, so no access is a data race (ThreadSanitizer-clean), and the object needs no
+/// heap: it is its own storage. One writer at a time (each end of the mission has its own).
+template <class T>
+class Publisher {
+  static_assert(std::is_trivially_copyable_v<T>, "published values are copied word by word");
+
+ public:
+  Publisher() = default;
+  Publisher(const Publisher&) = delete;
+  Publisher& operator=(const Publisher&) = delete;
+
+  /// Makes `value` the published value. Wait-free for the writer.
+  void Publish(const T& value) noexcept {
+    Words w{};
+    std::memcpy(w.data(), &value, sizeof(T));
+    const std::uint64_t s = sequence_.load(std::memory_order_relaxed);
+    sequence_.store(s + 1, std::memory_order_relaxed);  // odd: a publish is under way
+    std::atomic_thread_fence(std::memory_order_release);
+    for (std::size_t i = 0; i < kWords; ++i) words_[i].store(w[i], std::memory_order_relaxed);
+    sequence_.store(s + 2, std::memory_order_release);
+    publishes_.fetch_add(1, std::memory_order_relaxed);
+  }
+
+  /// Copies the published value into `out` when one consistent copy is had within
+  /// `max_attempts` tries (a try fails only when a publish overlapped it); returns false, with
+  /// `out` unchanged, otherwise or when nothing was published yet.
+  [[nodiscard]] bool TryRead(T& out, int max_attempts = 1000) const noexcept {
+    Words w{};
+    for (int attempt = 0; attempt < max_attempts; ++attempt) {
+      const std::uint64_t before = sequence_.load(std::memory_order_acquire);
+      if (before == 0) return false;
+      if ((before & 1) == 0) {
+        for (std::size_t i = 0; i < kWords; ++i) w[i] = words_[i].load(std::memory_order_relaxed);
+        std::atomic_thread_fence(std::memory_order_acquire);
+        if (sequence_.load(std::memory_order_relaxed) == before) {
+          std::memcpy(static_cast<void*>(&out), w.data(), sizeof(T));
+          return true;
+        }
+      }
+      retries_.fetch_add(1, std::memory_order_relaxed);
+    }
+    return false;
+  }
+
+  /// Publishes so far.
+  [[nodiscard]] std::uint64_t publishes() const noexcept {
+    return publishes_.load(std::memory_order_relaxed);
+  }
+  /// Read attempts that overlapped a publish and were retried (contention, not loss).
+  [[nodiscard]] std::uint64_t read_retries() const noexcept {
+    return retries_.load(std::memory_order_relaxed);
+  }
+
+ private:
+  static constexpr std::size_t kWords = (sizeof(T) + sizeof(std::uint64_t) - 1) / sizeof(std::uint64_t);
+  using Words = std::array<std::uint64_t, kWords>;
+
+  std::atomic<std::uint64_t> sequence_{0};
+  std::array<std::atomic<std::uint64_t>, kWords> words_{};
+  std::atomic<std::uint64_t> publishes_{0};
+  mutable std::atomic<std::uint64_t> retries_{0};
+};
+
+}  // namespace glossy::status
