@@ -20,7 +20,7 @@ glossy_add_gtest(NAME status_tests LABEL unit
   LIBS glossy_status)
 
 glossy_add_gtest(NAME config_tests LABEL unit
-  SOURCES config/config_test.cpp app/memory_layout_test.cpp support/gtest_main.cpp
+  SOURCES config/config_test.cpp firmware_app/memory_layout_test.cpp support/gtest_main.cpp
   LIBS glossy_config glossy_app nlohmann_json::nlohmann_json)
 
 # Programs as an operator runs them: exact exit code (a crash fails) and an output pattern.
@@ -165,17 +165,33 @@ glossy_add_gtest(NAME registration_tests LABEL unit
   LIBS glossy_registration)
 
 glossy_add_gtest(NAME hal_tests LABEL unit
-  SOURCES hal/world_test.cpp hal/hal_interfaces_test.cpp hal/log_test.cpp hal/sim_test.cpp
-          hal/hal_contract_test.cpp
-          support/gtest_main.cpp
+  SOURCES hal/hal_interfaces_test.cpp support/gtest_main.cpp
+  LIBS glossy_hal)
+
+# The backend contract (TYPED_TEST) against the simulator and replay (DDS: dds_tests below).
+glossy_add_gtest(NAME hal_contract_tests LABEL functional
+  SOURCES hal/hal_contract_test.cpp support/gtest_main.cpp
+  LIBS glossy_sim glossy_replay glossy_config)
+
+glossy_add_gtest(NAME world_tests LABEL unit
+  SOURCES hal/sim/world_test.cpp support/gtest_main.cpp
+  LIBS glossy_sim)
+
+glossy_add_gtest(NAME sim_tests LABEL functional
+  SOURCES hal/sim/sim_test.cpp support/gtest_main.cpp
   LIBS glossy_sim glossy_replay glossy_config)
 
 glossy_add_gtest(NAME sim_calibration_tests LABEL functional TIMEOUT 300
-  SOURCES hal/sim_calibration_test.cpp support/gtest_main.cpp
+  SOURCES hal/sim/sim_calibration_test.cpp support/gtest_main.cpp
   LIBS glossy_sim glossy_nav glossy_submap glossy_replay glossy_config)
 
+# Logs are recorded from the simulator, so this runs it.
+glossy_add_gtest(NAME replay_tests LABEL functional
+  SOURCES hal/replay/log_test.cpp support/gtest_main.cpp
+  LIBS glossy_sim glossy_replay glossy_config)
+
 # DdsHal against `glossy sim --dds`, inside a loopback-only network namespace (exit 77: skipped).
-add_executable(dds_tests hal/dds_test.cpp support/gtest_main.cpp)
+add_executable(dds_tests hal/dds/dds_test.cpp support/gtest_main.cpp)
 glossy_target_warnings(dds_tests)
 target_link_libraries(dds_tests PRIVATE glossy_app glossy_dds glossy_sim glossy_replay glossy_config glossy_test_support
                       GTest::gtest nlohmann_json::nlohmann_json glossy_alloc_hook)
@@ -194,12 +210,20 @@ foreach(t "Dds/HalContract/0.*:functional:120" "DdsConfig.*:functional:60"
   set_tests_properties(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout} SKIP_RETURN_CODE 77)
 endforeach()
 
-# libFuzzer target for the log reader (clang only: configure with CXX=clang++ -DGLOSSY_FUZZ=ON).
+# libFuzzer targets, one per input parser (clang only: configure with CXX=clang++
+# -DGLOSSY_FUZZ=ON). .ci/run seeds each from valid files and runs it for a bounded time.
 if(GLOSSY_FUZZ)
-  add_executable(log_reader_fuzz fuzz/log_reader_fuzz.cpp)
-  target_link_libraries(log_reader_fuzz PRIVATE glossy_replay)
-  target_compile_options(log_reader_fuzz PRIVATE -fsanitize=fuzzer)
-  target_link_options(log_reader_fuzz PRIVATE -fsanitize=fuzzer)
+  foreach(pair IN ITEMS log_reader:glossy_replay config:glossy_config world:glossy_sim
+                        survey:glossy_sim mesh:glossy_sim cloud:glossy_features g2o:glossy_slam
+                        vocabulary:glossy_saliency)
+    string(REPLACE ":" ";" pair "${pair}")
+    list(GET pair 0 target)
+    list(GET pair 1 library)
+    add_executable(${target}_fuzz fuzz/${target}_fuzz.cpp)
+    target_link_libraries(${target}_fuzz PRIVATE ${library})
+    target_compile_options(${target}_fuzz PRIVATE -fsanitize=fuzzer)
+    target_link_options(${target}_fuzz PRIVATE -fsanitize=fuzzer)
+  endforeach()
 endif()
 
 # glossy sim and glossy log as an operator runs them.
@@ -223,7 +247,7 @@ glossy_add_cli_test(glossy.sim_bad_duration functional EXIT 2
 glossy_add_cli_test(glossy.sim_dds_needs_loopback_config functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> sim --dds --set hal.dds_config_file=\"\" REGEX "refusing to start a participant")
 
-glossy_add_gtest(NAME submap_tests LABEL unit
+glossy_add_gtest(NAME submap_tests LABEL functional
   SOURCES algorithms/submap/submap_builder_test.cpp support/gtest_main.cpp
   LIBS glossy_submap glossy_sim glossy_replay glossy_config)
 
@@ -237,7 +261,7 @@ glossy_add_cli_test(glossy.vocab_build_from_log functional
   REGEX "\"submaps\":11,\"descriptors\":[1-9][0-9]+,\"words\":10")
 set_tests_properties(glossy.vocab_build_from_log PROPERTIES FIXTURES_REQUIRED cli_vocab_log)
 
-glossy_add_gtest(NAME mapping_tests LABEL unit
+glossy_add_gtest(NAME mapping_tests LABEL functional
   SOURCES algorithms/mapping/mapping_test.cpp support/gtest_main.cpp
   LIBS glossy_mapping glossy_sim glossy_replay glossy_config)
 
@@ -280,11 +304,11 @@ add_test(NAME layers.check COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURC
 set_tests_properties(layers.check PROPERTIES LABELS unit TIMEOUT 60)
 
 # Hostile inputs (issue 17): logs crafted with the log-format writer and the Recorder by
-# hal_tests (HostileLog.WriteLogsForTheCliTests), read as an operator would.
+# replay_tests (HostileLog.WriteLogsForTheCliTests), read as an operator would.
 set(GLOSSY_HOSTILE_LOGS ${CMAKE_CURRENT_BINARY_DIR}/hostile_logs)
 glossy_add_cli_test(glossy.hostile_logs functional
   COMMAND ${CMAKE_COMMAND} -E env GLOSSY_HOSTILE_LOG_DIR=${GLOSSY_HOSTILE_LOGS}
-          $<TARGET_FILE:hal_tests> --gtest_filter=HostileLog.WriteLogsForTheCliTests
+          $<TARGET_FILE:replay_tests> --gtest_filter=HostileLog.WriteLogsForTheCliTests
   REGEX "\\[  PASSED  \\] 1 test")
 set_tests_properties(glossy.hostile_logs PROPERTIES FIXTURES_SETUP cli_hostile_logs)
 glossy_add_cli_test(glossy.log_info_bad_boolean functional EXIT 1
@@ -323,3 +347,86 @@ glossy_add_cli_test(glossy.map_huge_volume_over_budget functional EXIT 1
   REGEX "memory plan needs [0-9]+ bytes \\([0-9.]+ PiB\\) but memory.budget_bytes is 268435456")
 set_tests_properties(glossy.map_fine_voxels_over_budget glossy.map_huge_volume_over_budget
   PROPERTIES FIXTURES_REQUIRED cli_sim_log)
+
+# Issue 17, clouds and meshes: files that are no regular file, numbers that are not what the
+# program uses, faces beyond the limit, and survey coordinates (inputs written at configure time).
+set(cli_geometry ${CMAKE_CURRENT_BINARY_DIR}/cli_geometry)
+file(MAKE_DIRECTORY ${cli_geometry}/dir.pcd)
+set(face65 "")
+foreach(k RANGE 64)
+  math(EXPR v "${k} % 3")
+  string(APPEND face65 " ${v}")
+endforeach()
+file(WRITE ${cli_geometry}/long_face.ply "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+     "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+     "end_header\n0 0 0\n1 0 0\n0 1 0\n65${face65}\n")
+file(WRITE ${cli_geometry}/long_face.obj "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2 3 1 2\n")
+foreach(mesh long_face.ply long_face.obj)
+  file(WRITE ${cli_geometry}/${mesh}.json "{\"bounds\": {\"min\": [-5, -5, -5], \"max\": [5, 5, 5]}, \"start\": {\"position\": [0, 0, 3]},\n"
+       " \"objects\": [{\"type\": \"mesh\", \"file\": \"${mesh}\"}]}\n")
+endforeach()
+# A 16 x 16 bowl at 10 km (UTM-like; ascii F 8, exact in centimetres) and the same bowl 2 cm
+# further north.
+foreach(name target source)
+  set(text "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 256\nHEIGHT 1\nDATA ascii\n")
+  foreach(i RANGE 15)
+    foreach(j RANGE 15)
+      math(EXPR x "1000000 + 5 * ${i}")
+      if(name STREQUAL "source")
+        math(EXPR x "${x} + 2")
+      endif()
+      math(EXPR y "700000 + 5 * ${j}")
+      math(EXPR z "100 + ((${i} - 7) * (${i} - 7) + 3 * (${j} - 8) * (${j} - 8)) / 2")
+      foreach(c x y z)
+        string(LENGTH "${${c}}" n)
+        math(EXPR n "${n} - 2")
+        string(SUBSTRING "${${c}}" 0 ${n} whole)
+        string(SUBSTRING "${${c}}" ${n} 2 cents)
+        set(${c} "${whole}.${cents}")
+      endforeach()
+      string(APPEND text "${x} ${y} ${z}\n")
+    endforeach()
+  endforeach()
+  file(WRITE ${cli_geometry}/utm_${name}.pcd "${text}")
+endforeach()
+set(radii --normal-radius 0.1 --shot-radius 0.1 --harris-radius 0.1 --harris-threshold 0)
+glossy_add_cli_test(glossy.features_directory functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> features ${cli_geometry}/dir.pcd ${radii} -o ${cli_geometry}/out
+  REGEX "dir.pcd: is a directory, not a point-cloud file")
+glossy_add_cli_test(glossy.icp_directory functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> icp ${cli_geometry}/dir.pcd ${cli_geometry}/utm_target.pcd
+  REGEX "glossy icp: [^\n]*dir.pcd: is a directory, not a point-cloud file")
+glossy_add_cli_test(glossy.vocab_build_directory functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> vocab build ${cli_geometry}/dir.pcd --words 2 -o ${cli_geometry}/v.bin
+  REGEX "dir.pcd: is a directory, not a log or point-cloud file")
+glossy_add_cli_test(glossy.features_radius_inf_as_float functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> features x.pcd --normal-radius 1e300 --shot-radius 0.1
+          --harris-radius 0.1 --harris-threshold 0 -o x
+  REGEX "--normal-radius needs a number in \\(0, 10000\\], not '1e300'")
+glossy_add_cli_test(glossy.features_threshold_inf_as_float functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> features x.pcd --normal-radius 0.1 --shot-radius 0.1
+          --harris-radius 0.1 --harris-threshold -1e39 -o x
+  REGEX "--harris-threshold needs a finite number, not '-1e39'")
+glossy_add_cli_test(glossy.icp_max_iter_not_integer functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> icp a.pcd b.pcd --max-iter 0.5
+  REGEX "--max-iter needs an integer in \\[1, 1000000\\], not '0.5'")
+glossy_add_cli_test(glossy.icp_max_corr_inf_as_float functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> icp a.pcd b.pcd --max-corr 1e39
+  REGEX "--max-corr needs a number in \\(0, 10000\\], not '1e39'")
+glossy_add_cli_test(glossy.vocab_words_not_integer functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> vocab build a.pcd --words 2.5 -o x
+  REGEX "--words needs an integer in \\[2, 100000\\], not '2.5'")
+glossy_add_cli_test(glossy.sim_seed_not_integer functional EXIT 2
+  COMMAND $<TARGET_FILE:glossy> sim --seed 1.5
+  REGEX "--seed needs a non-negative integer in \\[0, 18446744073709551615\\], not '1.5'")
+glossy_add_cli_test(glossy.sim_ply_face_too_long functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> sim --world ${cli_geometry}/long_face.ply.json --duration 1
+  REGEX "objects\\[0\\].file: [^\n]*long_face.ply:13: face 0 has 65 vertices \\(at most 64 allowed\\)")
+glossy_add_cli_test(glossy.sim_obj_face_too_long functional EXIT 1
+  COMMAND $<TARGET_FILE:glossy> sim --world ${cli_geometry}/long_face.obj.json --duration 1
+  REGEX "objects\\[0\\].file: [^\n]*long_face.obj:4: face has more than 64 vertices")
+# The 2 cm shift at 10 km: recovered (translation -0.02 m in the files' coordinates), not degenerate.
+glossy_add_cli_test(glossy.icp_utm_offset functional
+  COMMAND $<TARGET_FILE:glossy> icp ${cli_geometry}/utm_source.pcd ${cli_geometry}/utm_target.pcd
+          --max-corr 0.1
+  REGEX "\"transform\":\\[[^,]+,[^,]+,[^,]+,-0\\.0(199|200)[0-9]*,.*\"converged\":true,\"degenerate\":false,.*\"origin_m\":\\[10000,7000,[0-9]+\\]")

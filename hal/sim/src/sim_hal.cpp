@@ -255,7 +255,10 @@ void SimHal::CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept {
     truth.point_m[3 * k + 2] = static_cast<float>(p.z());
     const double noisy = std::clamp(hit.distance_m + options_.noise.range_sigma_m * Gauss(),
                                     fan.min_range_m, fan.max_range_m);
-    if (Uniform() < options_.noise.dropout_probability) continue;
+    if (Uniform() < options_.noise.dropout_probability) {
+      ++dropouts_;
+      continue;
+    }
     scan.range_m[k] = static_cast<float>(noisy);
     // Never exactly kNoReturn, and within the window after float rounding.
     scan.range_m[k] = std::clamp(scan.range_m[k], std::nextafter(static_cast<float>(fan.min_range_m), 1e9F),

@@ -21,7 +21,7 @@
 #include <memory>
 #include <vector>
 
-#include "../../hal/sim_support.hpp"
+#include "sim_support.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "alloc/allocation_counter.hpp"
 #include "mapping/global_map.hpp"

@@ -5,7 +5,7 @@
 
 #include <vector>
 
-#include "../../hal/sim_support.hpp"
+#include "sim_support.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "no_allocation.hpp"
 #include "sim/surveys.hpp"

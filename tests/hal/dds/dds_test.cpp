@@ -16,7 +16,7 @@
 
 #include "app/components.hpp"
 #include "dds_hal/dds_hal.hpp"
-#include "hal_contract.hpp"
+#include "../hal_contract.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
 

@@ -114,7 +114,7 @@ TEST(SimHal, SonarRangesMatchTheGeometryWithSigmaR) {
   EXPECT_NEAR(sigma, 0.01, 0.0005);
 }
 
-TEST(SimHal, BeyondMaxRangeIsNoReturnAndDropoutsAreCounted) {
+TEST(SimHal, BeyondMaxRangeIsNoReturn) {
   World w;
   ASSERT_TRUE(ParseWorld(R"({"bounds": {"min": [-50,-50,-1], "max": [50,50,100]},
       "start": {"position": [0,0,1]}, "objects": [{"type":"plane","point":[0,0,50],"normal":[0,0,-1]}]})",
@@ -130,6 +130,35 @@ TEST(SimHal, BeyondMaxRangeIsNoReturnAndDropoutsAreCounted) {
     }
   }
   EXPECT_EQ(static_cast<hal::SensorSource&>(sim).Stats(hal::Stream::kSonar).TotalRejected(), 0U);
+}
+
+// Random dropouts (off by default) turn a hit into a no-return beam, and every one is counted:
+// the beams reported as no return where the truth has a hit are exactly the dropouts, about
+// the configured fraction of the hits.
+TEST(SimHal, DropoutsAreCountedAndReportedAsNoReturn) {
+  SimOptions o = SimOptionsFromConfig(DefaultConfig());
+  o.noise.dropout_probability = 0.2;
+  SimHal sim(TankWorld(), o);
+  hal::LatestTruth truth;
+  sim.SetTruthSink(&truth);
+  hal::SensorSample s;
+  std::uint64_t hits = 0, silent_hits = 0;
+  for (int scans = 0; scans < 200;) {
+    ASSERT_EQ(sim.Next(s, 0).outcome, hal::NextOutcome::kSample);
+    const auto* scan = std::get_if<hal::SonarScan>(&s);
+    if (scan == nullptr) continue;
+    ++scans;
+    ASSERT_TRUE(truth.Matches(*scan));
+    for (std::size_t i = 0; i < scan->fan.beam_count; ++i) {
+      if (truth.Scan().hit[i] == 0) continue;
+      ++hits;
+      if (scan->range_m[i] == hal::SonarScan::kNoReturn) ++silent_hits;
+    }
+  }
+  EXPECT_EQ(silent_hits, sim.Dropouts());
+  ASSERT_GT(hits, 1000U);
+  const double fraction = static_cast<double>(sim.Dropouts()) / static_cast<double>(hits);
+  EXPECT_NEAR(fraction, 0.2, 0.03) << sim.Dropouts() << " of " << hits << " hits";
 }
 
 std::vector<std::byte> RecordSurvey(const std::string& path, std::uint64_t seed) {

@@ -88,6 +88,8 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   [[nodiscard]] const hal::VehicleStatus& CurrentStatus() const noexcept { return status_; }
   /// Rays cast so far (for the benchmark).
   [[nodiscard]] std::uint64_t RaysCast() const noexcept { return rays_; }
+  /// Returns the sonar dropped at random (noise.dropout_probability): reported as no return.
+  [[nodiscard]] std::uint64_t Dropouts() const noexcept { return dropouts_; }
   /// Advances the simulation by one physics step and queues the samples that fall due.
   void Step() noexcept;
   /// Casts one sonar scan at the vehicle's true pose now (benchmarks call it directly).
@@ -123,6 +125,7 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   double hold_yaw_ = 0;
   static constexpr std::int64_t kGiveUpBlockedUs = 2000000;
   std::uint64_t rays_ = 0;
+  std::uint64_t dropouts_ = 0;
   hal::TruthSink* truth_ = nullptr;
   // Samples due but not yet delivered (at most one per stream per step).
   static constexpr int kPending = 8;
