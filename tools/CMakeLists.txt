@@ -2,11 +2,12 @@
 # tools: the `glossy` command-line program and its verbs; benchmark suites behind GLOSSY_BENCH.
 add_executable(glossy src/glossy_main.cpp src/config_verb.cpp src/bench_verb.cpp
   src/posegraph_verb.cpp src/icp_verb.cpp src/features_verb.cpp
-  src/vocab_verb.cpp src/cloud_features.cpp src/sim_verb.cpp src/sim_dds.cpp src/log_verb.cpp src/map_verb.cpp)
+  src/vocab_verb.cpp src/cloud_features.cpp src/sim_verb.cpp src/sim_dds.cpp src/log_verb.cpp src/map_verb.cpp
+  src/number_option.cpp)
 target_include_directories(glossy PRIVATE include)
 target_link_libraries(glossy PRIVATE glossy_app glossy_slam glossy_registration glossy_saliency
                       glossy_sim glossy_replay glossy_dds glossy_nav glossy_submap glossy_mapping
-                      benchmark::benchmark
+                      glossy_io benchmark::benchmark
                       glossy_alloc_hook)
 glossy_target_warnings(glossy)
 

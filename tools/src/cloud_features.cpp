@@ -13,6 +13,8 @@ CloudFeatures::CloudFeatures(features::PointCloud cloud)
       responses_(cloud_.points.size()) {}
 
 Status CloudFeatures::Compute(float normal_radius, const features::HarrisOptions& harris) {
+  GLOSSY_RETURN_IF_ERROR(features::CheckRadius(normal_radius, "normal radius"));
+  GLOSSY_RETURN_IF_ERROR(features::Validate(harris));
   const std::size_t n = cloud_.points.size();
   GLOSSY_RETURN_IF_ERROR(tree_.Init(arena_, n));
   GLOSSY_RETURN_IF_ERROR(scratch_.Init(arena_, n));

@@ -11,6 +11,7 @@
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
 #include "tools/cloud_features.hpp"
+#include "tools/number_option.hpp"
 #include "tools/verbs.hpp"
 
 namespace glossy::tools {
@@ -22,9 +23,21 @@ constexpr const char* kUsage =
     "         [--shot-at keypoints|all] -o PREFIX\n"
     "Writes PREFIX.normals.csv (x,y,z,nx,ny,nz,curvature; normals face the file's VIEWPOINT),\n"
     "PREFIX.keypoints.csv (x,y,z,response,index) and PREFIX.shot.csv (index, then 352 values;\n"
-    "nan where the descriptor is invalid), and prints one JSON summary line.\n";
+    "nan where the descriptor is invalid), and prints one JSON summary line. Radii in (0, 1e4] m.\n"
+    "Positions are in the file's coordinates (a cloud far from 0 is processed about its centre,\n"
+    "the summary's origin_m).\n";
 
 double D(float x) { return static_cast<double>(x); }
+
+// Prints a position in the file's coordinates: the cloud's origin added back in double.
+void PrintPosition(std::FILE* f, const Eigen::Vector3d& origin, const Eigen::Vector3f& p) {
+  if (origin.isZero()) {
+    std::fprintf(f, "%.9g,%.9g,%.9g", D(p.x()), D(p.y()), D(p.z()));
+  } else {
+    const Eigen::Vector3d q = origin + p.cast<double>();
+    std::fprintf(f, "%.12g,%.12g,%.12g", q.x(), q.y(), q.z());
+  }
+}
 
 int Usage(const std::string& message) { return UsageError("features", message, kUsage); }
 
@@ -47,30 +60,32 @@ bool Close(std::FILE* f, const std::string& path) {
 
 int RunFeatures(int argc, char** argv) {
   std::string input, prefix, shot_at = "keypoints";
-  double normal_radius = 0, shot_radius = 0, harris_radius = 0, threshold = 0;
+  float normal_radius = 0, shot_radius = 0, harris_radius = 0, threshold = 0;
   bool have_threshold = false;
   features::HarrisOptions harris;
+  const OptionRange<float> radius{0, features::kMaxRadius_m, true};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
-    auto number = [&](double* out, bool allow_zero) {
-      const char* v = value();
-      if (v == nullptr) return false;
-      char* end = nullptr;
-      *out = std::strtod(v, &end);
-      return *end == '\0' && std::isfinite(*out) && (allow_zero ? true : *out > 0);
+    // Parses the option's value into *out in the float the computation uses.
+    auto number = [&](float* out, OptionRange<float> range) -> Status {
+      const Result<float> v = ParseOption(a, value(), range);
+      if (!v.ok()) return v.status();
+      *out = *v;
+      return Status::Ok();
     };
+    Status parsed;
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
       return app::kExitOk;
     } else if (a == "--normal-radius") {
-      if (!number(&normal_radius, false)) return Usage("--normal-radius needs a positive number");
+      parsed = number(&normal_radius, radius);
     } else if (a == "--shot-radius") {
-      if (!number(&shot_radius, false)) return Usage("--shot-radius needs a positive number");
+      parsed = number(&shot_radius, radius);
     } else if (a == "--harris-radius") {
-      if (!number(&harris_radius, false)) return Usage("--harris-radius needs a positive number");
+      parsed = number(&harris_radius, radius);
     } else if (a == "--harris-threshold") {
-      if (!number(&threshold, true)) return Usage("--harris-threshold needs a number");
+      parsed = number(&threshold, {-INFINITY, INFINITY});
       have_threshold = true;
     } else if (a == "--harris-method") {
       const char* v = value();
@@ -96,6 +111,7 @@ int RunFeatures(int argc, char** argv) {
     } else {
       return Usage("unexpected argument '" + a + "'");
     }
+    if (!parsed.ok()) return Usage(parsed.c_str());
   }
   if (input.empty() || prefix.empty() || normal_radius == 0 || shot_radius == 0 ||
       harris_radius == 0 || !have_threshold) {
@@ -107,16 +123,17 @@ int RunFeatures(int argc, char** argv) {
     std::fprintf(stderr, "glossy features: %s\n", loaded.status().c_str());
     return app::kExitFailure;
   }
-  harris.radius = static_cast<float>(harris_radius);
-  harris.threshold = static_cast<float>(threshold);
+  harris.radius = harris_radius;
+  harris.threshold = threshold;
   CloudFeatures f(std::move(loaded).value());
-  const Status s = f.Compute(static_cast<float>(normal_radius), harris);
+  const Status s = f.Compute(normal_radius, harris);
   if (!s.ok()) {
     std::fprintf(stderr, "glossy features: %s\n", s.c_str());
     return app::kExitFailure;
   }
   const auto t1 = std::chrono::steady_clock::now();
   const auto& pts = f.cloud().points;
+  const Eigen::Vector3d& origin = f.cloud().origin;
   const std::size_t n = pts.size();
   const auto& normals = f.normals();
   const auto& keypoints = f.keypoints();
@@ -129,11 +146,12 @@ int RunFeatures(int argc, char** argv) {
   for (std::size_t i = 0; i < n; ++i) {
     const features::Normal& nm = normals[i];
     valid_normals += nm.valid ? 1 : 0;
+    PrintPosition(fn, origin, pts[i]);
     if (nm.valid) {
-      std::fprintf(fn, "%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", D(pts[i].x()), D(pts[i].y()), D(pts[i].z()),
-                   D(nm.n.x()), D(nm.n.y()), D(nm.n.z()), D(nm.curvature));
+      std::fprintf(fn, ",%.9g,%.9g,%.9g,%.9g\n", D(nm.n.x()), D(nm.n.y()), D(nm.n.z()),
+                   D(nm.curvature));
     } else {
-      std::fprintf(fn, "%.9g,%.9g,%.9g,nan,nan,nan,nan\n", D(pts[i].x()), D(pts[i].y()), D(pts[i].z()));
+      std::fputs(",nan,nan,nan,nan\n", fn);
     }
   }
   if (!Close(fn, normals_path)) return app::kExitFailure;
@@ -141,8 +159,8 @@ int RunFeatures(int argc, char** argv) {
   if (!fk) return app::kExitFailure;
   std::fprintf(fk, "x,y,z,response,index\n");
   for (const features::Keypoint& k : keypoints) {
-    std::fprintf(fk, "%.9g,%.9g,%.9g,%.9g,%u\n", D(k.position.x()), D(k.position.y()), D(k.position.z()),
-                 D(k.response), k.index);
+    PrintPosition(fk, origin, k.position);
+    std::fprintf(fk, ",%.9g,%u\n", D(k.response), k.index);
   }
   if (!Close(fk, keypoints_path)) return app::kExitFailure;
   std::FILE* fs = Open(shot_path);
@@ -150,7 +168,7 @@ int RunFeatures(int argc, char** argv) {
   std::size_t computed = 0, valid = 0;
   auto write_shot = [&](std::uint32_t index, const Eigen::Vector3f& centre) {
     features::ShotDescriptor d;
-    const bool ok = f.Shot(centre, static_cast<float>(shot_radius), d);
+    const bool ok = f.Shot(centre, shot_radius, d);
     ++computed;
     valid += ok ? 1 : 0;
     std::fprintf(fs, "%u", index);
@@ -171,9 +189,13 @@ int RunFeatures(int argc, char** argv) {
   if (!Close(fs, shot_path)) return app::kExitFailure;
   const auto t3 = std::chrono::steady_clock::now();
   auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
-  std::printf("{\"input\":\"%s\",\"points\":%zu,\"valid_normals\":%zu,\"keypoints\":%zu,\"shot_computed\":%zu,"
-              "\"shot_valid\":%zu,\"normals_and_keypoints_ms\":%.3f,\"shot_and_write_ms\":%.3f}\n",
-              input.c_str(), n, valid_normals, keypoints.size(), computed, valid, ms(t0, t1), ms(t1, t3));
+  std::printf(
+      "{\"input\":\"%s\",\"points\":%zu,\"valid_normals\":%zu,\"keypoints\":%zu,\"shot_computed\":%"
+      "zu,"
+      "\"shot_valid\":%zu,\"normals_and_keypoints_ms\":%.3f,\"shot_and_write_ms\":%.3f,"
+      "\"origin_m\":[%.17g,%.17g,%.17g]}\n",
+      input.c_str(), n, valid_normals, keypoints.size(), computed, valid, ms(t0, t1), ms(t1, t3),
+      origin.x(), origin.y(), origin.z());
   return app::kExitOk;
 }
 

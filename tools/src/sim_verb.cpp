@@ -9,6 +9,7 @@
 #include "replay/recorder.hpp"
 #include "sim/sim_hal.hpp"
 #include "sim/surveys.hpp"
+#include "tools/number_option.hpp"
 #include "tools/sim_dds.hpp"
 #include "tools/verbs.hpp"
 
@@ -29,12 +30,6 @@ constexpr const char* kUsage =
     "survey perimeter, speed 0.3 m/s.\n";
 
 int Usage(const std::string& message) { return UsageError("sim", message, kUsage); }
-
-bool ParseNumber(const char* text, double lo, double hi, double* out) {
-  char* end = nullptr;
-  *out = std::strtod(text, &end);
-  return end != text && *end == '\0' && *out >= lo && *out <= hi;
-}
 
 void PrintStats(std::FILE* out, const hal::SensorSource& s) {
   std::fputs("\"streams\":{", out);
@@ -73,7 +68,9 @@ struct PathTruth final : hal::TruthSink {
 int RunSim(int argc, char** argv) {
   app::ConfigArgs cargs;
   std::string world_file, survey = "perimeter", record;
-  double duration_s = 60, speed = 0.3, seed = -1;
+  double duration_s = 60, speed = 0.3;
+  std::uint64_t seed = 0;
+  bool have_seed = false;
   bool dds = false;
   SimDdsOptions dds_options;
   for (int i = 1; i < argc; ++i) {
@@ -91,28 +88,36 @@ int RunSim(int argc, char** argv) {
     }
     if (i + 1 >= argc) return Usage(a + " needs a value");
     const char* v = argv[++i];
+    // Stores the parsed value of the option (in the type it is used in) or the error.
+    Status parsed;
+    auto take = [&](auto* out, auto range, const char* noun) {
+      const auto r = ParseOption(a, v, range, noun);
+      if (r.ok()) *out = *r;
+      parsed = r.status();
+    };
     if (a == "--world") world_file = v;
     else if (a == "--survey") survey = v;
     else if (a == "--record") record = v;
     else if (a == "--duration") {
-      if (!ParseNumber(v, 0.001, 1e7, &duration_s)) return Usage("--duration needs seconds in (0, 1e7]");
+      take(&duration_s, OptionRange<double>{0.001, 1e7}, "seconds");
     } else if (a == "--speed") {
-      if (!ParseNumber(v, 0.01, 5, &speed)) return Usage("--speed needs m/s in [0.01, 5]");
+      take(&speed, OptionRange<double>{0.01, 5}, "m/s");
     } else if (a == "--time-scale") {
-      if (!ParseNumber(v, 0.01, 1000, &dds_options.time_scale)) return Usage("--time-scale needs a factor in [0.01, 1000]");
+      take(&dds_options.time_scale, OptionRange<double>{0.01, 1000}, "a factor");
     } else if (a == "--wait-subscriber") {
-      if (!ParseNumber(v, 0, 3600, &dds_options.wait_subscriber_s)) return Usage("--wait-subscriber needs seconds in [0, 3600]");
+      take(&dds_options.wait_subscriber_s, OptionRange<double>{0, 3600}, "seconds");
     } else if (a == "--seed") {
-      if (!ParseNumber(v, 0, 9.0e15, &seed) || seed != std::floor(seed))
-        return Usage("--seed needs a non-negative integer");
+      take(&seed, OptionRange<std::uint64_t>{}, "a non-negative integer");
+      have_seed = parsed.ok();
     } else {
       return Usage("unknown option '" + a + "'");
     }
+    if (!parsed.ok()) return Usage(parsed.c_str());
   }
   config::Config c;
   if (!app::LoadOrReport("glossy sim", cargs, c)) return app::kExitFailure;
   if (world_file.empty()) world_file = c.hal.world_file;
-  if (seed >= 0) c.hal.seed = static_cast<std::uint64_t>(seed);
+  if (have_seed) c.hal.seed = seed;
   sim::World world;
   if (Status s = sim::LoadWorld(world_file, world); !s.ok()) {
     std::fprintf(stderr, "glossy sim: %s\n", s.c_str());

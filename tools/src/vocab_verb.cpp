@@ -1,23 +1,25 @@
 // SPDX-License-Identifier: MIT
 // glossy vocab build|info: the bag of 3D words (k-means++ over SHOT descriptors).
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <string>
 #include <vector>
 
-#include <fstream>
-
 #include "config/config.hpp"
 #include "features/harris.hpp"
+#include "features/point_cloud_io.hpp"
+#include "features/shot.hpp"
+#include "hal/sonar_geometry.hpp"
+#include "io/file.hpp"
 #include "nav/dead_reckoning.hpp"
 #include "replay/log_format.hpp"
 #include "replay/replay_hal.hpp"
+#include "saliency/vocabulary.hpp"
 #include "sim/sim_hal.hpp"
 #include "submap/submap_builder.hpp"
-#include "features/point_cloud_io.hpp"
-#include "features/shot.hpp"
-#include "saliency/vocabulary.hpp"
 #include "tools/cloud_features.hpp"
+#include "tools/number_option.hpp"
 #include "tools/verbs.hpp"
 
 namespace glossy::tools {
@@ -32,30 +34,36 @@ constexpr const char* kUsage =
     "build: SHOT352 at the Harris3D keypoints of every submap, clustered by k-means++ into K\n"
     "words (docs/vocabulary-format.md). A recorded log (glossy sim --record, or a vehicle log)\n"
     "is replayed through dead reckoning and cut into submaps of capacities.scans_per_submap\n"
-    "scans; a point cloud file is one submap. Defaults: seed 1, radii 0.15/0.3/0.3 m,\n"
-    "threshold 1e-4.\n";
+    "scans; a point cloud file is one submap. Defaults: seed 1, radii 0.15/0.3/0.3 m (each in\n"
+    "(0, 1e4]), threshold 1e-4; K in [2, 100000].\n";
 
 int Usage(const std::string& message) { return UsageError("vocab", message, kUsage); }
 
 // Appends the SHOT descriptors at the keypoints of `cloud` to `out`; returns how many.
-Result<std::size_t> Describe(features::PointCloud cloud, double normal_r, double shot_r,
+Result<std::size_t> Describe(features::PointCloud cloud, float normal_r, float shot_r,
                              const features::HarrisOptions& harris, std::vector<float>& out) {
   CloudFeatures f(std::move(cloud));
-  GLOSSY_RETURN_IF_ERROR(f.Compute(static_cast<float>(normal_r), harris));
+  GLOSSY_RETURN_IF_ERROR(f.Compute(normal_r, harris));
   std::size_t added = 0;
   for (const features::Keypoint& k : f.keypoints()) {
     features::ShotDescriptor d;
-    if (!f.Shot(k.position, static_cast<float>(shot_r), d)) continue;
+    if (!f.Shot(k.position, shot_r, d)) continue;
     out.insert(out.end(), d.begin(), d.end());
     ++added;
   }
   return added;
 }
 
-bool IsLog(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
+// True when `path` is a regular file that starts with the log magic; an error when it is no
+// regular file (a directory, a device, a FIFO: never read or blocked on).
+Result<bool> IsLog(const std::string& path) {
+  Result<std::FILE*> f = io::OpenRegularFile(path, io::kUnbounded, "log or point-cloud");
+  if (!f.ok()) return f.status();
   char magic[sizeof(replay::kMagic)] = {};
-  return in.read(magic, sizeof(magic)) && std::memcmp(magic, replay::kMagic, sizeof(magic)) == 0;
+  const bool is_log = std::fread(magic, 1, sizeof(magic), *f) == sizeof(magic) &&
+                      std::memcmp(magic, replay::kMagic, sizeof(magic)) == 0;
+  std::fclose(*f);
+  return is_log;
 }
 
 struct LogCount {
@@ -63,8 +71,8 @@ struct LogCount {
 };
 
 // Replays a log through dead reckoning into submaps and describes each one.
-Result<LogCount> DescribeLog(const std::string& path, const config::Config& c, double normal_r,
-                             double shot_r, const features::HarrisOptions& harris,
+Result<LogCount> DescribeLog(const std::string& path, const config::Config& c, float normal_r,
+                             float shot_r, const features::HarrisOptions& harris,
                              std::vector<float>& out) {
   replay::ReplayOptions ro;
   ro.validation = sim::ValidationFromConfig(c);
@@ -126,36 +134,37 @@ int RunVocab(int argc, char** argv) {
   std::vector<std::string> inputs;
   std::string output;
   app::ConfigArgs cargs;
-  double words = 0, seed = 1, normal_r = 0.15, shot_r = 0.3;
+  std::uint64_t words = 0, seed = 1;
+  float normal_r = 0.15f, shot_r = 0.3f;
   features::HarrisOptions harris;
   harris.radius = 0.3f;
   harris.threshold = 1e-4f;
+  const OptionRange<float> radius{0, features::kMaxRadius_m, true};
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
-    auto number = [&](double* out) {
-      if (i + 1 >= argc) return false;
-      char* end = nullptr;
-      *out = std::strtod(argv[++i], &end);
-      return *end == '\0' && *out >= 0 && *out < 1e12;
+    Status parsed;
+    // Stores the parsed value of the option in the type the computation uses.
+    auto take = [&](auto* out, auto range) {
+      const auto v = ParseOption(a, i + 1 < argc ? argv[i + 1] : nullptr, range);
+      ++i;
+      if (v.ok()) *out = *v;
+      parsed = v.status();
     };
-    double v = 0;
     std::string cerr;
     if (cargs.Consume(argc, argv, i, cerr)) continue;
     if (!cerr.empty()) return Usage(cerr);
     if (a == "--words") {
-      if (!number(&words) || words < 2) return Usage("--words needs a count of at least 2");
+      take(&words, OptionRange<std::uint64_t>{2, 100000});
     } else if (a == "--seed") {
-      if (!number(&seed)) return Usage("--seed needs a non-negative integer");
+      take(&seed, OptionRange<std::uint64_t>{});
     } else if (a == "--normal-radius") {
-      if (!number(&normal_r) || normal_r <= 0) return Usage("--normal-radius needs a positive number");
+      take(&normal_r, radius);
     } else if (a == "--shot-radius") {
-      if (!number(&shot_r) || shot_r <= 0) return Usage("--shot-radius needs a positive number");
+      take(&shot_r, radius);
     } else if (a == "--harris-radius") {
-      if (!number(&v) || v <= 0) return Usage("--harris-radius needs a positive number");
-      harris.radius = static_cast<float>(v);
+      take(&harris.radius, radius);
     } else if (a == "--harris-threshold") {
-      if (!number(&v)) return Usage("--harris-threshold needs a number");
-      harris.threshold = static_cast<float>(v);
+      take(&harris.threshold, OptionRange<float>{-INFINITY, INFINITY});
     } else if (a == "-o") {
       if (i + 1 >= argc) return Usage("-o needs a file");
       output = argv[++i];
@@ -164,6 +173,7 @@ int RunVocab(int argc, char** argv) {
     } else {
       inputs.push_back(a);
     }
+    if (!parsed.ok()) return Usage(parsed.c_str());
   }
   if (inputs.empty() || output.empty() || words == 0) return Usage("build needs clouds, --words and -o");
   config::Config config;
@@ -171,7 +181,12 @@ int RunVocab(int argc, char** argv) {
   std::vector<float> descriptors;
   std::size_t submaps = 0;
   for (const std::string& path : inputs) {
-    if (IsLog(path)) {
+    const Result<bool> is_log = IsLog(path);
+    if (!is_log.ok()) {
+      std::fprintf(stderr, "glossy vocab: %s\n", is_log.status().c_str());
+      return app::kExitFailure;
+    }
+    if (*is_log) {
       const Result<LogCount> n = DescribeLog(path, config, normal_r, shot_r, harris, descriptors);
       if (!n.ok()) {
         std::fprintf(stderr, "glossy vocab: %s\n", n.status().c_str());
@@ -196,7 +211,7 @@ int RunVocab(int argc, char** argv) {
     std::fprintf(stderr, "glossy vocab: %s: %zu descriptors\n", path.c_str(), *added);
   }
   const Result<saliency::Vocabulary> v = saliency::Vocabulary::Build(
-      descriptors, features::kShotSize, static_cast<std::size_t>(words), static_cast<std::uint64_t>(seed));
+      descriptors, features::kShotSize, static_cast<std::size_t>(words), seed);
   if (!v.ok()) {
     std::fprintf(stderr, "glossy vocab: %s\n", v.status().c_str());
     return app::kExitFailure;

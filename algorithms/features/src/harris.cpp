@@ -7,12 +7,23 @@
 
 namespace glossy::features {
 
+Status Validate(const HarrisOptions& o) {
+  GLOSSY_RETURN_IF_ERROR(CheckRadius(o.radius, "harris radius"));
+  if (!std::isfinite(o.threshold)) {
+    return Status::Error(ErrorCode::kInvalidArgument, "harris threshold must be finite, not %g",
+                         static_cast<double>(o.threshold));
+  }
+  return Status::Ok();
+}
+
 void HarrisResponses(const KdTree& cloud, std::span<const Normal> normals, const HarrisOptions& o,
                      alloc::FixedVector<std::uint32_t>& scratch, std::span<float> responses) {
   const auto pts = cloud.points();
   GLOSSY_ASSERT(normals.size() == pts.size() && responses.size() >= pts.size(),
                 "harris: %zu normals and %zu responses for %zu points", normals.size(),
                 responses.size(), pts.size());
+  GLOSSY_ASSERT(Validate(o).ok(), "harris: radius %g, threshold %g", static_cast<double>(o.radius),
+                static_cast<double>(o.threshold));
   for (std::size_t i = 0; i < pts.size(); ++i) {
     responses[i] = 0;
     if (o.method == HarrisMethod::kCurvature) {

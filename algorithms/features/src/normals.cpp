@@ -2,8 +2,15 @@
 #include "features/normals.hpp"
 
 #include <Eigen/Eigenvalues>
+#include <cmath>
 
 namespace glossy::features {
+
+Status CheckRadius(float radius_m, const char* what) {
+  if (std::isfinite(radius_m) && radius_m > 0 && radius_m <= kMaxRadius_m) return Status::Ok();
+  return Status::Error(ErrorCode::kInvalidArgument, "%s must be a number in (0, %g] m, not %g",
+                       what, static_cast<double>(kMaxRadius_m), static_cast<double>(radius_m));
+}
 
 Normal NormalOfPoints(std::span<const Eigen::Vector3f> points,
                       std::span<const std::uint32_t> indices) {
@@ -35,6 +42,8 @@ void EstimateNormals(const KdTree& tree, float radius, const Eigen::Vector3f& vi
   const auto points = tree.points();
   GLOSSY_ASSERT(out.size() >= points.size(), "normals: %zu outputs for %zu points", out.size(),
                 points.size());
+  GLOSSY_ASSERT(CheckRadius(radius, "normal radius").ok(), "normals: radius %g",
+                static_cast<double>(radius));
   for (std::size_t i = 0; i < points.size(); ++i) {
     scratch.Clear();
     tree.RadiusSearch(points[i], radius, scratch);

@@ -5,9 +5,10 @@
 #include <cctype>
 #include <cmath>
 #include <cstring>
-#include <fstream>
-#include <iterator>
 #include <sstream>
+
+#include "io/file.hpp"
+#include "io/ply.hpp"
 
 namespace glossy::features {
 namespace {
@@ -23,6 +24,41 @@ struct Field {
 Status Error(const std::string& path, const std::string& where, const std::string& what) {
   return Status::Error(ErrorCode::kParseError, "%s:%s: %s", path.c_str(), where.c_str(),
                        what.c_str());
+}
+
+// The most bytes an LZF stream of `n` bytes can produce. Its tokens are a literal run (1 + k
+// bytes give k), a short back-reference (2 bytes give at most 8) and a long one (ctrl, length,
+// offset: 3 bytes give at most 7 + 255 + 2 = 264), so at most 88 bytes per input byte.
+std::uint64_t LzfMaxOutput(std::uint64_t n) { return 264 * (n / 3) + (n % 3 == 2 ? 8 : 0); }
+
+// Walks an LZF stream without writing: its decoded size, or false when it is corrupt (a token
+// cut short, a back-reference before the start) or would exceed `limit` bytes.
+bool LzfDecodedSize(const unsigned char* in, std::size_t in_size, std::size_t limit,
+                    std::size_t* out_size) {
+  std::size_t ip = 0, op = 0;
+  while (ip < in_size) {
+    const unsigned ctrl = in[ip++];
+    std::size_t len = 0;
+    if (ctrl < 32) {
+      len = ctrl + 1;
+      if (ip + len > in_size) return false;
+      ip += len;
+    } else {
+      len = ctrl >> 5;
+      if (len == 7) {
+        if (ip >= in_size) return false;
+        len += in[ip++];
+      }
+      if (ip >= in_size) return false;
+      const std::size_t back = ((ctrl & 0x1f) << 8) + in[ip++] + 1;
+      len += 2;
+      if (back > op) return false;
+    }
+    if (len > limit - op) return false;
+    op += len;
+  }
+  *out_size = op;
+  return true;
 }
 
 // Decompresses LZF (the codec of PCD binary_compressed). False on corrupt input.
@@ -67,17 +103,55 @@ double ReadScalar(const unsigned char* p, const Field& f) {
   return 0;  // x, y, z are always floating point (checked in the header)
 }
 
+// The points as read, in double; Finish() centres them (PointCloud::origin) and narrows them.
+struct CloudBuilder {
+  std::vector<Eigen::Vector3d> points;
+  Eigen::Vector3d viewpoint = Eigen::Vector3d::Zero();
+  Eigen::Quaternionf viewpoint_orientation = Eigen::Quaternionf::Identity();
+
+  PointCloud Finish() {
+    PointCloud cloud;
+    Eigen::Vector3d lo = points.empty() ? Eigen::Vector3d::Zero() : points[0];
+    Eigen::Vector3d hi = lo;
+    for (const Eigen::Vector3d& p : points) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    if (std::max(lo.cwiseAbs().maxCoeff(), hi.cwiseAbs().maxCoeff()) > kCentreBeyond_m) {
+      cloud.origin = (0.5 * (lo + hi)).array().round().matrix();
+    }
+    cloud.points.resize(points.size());
+    for (std::size_t i = 0; i < points.size(); ++i) {
+      cloud.points[i] = (points[i] - cloud.origin).cast<float>();
+    }
+    points = {};
+    cloud.viewpoint = (viewpoint - cloud.origin).cast<float>();
+    cloud.viewpoint_orientation = viewpoint_orientation;
+    return cloud;
+  }
+};
+
 }  // namespace
 
+std::vector<Eigen::Vector3f> PointsRelativeTo(const PointCloud& cloud,
+                                              const Eigen::Vector3d& origin) {
+  const Eigen::Vector3d shift = cloud.origin - origin;
+  std::vector<Eigen::Vector3f> out(cloud.points.size());
+  for (std::size_t i = 0; i < out.size(); ++i) {
+    out[i] = (cloud.points[i].cast<double>() + shift).cast<float>();
+  }
+  return out;
+}
+
 Result<PointCloud> ReadPcd(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open", path.c_str());
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  Result<std::string> file = io::ReadRegularFile(path, io::kMaxGeometryFileBytes, "point-cloud");
+  if (!file.ok()) return file.status();
+  const std::string& bytes = *file;
   std::vector<Field> fields;
   std::size_t width = 0, height = 1, points = 0;
   bool have_points = false, have_width = false;
   std::string data;
-  PointCloud cloud;
+  CloudBuilder cloud;
   std::size_t pos = 0, line = 0;
   while (data.empty()) {
     if (pos >= bytes.size()) return Error(path, std::to_string(line), "header ends without DATA");
@@ -132,14 +206,16 @@ Result<PointCloud> ReadPcd(const std::string& path) {
       if (key == "POINTS") points = n, have_points = true;
     } else if (key == "VIEWPOINT") {
       if (v.size() != 7) return Error(path, where, "VIEWPOINT needs 7 numbers");
-      float x[7];
+      double x[7];
       for (int i = 0; i < 7; ++i) {
         char* end = nullptr;
-        x[i] = std::strtof(v[static_cast<std::size_t>(i)].c_str(), &end);
-        if (*end != '\0' || !std::isfinite(x[i])) return Error(path, where, "bad VIEWPOINT value");
+        x[i] = std::strtod(v[static_cast<std::size_t>(i)].c_str(), &end);
+        if (*end != '\0' || !std::isfinite(x[i]) || std::fabs(x[i]) > 1e12) {
+          return Error(path, where, "bad VIEWPOINT value");
+        }
       }
-      cloud.viewpoint = Eigen::Vector3f(x[0], x[1], x[2]);
-      cloud.viewpoint_orientation = Eigen::Quaternionf(x[3], x[4], x[5], x[6]);
+      cloud.viewpoint = Eigen::Vector3d(x[0], x[1], x[2]);
+      cloud.viewpoint_orientation = Eigen::Quaterniond(x[3], x[4], x[5], x[6]).cast<float>();
     } else if (key == "DATA") {
       if (v.size() != 1) return Error(path, where, "DATA needs one word");
       data = v[0];
@@ -183,24 +259,27 @@ Result<PointCloud> ReadPcd(const std::string& path) {
   const Field& fz = fields[static_cast<std::size_t>(iz)];
   // The data must be able to hold the points before any memory is set aside for them: an
   // ascii point needs at least two bytes per value, a binary one its record.
+  // binary_compressed data can hold at most what LZF produces from the bytes present.
   const std::size_t remaining = bytes.size() - pos;
   const std::size_t min_bytes = data == "ascii" ? 2 * tokens : record;
+  std::size_t data_bytes = 0;
+  if (__builtin_mul_overflow(points, record, &data_bytes))
+    return Error(path, "header", "data size overflows");
   if ((data != "binary_compressed" && points > remaining / std::max<std::size_t>(min_bytes, 1)) ||
-      (data == "binary_compressed" && points > (remaining + 1) * 200 / std::max<std::size_t>(record, 1))) {
+      (data == "binary_compressed" &&
+       data_bytes > LzfMaxOutput(remaining > 8 ? remaining - 8 : 0))) {
     return Error(path, "byte " + std::to_string(bytes.size()),
                  "truncated: " + std::to_string(points) + " points cannot fit in the " +
                      std::to_string(remaining) + " data bytes from byte " + std::to_string(pos));
   }
-  std::size_t data_bytes = 0;
-  if (__builtin_mul_overflow(points, record, &data_bytes)) return Error(path, "header", "data size overflows");
-  cloud.points.resize(points);
-  auto check = [&](std::size_t i, const Eigen::Vector3f& p) -> Status {
+  auto check = [&](std::size_t i, const Eigen::Vector3d& p) -> Status {
     if (!p.allFinite()) {
       return Error(path, "point " + std::to_string(i), "is not finite (NaN or inf)");
     }
     return Status::Ok();
   };
 
+  if (data != "binary_compressed") cloud.points.resize(points);  // the data can hold them
   if (data == "ascii") {
     // Token positions of x, y, z in a line.
     std::size_t tx = 0, ty = 0, tz = 0, t = 0;
@@ -228,18 +307,21 @@ Result<PointCloud> ReadPcd(const std::string& path) {
         return Error(path, std::to_string(line), "expected " + std::to_string(tokens) +
                                                      " values, found " + std::to_string(tok.size()));
       }
-      float xyz[3];
+      double xyz[3];
       const std::size_t at[3] = {tx, ty, tz};
       for (int k = 0; k < 3; ++k) {
         char* end = nullptr;
-        xyz[k] = std::strtof(tok[at[k]].c_str(), &end);
-        if (*end != '\0') return Error(path, std::to_string(line), "'" + tok[at[k]] + "' is not a number");
+        xyz[k] = std::strtod(tok[at[k]].c_str(), &end);
+        if (*end != '\0') {
+          return Error(path, std::to_string(line),
+                       "'" + io::Abbreviate(tok[at[k]], 40) + "' is not a number");
+        }
       }
-      cloud.points[i] = Eigen::Vector3f(xyz[0], xyz[1], xyz[2]);
+      cloud.points[i] = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
       GLOSSY_RETURN_IF_ERROR(check(i, cloud.points[i]));
       ++i;
     }
-    return cloud;
+    return cloud.Finish();
   }
 
   const auto* raw = reinterpret_cast<const unsigned char*>(bytes.data());
@@ -251,12 +333,12 @@ Result<PointCloud> ReadPcd(const std::string& path) {
     }
     for (std::size_t i = 0; i < points; ++i) {
       const unsigned char* r = raw + pos + i * record;
-      cloud.points[i] = Eigen::Vector3f(static_cast<float>(ReadScalar(r + fx.offset, fx)),
-                                        static_cast<float>(ReadScalar(r + fy.offset, fy)),
-                                        static_cast<float>(ReadScalar(r + fz.offset, fz)));
+      cloud.points[i] =
+          Eigen::Vector3d(ReadScalar(r + fx.offset, fx), ReadScalar(r + fy.offset, fy),
+                          ReadScalar(r + fz.offset, fz));
       GLOSSY_RETURN_IF_ERROR(check(i, cloud.points[i]));
     }
-    return cloud;
+    return cloud.Finish();
   }
 
   // binary_compressed: two uint32 sizes, then LZF data laid out field by field.
@@ -271,188 +353,51 @@ Result<PointCloud> ReadPcd(const std::string& path) {
   if (bytes.size() - pos - 8 < compressed) {
     return Error(path, "byte " + std::to_string(bytes.size()), "truncated compressed data");
   }
-  // LZF expands at most ~132× (a 2-byte back-reference stands for ≤ 264 bytes).
-  if (uncompressed / 200 > compressed + 1) {
-    return Error(path, "byte " + std::to_string(pos), "uncompressed size impossible for the compressed size");
+  if (uncompressed > LzfMaxOutput(compressed)) {
+    return Error(path, "byte " + std::to_string(pos + 4),
+                 "uncompressed size " + std::to_string(uncompressed) +
+                     " impossible: LZF makes at most " + std::to_string(LzfMaxOutput(compressed)) +
+                     " bytes of " + std::to_string(compressed));
+  }
+  // The stream must decode to exactly the declared size before that much memory is set aside.
+  std::size_t decoded = 0;
+  if (!LzfDecodedSize(raw + pos + 8, compressed, uncompressed, &decoded) ||
+      decoded != uncompressed) {
+    return Error(path, "byte " + std::to_string(pos + 8), "corrupt compressed data");
   }
   std::vector<unsigned char> plain(uncompressed);
+  cloud.points.resize(points);
   if (!LzfDecompress(raw + pos + 8, compressed, plain.data(), plain.size())) {
     return Error(path, "byte " + std::to_string(pos + 8), "corrupt compressed data");
   }
   // Field-major layout: field f's values for all points start at points × offset(f).
   for (std::size_t i = 0; i < points; ++i) {
     auto at = [&](const Field& f) {
-      return static_cast<float>(ReadScalar(plain.data() + points * f.offset + i * static_cast<std::size_t>(f.size), f));
+      return ReadScalar(plain.data() + points * f.offset + i * static_cast<std::size_t>(f.size), f);
     };
-    cloud.points[i] = Eigen::Vector3f(at(fx), at(fy), at(fz));
+    cloud.points[i] = Eigen::Vector3d(at(fx), at(fy), at(fz));
     GLOSSY_RETURN_IF_ERROR(check(i, cloud.points[i]));
   }
-  return cloud;
+  return cloud.Finish();
 }
-
-namespace {
-
-struct PlyProperty {
-  std::string name;
-  int size = 0;
-  bool is_float = false;
-  bool is_signed = false;
-};
-
-int PlyTypeSize(const std::string& t, bool* is_float, bool* is_signed) {
-  *is_float = t == "float" || t == "float32" || t == "double" || t == "float64";
-  *is_signed = *is_float || t == "char" || t == "int8" || t == "short" || t == "int16" ||
-               t == "int" || t == "int32";
-  if (t == "char" || t == "uchar" || t == "int8" || t == "uint8") return 1;
-  if (t == "short" || t == "ushort" || t == "int16" || t == "uint16") return 2;
-  if (t == "int" || t == "uint" || t == "int32" || t == "uint32" || t == "float" || t == "float32") return 4;
-  if (t == "double" || t == "float64") return 8;
-  return 0;
-}
-
-}  // namespace
 
 Result<PointCloud> ReadPly(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Status::Error(ErrorCode::kIoError, "%s: cannot open", path.c_str());
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  std::size_t pos = 0, line = 0;
-  auto next_line = [&](std::string* out) {
-    if (pos >= bytes.size()) return false;
-    std::size_t eol = bytes.find('\n', pos);
-    if (eol == std::string::npos) eol = bytes.size();
-    *out = bytes.substr(pos, eol - pos);
-    if (!out->empty() && out->back() == '\r') out->pop_back();
-    pos = std::min(eol + 1, bytes.size());
-    ++line;
-    return true;
-  };
-  std::string text;
-  if (!next_line(&text) || text != "ply") return Error(path, "1", "not a PLY file (no 'ply' line)");
-  std::string format;
-  std::size_t vertices = 0;
-  bool in_vertex = false, vertex_seen = false, ended = false;
-  std::vector<PlyProperty> props;
-  while (next_line(&text)) {
-    std::istringstream ls(text);
-    std::string key;
-    if (!(ls >> key) || key == "comment" || key == "obj_info") continue;
-    const std::string where = std::to_string(line);
-    if (key == "format") {
-      std::string version;
-      ls >> format >> version;
-      if (format != "ascii" && format != "binary_little_endian" && format != "binary_big_endian") {
-        return Error(path, where, "unknown format '" + format + "'");
-      }
-    } else if (key == "element") {
-      std::string name;
-      long long count = -1;
-      ls >> name >> count;
-      if (count < 0) return Error(path, where, "bad element count");
-      in_vertex = name == "vertex";
-      if (!in_vertex && !vertex_seen && count > 0) {
-        return Error(path, where, "element '" + name + "' before the vertex element (it must come first)");
-      }
-      if (in_vertex) {
-        if (vertex_seen) return Error(path, where, "two vertex elements");
-        vertex_seen = true;
-        vertices = static_cast<std::size_t>(count);
-      }
-    } else if (key == "property") {
-      if (!in_vertex) continue;  // later elements are not read
-      std::string type, name;
-      ls >> type;
-      if (type == "list") return Error(path, where, "list properties in the vertex element are not supported");
-      ls >> name;
-      PlyProperty p;
-      p.name = name;
-      p.size = PlyTypeSize(type, &p.is_float, &p.is_signed);
-      if (p.size == 0) return Error(path, where, "unknown property type '" + type + "'");
-      props.push_back(p);
-    } else if (key == "end_header") {
-      ended = true;
-      break;
-    } else {
-      return Error(path, where, "unknown header keyword '" + key + "'");
-    }
+  Result<std::string> file = io::ReadRegularFile(path, io::kMaxGeometryFileBytes, "point-cloud");
+  if (!file.ok()) return file.status();
+  io::PlyReadOptions options;
+  options.faces = false;
+  Result<io::PlyData> ply = io::ParsePly(*file, path, options);
+  if (!ply.ok()) return ply.status();
+  if (ply->vertices.empty()) return Error(path, "header", "empty cloud (no vertices)");
+  *file = std::string();
+  CloudBuilder cloud;
+  cloud.points.resize(ply->vertices.size());
+  for (std::size_t i = 0; i < cloud.points.size(); ++i) {
+    const auto& v = ply->vertices[i];
+    cloud.points[i] = Eigen::Vector3d(v[0], v[1], v[2]);
   }
-  if (!ended) return Error(path, std::to_string(line), "header ends without end_header");
-  if (format.empty()) return Error(path, "header", "format missing");
-  if (!vertex_seen || vertices == 0) return Error(path, "header", "empty cloud (no vertices)");
-  int ix = -1, iy = -1, iz = -1;
-  std::size_t record = 0;
-  std::vector<std::size_t> offset;
-  for (std::size_t i = 0; i < props.size(); ++i) {
-    offset.push_back(record);
-    record += static_cast<std::size_t>(props[i].size);
-    if (props[i].name == "x") ix = static_cast<int>(i);
-    if (props[i].name == "y") iy = static_cast<int>(i);
-    if (props[i].name == "z") iz = static_cast<int>(i);
-  }
-  if (ix < 0 || iy < 0 || iz < 0) return Error(path, "header", "vertex properties x, y and z are required");
-  for (int i : {ix, iy, iz}) {
-    if (!props[static_cast<std::size_t>(i)].is_float) {
-      return Error(path, "header", "vertex property '" + props[static_cast<std::size_t>(i)].name + "' must be float or double");
-    }
-  }
-  const std::size_t remaining = bytes.size() - pos;
-  std::size_t data_bytes = 0;
-  if (__builtin_mul_overflow(vertices, record, &data_bytes) ||
-      (format == "ascii" ? vertices > remaining / (2 * props.size()) : data_bytes > remaining)) {
-    return Error(path, "byte " + std::to_string(bytes.size()),
-                 "truncated: " + std::to_string(vertices) + " vertices cannot fit in the " +
-                     std::to_string(remaining) + " data bytes from byte " + std::to_string(pos));
-  }
-  PointCloud cloud;
-  cloud.points.resize(vertices);
-  if (format == "ascii") {
-    for (std::size_t v = 0; v < vertices; ++v) {
-      if (!next_line(&text)) {
-        return Error(path, std::to_string(line + 1), "truncated: " + std::to_string(v) + " of " +
-                                                         std::to_string(vertices) + " vertices");
-      }
-      std::istringstream ls(text);
-      std::vector<std::string> tok;
-      for (std::string t; ls >> t;) tok.push_back(t);
-      if (tok.size() < props.size()) {
-        return Error(path, std::to_string(line), "expected " + std::to_string(props.size()) +
-                                                     " values, found " + std::to_string(tok.size()));
-      }
-      float xyz[3];
-      const int at[3] = {ix, iy, iz};
-      for (int k = 0; k < 3; ++k) {
-        char* end = nullptr;
-        xyz[k] = std::strtof(tok[static_cast<std::size_t>(at[k])].c_str(), &end);
-        if (*end != '\0') return Error(path, std::to_string(line), "'" + tok[static_cast<std::size_t>(at[k])] + "' is not a number");
-      }
-      cloud.points[v] = Eigen::Vector3f(xyz[0], xyz[1], xyz[2]);
-      if (!cloud.points[v].allFinite()) return Error(path, "vertex " + std::to_string(v), "is not finite (NaN or inf)");
-    }
-    return cloud;
-  }
-
-  const bool swap = format == "binary_big_endian";
-  auto read = [&](const unsigned char* p, const PlyProperty& prop) {
-    unsigned char b[8];
-    for (int k = 0; k < prop.size; ++k) b[k] = swap ? p[prop.size - 1 - k] : p[k];
-    if (prop.size == 4) {
-      float f;
-      std::memcpy(&f, b, 4);
-      return f;
-    }
-    double d;
-    std::memcpy(&d, b, 8);
-    return static_cast<float>(d);
-  };
-  const auto* raw = reinterpret_cast<const unsigned char*>(bytes.data()) + pos;
-  for (std::size_t v = 0; v < vertices; ++v) {
-    const unsigned char* r = raw + v * record;
-    cloud.points[v] = Eigen::Vector3f(read(r + offset[static_cast<std::size_t>(ix)], props[static_cast<std::size_t>(ix)]),
-                                      read(r + offset[static_cast<std::size_t>(iy)], props[static_cast<std::size_t>(iy)]),
-                                      read(r + offset[static_cast<std::size_t>(iz)], props[static_cast<std::size_t>(iz)]));
-    if (!cloud.points[v].allFinite()) return Error(path, "vertex " + std::to_string(v), "is not finite (NaN or inf)");
-  }
-  return cloud;
+  ply->vertices = {};
+  return cloud.Finish();
 }
 
 Result<PointCloud> ReadPointCloud(const std::string& path) {

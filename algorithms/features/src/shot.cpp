@@ -92,6 +92,7 @@ bool ShotFromNeighbours(const KdTree& surface, std::span<const Normal> surface_n
 
 LocalFrame ComputeShotFrame(const KdTree& surface, const Eigen::Vector3f& centre, float radius,
                             ShotScratch& scratch) {
+  if (!centre.allFinite() || !CheckRadius(radius, "shot radius").ok()) return LocalFrame{};
   Neighbours(surface, centre, radius, scratch);
   return FrameFromNeighbours(surface, centre, radius, scratch);
 }
@@ -99,7 +100,7 @@ LocalFrame ComputeShotFrame(const KdTree& surface, const Eigen::Vector3f& centre
 bool ComputeShotAndFrame(const KdTree& surface, std::span<const Normal> surface_normals,
                          const Eigen::Vector3f& centre, float radius, ShotScratch& scratch,
                          LocalFrame& frame, ShotDescriptor& out) {
-  if (!centre.allFinite()) return false;
+  if (!centre.allFinite() || !CheckRadius(radius, "shot radius").ok()) return false;
   Neighbours(surface, centre, radius, scratch);
   frame = FrameFromNeighbours(surface, centre, radius, scratch);
   return ShotFromNeighbours(surface, surface_normals, centre, frame, radius, scratch, out);
@@ -108,7 +109,7 @@ bool ComputeShotAndFrame(const KdTree& surface, std::span<const Normal> surface_
 bool ComputeShot(const KdTree& surface, std::span<const Normal> surface_normals,
                  const Eigen::Vector3f& centre, const LocalFrame& frame, float radius,
                  ShotScratch& scratch, ShotDescriptor& out) {
-  if (!frame.valid || !centre.allFinite()) return false;
+  if (!frame.valid || !centre.allFinite() || !CheckRadius(radius, "shot radius").ok()) return false;
   Neighbours(surface, centre, radius, scratch);
   return ShotFromNeighbours(surface, surface_normals, centre, frame, radius, scratch, out);
 }

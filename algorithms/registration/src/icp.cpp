@@ -21,7 +21,47 @@ Eigen::Matrix3d Exp(const Eigen::Vector3d& w) {
   return Eigen::AngleAxisd(th, w / th).toRotationMatrix();
 }
 
+// The step `step` taken about `c` (p ↦ R (p − c) + t + c) as a step about the origin.
+Mat4 AboutPoint(const Mat4& step, const Eigen::Vector3d& c) {
+  Mat4 out = step;
+  out.topRightCorner<3, 1>() = step.topRightCorner<3, 1>() + c - step.topLeftCorner<3, 3>() * c;
+  return out;
+}
+
 }  // namespace
+
+Status Validate(const IcpOptions& o) {
+  auto bad = [](const char* field, const char* range, double value) {
+    return Status::Error(ErrorCode::kInvalidArgument, "icp: %s must be %s, not %g", field, range,
+                         value);
+  };
+  const double corr = static_cast<double>(o.max_correspondence_m);
+  if (!(std::isfinite(corr) && corr > 0 && corr <= 1e4)) {
+    return bad("max_correspondence_m", "in (0, 1e4] m", corr);
+  }
+  if (o.max_iterations < 1 || o.max_iterations > 1000000) {
+    return bad("max_iterations", "in [1, 1000000]", o.max_iterations);
+  }
+  if (!(std::isfinite(o.transformation_epsilon) && o.transformation_epsilon >= 0)) {
+    return bad("transformation_epsilon", "finite and non-negative", o.transformation_epsilon);
+  }
+  if (!(std::isfinite(o.relative_mse_epsilon) && o.relative_mse_epsilon >= 0)) {
+    return bad("relative_mse_epsilon", "finite and non-negative", o.relative_mse_epsilon);
+  }
+  if (!(o.trim_fraction > 0 && o.trim_fraction <= 1)) {
+    return bad("trim_fraction", "in (0, 1]", o.trim_fraction);
+  }
+  if (!(o.degeneracy_ratio >= 0 && o.degeneracy_ratio < 1)) {
+    return bad("degeneracy_ratio", "in [0, 1)", o.degeneracy_ratio);
+  }
+  if (o.min_correspondences < 3)
+    return bad("min_correspondences", "at least 3", o.min_correspondences);
+  return Status::Ok();
+}
+
+Mat4 AbsoluteTransform(const Mat4& transform, const Eigen::Vector3d& origin) {
+  return AboutPoint(transform, origin);
+}
 
 Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features::KdTree& target,
                         std::span<const features::Normal> target_normals, const Mat4& initial,
@@ -34,14 +74,20 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
     return Status::Error(ErrorCode::kInvalidArgument, "icp: %zu target normals for %zu points",
                          target_normals.size(), target.size());
   }
-  if (!(o.max_correspondence_m > 0) || o.max_iterations < 1 || !(o.trim_fraction > 0) ||
-      o.trim_fraction > 1) {
-    return Status::Error(ErrorCode::kInvalidArgument, "icp: bad options");
-  }
+  GLOSSY_RETURN_IF_ERROR(Validate(o));
+  if (!initial.allFinite())
+    return Status::Error(ErrorCode::kInvalidArgument, "icp: initial transform is not finite");
   const auto tp = target.points();
   const float max_d2 = o.max_correspondence_m * o.max_correspondence_m;
   IcpResult r;
   r.transform = initial;
+  // Residuals and Jacobians are taken about the target's centroid c: with the rotation about
+  // the frame's origin, a cloud 1 km away couples rotation and translation so strongly that the
+  // Hessian looks degenerate, and the closed form's moments cancel catastrophically.
+  Eigen::Vector3d c = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3f& q : tp) c += q.cast<double>();
+  c /= static_cast<double>(tp.size());
+  r.centre = c;
   double prev_mse = -1;
 
   // One pass over the source: accumulate the linear system of the current iteration.
@@ -65,32 +111,33 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
       if (!target.Nearest1(p.cast<float>(), &j, &d2) || d2 > max_d2) continue;
       ++pass.inliers;
       if (static_cast<double>(d2) > trim_d2) continue;
-      const Eigen::Vector3d q = tp[j].cast<double>();
+      const Eigen::Vector3d q = tp[j].cast<double>() - c;
+      const Eigen::Vector3d pc = p - c;
       if (!target_normals.empty() && target_normals[j].valid) {
         Vec6 Jn;
         Jn.head<3>() = target_normals[j].n.cast<double>();
-        Jn.tail<3>() = p.cross(Jn.head<3>());
+        Jn.tail<3>() = pc.cross(Jn.head<3>());
         pass.H_plane.noalias() += Jn * Jn.transpose();
       }
       if (plane) {
         if (!target_normals[j].valid) continue;
         const Eigen::Vector3d n = target_normals[j].n.cast<double>();
-        const double e = (p - q).dot(n);
+        const double e = (pc - q).dot(n);
         Vec6 J;
         J.head<3>() = n;
-        J.tail<3>() = p.cross(n);  // d/dω of (Exp(ω) p)·n at ω = 0
+        J.tail<3>() = pc.cross(n);  // d/dω of (Exp(ω) (p − c))·n at ω = 0
         pass.H.noalias() += J * J.transpose();
         pass.g.noalias() += J * e;
         pass.sse += e * e;
       } else {
         Eigen::Matrix<double, 3, 6> J;
         J.leftCols<3>().setIdentity();
-        J.rightCols<3>() = -Hat(p);
+        J.rightCols<3>() = -Hat(pc);
         pass.H.noalias() += J.transpose() * J;
-        pass.sse += (p - q).squaredNorm();
-        pass.mean_p += p;
+        pass.sse += (pc - q).squaredNorm();
+        pass.mean_p += pc;
         pass.mean_q += q;
-        pass.cross.noalias() += p * q.transpose();
+        pass.cross.noalias() += pc * q.transpose();
       }
       ++pass.used;
     }
@@ -134,7 +181,7 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
         step.topLeftCorner<3, 3>() = Exp(x.tail<3>());
         step.topRightCorner<3, 1>() = x.head<3>();
         Pass probe;
-        accumulate(step * r.transform, trim_d2, probe);
+        accumulate(AboutPoint(step, c) * r.transform, trim_d2, probe);
         accepted = probe.used >= static_cast<std::size_t>(o.min_correspondences) &&
                    probe.sse / static_cast<double>(probe.used) <= current * (1 + 1e-9);
       }
@@ -156,7 +203,8 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
       step.topLeftCorner<3, 3>() = R;
       step.topRightCorner<3, 1>() = mq - R * mp;
     }
-    r.transform = step * r.transform;
+    // `step` is about the centroid; its translation is the motion at the cloud.
+    r.transform = AboutPoint(step, c) * r.transform;
     const double mse = pass.sse / static_cast<double>(pass.used);
     const double cos_angle = std::clamp(0.5 * (step.topLeftCorner<3, 3>().trace() - 1.0), -1.0, 1.0);
     const bool small_step = step.topRightCorner<3, 1>().squaredNorm() < o.transformation_epsilon &&
@@ -171,14 +219,18 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
 
   // Final statistics at the returned transform.
   accumulate(r.transform, std::numeric_limits<double>::infinity(), pass);
-  r.hessian = pass.H;
+  // Reported with the rotation about the target frame's origin: δ_c = A δ_o with
+  // A = [I −[c]×; 0 I] (δt_c = δt_o + ω × c), so H_o = Aᵀ H_c A.
+  Mat6 A = Mat6::Identity();
+  A.topRightCorner<3, 3>() = -Hat(c);
+  r.hessian = A.transpose() * pass.H * A;
   r.inlier_ratio = static_cast<double>(pass.inliers) / static_cast<double>(source.size());
   r.rmse = pass.used > 0 ? std::sqrt(pass.sse / static_cast<double>(pass.used)) : 0.0;
   const double sigma2 = std::max(r.rmse * r.rmse, 1e-12);
   r.information = r.hessian / sigma2;
   // Sliding along a surface is invisible to the point-to-point Hessian (it holds the pairs
   // fixed), so the degeneracy test uses the point-to-plane one whenever normals are given.
-  Eigen::SelfAdjointEigenSolver<Mat6> eig(target_normals.empty() ? r.hessian : pass.H_plane);
+  Eigen::SelfAdjointEigenSolver<Mat6> eig(target_normals.empty() ? pass.H : pass.H_plane);
   r.eigenvalues = eig.eigenvalues();
   const double lmax = r.eigenvalues[5];
   r.degenerate = pass.used < static_cast<std::size_t>(o.min_correspondences) || !(lmax > 0) ||

@@ -1,11 +1,14 @@
 // SPDX-License-Identifier: MIT
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <filesystem>
 #include <fstream>
-#include <cstring>
+#include <limits>
 #include <random>
 
+#include "alloc/allocation_counter.hpp"
+#include "features/harris.hpp"
 #include "features/kdtree.hpp"
 #include "features/normals.hpp"
 #include "features/point_cloud_io.hpp"
@@ -158,8 +161,15 @@ TEST(PointCloudIo, BadFilesGiveErrorsNamingWhere) {
   EXPECT_NE(error("FIELDS x y z\nSIZE 4 4\n").find(":2: SIZE has 2 entries for 3 fields"), std::string::npos);
   EXPECT_NE(error("FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nDATA ascii\n1 2\n").find("x, y and z are required"), std::string::npos);
   EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nDATA ascii\n").find("empty cloud"), std::string::npos);
-  const char sizes[10] = {16, 0, 0, 0, 24, 0, 0, 0, '\xff', '\xff'};  // 16 compressed bytes claimed, 2 present
-  EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(sizes, 10)).find("truncated compressed data"),
+  // 24 data bytes cannot come from 2 compressed bytes (LZF makes at most 8 of them).
+  const char sizes[10] = {16, 0, 0, 0, 24, 0, 0, 0, '\xff', '\xff'};
+  EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(sizes, 10))
+                .find("truncated: 2 points cannot fit"),
+            std::string::npos);
+  const char sizes9[17] = {16, 0, 0, 0, 24, 0, 0, 0, 1,
+                           2,  3, 4, 5, 6,  7, 8, 9};  // 16 claimed, 9 present
+  EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(sizes9, 17))
+                .find("truncated compressed data"),
             std::string::npos);
   const char corrupt[12] = {4, 0, 0, 0, 24, 0, 0, 0, 40, 1, 2, 3};  // a back-reference before the start
   EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(corrupt, 12)).find("corrupt compressed data"),
@@ -238,18 +248,158 @@ TEST(PointCloudIo, PlyAsciiAndBinaryAndErrors) {
     return c.ok() ? std::string() : std::string(c.status().message());
   };
   EXPECT_NE(error("plx\n").find("not a PLY file"), std::string::npos);
-  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nend_header\n1 2 3       \n")
-                .find("truncated: 1 of 2 vertices"), std::string::npos);
-  EXPECT_NE(error("ply\nformat binary_little_endian 1.0\nelement face 1\nproperty uchar a\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\n")
-                .find("before the vertex element"), std::string::npos);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float "
+                  "y\nproperty float z\nend_header\n1 2 3       \n")
+                .find(":9: truncated vertex list: vertex 1 of 2 ends early"),
+            std::string::npos);
   EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n")
                 .find("x, y and z are required"), std::string::npos);
-  EXPECT_NE(error("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nend_header\n1234")
-                .find("3 vertices cannot fit in the 4 data bytes"), std::string::npos);
-  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nproperty float z\nend_header\nnan 0 0\n")
-                .find("vertex 0: is not finite"), std::string::npos);
-  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 0\nend_header\n").find("empty cloud"), std::string::npos);
+  EXPECT_NE(
+      error("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty "
+            "float y\nproperty float z\nend_header\n1234")
+          .find("truncated vertex list: 3 records of at least 12 bytes cannot fit in the 4 bytes"),
+      std::string::npos);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float "
+                  "y\nproperty float z\nend_header\nnan 0 0\n")
+                .find(":8: vertex 0 is not finite"),
+            std::string::npos);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 0\nproperty float x\nproperty float "
+                  "y\nproperty float z\nend_header\n")
+                .find("empty cloud"),
+            std::string::npos);
+  // Elements before the vertices are skipped; faces after them are not read for a cloud.
+  const Result<PointCloud> skipped =
+      ReadPly(WriteTemp("skip.ply",
+                        "ply\nformat ascii 1.0\nelement camera 1\nproperty uchar a\nelement vertex "
+                        "1\nproperty float x\n"
+                        "property float y\nproperty float z\nelement face 1\nproperty list uchar "
+                        "int vertex_indices\nend_header\n"
+                        "7\n1 2 3\n3 0 0 0\n"));
+  ASSERT_TRUE(skipped.ok()) << skipped.status().message();
+  EXPECT_EQ(skipped->points[0], Eigen::Vector3f(1, 2, 3));
   EXPECT_FALSE(ReadPointCloud("x.xyz").ok());
+}
+
+// Issue 17: a directory, a device or a FIFO given as a cloud is a located error (it used to
+// abort with an uncaught std::ios_base::failure), for both formats.
+TEST(PointCloudIo, WhatIsNoRegularFileIsALocatedError) {
+  const std::string dir = TempPath("dir.pcd").string();
+  std::filesystem::create_directories(dir);
+  const std::string ply_dir = TempPath("dir.ply").string();
+  std::filesystem::create_directories(ply_dir);
+  for (const std::string& path : {dir, ply_dir}) {
+    const Result<PointCloud> c = ReadPointCloud(path);
+    ASSERT_FALSE(c.ok());
+    EXPECT_EQ(c.status().message(), path + ": is a directory, not a point-cloud file");
+  }
+  const std::string zero = TempPath("zero.pcd").string();
+  std::filesystem::create_symlink("/dev/zero", zero);
+  const Result<PointCloud> z = ReadPcd(zero);
+  ASSERT_FALSE(z.ok());
+  EXPECT_NE(z.status().message().find("is a character device"), std::string_view::npos);
+}
+
+// binary_compressed: the declared size is bounded by LZF's largest expansion (264 bytes from a
+// 3-byte back-reference: 88×) and the stream is checked before the memory is set aside.
+TEST(PointCloudIo, CompressedSizeIsBoundedByWhatLzfCanProduce) {
+  const std::string h =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2000\nHEIGHT 1\n"
+      "POINTS 2000\nDATA binary_compressed\n";
+  auto sizes = [](std::uint32_t compressed, std::uint32_t uncompressed) {
+    std::string out(8, '\0');
+    std::memcpy(out.data(), &compressed, 4);
+    std::memcpy(out.data() + 4, &uncompressed, 4);
+    return out;
+  };
+  // 100 compressed bytes can stand for at most 264 · 33 + 0 = 8712 bytes, not 24000 (a 240×
+  // promise in a file that holds enough bytes for the header's POINTS).
+  Result<PointCloud> c =
+      ReadPcd(WriteTemp("promise.pcd", h + sizes(100, 24000) + std::string(1000, '\0')));
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find(
+                "uncompressed size 24000 impossible: LZF makes at most 8712 bytes of 100"),
+            std::string_view::npos)
+      << c.status().message();
+  // A stream of maximal back-references (28 KB for 2.4 MB) that breaks at its end: refused
+  // before the 2.4 MB are set aside.
+  const std::string big =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 200000\nHEIGHT 1\n"
+      "DATA binary_compressed\n";
+  std::string lzf = {'\x00', '\x00'};                                     // a literal of one byte
+  while (lzf.size() < 28000) lzf += std::string{'\xe0', '\xff', '\x00'};  // 264 bytes each
+  lzf += '\xe0';                                                          // cut short
+  const std::string path =
+      WriteTemp("bomb.pcd", big + sizes(static_cast<std::uint32_t>(lzf.size()), 2400000) + lzf);
+  alloc::ScopedAllocationCounter counter;
+  c = ReadPcd(path);
+  const std::uint64_t bytes = counter.bytes();
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("corrupt compressed data"), std::string_view::npos)
+      << c.status().message();
+  EXPECT_LT(bytes, 1000000u) << "the 2.4 MB were set aside before the stream was checked";
+}
+
+// Issue 17: F 8 fields are read as double and a cloud far from 0 (UTM-like) is centred, so the
+// points keep their precision; origin + point gives the file's coordinates back.
+TEST(PointCloudIo, FarCloudsAreCentredAndDoubleFieldsAreNotNarrowed) {
+  const Eigen::Vector3d offset(512345.678901, 5412345.123457, -12.25);
+  const double xs[3][3] = {{0.001, 0.002, 0.003}, {1.5, -0.25, 0.75}, {-2.0, 0.5, 0.0}};
+  std::string pcd =
+      "FIELDS x y z\nSIZE 8 8 8\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\n"
+      "VIEWPOINT 512345 5412345 0 1 0 0 0\nDATA binary\n";
+  std::string ply =
+      "ply\nformat binary_big_endian 1.0\nelement vertex 3\nproperty double x\n"
+      "property double y\nproperty double z\nend_header\n";
+  for (const auto& x : xs) {
+    for (int k = 0; k < 3; ++k) {
+      const double v = offset[k] + x[k];
+      char b[8];
+      std::memcpy(b, &v, 8);
+      pcd.append(b, 8);
+      for (int j = 7; j >= 0; --j) ply.push_back(b[j]);
+    }
+  }
+  for (const auto& [name, text] : {std::pair{"far.pcd", pcd}, std::pair{"far.ply", ply}}) {
+    const Result<PointCloud> c = ReadPointCloud(WriteTemp(name, text));
+    ASSERT_TRUE(c.ok()) << c.status().message();
+    EXPECT_EQ(c->origin, Eigen::Vector3d(512345, 5412345, -12)) << "the box centre in whole metres";
+    for (std::size_t i = 0; i < 3; ++i) {
+      const Eigen::Vector3d back = c->origin + c->points[i].cast<double>();
+      for (int k = 0; k < 3; ++k)
+        EXPECT_NEAR(back[k], offset[k] + xs[i][k], 1e-6) << name << " " << i;
+    }
+    // Put on another origin 100 m away, the points move by exactly that.
+    const std::vector<Eigen::Vector3f> moved =
+        PointsRelativeTo(*c, c->origin + Eigen::Vector3d(100, 0, 0));
+    EXPECT_NEAR(moved[1].x(), xs[1][0] + 0.678901 - 100, 1e-4);
+  }
+  const Result<PointCloud> c = ReadPcd(WriteTemp("far.pcd", pcd));
+  EXPECT_EQ(c->viewpoint, Eigen::Vector3f(0, 0, 12)) << "the viewpoint is relative to the origin";
+  // A small cloud keeps origin 0 and its exact float values.
+  const Result<PointCloud> near =
+      ReadPly(WriteTemp("near.ply",
+                        "ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\nproperty "
+                        "float y\nproperty int z\n"
+                        "end_header\n63.25 -1 7\n"));
+  ASSERT_TRUE(near.ok()) << near.status().message();
+  EXPECT_EQ(near->origin, Eigen::Vector3d::Zero());
+  EXPECT_EQ(near->points[0], Eigen::Vector3f(63.25f, -1, 7)) << "any scalar type for x, y, z";
+}
+
+// Radii are checked as the float they are used in: 1e300 is inf as a float, 1e-50 is 0.
+TEST(FeatureOptions, RadiiAndThresholdsAreCheckedAsFloats) {
+  EXPECT_TRUE(CheckRadius(0.04f, "normal radius").ok());
+  EXPECT_EQ(CheckRadius(std::numeric_limits<float>::infinity(), "normal radius").message(),
+            "normal radius must be a number in (0, 10000] m, not inf");
+  EXPECT_FALSE(CheckRadius(static_cast<float>(1e-50), "shot radius").ok());
+  EXPECT_FALSE(CheckRadius(std::nanf(""), "shot radius").ok());
+  HarrisOptions h;
+  EXPECT_TRUE(Validate(h).ok());
+  h.threshold = std::numeric_limits<float>::infinity();
+  EXPECT_EQ(Validate(h).message(), "harris threshold must be finite, not inf");
+  h.threshold = 0;
+  h.radius = 2e4f;
+  EXPECT_EQ(Validate(h).message(), "harris radius must be a number in (0, 10000] m, not 20000");
 }
 
 }  // namespace

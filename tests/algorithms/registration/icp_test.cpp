@@ -4,11 +4,16 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Geometry>
+#include <cstdio>
+#include <fstream>
+#include <limits>
 #include <random>
+#include <string>
 #include <vector>
 
 #include "features/point_cloud_io.hpp"
 #include "shared_data.hpp"
+#include "temp_path.hpp"
 
 namespace glossy::registration {
 namespace {
@@ -163,6 +168,110 @@ TEST(Icp, BadArgumentsAndNoOverlap) {
   ASSERT_TRUE(r.ok());
   EXPECT_FALSE(r->converged);
   EXPECT_EQ(r->inlier_ratio, 0.0);
+}
+
+// Writes `points` + `offset` as a binary PCD of F 4 or F 8 fields, the sum taken in double.
+std::string WriteCloud(const std::string& name, const std::vector<Eigen::Vector3f>& points,
+                       const Eigen::Vector3d& offset, int size) {
+  std::string text = "FIELDS x y z\nSIZE " + std::to_string(size) + " " + std::to_string(size) +
+                     " " + std::to_string(size) + "\nTYPE F F F\nCOUNT 1 1 1\nWIDTH " +
+                     std::to_string(points.size()) + "\nHEIGHT 1\nDATA binary\n";
+  for (const Eigen::Vector3f& p : points) {
+    const Eigen::Vector3d q = offset + p.cast<double>();
+    for (int k = 0; k < 3; ++k) {
+      if (size == 4) {
+        const float f = static_cast<float>(q[k]);
+        text.append(reinterpret_cast<const char*>(&f), 4);
+      } else {
+        text.append(reinterpret_cast<const char*>(&q[k]), 8);
+      }
+    }
+  }
+  const std::string path = glossy::testing::TempPath(name).string();
+  std::ofstream(path, std::ios::binary) << text;
+  return path;
+}
+
+// Issue 17: the same 2 cm shift at the origin, 1 km and 10 km (UTM-like coordinates), from
+// float32 and float64 files: recovered to the same precision and never degenerate. Before,
+// 1 km gave "degenerate" and 10 km a translation 2.8 cm off.
+TEST(Icp, AShiftIsRecoveredWhereverTheCloudsSit) {
+  const std::vector<Eigen::Vector3f> surface = Surface();
+  std::vector<Eigen::Vector3f> shifted;
+  const Eigen::Vector3d shift(0.02, 0, 0);
+  for (const auto& p : surface) shifted.push_back(p + shift.cast<float>());
+  for (const double offset_m : {0.0, 1e3, 1e4}) {
+    for (const int size : {4, 8}) {
+      const Eigen::Vector3d offset(offset_m, 0.7 * offset_m, 0);
+      const std::string tag =
+          std::to_string(static_cast<int>(offset_m)) + "_" + std::to_string(size);
+      const auto target = features::ReadPcd(WriteCloud("t" + tag + ".pcd", surface, offset, size));
+      const auto source = features::ReadPcd(WriteCloud("s" + tag + ".pcd", shifted, offset, size));
+      ASSERT_TRUE(target.ok() && source.ok());
+      Target t(target->points, 0.12f);
+      IcpOptions o;
+      o.max_correspondence_m = 0.1f;
+      const auto source_points = features::PointsRelativeTo(*source, target->origin);
+      const Result<IcpResult> r = Align(source_points, t.tree, t.normals, Mat4::Identity(), o);
+      ASSERT_TRUE(r.ok());
+      EXPECT_TRUE(r->converged) << tag;
+      EXPECT_FALSE(r->degenerate) << tag << ": eigenvalues " << r->eigenvalues.transpose();
+      // In the files' coordinates, every source point must land on its target point.
+      const Mat4 T = AbsoluteTransform(r->transform, target->origin);
+      double worst = 0;
+      for (const Eigen::Vector3f& p : {surface.front(), surface.back(), surface[820]}) {
+        const Eigen::Vector3d s = offset + p.cast<double>() + shift;
+        const Eigen::Vector3d moved = T.topLeftCorner<3, 3>() * s + T.topRightCorner<3, 1>();
+        worst = std::max(worst, (moved - (s - shift)).norm());
+      }
+      EXPECT_LT(worst, 2e-4) << tag << "\n" << T;
+      std::printf("offset %6.0f m, F%d: largest point error %.3g m, %d iterations\n", offset_m,
+                  size, worst, r->iterations);
+    }
+  }
+}
+
+// Without centring (float points passed as they are): at 1 km the rotation about the frame's
+// origin used to make an identical cloud look degenerate.
+TEST(Icp, AnIdenticalCloudAtOneKilometreIsNotDegenerate) {
+  std::vector<Eigen::Vector3f> far;
+  for (const auto& p : Surface()) far.push_back(p + Eigen::Vector3f(1000, 700, 0));
+  Target target(far, 0.12f);
+  for (auto method : {IcpOptions::Method::kPointToPoint, IcpOptions::Method::kPointToPlane}) {
+    IcpOptions o;
+    o.method = method;
+    const Result<IcpResult> r = Align(far, target.tree, target.normals, Mat4::Identity(), o);
+    ASSERT_TRUE(r.ok());
+    EXPECT_FALSE(r->degenerate) << r->eigenvalues.transpose();
+    EXPECT_TRUE(r->converged);
+    EXPECT_LT((r->transform - Mat4::Identity()).norm(), 1e-6);
+    EXPECT_NEAR(r->centre.x(), 1000.975, 1e-3);
+  }
+}
+
+TEST(Icp, OptionsAreRangeCheckedNamingTheField) {
+  const std::vector<Eigen::Vector3f> surface = Surface();
+  Target target(surface);
+  IcpOptions o;
+  o.max_correspondence_m = std::numeric_limits<float>::infinity();
+  const Result<IcpResult> r = Align(surface, target.tree, {}, Mat4::Identity(), o);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().message(), "icp: max_correspondence_m must be in (0, 1e4] m, not inf");
+  o = IcpOptions();
+  o.max_iterations = 0;
+  EXPECT_EQ(Validate(o).message(), "icp: max_iterations must be in [1, 1000000], not 0");
+  o = IcpOptions();
+  o.trim_fraction = std::nan("");
+  EXPECT_EQ(Validate(o).message(), "icp: trim_fraction must be in (0, 1], not nan");
+  o = IcpOptions();
+  o.transformation_epsilon = -1;
+  EXPECT_FALSE(Validate(o).ok());
+  o = IcpOptions();
+  o.min_correspondences = 2;
+  EXPECT_FALSE(Validate(o).ok());
+  Mat4 bad = Mat4::Identity();
+  bad(0, 3) = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_FALSE(Align(surface, target.tree, {}, bad, IcpOptions()).ok());
 }
 
 }  // namespace

@@ -24,6 +24,10 @@ struct HarrisOptions {
   bool refine = true;  ///< Move each keypoint to the point nearest its neighbours' tangent planes.
 };
 
+/// Ok when `o` can be used: the radius as CheckRadius, a finite threshold; else an error naming
+/// the field.
+[[nodiscard]] Status Validate(const HarrisOptions& o);
+
 /// A keypoint: its position (refined or the cloud point), response and cloud index.
 struct Keypoint {
   Eigen::Vector3f position = Eigen::Vector3f::Zero();
@@ -32,7 +36,7 @@ struct Keypoint {
 };
 
 /// The response of every point of the tree's cloud (float, as PCL); 0 where no neighbour has a
-/// valid normal.
+/// valid normal. `o` must pass Validate.
 void HarrisResponses(const KdTree& cloud, std::span<const Normal> normals, const HarrisOptions& o,
                      alloc::FixedVector<std::uint32_t>& scratch, std::span<float> responses);
 

@@ -53,14 +53,15 @@ LocalFrame ComputeShotFrame(const KdTree& surface, const Eigen::Vector3f& centre
 
 /// The SHOT352 descriptor at `centre` with frame `frame`, over the surface points within
 /// `radius` and their normals (one per surface point). False (and `out` untouched) when the
-/// frame is invalid or fewer than 5 points lie within the radius; PCL writes NaN there.
+/// frame is invalid, fewer than 5 points lie within the radius (PCL writes NaN there) or the
+/// radius fails CheckRadius.
 bool ComputeShot(const KdTree& surface, std::span<const Normal> surface_normals,
                  const Eigen::Vector3f& centre, const LocalFrame& frame, float radius,
                  ShotScratch& scratch, ShotDescriptor& out);
 
 /// The frame and the descriptor at `centre` from one neighbourhood search (both with `radius`,
 /// as PCL does by default); what glossy features and the submap pipeline use. False when either
-/// is invalid.
+/// is invalid (a radius CheckRadius refuses gives an invalid frame).
 bool ComputeShotAndFrame(const KdTree& surface, std::span<const Normal> surface_normals,
                          const Eigen::Vector3f& centre, float radius, ShotScratch& scratch,
                          LocalFrame& frame, ShotDescriptor& out);
