@@ -90,18 +90,18 @@ void VisitFields(Config_& c, V& v) {
   v.Choice("hal.replay_speed", c.hal.replay_speed, kReplaySpeedNames);
   v.Real("hal.water_density_kgm3", c.hal.water_density_kgm3, 900.0, 1100.0);
   v.Real("hal.atmospheric_pressure_pa", c.hal.atmospheric_pressure_pa, 50000.0, 150000.0);
+  v.Real("hal.dvl_rate_hz", c.hal.dvl_rate_hz, 0.1, 1000.0);
+  v.Real("hal.attitude_rate_hz", c.hal.attitude_rate_hz, 0.1, 1000.0);
+  v.Real("hal.depth_rate_hz", c.hal.depth_rate_hz, 0.1, 1000.0);
+  v.Real("hal.status_rate_hz", c.hal.status_rate_hz, 0.1, 1000.0);
   v.Real("hal.sonar.fov_deg", c.hal.sonar.fov_deg, 1.0, 170.0);
   v.Real("hal.sonar.beam_width_deg", c.hal.sonar.beam_width_deg, 0.1, 30.0);
   v.Real("hal.sonar.min_range_m", c.hal.sonar.min_range_m, 0.0, 100.0);
   v.Real("hal.sonar.max_range_m", c.hal.sonar.max_range_m, 0.1, 500.0);
   v.Vector("hal.sonar.mount_position_m", c.hal.sonar.mount_position_m, -10.0, 10.0);
   v.Vector("hal.sonar.mount_rpy_deg", c.hal.sonar.mount_rpy_deg, -180.0, 180.0);
+  v.Real("hal.sonar.rate_hz", c.hal.sonar.rate_hz, 0.1, 1000.0);
   v.Real("hal.sim.physics_rate_hz", c.hal.sim.physics_rate_hz, 10.0, 10000.0);
-  v.Real("hal.sim.dvl_rate_hz", c.hal.sim.dvl_rate_hz, 0.1, 1000.0);
-  v.Real("hal.sim.attitude_rate_hz", c.hal.sim.attitude_rate_hz, 0.1, 1000.0);
-  v.Real("hal.sim.depth_rate_hz", c.hal.sim.depth_rate_hz, 0.1, 1000.0);
-  v.Real("hal.sim.sonar_rate_hz", c.hal.sim.sonar_rate_hz, 0.1, 1000.0);
-  v.Real("hal.sim.status_rate_hz", c.hal.sim.status_rate_hz, 0.1, 1000.0);
   v.Vector("hal.sim.max_velocity_mps", c.hal.sim.max_velocity_mps, 0.01, 10.0);
   v.Vector("hal.sim.max_accel_mps2", c.hal.sim.max_accel_mps2, 0.01, 10.0);
   v.Real("hal.sim.max_yaw_rate_dps", c.hal.sim.max_yaw_rate_dps, 0.1, 360.0);
@@ -457,12 +457,12 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
                                                    FormatNumber(c.hal.sonar.min_range_m) + ")"});
   }
   for (const auto& [name, rate] :
-       {std::pair{"dvl_rate_hz", c.hal.sim.dvl_rate_hz}, {"attitude_rate_hz", c.hal.sim.attitude_rate_hz},
-        {"depth_rate_hz", c.hal.sim.depth_rate_hz}, {"sonar_rate_hz", c.hal.sim.sonar_rate_hz},
-        {"status_rate_hz", c.hal.sim.status_rate_hz}}) {
+       {std::pair{"hal.dvl_rate_hz", c.hal.dvl_rate_hz}, {"hal.attitude_rate_hz", c.hal.attitude_rate_hz},
+        {"hal.depth_rate_hz", c.hal.depth_rate_hz}, {"hal.sonar.rate_hz", c.hal.sonar.rate_hz},
+        {"hal.status_rate_hz", c.hal.status_rate_hz}}) {
     if (rate > c.hal.sim.physics_rate_hz) {
-      errors.push_back({std::string("hal.sim.") + name, "exceeds hal.sim.physics_rate_hz (" +
-                                                            FormatNumber(c.hal.sim.physics_rate_hz) + ")"});
+      errors.push_back({name, "exceeds hal.sim.physics_rate_hz (" +
+                                  FormatNumber(c.hal.sim.physics_rate_hz) + ")"});
     }
   }
   if (c.hal.backend == HalBackend::kReplay && c.hal.replay_file.empty()) {

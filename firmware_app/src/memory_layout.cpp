@@ -5,7 +5,8 @@
 #include <string>
 
 #include "alloc/checked_size.hpp"
-#include "app/components.hpp"
+#include "mapping/from_config.hpp"
+#include "planning/from_config.hpp"
 #include "hal/messages.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
@@ -55,8 +56,8 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   auto slot_of = [](std::size_t item) { return QueueBytes(1, item) - 64; };
   const std::size_t feature_point_bytes = kNormalBytes + kKdNodeBytes;
   const std::size_t icp_point_bytes = 2 * kPointBytes + 4;  // point, normal-less match, weight
-  const mapping::GlobalMapOptions map_options = MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
-  const planning::NbvOptions nbv_options = NbvOptionsFromConfig(c);
+  const mapping::GlobalMapOptions map_options = mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+  const planning::NbvOptions nbv_options = planning::NbvOptionsFromConfig(c);
   const slam::PoseGraphSolver::Capacities solver{cap.max_submaps, cap.max_factors,
                                                  cap.max_factor_blocks};
   // The planner's RequiredBytes is linear in the voxels (4 B each) plus its node capacity
@@ -111,7 +112,7 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
       {"slam.solver", slam::PoseGraphSolver::RequiredBytes(solver),
        "PoseGraphSolver::RequiredBytes(max_submaps, max_factors, max_factor_blocks)"},
       {"map.submaps",
-       C(cap.max_submaps) * mapping::SubmapMap::RequiredBytes(SubmapMapCapacityFromConfig(c)),
+       C(cap.max_submaps) * mapping::SubmapMap::RequiredBytes(mapping::SubmapMapCapacityFromConfig(c)),
        "max_submaps x SubmapMap::RequiredBytes(2 x scans_per_submap observations, "
        "scans_per_submap x beams_per_scan ranges)"},
       {"map.global", mapping::GlobalMap::RequiredBytes(map_options),

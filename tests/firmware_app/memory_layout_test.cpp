@@ -8,7 +8,8 @@
 
 #include "alloc/checked_size.hpp"
 #include "alloc/spsc_queue.hpp"
-#include "app/components.hpp"
+#include "mapping/from_config.hpp"
+#include "planning/from_config.hpp"
 #include "mapping/global_map.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
@@ -38,7 +39,7 @@ TEST(MemoryLayout, DefaultPlanFitsItsBudgetAndReserves) {
   ASSERT_TRUE(plan.Reserve(c.memory.budget_bytes, false).ok());
   // OctoMap's heap is budgeted from the map volume (global_map.hpp; the bound is checked against
   // a full-volume mirror in mapping_tests), not carved.
-  const mapping::GlobalMapOptions map = MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+  const mapping::GlobalMapOptions map = mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
   EXPECT_EQ(Bytes(plan, "map.octree"), 2 * mapping::GlobalMap::OctreeBoundBytes(map));
   EXPECT_EQ(plan.Get("map.octree"), nullptr);
   EXPECT_EQ(plan.HeapBoundBytes(),
@@ -115,7 +116,7 @@ TEST(MemoryLayout, HugeVolumesGiveTheTrueSizeOrAnOverflowNamingTheLine) {
   {
     alloc::MemoryPlan plan;
     ASSERT_TRUE(PlanMemory(c, plan).ok());
-    const mapping::GlobalMapOptions map = MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+    const mapping::GlobalMapOptions map = mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
     const std::size_t cells = mapping::GlobalMap::CellCount(map);
     EXPECT_EQ(cells, 2000000ull * 2000000ull * 375ull);
     EXPECT_GT(Bytes(plan, "map.global"), cells * 20);

@@ -7,7 +7,8 @@
 #include <memory>
 #include <vector>
 
-#include "app/components.hpp"
+#include "mapping/from_config.hpp"
+#include "planning/from_config.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "config/config.hpp"
 #include "mapping/global_map.hpp"
@@ -67,7 +68,7 @@ const TankSubmaps& Submaps(std::size_t n) {
     const geometry::Pose3 vehicle = hal::ToPose3(truth.Scan().vehicle);
     if (in_submap == 0) {
       cache.maps.push_back(std::make_unique<mapping::OwnedSubmapMap>(c.map.voxel_resolution_m,
-                                                                     app::SubmapMapCapacityFromConfig(c)));
+                                                                     mapping::SubmapMapCapacityFromConfig(c)));
       cache.bases.push_back(vehicle);
       base_inv = vehicle.Inverse();
     }
@@ -86,7 +87,7 @@ const TankSubmaps& Submaps(std::size_t n) {
 // The per-scan path: a scan recorded into its submap map (a copy, no allocation).
 void BM_RecordScan(benchmark::State& state) {
   const TankSubmaps& t = Submaps(1);
-  mapping::OwnedSubmapMap map(0.15, app::SubmapMapCapacityFromConfig(Defaults()));
+  mapping::OwnedSubmapMap map(0.15, mapping::SubmapMapCapacityFromConfig(Defaults()));
   std::size_t k = 0;
   for (auto _ : state) {
     benchmark::DoNotOptimize(map.InsertScan(t.scans[k], t.scan_sonar_poses[k]));
@@ -105,12 +106,12 @@ BENCHMARK(BM_RecordScan)->Name("maps/record_96_beam_scan")->Unit(benchmark::kMic
 void BM_InsertScan(benchmark::State& state) {
   const TankSubmaps& t = Submaps(1);
   const config::Config c = Defaults();
-  const mapping::GlobalMapOptions o = app::MapOptionsFromConfig(c, Tank().start_position);
+  const mapping::GlobalMapOptions o = mapping::MapOptionsFromConfig(c, Tank().start_position);
   std::vector<std::byte> memory(mapping::GlobalMap::RequiredBytes(o));
   alloc::Arena arena(memory);
   mapping::GlobalMap global;
   if (!global.Init(arena, o).ok()) state.SkipWithError("init");
-  mapping::OwnedSubmapMap map(0.15, app::SubmapMapCapacityFromConfig(c));
+  mapping::OwnedSubmapMap map(0.15, mapping::SubmapMapCapacityFromConfig(c));
   for (std::size_t k = 0; k < t.scans.size(); ++k) (void)map.InsertScan(t.scans[k], t.scan_sonar_poses[k]);
   for (auto _ : state) {
     global.Fuse(0, map, t.bases[0]);
@@ -130,7 +131,7 @@ BENCHMARK(BM_InsertScan)->Name("maps/insert_100_scans_96_beams")->Unit(benchmark
 // Ray insertion of one scan into the submap's own OctoMap (OctoMap's computeRayKeys/updateNode).
 void BM_InsertScanOctoMap(benchmark::State& state) {
   const TankSubmaps& t = Submaps(1);
-  mapping::OwnedSubmapMap map(0.15, app::SubmapMapCapacityFromConfig(Defaults()));
+  mapping::OwnedSubmapMap map(0.15, mapping::SubmapMapCapacityFromConfig(Defaults()));
   std::size_t k = 0;
   for (auto _ : state) {
     state.PauseTiming();
@@ -157,7 +158,7 @@ struct FusedTank {
   mapping::GlobalMap map;
   FusedTank(benchmark::State& state, std::size_t n) {
     c.capacities.max_submaps = 200;
-    const mapping::GlobalMapOptions o = app::MapOptionsFromConfig(c, Tank().start_position);
+    const mapping::GlobalMapOptions o = mapping::MapOptionsFromConfig(c, Tank().start_position);
     memory.resize(mapping::GlobalMap::RequiredBytes(o));
     arena.Init(memory);
     if (!map.Init(arena, o).ok()) state.SkipWithError("init");
@@ -217,9 +218,9 @@ struct Planning {
   planning::NbvPlanner planner;
   planning::PlanPose start;
   explicit Planning(std::size_t submaps)
-      : mo(app::MapOptionsFromConfig(c, Tank().start_position)),
+      : mo(mapping::MapOptionsFromConfig(c, Tank().start_position)),
         cc(Eigen::Vector3d(c.planner.vehicle_box_m[0], c.planner.vehicle_box_m[1], c.planner.vehicle_box_m[2])) {
-    const planning::NbvOptions no = app::NbvOptionsFromConfig(c);
+    const planning::NbvOptions no = planning::NbvOptionsFromConfig(c);
     memory.resize(mapping::GlobalMap::RequiredBytes(mo) +
                   planning::NbvPlanner::RequiredBytes(no, mapping::GlobalMap::CellCount(mo)) + 4096);
     arena.Init(memory);

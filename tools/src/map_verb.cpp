@@ -11,8 +11,10 @@
 #include <vector>
 
 #include "alloc/checked_size.hpp"
+#include "hal/from_config.hpp"
 #include "alloc/memory_plan.hpp"
-#include "app/components.hpp"
+#include "mapping/from_config.hpp"
+#include "planning/from_config.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
@@ -133,8 +135,8 @@ int Map(int argc, char** argv) {
   // MemoryPlan, docs/maps.md): the global map's grid and every submap map in arenas, OctoMap's
   // heap for the mirror map.bt is written from (bounded by the volume) and the key ray. Sizes
   // are checked (alloc::CheckedSize): a volume too large for 64 bits is refused as an overflow.
-  const mapping::GlobalMapOptions sizing = app::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
-  const mapping::SubmapMapCapacity submap_capacity = app::SubmapMapCapacityFromConfig(c);
+  const mapping::GlobalMapOptions sizing = mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+  const mapping::SubmapMapCapacity submap_capacity = mapping::SubmapMapCapacityFromConfig(c);
   alloc::MemoryPlan plan;
   Status planned = plan.Add("map.global", mapping::GlobalMap::RequiredBytes(sizing),
                             "GlobalMap::RequiredBytes(map volume / voxel_resolution_m)");
@@ -162,7 +164,7 @@ int Map(int argc, char** argv) {
   // Samples through the HAL's own replay (validation, depth from pressure, counters); the
   // log's ground truth through its evaluation-only side channel.
   replay::ReplayOptions ro;
-  ro.validation = sim::ValidationFromConfig(c);
+  ro.validation = hal::ValidationFromConfig(c);
   replay::ReplayHal replay(ro);
   if (Status s = replay.Open(log); !s.ok()) {
     std::fprintf(stderr, "glossy map: %s\n", s.c_str());
@@ -207,7 +209,7 @@ int Map(int argc, char** argv) {
       vehicle = dr.Pose3At(scan->stamp_us);
     }
     if (!global_ready) {
-      const mapping::GlobalMapOptions mo = app::MapOptionsFromConfig(c, vehicle.t);
+      const mapping::GlobalMapOptions mo = mapping::MapOptionsFromConfig(c, vehicle.t);
       if (Status st = global.Init(global_arena, mo); !st.ok()) {
         std::fprintf(stderr, "glossy map: %s\n", st.c_str());
         return app::kExitFailure;

@@ -9,7 +9,8 @@
 #include <csignal>
 #include <cstdio>
 
-#include "app/components.hpp"
+#include "mapping/from_config.hpp"
+#include "planning/from_config.hpp"
 #include "app/startup.hpp"
 #include "dds_hal/dds_hal.hpp"
 #include "replay/recorder.hpp"
@@ -37,7 +38,7 @@ int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions 
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   hal::SteadyClock clock;
-  dds_hal::DdsVehicleLink link(app::DdsOptionsFromConfig(c));
+  dds_hal::DdsVehicleLink link(dds_hal::DdsOptionsFromConfig(c));
   if (Status s = link.Open(); !s.ok()) {
     std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
     return app::kExitFailure;

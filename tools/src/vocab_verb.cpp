@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "config/config.hpp"
+#include "hal/from_config.hpp"
 #include "features/harris.hpp"
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
@@ -75,7 +76,7 @@ Result<LogCount> DescribeLog(const std::string& path, const config::Config& c, f
                              float shot_r, const features::HarrisOptions& harris,
                              std::vector<float>& out) {
   replay::ReplayOptions ro;
-  ro.validation = sim::ValidationFromConfig(c);
+  ro.validation = hal::ValidationFromConfig(c);
   replay::ReplayHal replay(ro);
   GLOSSY_RETURN_IF_ERROR(replay.Open(path));
   const std::size_t scans = static_cast<std::size_t>(c.capacities.scans_per_submap);

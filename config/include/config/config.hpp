@@ -98,16 +98,12 @@ struct SonarConfig {
   double max_range_m = 0;
   Vec3 mount_position_m{};     ///< Sonar origin in the body frame (forward, right, down).
   Vec3 mount_rpy_deg{};        ///< Roll, pitch, yaw of the sonar frame; pitch < 0 looks down.
+  double rate_hz = 0;          ///< Scans per second; a submap lasts scans_per_submap / this.
 };
 
-/// hal.sim: the simulator's rates, vehicle limits and noise (calibrated against slam.*).
+/// hal.sim: the simulator's step, vehicle limits and noise (calibrated against slam.*).
 struct SimConfig {
-  double physics_rate_hz = 0;
-  double dvl_rate_hz = 0;
-  double attitude_rate_hz = 0;
-  double depth_rate_hz = 0;
-  double sonar_rate_hz = 0;   ///< Scans per second; a submap lasts scans_per_submap / this.
-  double status_rate_hz = 0;
+  double physics_rate_hz = 0;  ///< Sensor rates (hal.*_rate_hz) are rounded to whole steps.
   Vec3 max_velocity_mps{};    ///< Surge, sway, heave.
   Vec3 max_accel_mps2{};
   double max_yaw_rate_dps = 0;
@@ -134,6 +130,12 @@ struct HalConfig {
   ReplaySpeed replay_speed = ReplaySpeed::kFast;
   double water_density_kgm3 = 0;       ///< ρ for depth from pressure.
   double atmospheric_pressure_pa = 0;  ///< Pressure at the surface.
+  // The vehicle's nominal sensor rates (the sonar's is hal.sonar.rate_hz): what the simulator
+  // produces and what a live vehicle is expected to deliver.
+  double dvl_rate_hz = 0;
+  double attitude_rate_hz = 0;
+  double depth_rate_hz = 0;
+  double status_rate_hz = 0;
   SonarConfig sonar;
   SimConfig sim;
 };

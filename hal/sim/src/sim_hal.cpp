@@ -6,18 +6,13 @@
 #include <numbers>
 
 #include "geometry/se3.hpp"
+#include "hal/from_config.hpp"
 #include "hal/sonar_geometry.hpp"
 
 namespace glossy::sim {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
-
-std::int64_t PeriodUs(double rate_hz, std::int64_t step_us) {
-  const double period = 1e6 / rate_hz;
-  const auto steps = std::max<std::int64_t>(1, std::llround(period / static_cast<double>(step_us)));
-  return steps * step_us;
-}
 
 Mat3 Rz(double yaw) { return geometry::FromEulerZYX(0, 0, yaw); }
 
@@ -43,38 +38,19 @@ NoiseModel Calibrate(const config::Vec3& xyh_variance, const config::Vec3& zpr_v
   return n;
 }
 
-hal::ValidationOptions ValidationFromConfig(const config::Config& c) {
-  hal::ValidationOptions v;
-  v.beams_per_scan = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
-  v.water_density_kgm3 = c.hal.water_density_kgm3;
-  v.atmospheric_pressure_pa = c.hal.atmospheric_pressure_pa;
-  return v;
-}
-
-hal::SonarFan SonarFanFromConfig(const config::Config& c) {
-  hal::SonarFan f;
-  f.beam_count = static_cast<std::uint16_t>(c.capacities.beams_per_scan);
-  f.fov_rad = c.hal.sonar.fov_deg * kDeg;
-  f.beam_width_rad = c.hal.sonar.beam_width_deg * kDeg;
-  f.min_range_m = c.hal.sonar.min_range_m;
-  f.max_range_m = c.hal.sonar.max_range_m;
-  f.mount = {c.hal.sonar.mount_position_m[0], c.hal.sonar.mount_position_m[1],
-             c.hal.sonar.mount_position_m[2], c.hal.sonar.mount_rpy_deg[0] * kDeg,
-             c.hal.sonar.mount_rpy_deg[1] * kDeg, c.hal.sonar.mount_rpy_deg[2] * kDeg};
-  return f;
-}
-
 SimOptions SimOptionsFromConfig(const config::Config& c) {
   SimOptions o;
   const config::SimConfig& s = c.hal.sim;
-  o.validation = ValidationFromConfig(c);
-  o.fan = SonarFanFromConfig(c);
+  o.validation = hal::ValidationFromConfig(c);
+  o.fan = hal::SonarFanFromConfig(c);
   o.physics_step_us = std::max<std::int64_t>(1, std::llround(1e6 / s.physics_rate_hz));
-  o.dvl_period_us = PeriodUs(s.dvl_rate_hz, o.physics_step_us);
-  o.attitude_period_us = PeriodUs(s.attitude_rate_hz, o.physics_step_us);
-  o.depth_period_us = PeriodUs(s.depth_rate_hz, o.physics_step_us);
-  o.sonar_period_us = PeriodUs(s.sonar_rate_hz, o.physics_step_us);
-  o.status_period_us = PeriodUs(s.status_rate_hz, o.physics_step_us);
+  // The vehicle's rates, on whole physics steps.
+  const hal::SensorPeriods periods = hal::SensorPeriodsFromConfig(c, o.physics_step_us);
+  o.dvl_period_us = periods.dvl_us;
+  o.attitude_period_us = periods.attitude_us;
+  o.depth_period_us = periods.depth_us;
+  o.sonar_period_us = periods.sonar_us;
+  o.status_period_us = periods.status_us;
   o.max_velocity_mps = Vec3(s.max_velocity_mps[0], s.max_velocity_mps[1], s.max_velocity_mps[2]);
   o.max_accel_mps2 = Vec3(s.max_accel_mps2[0], s.max_accel_mps2[1], s.max_accel_mps2[2]);
   o.max_yaw_rate_rps = s.max_yaw_rate_dps * kDeg;

@@ -14,7 +14,8 @@
 #include <sstream>
 #include <thread>
 
-#include "app/components.hpp"
+#include "mapping/from_config.hpp"
+#include "planning/from_config.hpp"
 #include "dds_hal/dds_hal.hpp"
 #include "../hal_contract.hpp"
 #include "sim_support.hpp"
@@ -91,7 +92,7 @@ class Vehicle {
 dds_hal::DdsOptions Options() {
   config::Config c = DefaultConfig();
   c.hal.dds_config_file = kLoopback;
-  dds_hal::DdsOptions d = app::DdsOptionsFromConfig(c);
+  dds_hal::DdsOptions d = dds_hal::DdsOptionsFromConfig(c);
   d.history_depth = 64;
   return d;
 }

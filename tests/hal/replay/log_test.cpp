@@ -12,6 +12,7 @@
 
 #include "alloc/crc32.hpp"
 #include "replay/recorder.hpp"
+#include "hal/from_config.hpp"
 #include "replay/replay_hal.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
@@ -310,7 +311,7 @@ hal::SonarScan GoodScan(std::uint32_t seq, std::int64_t stamp_us) {
   hal::SonarScan s;
   s.seq = seq;
   s.stamp_us = stamp_us;
-  s.fan = sim::SonarFanFromConfig(glossy::testing::DefaultConfig());
+  s.fan = hal::SonarFanFromConfig(glossy::testing::DefaultConfig());
   for (std::size_t i = 0; i < s.fan.beam_count; ++i) {
     s.range_m[i] = 2.0F;
     s.intensity[i] = 1.0F;
@@ -451,7 +452,7 @@ TEST(HostileLog, AbsurdSonarFansAndGroundTruthAreRejectedAndCountedByReason) {
   WriteAbsurdLog(path);
   hal::LatestTruth truth;
   ReplayOptions o;
-  o.validation = sim::ValidationFromConfig(glossy::testing::DefaultConfig());
+  o.validation = hal::ValidationFromConfig(glossy::testing::DefaultConfig());
   ReplayHal replay(o);
   replay.SetTruthSink(&truth);
   ASSERT_TRUE(replay.Open(path).ok());

@@ -10,6 +10,7 @@
 #include <memory>
 #include <string>
 
+#include "config/config.hpp"
 #include "hal/interfaces.hpp"
 
 namespace glossy::dds_hal {
@@ -33,6 +34,10 @@ struct DdsOptions {
   hal::ValidationOptions validation;
   hal::SonarFan fan;  ///< Beam width and mount of the sonar (LaserScan does not carry them).
 };
+
+/// The DDS link's settings: hal.dds_config_file and domain, history depth (queues.sonar_depth),
+/// the vehicle's nominal sensor periods (hal.*_rate_hz), validation and the sonar fan.
+[[nodiscard]] DdsOptions DdsOptionsFromConfig(const config::Config& c);
 
 /// Cyclone's own counters of one reader.
 struct DdsReaderStats {

@@ -57,12 +57,6 @@ struct SimOptions {
   std::int64_t duration_us = 0;           ///< End of stream after this much time (0: never).
 };
 
-/// What the HAL boundary checks and derives (beam count, water density, atmospheric pressure),
-/// from the configuration; every backend uses it.
-[[nodiscard]] hal::ValidationOptions ValidationFromConfig(const config::Config& c);
-/// The profiling sonar's fan and mount (hal.sonar.*, capacities.beams_per_scan).
-[[nodiscard]] hal::SonarFan SonarFanFromConfig(const config::Config& c);
-
 /// SimOptions from a configuration (rates rounded to whole physics steps).
 [[nodiscard]] SimOptions SimOptionsFromConfig(const config::Config& c);
 
