@@ -11,7 +11,7 @@ packages=(
   libcivetweb-dev civetweb
   nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  clang libclang-rt-14-dev
+  clang libclang-rt-14-dev clang-format
   iproute2 util-linux
 )
 

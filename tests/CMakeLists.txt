@@ -8,6 +8,7 @@ target_link_libraries(glossy_test_support INTERFACE GTest::gtest glossy_alloc Ei
 glossy_add_gtest(NAME alloc_tests LABEL unit
   SOURCES alloc/arena_test.cpp alloc/pool_test.cpp alloc/fixed_vector_test.cpp
           alloc/status_test.cpp alloc/memory_plan_test.cpp alloc/allocation_counter_test.cpp
+          alloc/ring_test.cpp
           support/gtest_main.cpp
   LIBS glossy_alloc Eigen3::Eigen)
 
@@ -430,3 +431,7 @@ glossy_add_cli_test(glossy.icp_utm_offset functional
   COMMAND $<TARGET_FILE:glossy> icp ${cli_geometry}/utm_source.pcd ${cli_geometry}/utm_target.pcd
           --max-corr 0.1
   REGEX "\"transform\":\\[[^,]+,[^,]+,[^,]+,-0\\.0(199|200)[0-9]*,.*\"converged\":true,\"degenerate\":false,.*\"origin_m\":\\[10000,7000,[0-9]+\\]")
+
+# The tree is clang-formatted (.clang-format); an unformatted change fails here.
+add_test(NAME format.check COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_format.sh)
+set_tests_properties(format.check PROPERTIES LABELS unit TIMEOUT 120)

@@ -31,9 +31,7 @@ void SealHeap() noexcept { g_sealed.store(true, std::memory_order_release); }
 
 bool HeapSealed() noexcept { return g_sealed.load(std::memory_order_acquire); }
 
-std::uint64_t PostSealAllocations() noexcept {
-  return g_post_seal.load(std::memory_order_relaxed);
-}
+std::uint64_t PostSealAllocations() noexcept { return g_post_seal.load(std::memory_order_relaxed); }
 
 namespace internal {
 

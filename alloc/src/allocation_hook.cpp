@@ -170,7 +170,9 @@ void* operator new(std::size_t size) {
 void* operator new[](std::size_t size) {
   return OrThrow([&] { return AllocateOrNull(size); });
 }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return AllocateOrNull(size); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept {
+  return AllocateOrNull(size);
+}
 void* operator new[](std::size_t size, const std::nothrow_t&) noexcept {
   return AllocateOrNull(size);
 }

@@ -15,8 +15,8 @@ void Arena::Init(std::span<std::byte> region) noexcept {
 Status Arena::Refuse(std::size_t bytes, std::size_t align) noexcept {
   ++failures_;
   if (align == 0 || !std::has_single_bit(align)) {
-    return Status::Error(ErrorCode::kInvalidArgument,
-                         "arena: alignment %zu is not a power of two", align);
+    return Status::Error(ErrorCode::kInvalidArgument, "arena: alignment %zu is not a power of two",
+                         align);
   }
   return Status::Error(ErrorCode::kOutOfMemory,
                        "arena exhausted: %zu bytes (align %zu) requested, %zu of %zu free", bytes,
@@ -26,8 +26,8 @@ Status Arena::Refuse(std::size_t bytes, std::size_t align) noexcept {
 Status Arena::Rewind(Mark mark) noexcept {
   if (mark.offset > used_) {
     return Status::Error(ErrorCode::kInvalidArgument,
-                         "arena: rewind to offset %zu beyond the current position %zu",
-                         mark.offset, used_);
+                         "arena: rewind to offset %zu beyond the current position %zu", mark.offset,
+                         used_);
   }
   used_ = mark.offset;
   return Status::Ok();

@@ -22,7 +22,8 @@ constexpr std::array<std::uint32_t, 256> kTable = MakeTable();
 
 std::uint32_t Crc32(std::span<const std::byte> bytes, std::uint32_t crc) noexcept {
   crc = ~crc;
-  for (std::byte b : bytes) crc = kTable[(crc ^ static_cast<std::uint32_t>(b)) & 0xFFu] ^ (crc >> 8);
+  for (std::byte b : bytes)
+    crc = kTable[(crc ^ static_cast<std::uint32_t>(b)) & 0xFFu] ^ (crc >> 8);
   return ~crc;
 }
 

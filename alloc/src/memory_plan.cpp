@@ -48,8 +48,8 @@ Status MemoryPlan::AddEntry(std::string_view name, std::size_t bytes, std::strin
                             bool heap) {
   if (sealed_ || region_ != nullptr) {
     return Status::Error(ErrorCode::kFailedPrecondition,
-                         "memory plan: cannot add '%.*s' after Reserve", static_cast<int>(name.size()),
-                         name.data());
+                         "memory plan: cannot add '%.*s' after Reserve",
+                         static_cast<int>(name.size()), name.data());
   }
   if (name.empty()) {
     return Status::Error(ErrorCode::kInvalidArgument, "memory plan: empty sub-arena name");
@@ -155,7 +155,8 @@ std::vector<MemoryPlanLine> MemoryPlan::Report() const {
   lines.reserve(entries_.size());
   for (const Entry& e : entries_) {
     if (e.heap) {
-      lines.push_back({e.name, e.basis, e.bytes, e.heap_used, e.heap_high_water, e.heap_over, true});
+      lines.push_back(
+          {e.name, e.basis, e.bytes, e.heap_used, e.heap_high_water, e.heap_over, true});
     } else {
       lines.push_back({e.name, e.basis, e.bytes, e.arena.used(), e.arena.high_water(),
                        e.arena.failures(), false});

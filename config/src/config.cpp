@@ -171,13 +171,17 @@ std::string FormatNumber(double x) {
 // Collects the paths of all fields.
 struct PathCollector {
   std::vector<std::string> paths;
-  void Integer(const char* p, const std::uint64_t&, std::uint64_t, std::uint64_t) { paths.emplace_back(p); }
+  void Integer(const char* p, const std::uint64_t&, std::uint64_t, std::uint64_t) {
+    paths.emplace_back(p);
+  }
   void Real(const char* p, const double&, double, double) { paths.emplace_back(p); }
   void Vector(const char* p, const Vec3&, double, double) { paths.emplace_back(p); }
   void Boolean(const char* p, const bool&) { paths.emplace_back(p); }
   void Text(const char* p, const std::string&) { paths.emplace_back(p); }
   template <class E, std::size_t N>
-  void Choice(const char* p, const E&, const std::array<std::string_view, N>&) { paths.emplace_back(p); }
+  void Choice(const char* p, const E&, const std::array<std::string_view, N>&) {
+    paths.emplace_back(p);
+  }
 };
 
 // Describes fields for the schema listing.
@@ -190,7 +194,8 @@ struct Describer {
     fields.push_back({p, "number", "[" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]"});
   }
   void Vector(const char* p, const Vec3&, double lo, double hi) {
-    fields.push_back({p, "array[3]", "each in [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]"});
+    fields.push_back(
+        {p, "array[3]", "each in [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]"});
   }
   void Boolean(const char* p, const bool&) { fields.push_back({p, "boolean", "true | false"}); }
   void Text(const char* p, const std::string&) { fields.push_back({p, "string", ""}); }
@@ -212,7 +217,9 @@ struct Writer {
   }
   void Integer(const char* p, const std::uint64_t& v, std::uint64_t, std::uint64_t) { At(p) = v; }
   void Real(const char* p, const double& v, double, double) { At(p) = v; }
-  void Vector(const char* p, const Vec3& v, double, double) { At(p) = nlohmann::ordered_json::array({v[0], v[1], v[2]}); }
+  void Vector(const char* p, const Vec3& v, double, double) {
+    At(p) = nlohmann::ordered_json::array({v[0], v[1], v[2]});
+  }
   void Boolean(const char* p, const bool& v) { At(p) = v; }
   void Text(const char* p, const std::string& v) { At(p) = v; }
   template <class E, std::size_t N>
@@ -255,8 +262,8 @@ struct Reader {
       return;
     }
     if (v < lo || v > hi) {
-      Fail(p, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) + "]: " +
-                  std::to_string(v));
+      Fail(p, "out of range [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                  "]: " + std::to_string(v));
       return;
     }
     out = v;
@@ -268,8 +275,8 @@ struct Reader {
     }
     const double v = j.get<double>();
     if (!std::isfinite(v) || v < lo || v > hi) {
-      Fail(p, "out of range [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]: " +
-                  FormatNumber(v));
+      Fail(p,
+           "out of range [" + FormatNumber(lo) + ", " + FormatNumber(hi) + "]: " + FormatNumber(v));
       return false;
     }
     out = v;
@@ -370,7 +377,8 @@ void CheckKeys(const json& node, const std::string& prefix, const std::string& s
       if (it->is_object()) {
         CheckKeys(*it, path, source, origin, errors);
       } else {
-        errors.push_back({path, "expected an object, got " + Describe(*it) + " (from " + source + ")"});
+        errors.push_back(
+            {path, "expected an object, got " + Describe(*it) + " (from " + source + ")"});
       }
     } else {
       errors.push_back({path, "unknown key (from " + source + ")"});
@@ -399,7 +407,8 @@ bool ParseDocument(std::string_view text, const std::string& source, json& out,
     // The message starts with the source (and line:column); keep that part as the error's place.
     const std::string message(parsed.status().message());
     const std::size_t cut = message.find(": ");
-    errors.push_back({message.substr(0, cut), cut == std::string::npos ? message : message.substr(cut + 2)});
+    errors.push_back(
+        {message.substr(0, cut), cut == std::string::npos ? message : message.substr(cut + 2)});
     return false;
   }
   out = std::move(*parsed);
@@ -417,8 +426,8 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
                         "must exceed map.volume_min_m[" + std::to_string(i) + "] (" +
                             FormatNumber(c.map.volume_min_m[i]) + ")"});
     } else if (c.map.voxel_resolution_m > c.map.volume_max_m[i] - c.map.volume_min_m[i]) {
-      errors.push_back({"map.voxel_resolution_m", "larger than the map volume along axis " +
-                                                      std::to_string(i)});
+      errors.push_back(
+          {"map.voxel_resolution_m", "larger than the map volume along axis " + std::to_string(i)});
     }
     // OctoMap addresses voxels by 16-bit keys centred on the origin: it can hold only
     // coordinates within [-32768, 32767] voxels (+-327.68 m at 1 cm).
@@ -428,13 +437,13 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
       std::string axis = "[";
       axis += std::to_string(i);
       axis += "]";
-      errors.push_back({"map.volume_min_m" + axis,
-                        "the map volume along axis " + std::to_string(i) + " (" +
-                            FormatNumber(c.map.volume_min_m[i]) + " to " +
-                            FormatNumber(c.map.volume_max_m[i]) +
-                            " m) exceeds what OctoMap's 16-bit keys reach at map.voxel_resolution_m " +
-                            FormatNumber(c.map.voxel_resolution_m) + " (" + FormatNumber(reach_min) +
-                            " to " + FormatNumber(reach_max) + " m)"});
+      errors.push_back(
+          {"map.volume_min_m" + axis,
+           "the map volume along axis " + std::to_string(i) + " (" +
+               FormatNumber(c.map.volume_min_m[i]) + " to " + FormatNumber(c.map.volume_max_m[i]) +
+               " m) exceeds what OctoMap's 16-bit keys reach at map.voxel_resolution_m " +
+               FormatNumber(c.map.voxel_resolution_m) + " (" + FormatNumber(reach_min) + " to " +
+               FormatNumber(reach_max) + " m)"});
     }
   }
   // Each submap brings one odometry and one ZPR factor; the first pose also has a prior.
@@ -447,7 +456,8 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
   }
   if (c.planner.nbv_max_iterations < c.planner.nbv_iterations) {
     errors.push_back({"planner.nbv_max_iterations", "must be at least planner.nbv_iterations (" +
-                                                        std::to_string(c.planner.nbv_iterations) + ")"});
+                                                        std::to_string(c.planner.nbv_iterations) +
+                                                        ")"});
   }
   if (c.policy.revisit_candidates > c.capacities.max_submaps) {
     errors.push_back({"policy.revisit_candidates", "exceeds capacities.max_submaps"});
@@ -456,10 +466,11 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
     errors.push_back({"hal.sonar.max_range_m", "must exceed hal.sonar.min_range_m (" +
                                                    FormatNumber(c.hal.sonar.min_range_m) + ")"});
   }
-  for (const auto& [name, rate] :
-       {std::pair{"hal.dvl_rate_hz", c.hal.dvl_rate_hz}, {"hal.attitude_rate_hz", c.hal.attitude_rate_hz},
-        {"hal.depth_rate_hz", c.hal.depth_rate_hz}, {"hal.sonar.rate_hz", c.hal.sonar.rate_hz},
-        {"hal.status_rate_hz", c.hal.status_rate_hz}}) {
+  for (const auto& [name, rate] : {std::pair{"hal.dvl_rate_hz", c.hal.dvl_rate_hz},
+                                   {"hal.attitude_rate_hz", c.hal.attitude_rate_hz},
+                                   {"hal.depth_rate_hz", c.hal.depth_rate_hz},
+                                   {"hal.sonar.rate_hz", c.hal.sonar.rate_hz},
+                                   {"hal.status_rate_hz", c.hal.status_rate_hz}}) {
     if (rate > c.hal.sim.physics_rate_hz) {
       errors.push_back({name, "exceeds hal.sim.physics_rate_hz (" +
                                   FormatNumber(c.hal.sim.physics_rate_hz) + ")"});
@@ -471,8 +482,8 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
   unsigned char buf[16];
   if (inet_pton(AF_INET, c.web.bind_address.c_str(), buf) != 1 &&
       inet_pton(AF_INET6, c.web.bind_address.c_str(), buf) != 1) {
-    errors.push_back({"web.bind_address", "\"" + c.web.bind_address +
-                                              "\" is not an IPv4 or IPv6 address literal"});
+    errors.push_back({"web.bind_address",
+                      "\"" + c.web.bind_address + "\" is not an IPv4 or IPv6 address literal"});
   }
 }
 
@@ -516,7 +527,8 @@ LoadResult LoadConfig(const LoadOptions& options) {
   CheckKeys(merged, "", "the embedded default", origin, errors);
 
   if (!options.file.empty()) {
-    Result<std::string> text = io::ReadRegularFile(options.file, io::kMaxJsonFileBytes, "configuration");
+    Result<std::string> text =
+        io::ReadRegularFile(options.file, io::kMaxJsonFileBytes, "configuration");
     if (!text.ok()) {
       const std::string message(text.status().message());
       const std::size_t cut = message.find(": ");
@@ -555,7 +567,8 @@ LoadResult LoadConfig(const LoadOptions& options) {
       value = std::move(*parsed);
     } else if (json::accept(text)) {
       // Valid JSON refused by the checks (too deep, overflowing, repeated keys): an error.
-      errors.push_back({path, std::string(parsed.status().message().substr(path.size() + 2)) + " (from --set)"});
+      errors.push_back(
+          {path, std::string(parsed.status().message().substr(path.size() + 2)) + " (from --set)"});
       continue;
     } else {
       value = text;  // a bare word is a string

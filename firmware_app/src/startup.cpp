@@ -39,8 +39,7 @@ bool LoadOrReport(const char* program, const ConfigArgs& args, config::Config& o
   return true;
 }
 
-bool ReserveOrReport(const char* program, const config::Config& config,
-                     alloc::MemoryPlan& plan) {
+bool ReserveOrReport(const char* program, const config::Config& config, alloc::MemoryPlan& plan) {
   Status status = PlanMemory(config, plan);
   if (status.ok()) status = plan.Reserve(config.memory.budget_bytes, config.memory.prefault);
   if (!status.ok()) {

@@ -11,8 +11,8 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 std::int64_t PeriodUs(double rate_hz, std::int64_t step_us) {
-  const auto steps = std::max<std::int64_t>(
-      1, std::llround(1e6 / rate_hz / static_cast<double>(step_us)));
+  const auto steps =
+      std::max<std::int64_t>(1, std::llround(1e6 / rate_hz / static_cast<double>(step_us)));
   return steps * step_us;
 }
 
@@ -33,8 +33,8 @@ SonarFan SonarFanFromConfig(const config::Config& c) {
   f.beam_width_rad = c.hal.sonar.beam_width_deg * kDeg;
   f.min_range_m = c.hal.sonar.min_range_m;
   f.max_range_m = c.hal.sonar.max_range_m;
-  f.mount = {c.hal.sonar.mount_position_m[0], c.hal.sonar.mount_position_m[1],
-             c.hal.sonar.mount_position_m[2], c.hal.sonar.mount_rpy_deg[0] * kDeg,
+  f.mount = {c.hal.sonar.mount_position_m[0],     c.hal.sonar.mount_position_m[1],
+             c.hal.sonar.mount_position_m[2],     c.hal.sonar.mount_rpy_deg[0] * kDeg,
              c.hal.sonar.mount_rpy_deg[1] * kDeg, c.hal.sonar.mount_rpy_deg[2] * kDeg};
   return f;
 }

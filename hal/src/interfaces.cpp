@@ -102,7 +102,8 @@ bool Check(const SonarScan& s, const ValidationOptions& o, RejectReason& r) noex
   const SonarFan& f = s.fan;
   if (!Fan(f, o, r)) return false;
   for (std::size_t i = 0; i < f.beam_count; ++i) {
-    if (!Finite(static_cast<double>(s.range_m[i])) || !Finite(static_cast<double>(s.intensity[i]))) {
+    if (!Finite(static_cast<double>(s.range_m[i])) ||
+        !Finite(static_cast<double>(s.intensity[i]))) {
       r = RejectReason::kNonFinite;
       return false;
     }
@@ -137,11 +138,16 @@ bool FiniteWaypoint(const Waypoint& w) noexcept {
 
 const char* StreamName(Stream s) noexcept {
   switch (s) {
-    case Stream::kDvl: return "dvl";
-    case Stream::kAttitude: return "attitude";
-    case Stream::kDepth: return "depth";
-    case Stream::kSonar: return "sonar";
-    case Stream::kStatus: return "status";
+    case Stream::kDvl:
+      return "dvl";
+    case Stream::kAttitude:
+      return "attitude";
+    case Stream::kDepth:
+      return "depth";
+    case Stream::kSonar:
+      return "sonar";
+    case Stream::kStatus:
+      return "status";
   }
   return "?";
 }
@@ -152,11 +158,16 @@ std::int64_t StampOf(const SensorSample& s) noexcept {
 
 const char* RejectReasonName(RejectReason r) noexcept {
   switch (r) {
-    case RejectReason::kNonFinite: return "non_finite";
-    case RejectReason::kOutOfRange: return "out_of_range";
-    case RejectReason::kTimeBackwards: return "time_backwards";
-    case RejectReason::kBadBeamCount: return "bad_beam_count";
-    case RejectReason::kTimeJump: return "time_jump";
+    case RejectReason::kNonFinite:
+      return "non_finite";
+    case RejectReason::kOutOfRange:
+      return "out_of_range";
+    case RejectReason::kTimeBackwards:
+      return "time_backwards";
+    case RejectReason::kBadBeamCount:
+      return "bad_beam_count";
+    case RejectReason::kTimeJump:
+      return "time_jump";
   }
   return "?";
 }
@@ -287,7 +298,8 @@ bool SensorSource::Accept(SensorSample& sample) noexcept {
 NextResult SensorSource::Next(SensorSample& out, std::int64_t timeout_us) noexcept {
   SteadyClock clock;
   // Waits are bounded to an hour per call, so "forever" (INT64_MAX) cannot overflow.
-  const std::int64_t wait = timeout_us <= 0 ? 0 : (timeout_us > kMaxWaitUs ? kMaxWaitUs : timeout_us);
+  const std::int64_t wait =
+      timeout_us <= 0 ? 0 : (timeout_us > kMaxWaitUs ? kMaxWaitUs : timeout_us);
   const std::int64_t deadline = clock.NowUs() + wait;
   for (;;) {
     const std::int64_t remaining = deadline - clock.NowUs();
@@ -302,9 +314,8 @@ NextResult SensorSource::Next(SensorSample& out, std::int64_t timeout_us) noexce
 Status CommandSink::Send(const Trajectory& command) noexcept {
   if (command.count == 0 || command.count > kMaxWaypoints) {
     ++stats_.rejected;
-    return Status::Error(ErrorCode::kInvalidArgument,
-                         "trajectory %u: %u waypoints (1..%d allowed)", command.id, command.count,
-                         kMaxWaypoints);
+    return Status::Error(ErrorCode::kInvalidArgument, "trajectory %u: %u waypoints (1..%d allowed)",
+                         command.id, command.count, kMaxWaypoints);
   }
   for (int i = 0; i < command.count; ++i) {
     const Waypoint& w = command.waypoints[static_cast<std::size_t>(i)];

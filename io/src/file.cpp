@@ -46,11 +46,10 @@ Result<int> OpenChecked(const std::string& path, std::uint64_t max_bytes, std::s
   const auto bytes = static_cast<std::uint64_t>(st.st_size);
   if (bytes > max_bytes) {
     ::close(fd);
-    return Status::Error(ErrorCode::kCapacityExceeded,
-                         "%s: %llu bytes exceeds the %llu-byte limit for a %.*s file", path.c_str(),
-                         static_cast<unsigned long long>(bytes),
-                         static_cast<unsigned long long>(max_bytes), static_cast<int>(what.size()),
-                         what.data());
+    return Status::Error(
+        ErrorCode::kCapacityExceeded, "%s: %llu bytes exceeds the %llu-byte limit for a %.*s file",
+        path.c_str(), static_cast<unsigned long long>(bytes),
+        static_cast<unsigned long long>(max_bytes), static_cast<int>(what.size()), what.data());
   }
   // Regular files ignore O_NONBLOCK, but clear it so stdio sees an ordinary descriptor.
   const int flags = ::fcntl(fd, F_GETFL);

@@ -18,11 +18,16 @@ std::string_view Name::view() const noexcept {
 
 std::string_view ModeName(Mode mode) noexcept {
   switch (mode) {
-    case Mode::kStarting: return "starting";
-    case Mode::kExplore: return "explore";
-    case Mode::kRevisit: return "revisit";
-    case Mode::kHold: return "hold";
-    case Mode::kDone: return "done";
+    case Mode::kStarting:
+      return "starting";
+    case Mode::kExplore:
+      return "explore";
+    case Mode::kRevisit:
+      return "revisit";
+    case Mode::kHold:
+      return "hold";
+    case Mode::kDone:
+      return "done";
   }
   return "unknown";
 }

@@ -74,7 +74,8 @@ TEST_F(PoolTest, DoubleAndForeignReleaseAreRefused) {
   EXPECT_FALSE(pool.Release(a).ok()) << "double release";
   Tracked outside(5);
   EXPECT_FALSE(pool.Release(&outside).ok()) << "foreign pointer";
-  EXPECT_FALSE(pool.Release(reinterpret_cast<Tracked*>(reinterpret_cast<char*>(pool.Acquire(2)) + 1)).ok())
+  EXPECT_FALSE(
+      pool.Release(reinterpret_cast<Tracked*>(reinterpret_cast<char*>(pool.Acquire(2)) + 1)).ok())
       << "misaligned pointer into the pool";
   // The free list is intact: both blocks can still be acquired exactly once.
   EXPECT_NE(pool.Acquire(3), nullptr);

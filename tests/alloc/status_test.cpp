@@ -49,7 +49,8 @@ TEST(Status, LongMessagesAreTruncatedVisibly) {
 TEST(Status, CreatingErrorsDoesNotTouchTheHeap) {
   testing::ScopedNoAllocation guard("status");
   for (int i = 0; i < 100; ++i) {
-    const Status s = Status::Error(ErrorCode::kDataLoss, "record %d at byte %d is corrupt", i, i * 7);
+    const Status s =
+        Status::Error(ErrorCode::kDataLoss, "record %d at byte %d is corrupt", i, i * 7);
     ASSERT_FALSE(s.ok());
   }
 }

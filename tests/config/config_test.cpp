@@ -4,11 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
-#include <functional>
-
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -66,8 +65,10 @@ TEST(Config, DefaultFileHasEveryFieldAndNothingElse) {
   std::size_t leaves = 0;
   std::function<void(const nlohmann::json&)> count = [&](const nlohmann::json& node) {
     for (const auto& item : node.items()) {
-      if (item.value().is_object()) count(item.value());
-      else ++leaves;
+      if (item.value().is_object())
+        count(item.value());
+      else
+        ++leaves;
     }
   };
   count(j);
@@ -80,9 +81,9 @@ TEST(Config, DefaultFileHasEveryFieldAndNothingElse) {
 }
 
 TEST(Config, SetOverridesTypedValuesAndBareStrings) {
-  const LoadResult r = Load({"memory.budget_bytes=1000", "policy.method=no_revisits",
-                             "map.volume_min_m=[-1,-2,-3]", "web.enabled=false",
-                             "hal.world_file=my world.json"});
+  const LoadResult r =
+      Load({"memory.budget_bytes=1000", "policy.method=no_revisits", "map.volume_min_m=[-1,-2,-3]",
+            "web.enabled=false", "hal.world_file=my world.json"});
   ASSERT_TRUE(r.ok()) << r.Message();
   EXPECT_EQ(r.config->memory.budget_bytes, 1000u);
   EXPECT_EQ(r.config->policy.method, PolicyMethod::kNoRevisits);
@@ -98,10 +99,10 @@ TEST(Config, LaterOverridesWin) {
 }
 
 TEST(Config, EveryBadFieldIsReportedWithItsPathInOneResult) {
-  const LoadResult r = Load({"map.voxel_resolution_m=-1", "capacities.max_submaps=\"many\"",
-                             "map.volume_max_m=[1,2]", "policy.alpha=1.5",
-                             "web.enabled=3", "policy.method=greedy", "queues.sonar_depth=0",
-                             "hal.seed=-4", "bogus.field=1"});
+  const LoadResult r =
+      Load({"map.voxel_resolution_m=-1", "capacities.max_submaps=\"many\"",
+            "map.volume_max_m=[1,2]", "policy.alpha=1.5", "web.enabled=3", "policy.method=greedy",
+            "queues.sonar_depth=0", "hal.seed=-4", "bogus.field=1"});
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(HasError(r, "map.voxel_resolution_m", "out of range")) << r.Message();
   EXPECT_TRUE(HasError(r, "map.voxel_resolution_m", "from --set")) << r.Message();
@@ -126,7 +127,8 @@ TEST(Config, EveryBadFieldIsReportedWithItsPathInOneResult) {
 }
 
 TEST(Config, FileIsMergedOverDefaultsAndUnknownKeysAreNamed) {
-  const std::string good = WriteTemp("good.json", R"({"hal": {"seed": 42}, "web": {"port": 9000}})");
+  const std::string good =
+      WriteTemp("good.json", R"({"hal": {"seed": 42}, "web": {"port": 9000}})");
   const LoadResult ok = Load({}, good);
   ASSERT_TRUE(ok.ok()) << ok.Message();
   EXPECT_EQ(ok.config->hal.seed, 42u);
@@ -141,12 +143,13 @@ TEST(Config, FileIsMergedOverDefaultsAndUnknownKeysAreNamed) {
   EXPECT_TRUE(HasError(r, "hal.sead", "unknown key (from " + bad)) << r.Message();
   EXPECT_TRUE(HasError(r, "webb", "unknown key")) << r.Message();
   EXPECT_TRUE(HasError(r, "memory", "expected an object")) << r.Message();
-  EXPECT_TRUE(HasError(r, "map.voxel_resolution_m", "expected a number")) << r.Message()
-      << "\nkey errors must not hide value errors";
+  EXPECT_TRUE(HasError(r, "map.voxel_resolution_m", "expected a number"))
+      << r.Message() << "\nkey errors must not hide value errors";
 }
 
 TEST(Config, DottedKeysInAFileAreRefused) {
-  const std::string bad = WriteTemp("dotted.json", R"({"memory.budget_bytes": 1, "hal": {"seed.x": 2}})");
+  const std::string bad =
+      WriteTemp("dotted.json", R"({"memory.budget_bytes": 1, "hal": {"seed.x": 2}})");
   const LoadResult r = Load({}, bad);
   ASSERT_FALSE(r.ok());
   EXPECT_TRUE(HasError(r, "memory.budget_bytes", "may not contain '.'")) << r.Message();
@@ -227,7 +230,8 @@ TEST(Config, WrongTypeInAFileNamesFileAndPath) {
   const std::string bad = WriteTemp("type.json", R"({"map": {"voxel_resolution_m": "fine"}})");
   const LoadResult r = Load({}, bad);
   ASSERT_FALSE(r.ok());
-  EXPECT_TRUE(HasError(r, "map.voxel_resolution_m", "expected a number, got string \"fine\" (from " + bad))
+  EXPECT_TRUE(
+      HasError(r, "map.voxel_resolution_m", "expected a number, got string \"fine\" (from " + bad))
       << r.Message();
 }
 

@@ -14,8 +14,7 @@ namespace glossy::fuzz {
 /// the extension `ext` (readers choose the format by it) and returns its path: the readers are
 /// fuzzed through the same file path an operator gives them.
 inline std::string InputFile(const std::uint8_t* data, std::size_t size, const char* ext) {
-  const std::string path =
-      "/dev/shm/glossy_fuzz_" + std::to_string(::getpid()) + std::string(ext);
+  const std::string path = "/dev/shm/glossy_fuzz_" + std::to_string(::getpid()) + std::string(ext);
   std::FILE* f = std::fopen(path.c_str(), "wb");
   if (f == nullptr) __builtin_trap();
   if (size > 0 && std::fwrite(data, 1, size, f) != size) __builtin_trap();

@@ -52,7 +52,8 @@ TYPED_TEST_P(HalContract, DeliversEveryStreamWithValidMonotonicSamples) {
     hal::RejectReason why{};
     EXPECT_TRUE(hal::CheckSample(s, src.Options(), why)) << hal::RejectReasonName(why);
     if (seen[static_cast<std::size_t>(k)] > 0) {
-      EXPECT_GT(hal::StampOf(s), last[static_cast<std::size_t>(k)]) << hal::StreamName(hal::StreamOf(s));
+      EXPECT_GT(hal::StampOf(s), last[static_cast<std::size_t>(k)])
+          << hal::StreamName(hal::StreamOf(s));
     }
     last[static_cast<std::size_t>(k)] = hal::StampOf(s);
     ++seen[static_cast<std::size_t>(k)];
@@ -64,7 +65,8 @@ TYPED_TEST_P(HalContract, DeliversEveryStreamWithValidMonotonicSamples) {
     }
   }
   for (int k = 0; k < hal::kStreamCount; ++k) {
-    EXPECT_GT(seen[static_cast<std::size_t>(k)], 0U) << hal::StreamName(static_cast<hal::Stream>(k));
+    EXPECT_GT(seen[static_cast<std::size_t>(k)], 0U)
+        << hal::StreamName(static_cast<hal::Stream>(k));
     const hal::StreamStats& st = src.Stats(static_cast<hal::Stream>(k));
     EXPECT_EQ(st.received, st.delivered + st.TotalRejected());
     EXPECT_GE(st.delivered, seen[static_cast<std::size_t>(k)]);

@@ -43,15 +43,15 @@ struct ReplayBackend {
   static constexpr const char* kName = "replay";
   static constexpr bool kReactsToCommands = false;
   std::unique_ptr<ReplayInstance> Make() {
-    const std::string path =
-        TempPath("contract_replay.log").string();
+    const std::string path = TempPath("contract_replay.log").string();
     {
       const config::Config c = DefaultConfig();
       sim::SimOptions o = sim::SimOptionsFromConfig(c);
       o.duration_us = 30000000;
       sim::SimHal simhal(TankWorld(), o);
       replay::Recorder rec;
-      EXPECT_TRUE(rec.Open(path, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim}).ok());
+      EXPECT_TRUE(
+          rec.Open(path, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim}).ok());
       static_cast<hal::SensorSource&>(simhal).SetObserver(&rec);
       simhal.SetTruthSink(&rec);
       hal::Trajectory t;

@@ -68,8 +68,8 @@ TEST(SensorSource, RejectsInvalidSamplesPerReasonAndDeliversTheRest) {
   SonarScan beams64 = GoodScan(550, 5);
   beams64.fan.beam_count = 64;  // not the configured 96
   in.push_back(beams64);
-  in.push_back(GoodScan(50, 6));  // time backwards
-  in.push_back(GoodScan(600, 9)); // valid, but 2 scans missing by sequence
+  in.push_back(GoodScan(50, 6));   // time backwards
+  in.push_back(GoodScan(600, 9));  // valid, but 2 scans missing by sequence
   DvlSample dvl;
   dvl.stamp_us = 10;
   dvl.vx_mps = nan;
@@ -118,7 +118,7 @@ TEST(SensorSource, SequenceGoingBackIsARestart) {
 
 TEST(SensorSource, AWildFutureStampDoesNotJamTheStreamButARealOutageIsBelieved) {
   // seq 3 carries a stamp 1000 s ahead: rejected, and the stream goes on.
-  std::deque<SensorSample> in{GoodScan(100000, 0), GoodScan(200000, 1), GoodScan(300000, 2),
+  std::deque<SensorSample> in{GoodScan(100000, 0),     GoodScan(200000, 1), GoodScan(300000, 2),
                               GoodScan(1000000000, 3), GoodScan(400000, 4), GoodScan(500000, 5)};
   // Then the source is silent for 120 s and resumes: after three consistent samples it is
   // believed, and the outage is the stream's largest gap.
@@ -130,7 +130,7 @@ TEST(SensorSource, AWildFutureStampDoesNotJamTheStreamButARealOutageIsBelieved) 
   const StreamStats& st = src.Stats(Stream::kSonar);
   EXPECT_EQ(st.rejected[static_cast<int>(RejectReason::kTimeJump)], 3U);  // wild one + 2 to confirm
   EXPECT_EQ(stamps, (std::vector<std::int64_t>{100000, 200000, 300000, 400000, 500000, 120700000,
-                                                120800000, 120900000}));
+                                               120800000, 120900000}));
   EXPECT_EQ(st.largest_gap_us, 120700000 - 500000);
 }
 

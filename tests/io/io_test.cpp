@@ -106,12 +106,14 @@ TEST(ParseJson, RefusesDeepNestingWithItsPlace) {
   EXPECT_EQ(ErrorOf(ok_depth), "(parsed)");
   // Brackets inside strings do not count.
   EXPECT_EQ(ErrorOf("{\"k\": \"" + std::string(1000, '[') + "\\\"\"}"), "(parsed)");
-  EXPECT_EQ(ErrorOf("{\n \"a\": " + std::string(70, '{')), "in.json:2:70: JSON nested deeper than "
-                                                           "64 levels (arrays and objects)");
+  EXPECT_EQ(ErrorOf("{\n \"a\": " + std::string(70, '{')),
+            "in.json:2:70: JSON nested deeper than "
+            "64 levels (arrays and objects)");
 }
 
 TEST(ParseJson, RefusesNumbersOutsideADoubleWithTheirPlace) {
-  EXPECT_EQ(ErrorOf("{\"x\": 1e999}"), "in.json:1:11: invalid JSON: number overflow parsing '1e999'");
+  EXPECT_EQ(ErrorOf("{\"x\": 1e999}"),
+            "in.json:1:11: invalid JSON: number overflow parsing '1e999'");
   const std::string digits(400, '7');
   const std::string e = ErrorOf("[1,\n" + digits + "]");
   EXPECT_NE(e.find("in.json:2:"), std::string::npos) << e;
@@ -120,7 +122,8 @@ TEST(ParseJson, RefusesNumbersOutsideADoubleWithTheirPlace) {
 }
 
 TEST(ParseJson, RefusesRepeatedKeysNamingKeyAndObject) {
-  EXPECT_EQ(ErrorOf(R"({"a": 1, "a": 2})"), "in.json: duplicate key \"a\" in the object at (top level)");
+  EXPECT_EQ(ErrorOf(R"({"a": 1, "a": 2})"),
+            "in.json: duplicate key \"a\" in the object at (top level)");
   EXPECT_EQ(ErrorOf(R"({"objects": [{"r": 1}, {"r": 1, "r": 2}]})"),
             "in.json: duplicate key \"r\" in the object at .objects[1]");
   EXPECT_EQ(ErrorOf(R"({"a": {"b": 1}, "c": {"b": 2}})"), "(parsed)");

@@ -40,8 +40,8 @@ class ScopedNoAllocation {
     Eigen::internal::set_is_malloc_allowed(eigen_was_allowed_);
 #endif
     if (allocations != 0) {
-      ADD_FAILURE() << "heap allocation in a no-allocation scope (" << what_ << "): "
-                    << allocations << " allocation(s), " << bytes << " bytes";
+      ADD_FAILURE() << "heap allocation in a no-allocation scope (" << what_ << "): " << allocations
+                    << " allocation(s), " << bytes << " bytes";
     }
   }
 

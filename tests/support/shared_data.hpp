@@ -18,9 +18,9 @@ inline std::string SharedDataPath(const std::string& relative) {
 
 /// Skips the test with a clear message when ../shared/data/<relative> is absent; otherwise
 /// declares `var` holding its path.
-#define GLOSSY_REQUIRE_SHARED_DATA(var, relative)                                         \
-  const std::string var = ::glossy::testing::SharedDataPath(relative);                    \
-  if (var.empty()) {                                                                      \
-    GTEST_SKIP() << "reference data " << (relative) << " not found under "               \
-                 << GLOSSY_SHARED_DATA_DIR << " (../shared/data is absent); skipping";    \
+#define GLOSSY_REQUIRE_SHARED_DATA(var, relative)                                      \
+  const std::string var = ::glossy::testing::SharedDataPath(relative);                 \
+  if (var.empty()) {                                                                   \
+    GTEST_SKIP() << "reference data " << (relative) << " not found under "             \
+                 << GLOSSY_SHARED_DATA_DIR << " (../shared/data is absent); skipping"; \
   }

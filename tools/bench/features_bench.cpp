@@ -8,14 +8,14 @@
 #include <random>
 #include <vector>
 
-#include "features/kdtree.hpp"
 #include "features/harris.hpp"
-#include "submap_cloud.hpp"
+#include "features/kdtree.hpp"
 #include "features/normals.hpp"
 #include "features/shot.hpp"
 #include "registration/icp.hpp"
 #include "saliency/glossy.hpp"
 #include "saliency/vocabulary.hpp"
+#include "submap_cloud.hpp"
 
 namespace glossy::features {
 namespace {
@@ -25,7 +25,8 @@ using bench::SubmapCloud;
 struct Submap {
   explicit Submap(float shift = 0)
       : points(SubmapCloud(shift, 1)),
-        memory(KdTree::RequiredBytes(points.size()) + ShotScratch::RequiredBytes(points.size()) + 1024),
+        memory(KdTree::RequiredBytes(points.size()) + ShotScratch::RequiredBytes(points.size()) +
+               1024),
         arena(memory) {
     ok = tree.Init(arena, points.size()).ok() && scratch.Init(arena, points.size()).ok() &&
          tree.Build(points).ok();
@@ -61,7 +62,8 @@ void Shot512(benchmark::State& state) {
     for (std::size_t k = 0; k < 512; ++k) {
       const Eigen::Vector3f& c = m.points[k * 18];
       LocalFrame f;
-      benchmark::DoNotOptimize(ComputeShotAndFrame(m.tree, m.normals, c, 0.3f, m.scratch, f, out[k]));
+      benchmark::DoNotOptimize(
+          ComputeShotAndFrame(m.tree, m.normals, c, 0.3f, m.scratch, f, out[k]));
     }
   }
 }
@@ -79,7 +81,8 @@ void Harris(benchmark::State& state) {
   o.radius = 0.3f;
   o.threshold = 1e-4f;
   std::size_t n = 0;
-  for (auto _ : state) n = HarrisKeypoints(m.tree, m.normals, o, m.scratch.indices, responses, keypoints);
+  for (auto _ : state)
+    n = HarrisKeypoints(m.tree, m.normals, o, m.scratch.indices, responses, keypoints);
   state.counters["keypoints"] = static_cast<double>(n);
 }
 BENCHMARK(Harris)->Name("features/harris_9600")->Unit(benchmark::kMillisecond);
@@ -129,7 +132,8 @@ void WordsAndGlossy(benchmark::State& state) {
   for (auto _ : state) {
     words.clear();
     for (std::size_t k = 0; k < 512; ++k) {
-      words.push_back(vocab->Assign(std::span<const float>(descriptors).subspan(k * kShotSize, kShotSize)));
+      words.push_back(
+          vocab->Assign(std::span<const float>(descriptors).subspan(k * kShotSize, kShotSize)));
     }
     if (!index.AddSubmap(words).ok()) {
       state.SkipWithError("capacity");
@@ -138,7 +142,10 @@ void WordsAndGlossy(benchmark::State& state) {
     benchmark::DoNotOptimize(index.TopCandidates(2, top));
   }
 }
-BENCHMARK(WordsAndGlossy)->Name("features/words_512_plus_glossy_update")->Iterations(500)->Unit(benchmark::kMicrosecond);
+BENCHMARK(WordsAndGlossy)
+    ->Name("features/words_512_plus_glossy_update")
+    ->Iterations(500)
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 }  // namespace glossy::features

@@ -42,7 +42,8 @@ const sim::World& MeshWorld() {
       for (int i = 0; i < n; ++i)
         for (int j = 0; j < n; ++j) {
           const double x = -10 + 20.0 * i / (n - 1), y = -10 + 20.0 * j / (n - 1);
-          obj << "v " << x << ' ' << y << ' ' << 3.0 + 0.3 * std::sin(1.7 * x) * std::cos(1.3 * y) << '\n';
+          obj << "v " << x << ' ' << y << ' ' << 3.0 + 0.3 * std::sin(1.7 * x) * std::cos(1.3 * y)
+              << '\n';
         }
       for (int i = 0; i + 1 < n; ++i)
         for (int j = 0; j + 1 < n; ++j) {
@@ -74,9 +75,10 @@ void ScanBench(benchmark::State& state, const sim::World& world, double pitch_de
     for (int i = 0; i < 96; ++i) hits += truth.hit[static_cast<std::size_t>(i)];
     benchmark::DoNotOptimize(scan);
   }
-  state.counters["scans_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                     benchmark::Counter::kIsRate);
-  state.counters["hit_fraction"] = static_cast<double>(hits) / (96.0 * static_cast<double>(state.iterations()));
+  state.counters["scans_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["hit_fraction"] =
+      static_cast<double>(hits) / (96.0 * static_cast<double>(state.iterations()));
   state.counters["triangles"] = static_cast<double>(world.TriangleCount());
 }
 
@@ -98,14 +100,15 @@ void BM_SimSecond(benchmark::State& state) {
     const std::int64_t end = sim.SimTimeUs() + 1000000;
     while (sim.SimTimeUs() < end) (void)sim.Next(s, 0);
   }
-  state.counters["realtime_factor"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                         benchmark::Counter::kIsRate);
+  state.counters["realtime_factor"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_SimSecond)->Name("hal/sim_one_second_all_sensors");
 
 std::string RecordLog() {
   static const std::string path = [] {
-    const std::string p = (std::filesystem::temp_directory_path() / "glossy_bench_replay.log").string();
+    const std::string p =
+        (std::filesystem::temp_directory_path() / "glossy_bench_replay.log").string();
     const config::Config c = Defaults();
     sim::SimOptions o = sim::SimOptionsFromConfig(c);
     o.duration_us = 60000000;
@@ -136,7 +139,8 @@ void BM_Replay(benchmark::State& state) {
     records += n + replay.Skipped();
     bytes += replay.Reader().GoodBytes();
   }
-  state.counters["records_per_s"] = benchmark::Counter(static_cast<double>(records), benchmark::Counter::kIsRate);
+  state.counters["records_per_s"] =
+      benchmark::Counter(static_cast<double>(records), benchmark::Counter::kIsRate);
   state.SetBytesProcessed(static_cast<std::int64_t>(bytes));
 }
 BENCHMARK(BM_Replay)->Name("hal/replay_60s_log")->Unit(benchmark::kMillisecond);
@@ -144,7 +148,8 @@ BENCHMARK(BM_Replay)->Name("hal/replay_60s_log")->Unit(benchmark::kMillisecond);
 // Recording: encode, CRC and write one sonar scan record.
 void BM_RecordScan(benchmark::State& state) {
   replay::Recorder rec;
-  const std::string p = (std::filesystem::temp_directory_path() / "glossy_bench_record.log").string();
+  const std::string p =
+      (std::filesystem::temp_directory_path() / "glossy_bench_record.log").string();
   (void)rec.Open(p, {});
   hal::SonarScan scan;
   scan.fan.beam_count = 96;
@@ -153,8 +158,8 @@ void BM_RecordScan(benchmark::State& state) {
     rec.OnSample(scan);
   }
   (void)rec.Close();
-  state.counters["records_per_s"] = benchmark::Counter(static_cast<double>(state.iterations()),
-                                                       benchmark::Counter::kIsRate);
+  state.counters["records_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_RecordScan)->Name("hal/record_sonar_scan");
 

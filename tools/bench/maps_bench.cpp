@@ -7,13 +7,13 @@
 #include <memory>
 #include <vector>
 
-#include "mapping/from_config.hpp"
-#include "planning/from_config.hpp"
-#include "hal/sonar_geometry.hpp"
 #include "config/config.hpp"
+#include "hal/sonar_geometry.hpp"
+#include "mapping/from_config.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
 #include "planning/collision.hpp"
+#include "planning/from_config.hpp"
 #include "planning/nbv.hpp"
 #include "sim/sim_hal.hpp"
 #include "sim/surveys.hpp"
@@ -37,7 +37,7 @@ const sim::World& Tank() {
 struct TankSubmaps {
   std::vector<std::unique_ptr<mapping::OwnedSubmapMap>> maps;
   std::vector<geometry::Pose3> bases;
-  std::vector<hal::SonarScan> scans;             // the first submap's scans
+  std::vector<hal::SonarScan> scans;              // the first submap's scans
   std::vector<geometry::Pose3> scan_sonar_poses;  // their sonar poses in its base frame
 };
 
@@ -67,8 +67,8 @@ const TankSubmaps& Submaps(std::size_t n) {
     if (scan == nullptr) continue;
     const geometry::Pose3 vehicle = hal::ToPose3(truth.Scan().vehicle);
     if (in_submap == 0) {
-      cache.maps.push_back(std::make_unique<mapping::OwnedSubmapMap>(c.map.voxel_resolution_m,
-                                                                     mapping::SubmapMapCapacityFromConfig(c)));
+      cache.maps.push_back(std::make_unique<mapping::OwnedSubmapMap>(
+          c.map.voxel_resolution_m, mapping::SubmapMapCapacityFromConfig(c)));
       cache.bases.push_back(vehicle);
       base_inv = vehicle.Inverse();
     }
@@ -112,7 +112,8 @@ void BM_InsertScan(benchmark::State& state) {
   mapping::GlobalMap global;
   if (!global.Init(arena, o).ok()) state.SkipWithError("init");
   mapping::OwnedSubmapMap map(0.15, mapping::SubmapMapCapacityFromConfig(c));
-  for (std::size_t k = 0; k < t.scans.size(); ++k) (void)map.InsertScan(t.scans[k], t.scan_sonar_poses[k]);
+  for (std::size_t k = 0; k < t.scans.size(); ++k)
+    (void)map.InsertScan(t.scans[k], t.scan_sonar_poses[k]);
   for (auto _ : state) {
     global.Fuse(0, map, t.bases[0]);
     state.PauseTiming();
@@ -120,11 +121,13 @@ void BM_InsertScan(benchmark::State& state) {
     state.ResumeTiming();
   }
   const auto scans = static_cast<double>(map.Scans());
-  state.counters["per_scan"] = benchmark::Counter(scans, benchmark::Counter::kIsIterationInvariantRate |
-                                                               benchmark::Counter::kInvert);
+  state.counters["per_scan"] = benchmark::Counter(
+      scans, benchmark::Counter::kIsIterationInvariantRate | benchmark::Counter::kInvert);
   const double fused_scans = scans * static_cast<double>(state.iterations());
-  state.counters["voxels_per_scan"] = static_cast<double>(global.Stats().voxels_added) / fused_scans;
-  state.counters["ray_steps_per_scan"] = static_cast<double>(global.Stats().ray_voxels) / fused_scans;
+  state.counters["voxels_per_scan"] =
+      static_cast<double>(global.Stats().voxels_added) / fused_scans;
+  state.counters["ray_steps_per_scan"] =
+      static_cast<double>(global.Stats().ray_voxels) / fused_scans;
 }
 BENCHMARK(BM_InsertScan)->Name("maps/insert_100_scans_96_beams")->Unit(benchmark::kMillisecond);
 
@@ -147,7 +150,9 @@ void BM_InsertScanOctoMap(benchmark::State& state) {
   }
   state.counters["beams"] = 96;
 }
-BENCHMARK(BM_InsertScanOctoMap)->Name("maps/octomap_insert_96_beam_scan")->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_InsertScanOctoMap)
+    ->Name("maps/octomap_insert_96_beam_scan")
+    ->Unit(benchmark::kMicrosecond);
 
 // Every submap's pose moves (a loop closure): take each out and fuse it again.
 // The first n tank submaps fused at their true poses into a global map of the default volume.
@@ -192,7 +197,11 @@ void BM_Refuse(benchmark::State& state) {
   state.counters["known_voxels"] = static_cast<double>(f.map.Counts().known);
   state.counters["rebuilds"] = static_cast<double>(f.map.Stats().rebuilds);
 }
-BENCHMARK(BM_Refuse)->Name("maps/refuse_all_moved")->Arg(25)->Arg(100)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_Refuse)
+    ->Name("maps/refuse_all_moved")
+    ->Arg(25)
+    ->Arg(100)
+    ->Unit(benchmark::kMillisecond);
 
 // One of n submaps moves (a small loop closure): taken out and fused again in place.
 void BM_RefuseOne(benchmark::State& state) {
@@ -219,10 +228,12 @@ struct Planning {
   planning::PlanPose start;
   explicit Planning(std::size_t submaps)
       : mo(mapping::MapOptionsFromConfig(c, Tank().start_position)),
-        cc(Eigen::Vector3d(c.planner.vehicle_box_m[0], c.planner.vehicle_box_m[1], c.planner.vehicle_box_m[2])) {
+        cc(Eigen::Vector3d(c.planner.vehicle_box_m[0], c.planner.vehicle_box_m[1],
+                           c.planner.vehicle_box_m[2])) {
     const planning::NbvOptions no = planning::NbvOptionsFromConfig(c);
     memory.resize(mapping::GlobalMap::RequiredBytes(mo) +
-                  planning::NbvPlanner::RequiredBytes(no, mapping::GlobalMap::CellCount(mo)) + 4096);
+                  planning::NbvPlanner::RequiredBytes(no, mapping::GlobalMap::CellCount(mo)) +
+                  4096);
     arena.Init(memory);
     (void)map.Init(arena, mo);
     const TankSubmaps& t = Submaps(submaps);
@@ -248,7 +259,10 @@ void BM_NbvCall(benchmark::State& state) {
   state.counters["nodes"] = static_cast<double>(step.nodes);
   state.counters["best_value"] = step.best_value;
 }
-BENCHMARK(BM_NbvCall)->Name("planner/nbv_call_half_explored_tank")->Unit(benchmark::kMillisecond)->Iterations(10);
+BENCHMARK(BM_NbvCall)
+    ->Name("planner/nbv_call_half_explored_tank")
+    ->Unit(benchmark::kMillisecond)
+    ->Iterations(10);
 
 // Algorithm 1's revisit evaluation for 3 candidates: path along the cached tree, and its gain.
 void BM_Revisit(benchmark::State& state) {
@@ -263,7 +277,8 @@ void BM_Revisit(benchmark::State& state) {
   std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
     return p.planner.Nodes()[a].cost > p.planner.Nodes()[b].cost;
   });
-  for (std::size_t k = 0; k < 3 && k * 7 < order.size(); ++k) candidates.push_back(p.planner.Nodes()[order[k * 7]].pose);
+  for (std::size_t k = 0; k < 3 && k * 7 < order.size(); ++k)
+    candidates.push_back(p.planner.Nodes()[order[k * 7]].pose);
   std::vector<std::byte> mem(64 * sizeof(planning::PlanPose) + 64);
   alloc::Arena arena(mem);
   alloc::FixedVector<planning::PlanPose> path;
@@ -275,7 +290,8 @@ void BM_Revisit(benchmark::State& state) {
       int edges = 0;
       if (p.planner.RevisitPath(candidate, p.cc, path, &edges).ok()) {
         ++ok;
-        benchmark::DoNotOptimize(p.planner.PathGain(std::span<const planning::PlanPose>(path.data(), path.size())));
+        benchmark::DoNotOptimize(
+            p.planner.PathGain(std::span<const planning::PlanPose>(path.data(), path.size())));
       }
     }
   }

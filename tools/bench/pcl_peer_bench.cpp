@@ -38,9 +38,13 @@ const Eigen::Vector3f kView(2.5f, 0, 0);
 // Glossy's side: the cloud with its tree and normals (radius 0.15 m) already computed.
 struct Ours {
   explicit Ours(const std::vector<Eigen::Vector3f>& p)
-      : pts(p), memory(features::KdTree::RequiredBytes(p.size()) + features::ShotScratch::RequiredBytes(p.size()) +
-                       p.size() * sizeof(features::Keypoint) + 1024),
-        arena(memory), normals(p.size()), responses(p.size()) {
+      : pts(p),
+        memory(features::KdTree::RequiredBytes(p.size()) +
+               features::ShotScratch::RequiredBytes(p.size()) +
+               p.size() * sizeof(features::Keypoint) + 1024),
+        arena(memory),
+        normals(p.size()),
+        responses(p.size()) {
     (void)tree.Init(arena, p.size());
     (void)scratch.Init(arena, p.size());
     (void)keypoints.Init(arena, p.size());
@@ -50,7 +54,8 @@ struct Ours {
   // The same normals as a PCL cloud, so that both sides start from identical inputs.
   pcl::PointCloud<pcl::Normal>::Ptr PclNormals() const {
     auto out = pcl::make_shared<pcl::PointCloud<pcl::Normal>>();
-    for (const auto& n : normals) out->push_back(pcl::Normal(n.n.x(), n.n.y(), n.n.z(), n.curvature));
+    for (const auto& n : normals)
+      out->push_back(pcl::Normal(n.n.x(), n.n.y(), n.n.z(), n.curvature));
     return out;
   }
   std::vector<Eigen::Vector3f> pts;
@@ -92,7 +97,10 @@ void Normals(benchmark::State& state) {
   }
   Report(state, a, b);
 }
-BENCHMARK(Normals)->Name("features/versus_pcl_normals_9600")->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(Normals)
+    ->Name("features/versus_pcl_normals_9600")
+    ->Iterations(5)
+    ->Unit(benchmark::kMillisecond);
 
 void Harris(benchmark::State& state) {
   const auto pts = SubmapCloud(0, 1);
@@ -124,7 +132,10 @@ void Harris(benchmark::State& state) {
   state.counters["glossy_keypoints"] = static_cast<double>(g.keypoints.size());
   state.counters["pcl_keypoints"] = static_cast<double>(out.size());
 }
-BENCHMARK(Harris)->Name("features/versus_pcl_harris_9600")->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(Harris)
+    ->Name("features/versus_pcl_harris_9600")
+    ->Iterations(5)
+    ->Unit(benchmark::kMillisecond);
 
 void Shot(benchmark::State& state) {
   const auto pts = SubmapCloud(0, 1);
@@ -141,7 +152,8 @@ void Shot(benchmark::State& state) {
     for (std::size_t k = 0; k < 512; ++k) {
       const Eigen::Vector3f& c = g.pts[k * 18];
       features::LocalFrame f;
-      benchmark::DoNotOptimize(features::ComputeShotAndFrame(g.tree, g.normals, c, 0.3f, g.scratch, f, mine[k]));
+      benchmark::DoNotOptimize(
+          features::ComputeShotAndFrame(g.tree, g.normals, c, 0.3f, g.scratch, f, mine[k]));
     }
     auto t1 = Clock::now();
     pcl::SHOTEstimation<pcl::PointXYZ, pcl::Normal, pcl::SHOT352> shot;
@@ -159,11 +171,15 @@ void Shot(benchmark::State& state) {
   double worst = 0;
   for (std::size_t k = 0; k < 512; ++k) {
     if (!std::isfinite(out[k].descriptor[0])) continue;
-    for (std::size_t i = 0; i < 352; ++i) worst = std::max(worst, static_cast<double>(std::abs(out[k].descriptor[i] - mine[k][i])));
+    for (std::size_t i = 0; i < 352; ++i)
+      worst = std::max(worst, static_cast<double>(std::abs(out[k].descriptor[i] - mine[k][i])));
   }
   state.counters["max_abs_difference"] = worst;
 }
-BENCHMARK(Shot)->Name("features/versus_pcl_shot_512_points")->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(Shot)
+    ->Name("features/versus_pcl_shot_512_points")
+    ->Iterations(5)
+    ->Unit(benchmark::kMillisecond);
 
 void IcpPlane(benchmark::State& state) {
   const auto target_pts = SubmapCloud(0, 1);
@@ -172,14 +188,20 @@ void IcpPlane(benchmark::State& state) {
   auto target = pcl::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   for (std::size_t i = 0; i < target_pts.size(); ++i) {
     pcl::PointNormal p;
-    p.x = target_pts[i].x(); p.y = target_pts[i].y(); p.z = target_pts[i].z();
-    p.normal_x = g.normals[i].n.x(); p.normal_y = g.normals[i].n.y(); p.normal_z = g.normals[i].n.z();
+    p.x = target_pts[i].x();
+    p.y = target_pts[i].y();
+    p.z = target_pts[i].z();
+    p.normal_x = g.normals[i].n.x();
+    p.normal_y = g.normals[i].n.y();
+    p.normal_z = g.normals[i].n.z();
     target->push_back(p);
   }
   auto source = pcl::make_shared<pcl::PointCloud<pcl::PointNormal>>();
   for (const auto& q : source_pts) {
     pcl::PointNormal p;
-    p.x = q.x(); p.y = q.y(); p.z = q.z();
+    p.x = q.x();
+    p.y = q.y();
+    p.z = q.z();
     source->push_back(p);
   }
   registration::IcpOptions o;
@@ -195,7 +217,9 @@ void IcpPlane(benchmark::State& state) {
     benchmark::DoNotOptimize(registration::Align(source_pts, g.tree, g.normals, guess, o).ok());
     auto t1 = Clock::now();
     pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal> icp;
-    icp.setTransformationEstimation(pcl::make_shared<pcl::registration::TransformationEstimationPointToPlaneLLS<pcl::PointNormal, pcl::PointNormal>>());
+    icp.setTransformationEstimation(
+        pcl::make_shared<pcl::registration::TransformationEstimationPointToPlaneLLS<
+            pcl::PointNormal, pcl::PointNormal>>());
     icp.setInputSource(source);
     icp.setInputTarget(target);
     icp.setMaxCorrespondenceDistance(0.3);
@@ -210,7 +234,10 @@ void IcpPlane(benchmark::State& state) {
   Report(state, a, b);
   state.counters["pcl_iterations"] = pcl_iterations;
 }
-BENCHMARK(IcpPlane)->Name("features/versus_pcl_icp_point_to_plane_9600")->Iterations(5)->Unit(benchmark::kMillisecond);
+BENCHMARK(IcpPlane)
+    ->Name("features/versus_pcl_icp_point_to_plane_9600")
+    ->Iterations(5)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace glossy::bench

@@ -23,7 +23,8 @@ namespace glossy::slam {
 namespace {
 
 std::string DataPath(const char* name) {
-  const std::filesystem::path p = std::filesystem::path(GLOSSY_SHARED_DATA_DIR) / "posegraphs" / name;
+  const std::filesystem::path p =
+      std::filesystem::path(GLOSSY_SHARED_DATA_DIR) / "posegraphs" / name;
   return std::filesystem::exists(p) ? p.string() : std::string();
 }
 
@@ -88,8 +89,12 @@ void BatchG2o(benchmark::State& state, const char* file) {
   state.counters["chi2"] = chi2;
   state.counters["iterations"] = iterations;
 }
-BENCHMARK_CAPTURE(BatchG2o, sphere2500, "sphere2500.g2o")->Name("posegraph/batch_sphere2500")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BatchG2o, garage, "parking-garage.g2o")->Name("posegraph/batch_garage")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BatchG2o, sphere2500, "sphere2500.g2o")
+    ->Name("posegraph/batch_sphere2500")
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BatchG2o, garage, "parking-garage.g2o")
+    ->Name("posegraph/batch_garage")
+    ->Unit(benchmark::kMillisecond);
 
 // A submap-sized mission graph: each node has an XYH odometry and a ZPR factor (plus the prior
 // on the first), and every 5th node a loop closure to an earlier node nearby, so about 3 factors
@@ -133,8 +138,10 @@ class MissionGraph {
         if (d < best_d) best_d = d, best = j;
       }
       const Vec3 l = geometry::RelativeXYH(truths_[best], truth);
-      ok = ok && p_.graph.AddFactor(*MakeLoopXYH(static_cast<std::uint32_t>(best), v, l,
-                                                 Mat3(Vec3(1e-3, 1e-3, 1e-4).asDiagonal()))).ok();
+      ok = ok && p_.graph
+                     .AddFactor(*MakeLoopXYH(static_cast<std::uint32_t>(best), v, l,
+                                             Mat3(Vec3(1e-3, 1e-3, 1e-4).asDiagonal())))
+                     .ok();
     }
     truths_.push_back(truth);
     return ok;
@@ -177,8 +184,13 @@ void IncrementalUpdate(benchmark::State& state) {
   state.counters["d_opt"] = d_opt;
   state.counters["nodes"] = static_cast<double>(m.graph().num_variables());
 }
-BENCHMARK(IncrementalUpdate)->Name("posegraph/incremental_update_plus_sigma_r")
-    ->Arg(50)->Arg(200)->Arg(1000)->Iterations(50)->Unit(benchmark::kMicrosecond);
+BENCHMARK(IncrementalUpdate)
+    ->Name("posegraph/incremental_update_plus_sigma_r")
+    ->Arg(50)
+    ->Arg(200)
+    ->Arg(1000)
+    ->Iterations(50)
+    ->Unit(benchmark::kMicrosecond);
 
 // Σ_r alone on a 1000-node graph: the newest pose (O(1)) and an old one (a sparse solve).
 void SigmaR(benchmark::State& state) {
@@ -198,7 +210,11 @@ void SigmaR(benchmark::State& state) {
     benchmark::DoNotOptimize(sigma.ok());
   }
 }
-BENCHMARK(SigmaR)->Name("posegraph/marginal_1000_nodes")->Arg(1)->Arg(0)->Unit(benchmark::kMicrosecond);
+BENCHMARK(SigmaR)
+    ->Name("posegraph/marginal_1000_nodes")
+    ->Arg(1)
+    ->Arg(0)
+    ->Unit(benchmark::kMicrosecond);
 
 // Virtual odometry along a 20-node path.
 void VirtualOdometry20(benchmark::State& state) {
@@ -212,11 +228,14 @@ void VirtualOdometry20(benchmark::State& state) {
   }
   const Mat6 sigma = 1e-3 * Mat6::Identity();
   for (auto _ : state) {
-    const Result<VirtualOdometryResult> r = PropagateVirtualOdometry(Pose3::Identity(), sigma, path, model);
+    const Result<VirtualOdometryResult> r =
+        PropagateVirtualOdometry(Pose3::Identity(), sigma, path, model);
     benchmark::DoNotOptimize(r.ok());
   }
 }
-BENCHMARK(VirtualOdometry20)->Name("posegraph/virtual_odometry_20_nodes")->Unit(benchmark::kMicrosecond);
+BENCHMARK(VirtualOdometry20)
+    ->Name("posegraph/virtual_odometry_20_nodes")
+    ->Unit(benchmark::kMicrosecond);
 
 #ifdef GLOSSY_BENCH_CERES
 // Ceres (SPARSE_NORMAL_CHOLESKY, the pose_graph_3d formulation) and Glossy on the same problem
@@ -246,8 +265,14 @@ void VersusCeres(benchmark::State& state, const char* file) {
   state.counters["glossy_chi2"] = glossy_chi2;
   state.counters["ceres_chi2"] = ceres_chi2;
 }
-BENCHMARK_CAPTURE(VersusCeres, sphere2500, "sphere2500.g2o")->Name("posegraph/versus_ceres_sphere2500")->Iterations(3)->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(VersusCeres, garage, "parking-garage.g2o")->Name("posegraph/versus_ceres_garage")->Iterations(3)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(VersusCeres, sphere2500, "sphere2500.g2o")
+    ->Name("posegraph/versus_ceres_sphere2500")
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(VersusCeres, garage, "parking-garage.g2o")
+    ->Name("posegraph/versus_ceres_garage")
+    ->Iterations(3)
+    ->Unit(benchmark::kMillisecond);
 #endif
 
 }  // namespace

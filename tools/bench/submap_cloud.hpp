@@ -18,7 +18,8 @@ inline std::vector<Eigen::Vector3f> SubmapCloud(float shift, std::uint32_t seed)
   for (int s = 0; s < 100; ++s) {
     const float x = 0.05f * static_cast<float>(s) + shift;
     for (int b = 0; b < 96; ++b) {
-      const float angle = (-14.5f + 29.0f * static_cast<float>(b) / 95.0f) * std::numbers::pi_v<float> / 180;
+      const float angle =
+          (-14.5f + 29.0f * static_cast<float>(b) / 95.0f) * std::numbers::pi_v<float> / 180;
       const float y = 3.0f * std::tan(angle);
       float z = 3.0f - 0.15f * std::sin(2 * x) * std::cos(3 * y);
       if (std::abs(x - 2.5f) < 0.3f && std::abs(y - 0.2f) < 0.3f) z -= 0.6f;  // the box

@@ -20,8 +20,10 @@ int RunBench(int argc, char** argv) {
   }
   for (; i < argc; ++i) {
     if (std::strcmp(argv[i], "--help") == 0) {
-      std::puts("usage: glossy bench [SUITE] [--benchmark_* options]\n"
-                "  SUITE: alloc, posegraph, features, hal, maps, planner (benchmarks are named SUITE/...)");
+      std::puts(
+          "usage: glossy bench [SUITE] [--benchmark_* options]\n"
+          "  SUITE: alloc, posegraph, features, hal, maps, planner (benchmarks are named "
+          "SUITE/...)");
       return app::kExitOk;
     }
     args.emplace_back(argv[i]);

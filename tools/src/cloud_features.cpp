@@ -25,7 +25,8 @@ Status CloudFeatures::Compute(float normal_radius, const features::HarrisOptions
   return Status::Ok();
 }
 
-bool CloudFeatures::Shot(const Eigen::Vector3f& centre, float radius, features::ShotDescriptor& out) {
+bool CloudFeatures::Shot(const Eigen::Vector3f& centre, float radius,
+                         features::ShotDescriptor& out) {
   features::LocalFrame frame;
   return features::ComputeShotAndFrame(tree_, normals_, centre, radius, scratch_, frame, out);
 }

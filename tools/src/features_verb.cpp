@@ -90,16 +90,23 @@ int RunFeatures(int argc, char** argv) {
     } else if (a == "--harris-method") {
       const char* v = value();
       const std::string m = v ? v : "";
-      if (m == "harris") harris.method = features::HarrisMethod::kHarris;
-      else if (m == "noble") harris.method = features::HarrisMethod::kNoble;
-      else if (m == "lowe") harris.method = features::HarrisMethod::kLowe;
-      else if (m == "tomasi") harris.method = features::HarrisMethod::kTomasi;
-      else if (m == "curvature") harris.method = features::HarrisMethod::kCurvature;
-      else return Usage("--harris-method takes harris, noble, lowe, tomasi or curvature");
+      if (m == "harris")
+        harris.method = features::HarrisMethod::kHarris;
+      else if (m == "noble")
+        harris.method = features::HarrisMethod::kNoble;
+      else if (m == "lowe")
+        harris.method = features::HarrisMethod::kLowe;
+      else if (m == "tomasi")
+        harris.method = features::HarrisMethod::kTomasi;
+      else if (m == "curvature")
+        harris.method = features::HarrisMethod::kCurvature;
+      else
+        return Usage("--harris-method takes harris, noble, lowe, tomasi or curvature");
     } else if (a == "--shot-at") {
       const char* v = value();
       shot_at = v ? v : "";
-      if (shot_at != "keypoints" && shot_at != "all") return Usage("--shot-at takes keypoints or all");
+      if (shot_at != "keypoints" && shot_at != "all")
+        return Usage("--shot-at takes keypoints or all");
     } else if (a == "-o") {
       const char* v = value();
       if (!v) return Usage("-o needs a prefix");
@@ -115,7 +122,9 @@ int RunFeatures(int argc, char** argv) {
   }
   if (input.empty() || prefix.empty() || normal_radius == 0 || shot_radius == 0 ||
       harris_radius == 0 || !have_threshold) {
-    return Usage("IN, -o, --normal-radius, --shot-radius, --harris-radius and --harris-threshold are required");
+    return Usage(
+        "IN, -o, --normal-radius, --shot-radius, --harris-radius and --harris-threshold are "
+        "required");
   }
   const auto t0 = std::chrono::steady_clock::now();
   Result<features::PointCloud> loaded = features::ReadPointCloud(input);
@@ -137,8 +146,8 @@ int RunFeatures(int argc, char** argv) {
   const std::size_t n = pts.size();
   const auto& normals = f.normals();
   const auto& keypoints = f.keypoints();
-  const std::string normals_path = prefix + ".normals.csv", keypoints_path = prefix + ".keypoints.csv",
-                    shot_path = prefix + ".shot.csv";
+  const std::string normals_path = prefix + ".normals.csv",
+                    keypoints_path = prefix + ".keypoints.csv", shot_path = prefix + ".shot.csv";
   std::FILE* fn = Open(normals_path);
   if (!fn) return app::kExitFailure;
   std::size_t valid_normals = 0;

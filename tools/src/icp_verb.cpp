@@ -78,7 +78,8 @@ int RunIcp(int argc, char** argv) {
     }
   }
   const std::size_t n = target->points.size();
-  std::vector<std::byte> memory(features::KdTree::RequiredBytes(n) + n * sizeof(std::uint32_t) + 256);
+  std::vector<std::byte> memory(features::KdTree::RequiredBytes(n) + n * sizeof(std::uint32_t) +
+                                256);
   alloc::Arena arena(memory);
   features::KdTree tree;
   alloc::FixedVector<std::uint32_t> scratch;
@@ -98,7 +99,9 @@ int RunIcp(int argc, char** argv) {
       tree.Nearest(target->points[i], 2, idx, d2);
       if (d2.size() == 2) spacing.push_back(std::sqrt(d2[1]));
     }
-    std::nth_element(spacing.begin(), spacing.begin() + static_cast<std::ptrdiff_t>(spacing.size() / 2), spacing.end());
+    std::nth_element(spacing.begin(),
+                     spacing.begin() + static_cast<std::ptrdiff_t>(spacing.size() / 2),
+                     spacing.end());
     normal_radius = spacing.empty() ? 0.1f
                                     : std::clamp(5.0f * spacing[spacing.size() / 2], 1e-6f,
                                                  features::kMaxRadius_m);
@@ -115,8 +118,10 @@ int RunIcp(int argc, char** argv) {
     return app::kExitFailure;
   }
   r->transform = registration::AbsoluteTransform(r->transform, origin);
-  std::printf("{\"source\":\"%s\",\"target\":\"%s\",\"method\":\"%s\",\"transform\":[", files[0].c_str(),
-              files[1].c_str(), o.method == registration::IcpOptions::Method::kPointToPlane ? "point_to_plane" : "point_to_point");
+  std::printf("{\"source\":\"%s\",\"target\":\"%s\",\"method\":\"%s\",\"transform\":[",
+              files[0].c_str(), files[1].c_str(),
+              o.method == registration::IcpOptions::Method::kPointToPlane ? "point_to_plane"
+                                                                          : "point_to_point");
   for (int i = 0; i < 16; ++i) std::printf("%s%.12g", i ? "," : "", r->transform(i / 4, i % 4));
   std::printf(
       "],\"fitness\":%.9g,\"inlier_ratio\":%.6f,\"rmse\":%.9g,\"iterations\":%d,"

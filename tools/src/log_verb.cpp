@@ -25,10 +25,14 @@ int Usage(const std::string& message) { return UsageError("log", message, kUsage
 
 const char* SourceName(replay::LogSource s) {
   switch (s) {
-    case replay::LogSource::kSim: return "sim";
-    case replay::LogSource::kDds: return "dds";
-    case replay::LogSource::kReplay: return "replay";
-    case replay::LogSource::kUnknown: break;
+    case replay::LogSource::kSim:
+      return "sim";
+    case replay::LogSource::kDds:
+      return "dds";
+    case replay::LogSource::kReplay:
+      return "replay";
+    case replay::LogSource::kUnknown:
+      break;
   }
   return "unknown";
 }
@@ -71,21 +75,24 @@ int Info(const std::string& path) {
     ++records;
     ++counts[replay::RecordTypeName(rec.type)];
   }
-  std::printf("{\"file\":\"%s\",\"version\":%u,\"source\":\"%s\",\"config_hash\":\"%016llx\","
-              "\"records\":%llu,\"by_type\":{",
-              JsonEscape(path).c_str(), r.Header().version, SourceName(r.Header().source),
-              static_cast<unsigned long long>(r.Header().config_hash),
-              static_cast<unsigned long long>(records));
+  std::printf(
+      "{\"file\":\"%s\",\"version\":%u,\"source\":\"%s\",\"config_hash\":\"%016llx\","
+      "\"records\":%llu,\"by_type\":{",
+      JsonEscape(path).c_str(), r.Header().version, SourceName(r.Header().source),
+      static_cast<unsigned long long>(r.Header().config_hash),
+      static_cast<unsigned long long>(records));
   bool comma = false;
   for (const auto& [name, n] : counts) {
-    std::printf("%s\"%s\":%llu", comma ? "," : "", name.c_str(), static_cast<unsigned long long>(n));
+    std::printf("%s\"%s\":%llu", comma ? "," : "", name.c_str(),
+                static_cast<unsigned long long>(n));
     comma = true;
   }
-  std::printf("},\"first_stamp_us\":%lld,\"last_stamp_us\":%lld,\"duration_s\":%.6f,"
-              "\"good_bytes\":%llu,\"error\":",
-              static_cast<long long>(first), static_cast<long long>(last),
-              (static_cast<double>(last) - static_cast<double>(first)) * 1e-6,
-              static_cast<unsigned long long>(r.GoodBytes()));
+  std::printf(
+      "},\"first_stamp_us\":%lld,\"last_stamp_us\":%lld,\"duration_s\":%.6f,"
+      "\"good_bytes\":%llu,\"error\":",
+      static_cast<long long>(first), static_cast<long long>(last),
+      (static_cast<double>(last) - static_cast<double>(first)) * 1e-6,
+      static_cast<unsigned long long>(r.GoodBytes()));
   if (o == replay::ReadOutcome::kError) {
     std::printf("\"%s\"}\n", JsonEscape(r.Error().message()).c_str());
     std::fprintf(stderr, "glossy log: %s\n", r.Error().c_str());
@@ -110,10 +117,12 @@ int Export(const std::string& path, const std::string& dir) {
   };
   Csv files[] = {
       {"dvl", "stamp_us,seq,vx_mps,vy_mps,vz_mps,bottom_lock,altitude_m"},
-      {"attitude", "stamp_us,seq,roll_rad,pitch_rad,yaw_rad,roll_rate_rps,pitch_rate_rps,yaw_rate_rps"},
+      {"attitude",
+       "stamp_us,seq,roll_rad,pitch_rad,yaw_rad,roll_rate_rps,pitch_rate_rps,yaw_rate_rps"},
       {"depth", "stamp_us,seq,pressure_pa"},
       {"sonar", "stamp_us,seq,beam,angle_rad,range_m,intensity"},
-      {"status", "stamp_us,seq,trajectory_id,waypoint_index,idle,collision,collisions,waypoints_abandoned"},
+      {"status",
+       "stamp_us,seq,trajectory_id,waypoint_index,idle,collision,collisions,waypoints_abandoned"},
       {"trajectory", "stamp_us,id,index,x_m,y_m,z_m,yaw_rad,speed_mps"},
       {"true_pose", "stamp_us,x_m,y_m,z_m,roll_rad,pitch_rad,yaw_rad,u_mps,v_mps,w_mps"},
       {"true_scan", "stamp_us,seq,beam,hit,x_m,y_m,z_m"},
@@ -123,7 +132,8 @@ int Export(const std::string& path, const std::string& dir) {
     c.f = std::fopen(p.c_str(), "w");
     if (c.f == nullptr) {
       std::fprintf(stderr, "glossy log: %s: cannot create\n", p.c_str());
-      for (Csv& d : files) if (d.f != nullptr) std::fclose(d.f);
+      for (Csv& d : files)
+        if (d.f != nullptr) std::fclose(d.f);
       return app::kExitFailure;
     }
     std::fprintf(c.f, "%s\n", c.header);
@@ -138,11 +148,12 @@ int Export(const std::string& path, const std::string& dir) {
     const long long t = rec.stamp_us;
     if (const auto* s = std::get_if<hal::SensorSample>(&rec.value)) {
       if (auto* d = std::get_if<hal::DvlSample>(s)) {
-        std::fprintf(files[0].f, "%lld,%u,%.9g,%.9g,%.9g,%d,%.9g\n", t, d->seq, d->vx_mps, d->vy_mps,
-                     d->vz_mps, d->bottom_lock ? 1 : 0, d->altitude_m);
+        std::fprintf(files[0].f, "%lld,%u,%.9g,%.9g,%.9g,%d,%.9g\n", t, d->seq, d->vx_mps,
+                     d->vy_mps, d->vz_mps, d->bottom_lock ? 1 : 0, d->altitude_m);
       } else if (auto* a = std::get_if<hal::AttitudeSample>(s)) {
         std::fprintf(files[1].f, "%lld,%u,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", t, a->seq, a->roll_rad,
-                     a->pitch_rad, a->yaw_rad, a->roll_rate_rps, a->pitch_rate_rps, a->yaw_rate_rps);
+                     a->pitch_rad, a->yaw_rad, a->roll_rate_rps, a->pitch_rate_rps,
+                     a->yaw_rate_rps);
       } else if (auto* p = std::get_if<hal::DepthSample>(s)) {
         std::fprintf(files[2].f, "%lld,%u,%.9g\n", t, p->seq, p->pressure_pa);
       } else if (auto* sc = std::get_if<hal::SonarScan>(s)) {
@@ -211,8 +222,10 @@ int RunLog(int argc, char** argv) {
   if (sub == "export") {
     std::string out;
     for (int i = 3; i < argc; ++i) {
-      if (std::string(argv[i]) == "-o" && i + 1 < argc) out = argv[++i];
-      else return Usage(std::string("unknown argument '") + argv[i] + "'");
+      if (std::string(argv[i]) == "-o" && i + 1 < argc)
+        out = argv[++i];
+      else
+        return Usage(std::string("unknown argument '") + argv[i] + "'");
     }
     if (out.empty()) return Usage("export needs -o DIR");
     return Export(argv[2], out);

@@ -11,14 +11,14 @@
 #include <vector>
 
 #include "alloc/checked_size.hpp"
-#include "hal/from_config.hpp"
 #include "alloc/memory_plan.hpp"
-#include "mapping/from_config.hpp"
-#include "planning/from_config.hpp"
+#include "hal/from_config.hpp"
 #include "hal/sonar_geometry.hpp"
+#include "mapping/from_config.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
 #include "nav/dead_reckoning.hpp"
+#include "planning/from_config.hpp"
 #include "replay/replay_hal.hpp"
 #include "sim/sim_hal.hpp"
 #include "submap/submap_builder.hpp"
@@ -135,7 +135,8 @@ int Map(int argc, char** argv) {
   // MemoryPlan, docs/maps.md): the global map's grid and every submap map in arenas, OctoMap's
   // heap for the mirror map.bt is written from (bounded by the volume) and the key ray. Sizes
   // are checked (alloc::CheckedSize): a volume too large for 64 bits is refused as an overflow.
-  const mapping::GlobalMapOptions sizing = mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+  const mapping::GlobalMapOptions sizing =
+      mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
   const mapping::SubmapMapCapacity submap_capacity = mapping::SubmapMapCapacityFromConfig(c);
   alloc::MemoryPlan plan;
   Status planned = plan.Add("map.global", mapping::GlobalMap::RequiredBytes(sizing),
@@ -240,11 +241,14 @@ int Map(int argc, char** argv) {
   const bool damaged = r.outcome == hal::NextOutcome::kError;
   if (damaged) std::fprintf(stderr, "glossy map: %s (mapping the good prefix)\n", r.status.c_str());
   std::uint64_t rejected = 0;
-  for (int k = 0; k < hal::kStreamCount; ++k) rejected += sensors.Stats(static_cast<hal::Stream>(k)).TotalRejected();
+  for (int k = 0; k < hal::kStreamCount; ++k)
+    rejected += sensors.Stats(static_cast<hal::Stream>(k)).TotalRejected();
   std::string rejected_text, rejected_json;
   Rejections(replay, rejected_text, rejected_json);
   if (capped) {
-    std::fprintf(stderr, "glossy map: %s: capacities.max_submaps (%llu) reached; the rest of the log is not mapped\n",
+    std::fprintf(stderr,
+                 "glossy map: %s: capacities.max_submaps (%llu) reached; the rest of the log is "
+                 "not mapped\n",
                  log.c_str(), static_cast<unsigned long long>(c.capacities.max_submaps));
   }
   if (global_ready && scans_in_submap > 0) {  // the last, partial submap
@@ -276,7 +280,8 @@ int Map(int argc, char** argv) {
   plan.RecordHeapUse("map.octree", global.OctreeHighWaterBytes());
   if (!rejected_text.empty())
     std::fprintf(stderr, "glossy map: %s: rejected: %s\n", log.c_str(), rejected_text.c_str());
-  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   const mapping::MapCounts& n = global.Counts();
   std::printf(
       "{\"log\":\"%s\",\"poses\":\"%s\",\"submaps\":%zu,\"scans\":%llu,\"rejected\":%llu,"

@@ -124,7 +124,8 @@ int RunPosegraph(int argc, char** argv) {
       const char* v = value("--max-iterations");
       char* end = nullptr;
       const long n = v ? std::strtol(v, &end, 10) : 0;
-      if (!v || *end != '\0' || n < 1 || n > 100000) return Usage("--max-iterations takes 1..100000");
+      if (!v || *end != '\0' || n < 1 || n > 100000)
+        return Usage("--max-iterations takes 1..100000");
       a.options.max_iterations = static_cast<int>(n);
     } else if (arg == "--pose") {
       const char* v = value("--pose");
@@ -143,7 +144,8 @@ int RunPosegraph(int argc, char** argv) {
       return Usage("unexpected argument '" + arg + "'");
     }
   }
-  if (a.action != "optimize" && a.action != "marginals") return Usage("expected optimize or marginals");
+  if (a.action != "optimize" && a.action != "marginals")
+    return Usage("expected optimize or marginals");
   if (a.input.empty()) return Usage("expected an input .g2o file");
   if (a.action == "marginals" && !a.has_pose) return Usage("marginals needs --pose ID");
 
@@ -178,20 +180,22 @@ int RunPosegraph(int argc, char** argv) {
   if (a.action == "optimize") {
     if (!a.output.empty()) {
       std::vector<slam::Pose3> poses;
-      for (std::uint32_t v = 0; v < loaded.graph.num_variables(); ++v) poses.push_back(loaded.graph.value(v));
+      for (std::uint32_t v = 0; v < loaded.graph.num_variables(); ++v)
+        poses.push_back(loaded.graph.value(v));
       const Status s = slam::WriteG2o(a.output, *g2o, poses);
       if (!s.ok()) {
         std::fprintf(stderr, "glossy posegraph: %s\n", s.c_str());
         return app::kExitFailure;
       }
     }
-    std::printf("{\"input\":\"%s\",\"vertices\":%zu,\"edges\":%zu,\"solver\":\"%s\",\"init\":\"%s\","
-                "\"initial_chi2\":%.10g,\"final_chi2\":%.10g,\"iterations\":%d,\"converged\":%s,"
-                "\"factor_blocks\":%zu,\"solve_seconds\":%.6f,\"total_seconds\":%.6f}\n",
-                a.input.c_str(), g2o->vertices.size(), g2o->edges.size(),
-                a.options.method == SolverOptions::Method::kGaussNewton ? "gn" : "lm",
-                a.init.c_str(), r->initial_chi2, r->final_chi2, r->iterations,
-                r->converged ? "true" : "false", r->factor_blocks, solve_s, total_s);
+    std::printf(
+        "{\"input\":\"%s\",\"vertices\":%zu,\"edges\":%zu,\"solver\":\"%s\",\"init\":\"%s\","
+        "\"initial_chi2\":%.10g,\"final_chi2\":%.10g,\"iterations\":%d,\"converged\":%s,"
+        "\"factor_blocks\":%zu,\"solve_seconds\":%.6f,\"total_seconds\":%.6f}\n",
+        a.input.c_str(), g2o->vertices.size(), g2o->edges.size(),
+        a.options.method == SolverOptions::Method::kGaussNewton ? "gn" : "lm", a.init.c_str(),
+        r->initial_chi2, r->final_chi2, r->iterations, r->converged ? "true" : "false",
+        r->factor_blocks, solve_s, total_s);
     return app::kExitOk;
   }
 
@@ -214,9 +218,10 @@ int RunPosegraph(int argc, char** argv) {
                  static_cast<unsigned long long>(a.pose), m.status().c_str());
     return app::kExitFailure;
   }
-  std::printf("{\"input\":\"%s\",\"pose\":%llu,\"final_chi2\":%.10g,\"order\":\"tx ty tz rx ry rz\","
-              "\"covariance\":[",
-              a.input.c_str(), static_cast<unsigned long long>(a.pose), r->final_chi2);
+  std::printf(
+      "{\"input\":\"%s\",\"pose\":%llu,\"final_chi2\":%.10g,\"order\":\"tx ty tz rx ry rz\","
+      "\"covariance\":[",
+      a.input.c_str(), static_cast<unsigned long long>(a.pose), r->final_chi2);
   for (int i = 0; i < 6; ++i) {
     std::printf("%s[", i ? "," : "");
     for (int j = 0; j < 6; ++j) std::printf("%s%.10g", j ? "," : "", (*m)(i, j));

@@ -26,7 +26,8 @@ constexpr const char* kUsage =
     "With --dds it is the vehicle process instead: it publishes the sensors on DDS at wall-clock\n"
     "rate (hal.dds_config_file, loopback only) and follows the waypoints it receives; without a\n"
     "waypoint command it flies the survey; --time-scale runs F simulated seconds per second,\n"
-    "--wait-subscriber waits up to S seconds for a sonar subscriber before starting. Defaults: world hal.world_file, seed hal.seed,\n"
+    "--wait-subscriber waits up to S seconds for a sonar subscriber before starting. Defaults: "
+    "world hal.world_file, seed hal.seed,\n"
     "survey perimeter, speed 0.3 m/s.\n";
 
 int Usage(const std::string& message) { return UsageError("sim", message, kUsage); }
@@ -52,8 +53,9 @@ struct PathTruth final : hal::TruthSink {
   double distance_m = 0;
   hal::TruthSink* next = nullptr;
   void OnTruePose(const hal::TruePose& p) override {
-    if (have) distance_m += std::hypot(p.pose.x_m - last.pose.x_m, p.pose.y_m - last.pose.y_m,
-                                       p.pose.z_m - last.pose.z_m);
+    if (have)
+      distance_m += std::hypot(p.pose.x_m - last.pose.x_m, p.pose.y_m - last.pose.y_m,
+                               p.pose.z_m - last.pose.z_m);
     last = p;
     have = true;
     if (next != nullptr) next->OnTruePose(p);
@@ -95,9 +97,12 @@ int RunSim(int argc, char** argv) {
       if (r.ok()) *out = *r;
       parsed = r.status();
     };
-    if (a == "--world") world_file = v;
-    else if (a == "--survey") survey = v;
-    else if (a == "--record") record = v;
+    if (a == "--world")
+      world_file = v;
+    else if (a == "--survey")
+      survey = v;
+    else if (a == "--record")
+      record = v;
     else if (a == "--duration") {
       take(&duration_s, OptionRange<double>{0.001, 1e7}, "seconds");
     } else if (a == "--speed") {
@@ -142,7 +147,8 @@ int RunSim(int argc, char** argv) {
   PathTruth path;
   simhal.SetTruthSink(&path);
   if (!record.empty()) {
-    if (Status s = rec.Open(record, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim});
+    if (Status s =
+            rec.Open(record, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim});
         !s.ok()) {
       std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
       return app::kExitFailure;
@@ -171,11 +177,12 @@ int RunSim(int argc, char** argv) {
               world.name.c_str(), static_cast<unsigned long long>(c.hal.seed), survey.c_str(),
               static_cast<double>(simhal.SimTimeUs()) * 1e-6);
   PrintStats(stdout, sensors);
-  std::printf(",\"survey_loops\":%u,\"collisions\":%u,\"distance_m\":%.3f,\"rays\":%llu,"
-              "\"final_position_m\":[%.4f,%.4f,%.4f]",
-              loops, simhal.CurrentStatus().collisions, path.distance_m,
-              static_cast<unsigned long long>(simhal.RaysCast()), path.last.pose.x_m,
-              path.last.pose.y_m, path.last.pose.z_m);
+  std::printf(
+      ",\"survey_loops\":%u,\"collisions\":%u,\"distance_m\":%.3f,\"rays\":%llu,"
+      "\"final_position_m\":[%.4f,%.4f,%.4f]",
+      loops, simhal.CurrentStatus().collisions, path.distance_m,
+      static_cast<unsigned long long>(simhal.RaysCast()), path.last.pose.x_m, path.last.pose.y_m,
+      path.last.pose.z_m);
   if (!record.empty()) {
     std::printf(",\"log\":\"%s\",\"records\":%llu,\"bytes\":%llu", record.c_str(),
                 static_cast<unsigned long long>(rec.Stats().records),

@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "config/config.hpp"
-#include "hal/from_config.hpp"
 #include "features/harris.hpp"
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
+#include "hal/from_config.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "io/file.hpp"
 #include "nav/dead_reckoning.hpp"
@@ -125,10 +125,11 @@ int RunVocab(int argc, char** argv) {
       std::printf("{\"file\":\"%s\",\"ok\":false}\n", argv[2]);
       return app::kExitFailure;
     }
-    std::printf("{\"file\":\"%s\",\"ok\":true,\"words\":%zu,\"dimension\":%zu,\"seed\":%llu,"
-                "\"training_descriptors\":%llu}\n",
-                argv[2], v->size(), v->dimension(), static_cast<unsigned long long>(v->seed()),
-                static_cast<unsigned long long>(v->training_count()));
+    std::printf(
+        "{\"file\":\"%s\",\"ok\":true,\"words\":%zu,\"dimension\":%zu,\"seed\":%llu,"
+        "\"training_descriptors\":%llu}\n",
+        argv[2], v->size(), v->dimension(), static_cast<unsigned long long>(v->seed()),
+        static_cast<unsigned long long>(v->training_count()));
     return app::kExitOk;
   }
   if (action != "build") return Usage("unknown action '" + action + "'");
@@ -176,7 +177,8 @@ int RunVocab(int argc, char** argv) {
     }
     if (!parsed.ok()) return Usage(parsed.c_str());
   }
-  if (inputs.empty() || output.empty() || words == 0) return Usage("build needs clouds, --words and -o");
+  if (inputs.empty() || output.empty() || words == 0)
+    return Usage("build needs clouds, --words and -o");
   config::Config config;
   if (!app::LoadOrReport("glossy vocab", cargs, config)) return app::kExitFailure;
   std::vector<float> descriptors;
@@ -204,7 +206,8 @@ int RunVocab(int argc, char** argv) {
       std::fprintf(stderr, "glossy vocab: %s\n", cloud.status().c_str());
       return app::kExitFailure;
     }
-    const Result<std::size_t> added = Describe(std::move(cloud).value(), normal_r, shot_r, harris, descriptors);
+    const Result<std::size_t> added =
+        Describe(std::move(cloud).value(), normal_r, shot_r, harris, descriptors);
     if (!added.ok()) {
       std::fprintf(stderr, "glossy vocab: %s: %s\n", path.c_str(), added.status().c_str());
       return app::kExitFailure;
@@ -222,10 +225,11 @@ int RunVocab(int argc, char** argv) {
     std::fprintf(stderr, "glossy vocab: %s\n", s.c_str());
     return app::kExitFailure;
   }
-  std::printf("{\"output\":\"%s\",\"inputs\":%zu,\"submaps\":%zu,\"descriptors\":%zu,\"words\":%zu,"
-              "\"seed\":%llu}\n",
-              output.c_str(), inputs.size(), submaps, descriptors.size() / features::kShotSize, v->size(),
-              static_cast<unsigned long long>(v->seed()));
+  std::printf(
+      "{\"output\":\"%s\",\"inputs\":%zu,\"submaps\":%zu,\"descriptors\":%zu,\"words\":%zu,"
+      "\"seed\":%llu}\n",
+      output.c_str(), inputs.size(), submaps, descriptors.size() / features::kShotSize, v->size(),
+      static_cast<unsigned long long>(v->seed()));
   return app::kExitOk;
 }
 

@@ -56,16 +56,23 @@ void HarrisResponses(const KdTree& cloud, std::span<const Normal> normals, const
     if (tr == 0.0f) continue;
     const float det = M.determinant();
     switch (o.method) {
-      case HarrisMethod::kHarris: responses[i] = 0.04f + det - 0.04f * tr * tr; break;
-      case HarrisMethod::kNoble: responses[i] = det / tr; break;
-      case HarrisMethod::kLowe: responses[i] = det / (tr * tr); break;
+      case HarrisMethod::kHarris:
+        responses[i] = 0.04f + det - 0.04f * tr * tr;
+        break;
+      case HarrisMethod::kNoble:
+        responses[i] = det / tr;
+        break;
+      case HarrisMethod::kLowe:
+        responses[i] = det / (tr * tr);
+        break;
       case HarrisMethod::kTomasi: {
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3f> eig;
         eig.computeDirect(M, Eigen::EigenvaluesOnly);
         responses[i] = eig.eigenvalues()[0];
         break;
       }
-      case HarrisMethod::kCurvature: break;
+      case HarrisMethod::kCurvature:
+        break;
     }
   }
 }

@@ -56,8 +56,9 @@ std::uint32_t KdTree::BuildNode(std::uint32_t begin, std::uint32_t end) {
     int dim = 0;
     (hi - lo).maxCoeff(&dim);
     const std::uint32_t mid = begin + (end - begin) / 2;
-    std::nth_element(perm_.begin() + begin, perm_.begin() + mid, perm_.begin() + end,
-                     [&](std::uint32_t a, std::uint32_t b) { return points_[a][dim] < points_[b][dim]; });
+    std::nth_element(
+        perm_.begin() + begin, perm_.begin() + mid, perm_.begin() + end,
+        [&](std::uint32_t a, std::uint32_t b) { return points_[a][dim] < points_[b][dim]; });
     node.dim = dim;
     node.split = points_[perm_[mid]][dim];
     nodes_[id] = node;
@@ -99,7 +100,8 @@ std::size_t KdTree::RadiusSearch(const Eigen::Vector3f& q, float radius,
   return found;
 }
 
-void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k, alloc::FixedVector<std::uint32_t>& indices,
+void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k,
+                     alloc::FixedVector<std::uint32_t>& indices,
                      alloc::FixedVector<float>& sq_dists) const {
   indices.Clear();
   sq_dists.Clear();
@@ -111,7 +113,9 @@ void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k, alloc::FixedVector
   std::size_t top = 0;
   stack[top] = 0;
   stack_bound[top++] = 0;
-  auto worst = [&] { return indices.size() < k ? std::numeric_limits<float>::infinity() : sq_dists.back(); };
+  auto worst = [&] {
+    return indices.size() < k ? std::numeric_limits<float>::infinity() : sq_dists.back();
+  };
   while (top > 0) {
     --top;
     if (stack_bound[top] > worst()) continue;

@@ -181,15 +181,18 @@ Result<PointCloud> ReadPcd(const std::string& path) {
       for (const std::string& name : v) fields.push_back({name});
     } else if (key == "SIZE" || key == "TYPE" || key == "COUNT") {
       if (v.size() != fields.size()) {
-        return Error(path, where, key + " has " + std::to_string(v.size()) + " entries for " +
-                                      std::to_string(fields.size()) + " fields");
+        return Error(path, where,
+                     key + " has " + std::to_string(v.size()) + " entries for " +
+                         std::to_string(fields.size()) + " fields");
       }
       for (std::size_t i = 0; i < v.size(); ++i) {
         std::size_t n = 0;
         if (key == "TYPE") {
-          if (v[i] != "F" && v[i] != "I" && v[i] != "U") return Error(path, where, "unknown TYPE '" + v[i] + "'");
+          if (v[i] != "F" && v[i] != "I" && v[i] != "U")
+            return Error(path, where, "unknown TYPE '" + v[i] + "'");
           fields[i].type = v[i][0];
-        } else if (!number(v[i], &n) || n == 0 || (key == "SIZE" && n != 1 && n != 2 && n != 4 && n != 8) ||
+        } else if (!number(v[i], &n) || n == 0 ||
+                   (key == "SIZE" && n != 1 && n != 2 && n != 4 && n != 8) ||
                    (key == "COUNT" && n > (1u << 20))) {
           return Error(path, where, "bad " + key + " '" + v[i] + "'");
         } else if (key == "SIZE") {
@@ -228,11 +231,13 @@ Result<PointCloud> ReadPcd(const std::string& path) {
   }
   if (!have_width) return Error(path, "header", "WIDTH missing");
   std::size_t area = 0;
-  if (__builtin_mul_overflow(width, height, &area)) return Error(path, "header", "WIDTH x HEIGHT overflows");
+  if (__builtin_mul_overflow(width, height, &area))
+    return Error(path, "header", "WIDTH x HEIGHT overflows");
   if (!have_points) points = area;
   if (points != area) {
-    return Error(path, "header", "POINTS " + std::to_string(points) + " != WIDTH x HEIGHT " +
-                                      std::to_string(width * height));
+    return Error(path, "header",
+                 "POINTS " + std::to_string(points) + " != WIDTH x HEIGHT " +
+                     std::to_string(width * height));
   }
   if (points == 0) return Error(path, "header", "empty cloud (0 points)");
   int ix = -1, iy = -1, iz = -1;
@@ -241,7 +246,8 @@ Result<PointCloud> ReadPcd(const std::string& path) {
     Field& f = fields[i];
     if (f.size == 0) return Error(path, "header", "SIZE missing for field '" + f.name + "'");
     f.offset = record;
-    record += static_cast<std::size_t>(f.size) * static_cast<std::size_t>(f.count);  // ≤ 8 · 2^20 each
+    record +=
+        static_cast<std::size_t>(f.size) * static_cast<std::size_t>(f.count);  // ≤ 8 · 2^20 each
     tokens += static_cast<std::size_t>(f.count);
     if (f.name == "x") ix = static_cast<int>(i);
     if (f.name == "y") iy = static_cast<int>(i);
@@ -292,8 +298,9 @@ Result<PointCloud> ReadPcd(const std::string& path) {
     std::size_t i = 0;
     while (i < points) {
       if (pos >= bytes.size()) {
-        return Error(path, std::to_string(line + 1), "truncated: " + std::to_string(i) + " of " +
-                                                         std::to_string(points) + " points");
+        return Error(
+            path, std::to_string(line + 1),
+            "truncated: " + std::to_string(i) + " of " + std::to_string(points) + " points");
       }
       std::size_t eol = bytes.find('\n', pos);
       if (eol == std::string::npos) eol = bytes.size();
@@ -304,8 +311,9 @@ Result<PointCloud> ReadPcd(const std::string& path) {
       for (std::string s; ls >> s;) tok.push_back(s);
       if (tok.empty()) continue;
       if (tok.size() != tokens) {
-        return Error(path, std::to_string(line), "expected " + std::to_string(tokens) +
-                                                     " values, found " + std::to_string(tok.size()));
+        return Error(
+            path, std::to_string(line),
+            "expected " + std::to_string(tokens) + " values, found " + std::to_string(tok.size()));
       }
       double xyz[3];
       const std::size_t at[3] = {tx, ty, tz};
@@ -328,8 +336,9 @@ Result<PointCloud> ReadPcd(const std::string& path) {
   if (data == "binary") {
     if (remaining < data_bytes) {
       return Error(path, "byte " + std::to_string(bytes.size()),
-                   "truncated: " + std::to_string(points * record) + " data bytes expected from byte " +
-                       std::to_string(pos) + ", " + std::to_string(bytes.size() - pos) + " present");
+                   "truncated: " + std::to_string(points * record) +
+                       " data bytes expected from byte " + std::to_string(pos) + ", " +
+                       std::to_string(bytes.size() - pos) + " present");
     }
     for (std::size_t i = 0; i < points; ++i) {
       const unsigned char* r = raw + pos + i * record;
@@ -342,13 +351,15 @@ Result<PointCloud> ReadPcd(const std::string& path) {
   }
 
   // binary_compressed: two uint32 sizes, then LZF data laid out field by field.
-  if (bytes.size() - pos < 8) return Error(path, "byte " + std::to_string(pos), "truncated compression header");
+  if (bytes.size() - pos < 8)
+    return Error(path, "byte " + std::to_string(pos), "truncated compression header");
   std::uint32_t compressed = 0, uncompressed = 0;
   std::memcpy(&compressed, raw + pos, 4);
   std::memcpy(&uncompressed, raw + pos + 4, 4);
   if (uncompressed != data_bytes) {
-    return Error(path, "byte " + std::to_string(pos + 4), "uncompressed size " + std::to_string(uncompressed) +
-                                                               " != " + std::to_string(points * record));
+    return Error(path, "byte " + std::to_string(pos + 4),
+                 "uncompressed size " + std::to_string(uncompressed) +
+                     " != " + std::to_string(points * record));
   }
   if (bytes.size() - pos - 8 < compressed) {
     return Error(path, "byte " + std::to_string(bytes.size()), "truncated compressed data");
@@ -405,14 +416,15 @@ Result<PointCloud> ReadPointCloud(const std::string& path) {
     const std::size_t n = std::strlen(ext);
     if (path.size() < n) return false;
     for (std::size_t i = 0; i < n; ++i) {
-      if (std::tolower(static_cast<unsigned char>(path[path.size() - n + i])) != ext[i]) return false;
+      if (std::tolower(static_cast<unsigned char>(path[path.size() - n + i])) != ext[i])
+        return false;
     }
     return true;
   };
   if (ends_with(".pcd")) return ReadPcd(path);
   if (ends_with(".ply")) return ReadPly(path);
-  return Status::Error(ErrorCode::kInvalidArgument, "%s: unknown point-cloud format (use .pcd or .ply)",
-                       path.c_str());
+  return Status::Error(ErrorCode::kInvalidArgument,
+                       "%s: unknown point-cloud format (use .pcd or .ply)", path.c_str());
 }
 
 }  // namespace glossy::features

@@ -44,7 +44,8 @@ void Disambiguate(ShotScratch& s, Eigen::Vector3d& a) {
     });
     const long m = n / 2;
     int strict = 0;
-    for (long k = m - 2; k <= m + 2; ++k) strict += v[order[static_cast<std::size_t>(k)]].dot(a) > 0 ? 1 : 0;
+    for (long k = m - 2; k <= m + 2; ++k)
+      strict += v[order[static_cast<std::size_t>(k)]].dot(a) > 0 ? 1 : 0;
     if (strict < 3) a = -a;
   }
 }
@@ -63,7 +64,8 @@ LocalFrame FrameFromNeighbours(const KdTree& surface, const Eigen::Vector3f& cen
     const Eigen::Vector3f& p = pts[scratch.indices[k]];
     if (p == centre) continue;  // the centre itself (and exact duplicates of it)
     const Eigen::Vector3d d = (p - centre).cast<double>();
-    const double w = static_cast<double>(radius) - std::sqrt(static_cast<double>(scratch.sq_dists[k]));
+    const double w =
+        static_cast<double>(radius) - std::sqrt(static_cast<double>(scratch.sq_dists[k]));
     M.noalias() += w * d * d.transpose();
     weight_sum += w;
     (void)v.PushBack(d);

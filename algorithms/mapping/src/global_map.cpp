@@ -11,9 +11,9 @@
 
 #include <algorithm>
 #include <array>
+#include <cstddef>
 #include <cstdio>
 #include <fstream>
-#include <cstddef>
 #include <limits>
 
 #include "alloc/checked_size.hpp"
@@ -177,8 +177,10 @@ void GlobalMap::CountCell(const Cell& c, int delta) noexcept {
   if (!Known(c)) return;
   const auto d = static_cast<std::uint64_t>(static_cast<std::int64_t>(delta));
   counts_.known += d;
-  if (c.log_odds >= 0) counts_.occupied += d;  // OctoMap's rule: occupied when ≥ threshold 0.5
-  else counts_.free += d;
+  if (c.log_odds >= 0)
+    counts_.occupied += d;  // OctoMap's rule: occupied when ≥ threshold 0.5
+  else
+    counts_.free += d;
 }
 
 void GlobalMap::NextStamp() noexcept {
@@ -262,15 +264,20 @@ void GlobalMap::Apply(const SubmapMap& map, std::size_t from, std::size_t to,
         const Eigen::Matrix3d R = pose.R * o.pose.R;
         const Eigen::Vector3d centre = pose.Transform(o.pose.t);
         const Eigen::Vector3d half = R.cwiseAbs() * (0.5 * o.size_m);
-        const Eigen::Vector3i lo = Key(centre - half) - origin_key_, hi = Key(centre + half) - origin_key_;
-        const Eigen::Vector3i in_lo = lo.cwiseMax(0), in_hi = hi.cwiseMin(dims_ - Eigen::Vector3i::Ones());
-        const std::uint64_t all = static_cast<std::uint64_t>((hi - lo + Eigen::Vector3i::Ones()).cast<std::int64_t>().prod());
+        const Eigen::Vector3i lo = Key(centre - half) - origin_key_,
+                              hi = Key(centre + half) - origin_key_;
+        const Eigen::Vector3i in_lo = lo.cwiseMax(0),
+                              in_hi = hi.cwiseMin(dims_ - Eigen::Vector3i::Ones());
+        const std::uint64_t all = static_cast<std::uint64_t>(
+            (hi - lo + Eigen::Vector3i::Ones()).cast<std::int64_t>().prod());
         std::uint64_t inside = 0;
         if ((in_lo.array() <= in_hi.array()).all()) {
-          inside = static_cast<std::uint64_t>((in_hi - in_lo + Eigen::Vector3i::Ones()).cast<std::int64_t>().prod());
+          inside = static_cast<std::uint64_t>(
+              (in_hi - in_lo + Eigen::Vector3i::Ones()).cast<std::int64_t>().prod());
           for (int z = in_lo.z(); z <= in_hi.z(); ++z)
             for (int y = in_lo.y(); y <= in_hi.y(); ++y)
-              for (int x = in_lo.x(); x <= in_hi.x(); ++x) TouchIndex(CellIndex(x, y, z), kMissLogOdds, sign);
+              for (int x = in_lo.x(); x <= in_hi.x(); ++x)
+                TouchIndex(CellIndex(x, y, z), kMissLogOdds, sign);
         }
         if (sign > 0) stats_.out_of_volume += all - inside;
         break;
@@ -318,8 +325,8 @@ std::size_t GlobalMap::FuseAll(std::span<const SubmapAt> batch, double tol_m, do
   ++batch_mark_;
   std::size_t moved = 0;
   for (const SubmapAt& s : batch) {
-    GLOSSY_ASSERT(s.id < fused_.size() && s.map != nullptr, "submap id %u beyond the global map's %zu",
-                  s.id, fused_.size());
+    GLOSSY_ASSERT(s.id < fused_.size() && s.map != nullptr,
+                  "submap id %u beyond the global map's %zu", s.id, fused_.size());
     Fused& f = fused_[s.id];
     GLOSSY_ASSERT(f.batch_mark != batch_mark_, "submap %u twice in one batch", s.id);
     f.batch_mark = batch_mark_;
@@ -353,7 +360,8 @@ std::size_t GlobalMap::FuseAll(std::span<const SubmapAt> batch, double tol_m, do
   for (std::uint32_t id = 0; id < fused_.size(); ++id) {
     const Fused& f = fused_[id];
     if (!f.fused) continue;
-    GLOSSY_ASSERT(f.map->Generation() == f.generation, "submap %u was cleared since it was fused", id);
+    GLOSSY_ASSERT(f.map->Generation() == f.generation, "submap %u was cleared since it was fused",
+                  id);
     Apply(*f.map, 0, f.observations, f.pose, +1);
   }
   for (const SubmapAt& s : batch) {
@@ -377,7 +385,8 @@ void GlobalMap::Remove(std::uint32_t id, const SubmapMap& map) {
 
 bool GlobalMap::InInitialFreeSpace(const Eigen::Vector3d& p) const noexcept {
   return ((p - options_.initial_free_center_m).cwiseAbs().array() <=
-          0.5 * options_.initial_free_size_m.array()).all();
+          0.5 * options_.initial_free_size_m.array())
+      .all();
 }
 
 Occupancy GlobalMap::Observed(std::size_t index) const noexcept {

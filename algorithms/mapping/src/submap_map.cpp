@@ -45,7 +45,8 @@ Status SubmapMap::Init(alloc::Arena& arena, const SubmapMapCapacity& c) {
   return ranges_.Init(arena, c.ranges);
 }
 
-bool SubmapMap::InsertScan(const hal::SonarScan& scan, const geometry::Pose3& sonar_in_base) noexcept {
+bool SubmapMap::InsertScan(const hal::SonarScan& scan,
+                           const geometry::Pose3& sonar_in_base) noexcept {
   const auto beams = static_cast<std::uint16_t>(std::min<int>(scan.fan.beam_count, hal::kMaxBeams));
   if (observations_.size() == observations_.capacity() ||
       ranges_.size() + beams > ranges_.capacity()) {
@@ -64,7 +65,8 @@ bool SubmapMap::InsertScan(const hal::SonarScan& scan, const geometry::Pose3& so
   return true;
 }
 
-bool SubmapMap::InsertVehicle(const geometry::Pose3& vehicle_in_base, const Eigen::Vector3d& size_m) noexcept {
+bool SubmapMap::InsertVehicle(const geometry::Pose3& vehicle_in_base,
+                              const Eigen::Vector3d& size_m) noexcept {
   Observation o;
   o.kind = Observation::Kind::kVehicle;
   o.pose = vehicle_in_base;
@@ -115,13 +117,16 @@ void SubmapMap::InsertIntoTree(TreeCache& c, const Observation& o) const {
       const Eigen::Vector3d half = o.pose.R.cwiseAbs() * (0.5 * o.size_m);
       const Eigen::Vector3d lo = o.pose.t - half, hi = o.pose.t + half;
       octomap::OcTreeKey from, to;
-      if (!tree.coordToKeyChecked(lo.x(), lo.y(), lo.z(), from) || !tree.coordToKeyChecked(hi.x(), hi.y(), hi.z(), to)) return;
+      if (!tree.coordToKeyChecked(lo.x(), lo.y(), lo.z(), from) ||
+          !tree.coordToKeyChecked(hi.x(), hi.y(), hi.z(), to))
+        return;
       for (unsigned z = from[2]; z <= to[2]; ++z) {
         for (unsigned y = from[1]; y <= to[1]; ++y) {
           for (unsigned x = from[0]; x <= to[0]; ++x) {
-            tree.updateNode(octomap::OcTreeKey(static_cast<octomap::key_type>(x), static_cast<octomap::key_type>(y),
-                                                static_cast<octomap::key_type>(z)),
-                             false, false);
+            tree.updateNode(octomap::OcTreeKey(static_cast<octomap::key_type>(x),
+                                               static_cast<octomap::key_type>(y),
+                                               static_cast<octomap::key_type>(z)),
+                            false, false);
           }
         }
       }
@@ -137,13 +142,17 @@ void SubmapMap::InsertIntoTree(TreeCache& c, const Observation& o) const {
   for (std::size_t i = 0; i < ranges.size(); ++i) {
     const Eigen::Vector3d dir = o.pose.R * hal::BeamDirection(o.fan, static_cast<int>(i));
     const bool hit = ranges[i] != hal::SonarScan::kNoReturn;
-    const Eigen::Vector3d end = o.pose.t + (hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m) * dir;
+    const Eigen::Vector3d end =
+        o.pose.t + (hit ? static_cast<double>(ranges[i]) : o.fan.max_range_m) * dir;
     // computeRayKeys gives the voxels from the origin up to, not including, the end voxel.
-    if (tree.computeRayKeys(origin, ToOctomap(end), c.ray)) c.free.insert(c.free.end(), c.ray.begin(), c.ray.end());
+    if (tree.computeRayKeys(origin, ToOctomap(end), c.ray))
+      c.free.insert(c.free.end(), c.ray.begin(), c.ray.end());
     octomap::OcTreeKey key;
     if (tree.coordToKeyChecked(ToOctomap(end), key)) {
-      if (hit) c.occupied.push_back(key);
-      else c.free.push_back(key);  // a max-range beam clears its last voxel too: no hit
+      if (hit)
+        c.occupied.push_back(key);
+      else
+        c.free.push_back(key);  // a max-range beam clears its last voxel too: no hit
     }
   }
   std::sort(c.free.begin(), c.free.end(), KeyLess);
@@ -152,7 +161,8 @@ void SubmapMap::InsertIntoTree(TreeCache& c, const Observation& o) const {
   c.occupied.erase(std::unique(c.occupied.begin(), c.occupied.end()), c.occupied.end());
   // A voxel both crossed and hit in one scan counts as hit (OctoMap's own rule).
   for (const octomap::OcTreeKey& k : c.free) {
-    if (!std::binary_search(c.occupied.begin(), c.occupied.end(), k, KeyLess)) tree.updateNode(k, false, false);
+    if (!std::binary_search(c.occupied.begin(), c.occupied.end(), k, KeyLess))
+      tree.updateNode(k, false, false);
   }
   for (const octomap::OcTreeKey& k : c.occupied) tree.updateNode(k, true, false);
 }

@@ -37,9 +37,12 @@ void DeadReckoning::OnDvl(const hal::DvlSample& s) noexcept {
 }
 
 void DeadReckoning::OnSample(const hal::SensorSample& s) noexcept {
-  if (const auto* a = std::get_if<hal::AttitudeSample>(&s)) OnAttitude(*a);
-  else if (const auto* d = std::get_if<hal::DepthSample>(&s)) OnDepth(*d);
-  else if (const auto* v = std::get_if<hal::DvlSample>(&s)) OnDvl(*v);
+  if (const auto* a = std::get_if<hal::AttitudeSample>(&s))
+    OnAttitude(*a);
+  else if (const auto* d = std::get_if<hal::DepthSample>(&s))
+    OnDepth(*d);
+  else if (const auto* v = std::get_if<hal::DvlSample>(&s))
+    OnDvl(*v);
 }
 
 hal::PoseXyzRpy DeadReckoning::PoseAt(std::int64_t stamp_us) const noexcept {

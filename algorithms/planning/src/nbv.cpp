@@ -117,7 +117,8 @@ std::int32_t NbvPlanner::Best() const noexcept {
   std::int32_t best = -1;
   for (std::size_t i = 0; i < nodes_.size(); ++i) {
     if (static_cast<std::int32_t>(i) == root_ || nodes_[i].dead) continue;
-    if (best < 0 || nodes_[i].value > nodes_[static_cast<std::size_t>(best)].value) best = static_cast<std::int32_t>(i);
+    if (best < 0 || nodes_[i].value > nodes_[static_cast<std::size_t>(best)].value)
+      best = static_cast<std::int32_t>(i);
   }
   return best;
 }
@@ -173,7 +174,8 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
   NbvStep step;
   // Keep the tree when the vehicle is where the last call sent it; otherwise start again.
   const std::int32_t here = nodes_.size() == 0 ? -1 : Nearest(current.position);
-  if (here < 0 || (nodes_[static_cast<std::size_t>(here)].pose.position - current.position).norm() > 0.3) {
+  if (here < 0 ||
+      (nodes_[static_cast<std::size_t>(here)].pose.position - current.position).norm() > 0.3) {
     Reset(current);
   } else {
     Reroot(here);
@@ -206,14 +208,16 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
   Recompute();
   const mapping::GlobalMapOptions& m = map_->Options();
   double running_best = 0;
-  for (std::size_t i = 0; i < nodes_.size(); ++i) running_best = std::max(running_best, nodes_[i].value);
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    running_best = std::max(running_best, nodes_[i].value);
   for (int it = 0; (it < options_.iterations ||
                     (running_best < options_.min_gain && it < options_.max_iterations)) &&
                    nodes_.size() < nodes_.capacity();
        ++it) {
     ++stats_.samples;
     Eigen::Vector3d target;
-    for (int a = 0; a < 3; ++a) target[a] = m.volume_min_m[a] + Uniform(rng_) * (m.volume_max_m[a] - m.volume_min_m[a]);
+    for (int a = 0; a < 3; ++a)
+      target[a] = m.volume_min_m[a] + Uniform(rng_) * (m.volume_max_m[a] - m.volume_min_m[a]);
     const std::int32_t near = Nearest(target);
     const TreeNode& parent = nodes_[static_cast<std::size_t>(near)];
     Eigen::Vector3d dir = target - parent.pose.position;
@@ -279,7 +283,8 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
   step.next = current;
   if (!step.complete) {
     std::int32_t cur = best;
-    while (nodes_[static_cast<std::size_t>(cur)].parent != root_) cur = nodes_[static_cast<std::size_t>(cur)].parent;
+    while (nodes_[static_cast<std::size_t>(cur)].parent != root_)
+      cur = nodes_[static_cast<std::size_t>(cur)].parent;
     step.next = nodes_[static_cast<std::size_t>(cur)].pose;
   }
   return step;
@@ -288,11 +293,13 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
 Status NbvPlanner::RevisitPath(const PlanPose& candidate, CollisionChecker& cc,
                                alloc::FixedVector<PlanPose>& out, int* tree_edges) noexcept {
   out.Clear();
-  if (nodes_.size() == 0) return Status::Error(ErrorCode::kFailedPrecondition, "revisit: no tree yet");
+  if (nodes_.size() == 0)
+    return Status::Error(ErrorCode::kFailedPrecondition, "revisit: no tree yet");
   const std::int32_t target = Nearest(candidate.position);
   // Walk from the target up to the root, then emit in root-first order.
   std::size_t length = 0;
-  for (std::int32_t cur = target; cur >= 0; cur = nodes_[static_cast<std::size_t>(cur)].parent) ++length;
+  for (std::int32_t cur = target; cur >= 0; cur = nodes_[static_cast<std::size_t>(cur)].parent)
+    ++length;
   if (length + 1 > out.capacity()) {
     return Status::Error(ErrorCode::kCapacityExceeded, "revisit: path of %zu poses, room for %zu",
                          length + 1, out.capacity());
@@ -312,7 +319,9 @@ Status NbvPlanner::RevisitPath(const PlanPose& candidate, CollisionChecker& cc,
     if (b != Blocked::kNo) {
       return Status::Error(ErrorCode::kUnavailable, "revisit: edge %zu of %zu is blocked (%s)", e,
                            out.size() - 1,
-                           b == Blocked::kOccupied ? "occupied" : b == Blocked::kUnknown ? "unknown space" : "outside the volume");
+                           b == Blocked::kOccupied  ? "occupied"
+                           : b == Blocked::kUnknown ? "unknown space"
+                                                    : "outside the volume");
     }
   }
   return Status::Ok();

@@ -155,7 +155,8 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
         const double mid = 0.5 * (lo + hi);
         Pass probe;
         accumulate(r.transform, mid, probe);
-        if (static_cast<double>(probe.used) >= o.trim_fraction * static_cast<double>(probe.inliers)) {
+        if (static_cast<double>(probe.used) >=
+            o.trim_fraction * static_cast<double>(probe.inliers)) {
           hi = mid;
         } else {
           lo = mid;
@@ -206,10 +207,12 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
     // `step` is about the centroid; its translation is the motion at the cloud.
     r.transform = AboutPoint(step, c) * r.transform;
     const double mse = pass.sse / static_cast<double>(pass.used);
-    const double cos_angle = std::clamp(0.5 * (step.topLeftCorner<3, 3>().trace() - 1.0), -1.0, 1.0);
+    const double cos_angle =
+        std::clamp(0.5 * (step.topLeftCorner<3, 3>().trace() - 1.0), -1.0, 1.0);
     const bool small_step = step.topRightCorner<3, 1>().squaredNorm() < o.transformation_epsilon &&
                             1.0 - cos_angle < o.transformation_epsilon;
-    const bool flat_mse = prev_mse >= 0 && std::abs(mse - prev_mse) <= o.relative_mse_epsilon * prev_mse;
+    const bool flat_mse =
+        prev_mse >= 0 && std::abs(mse - prev_mse) <= o.relative_mse_epsilon * prev_mse;
     prev_mse = mse;
     if (small_step || flat_mse) {
       r.converged = true;

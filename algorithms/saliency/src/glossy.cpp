@@ -7,8 +7,8 @@ namespace glossy::saliency {
 
 std::size_t GlossyIndex::RequiredBytes(std::size_t max_submaps, std::size_t num_words) {
   const std::size_t words_per_set = (num_words + 63) / 64;
-  return max_submaps * (words_per_set * 8 + 4 + 8) + num_words * 4 +
-         num_words * max_submaps * 4 + 6 * 64;
+  return max_submaps * (words_per_set * 8 + 4 + 8) + num_words * 4 + num_words * max_submaps * 4 +
+         6 * 64;
 }
 
 Status GlossyIndex::Init(alloc::Arena& arena, std::size_t max_submaps, std::size_t num_words) {
@@ -38,8 +38,8 @@ Result<std::uint32_t> GlossyIndex::AddSubmap(std::span<const std::uint32_t> word
   }
   for (std::uint32_t w : words) {
     if (w >= num_words_) {
-      return Status::Error(ErrorCode::kInvalidArgument, "glossy: word %u outside the dictionary of %zu",
-                           w, num_words_);
+      return Status::Error(ErrorCode::kInvalidArgument,
+                           "glossy: word %u outside the dictionary of %zu", w, num_words_);
     }
   }
   const auto s = static_cast<std::uint32_t>(num_submaps_);
@@ -54,7 +54,8 @@ Result<std::uint32_t> GlossyIndex::AddSubmap(std::span<const std::uint32_t> word
     ++set_size_[s];
     // n_w grows by one: every submap already holding w sees log2 n_w rise.
     const std::uint32_t n = word_count_[w];
-    const double rise = n == 0 ? 0.0 : std::log2(static_cast<double>(n + 1)) - std::log2(static_cast<double>(n));
+    const double rise =
+        n == 0 ? 0.0 : std::log2(static_cast<double>(n + 1)) - std::log2(static_cast<double>(n));
     for (std::uint32_t k = 0; k < n; ++k) log_sum_[postings_[w * max_submaps_ + k]] += rise;
     postings_[w * max_submaps_ + n] = s;
     word_count_[w] = n + 1;
@@ -65,7 +66,8 @@ Result<std::uint32_t> GlossyIndex::AddSubmap(std::span<const std::uint32_t> word
 }
 
 double GlossyIndex::Rarity(std::uint32_t s) const {
-  return static_cast<double>(set_size_[s]) * std::log2(static_cast<double>(num_submaps_)) - log_sum_[s];
+  return static_cast<double>(set_size_[s]) * std::log2(static_cast<double>(num_submaps_)) -
+         log_sum_[s];
 }
 
 double GlossyIndex::MaxRarity() const {

@@ -16,7 +16,8 @@ namespace {
 
 constexpr char kMagic[8] = {'G', 'L', 'V', 'O', 'C', 'A', 'B', '\0'};
 constexpr std::uint32_t kVersion = 1;
-constexpr std::size_t kHeaderBytes = 8 + 4 + 4 + 4 + 8 + 8;  // magic, version, dim, words, seed, count
+constexpr std::size_t kHeaderBytes =
+    8 + 4 + 4 + 4 + 8 + 8;  // magic, version, dim, words, seed, count
 
 double SqDist(const float* a, const float* b, std::size_t d) {
   double s = 0;
@@ -47,8 +48,8 @@ Result<Vocabulary> Vocabulary::Build(std::span<const float> descriptors, std::si
   }
   const std::size_t n = descriptors.size() / dimension;
   if (n < words) {
-    return Status::Error(ErrorCode::kInvalidArgument,
-                         "vocabulary: %zu descriptors for %zu words", n, words);
+    return Status::Error(ErrorCode::kInvalidArgument, "vocabulary: %zu descriptors for %zu words",
+                         n, words);
   }
   for (std::size_t i = 0; i < descriptors.size(); ++i) {
     if (!std::isfinite(descriptors[i])) {
@@ -199,16 +200,19 @@ Result<Vocabulary> Vocabulary::Load(const std::string& path) {
     return Status::Error(ErrorCode::kDataLoss, "%s: byte %zu: %s", path.c_str(), offset, why);
   };
   if (b.size() < kHeaderBytes + 4) return fail(b.size(), "truncated header");
-  if (std::memcmp(b.data(), kMagic, sizeof kMagic) != 0) return fail(0, "not a Glossy vocabulary (bad magic)");
+  if (std::memcmp(b.data(), kMagic, sizeof kMagic) != 0)
+    return fail(0, "not a Glossy vocabulary (bad magic)");
   std::uint32_t version, dim, words;
   std::memcpy(&version, b.data() + 8, 4);
   std::memcpy(&dim, b.data() + 12, 4);
   std::memcpy(&words, b.data() + 16, 4);
   if (version != kVersion) return fail(8, "unsupported version");
-  if (dim == 0 || words == 0 || dim > 100000 || words > 100000) return fail(12, "bad dimension or word count");
+  if (dim == 0 || words == 0 || dim > 100000 || words > 100000)
+    return fail(12, "bad dimension or word count");
   const std::size_t body = kHeaderBytes + static_cast<std::size_t>(dim) * words * sizeof(float);
-  if (b.size() != body + 4) return fail(b.size() < body + 4 ? b.size() : body + 4,
-                                        b.size() < body + 4 ? "truncated centres" : "trailing bytes");
+  if (b.size() != body + 4)
+    return fail(b.size() < body + 4 ? b.size() : body + 4,
+                b.size() < body + 4 ? "truncated centres" : "trailing bytes");
   std::uint32_t stored;
   std::memcpy(&stored, b.data() + body, 4);
   if (Crc32(std::as_bytes(std::span<const char>(b.data(), body))) != stored) {

@@ -97,8 +97,9 @@ Status BlockCholesky::Analyze(std::size_t n,
                          l_diag_.size());
   }
   if (entries.size() > hrow_col_.size()) {
-    return Status::Error(ErrorCode::kCapacityExceeded, "cholesky: %zu pattern entries, capacity %zu",
-                         entries.size(), hrow_col_.size());
+    return Status::Error(ErrorCode::kCapacityExceeded,
+                         "cholesky: %zu pattern entries, capacity %zu", entries.size(),
+                         hrow_col_.size());
   }
   if (keep && !keep_values_) {
     return Status::Error(ErrorCode::kFailedPrecondition,
@@ -253,7 +254,8 @@ Result<std::size_t> BlockCholesky::Factorize(double lambda, std::span<std::uint8
       // Column k's rows after j are all in column j's pattern.
       const std::uint32_t col_end = col_ptr_[row_col_[r] + 1];
       for (std::uint32_t s2 = slot_jk + 1; s2 < col_end; ++s2) {
-        l_off_[static_cast<std::size_t>(map_[row_idx_[s2]])].noalias() -= l_off_[s2] * L_jk.transpose();
+        l_off_[static_cast<std::size_t>(map_[row_idx_[s2]])].noalias() -=
+            l_off_[s2] * L_jk.transpose();
       }
     }
     if (!D.allFinite()) {

@@ -217,7 +217,8 @@ Result<Factor> MakeLoopXYH(std::uint32_t a, std::uint32_t b, const Vec3& measure
                          "loop-closure covariance is not positive definite");
   }
   info.topLeftCorner<3, 3>() = llt.solve(Mat3::Identity());
-  info.topLeftCorner<3, 3>() = 0.5 * (info.topLeftCorner<3, 3>() + info.topLeftCorner<3, 3>().transpose()).eval();
+  info.topLeftCorner<3, 3>() =
+      0.5 * (info.topLeftCorner<3, 3>() + info.topLeftCorner<3, 3>().transpose()).eval();
   Result<Factor> f = Build(FactorType::kLoopXYH, a, b, WhitenerFromInformation(info, 3));
   if (f.ok()) f->measured = measured;
   return f;

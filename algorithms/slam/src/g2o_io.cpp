@@ -119,7 +119,8 @@ Result<G2oGraph> ReadG2o(const std::string& path) {
       std::string token;
       while (ls >> token) {
         std::uint64_t id;
-        if (!ParseId(token, &id)) return LineError(path, line, "bad vertex id '" + token + "' in FIX");
+        if (!ParseId(token, &id))
+          return LineError(path, line, "bad vertex id '" + token + "' in FIX");
         fixed_lines.emplace_back(id, line);
       }
     } else {
@@ -143,7 +144,8 @@ Result<G2oGraph> ReadG2o(const std::string& path) {
     }
     g.fixed.push_back(id);
   }
-  if (g.vertices.empty()) return Status::Error(ErrorCode::kParseError, "%s: no vertices", path.c_str());
+  if (g.vertices.empty())
+    return Status::Error(ErrorCode::kParseError, "%s: no vertices", path.c_str());
   return g;
 }
 
@@ -210,8 +212,8 @@ Status WriteG2o(const std::string& path, const G2oGraph& graph, const std::vecto
   if (f == nullptr) return Status::Error(ErrorCode::kIoError, "%s: cannot create", path.c_str());
   auto write_pose = [f](const Pose3& p) {
     const Eigen::Quaterniond q = p.Quaternion();
-    std::fprintf(f, " %.17g %.17g %.17g %.17g %.17g %.17g %.17g", p.t.x(), p.t.y(), p.t.z(),
-                 q.x(), q.y(), q.z(), q.w());
+    std::fprintf(f, " %.17g %.17g %.17g %.17g %.17g %.17g %.17g", p.t.x(), p.t.y(), p.t.z(), q.x(),
+                 q.y(), q.z(), q.w());
   };
   for (std::size_t i = 0; i < graph.vertices.size(); ++i) {
     std::fprintf(f, "VERTEX_SE3:QUAT %llu", static_cast<unsigned long long>(graph.vertices[i].id));

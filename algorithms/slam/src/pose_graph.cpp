@@ -8,7 +8,8 @@ std::size_t PoseGraph::RequiredBytes(std::size_t max_variables, std::size_t max_
 }
 
 Status PoseGraph::Init(alloc::Arena& arena, std::size_t max_variables, std::size_t max_factors) {
-  if (!values_.empty()) return Status::Error(ErrorCode::kFailedPrecondition, "pose graph: Init twice");
+  if (!values_.empty())
+    return Status::Error(ErrorCode::kFailedPrecondition, "pose graph: Init twice");
   if (max_variables == 0 || max_variables > UINT32_MAX / 2) {
     return Status::Error(ErrorCode::kInvalidArgument, "pose graph: %zu variables", max_variables);
   }
@@ -21,8 +22,8 @@ Status PoseGraph::Init(alloc::Arena& arena, std::size_t max_variables, std::size
 Result<std::uint32_t> PoseGraph::AddVariable(const Pose3& initial, bool fixed) {
   if (num_variables_ == values_.size()) {
     ++variable_overflows_;
-    return Status::Error(ErrorCode::kCapacityExceeded,
-                         "pose graph: variable capacity %zu reached", values_.size());
+    return Status::Error(ErrorCode::kCapacityExceeded, "pose graph: variable capacity %zu reached",
+                         values_.size());
   }
   if (!initial.R.allFinite() || !initial.t.allFinite()) {
     return Status::Error(ErrorCode::kInvalidArgument, "pose graph: initial value is not finite");
@@ -44,8 +45,8 @@ Status PoseGraph::AddFactor(const Factor& factor) {
                          factor.a >= num_variables_ ? factor.a : factor.b);
   }
   if (!IsUnary(factor.type) && factor.a == factor.b) {
-    return Status::Error(ErrorCode::kInvalidArgument, "pose graph: factor connects variable %u to itself",
-                         factor.a);
+    return Status::Error(ErrorCode::kInvalidArgument,
+                         "pose graph: factor connects variable %u to itself", factor.a);
   }
   factors_[num_factors_++] = factor;
   return Status::Ok();

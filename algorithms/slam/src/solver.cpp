@@ -177,8 +177,8 @@ Status PoseGraphSolver::Reorder(const PoseGraph& graph) {
   // var_of_pos_ holds compact → variable; compute the order into a scratch of uint32.
   std::span<std::uint32_t> order(reinterpret_cast<std::uint32_t*>(delta_.data()), num_free_);
   static_assert(sizeof(Vec6) >= sizeof(std::uint32_t));
-  GLOSSY_RETURN_IF_ERROR(ordering_.Compute(num_free_, pairs_.first(num_pairs),
-                                           flags_.first(num_free_), order));
+  GLOSSY_RETURN_IF_ERROR(
+      ordering_.Compute(num_free_, pairs_.first(num_pairs), flags_.first(num_free_), order));
   // order[position] = compact index; translate to variables.
   for (std::size_t p = 0; p < num_free_; ++p) {
     reinterpret_cast<std::uint32_t*>(rhs_.data())[p] = var_of_pos_[order[p]];
@@ -204,7 +204,8 @@ Status PoseGraphSolver::Extend(const PoseGraph& graph) {
   return Analyze(graph, /*keep=*/true);
 }
 
-bool PoseGraphSolver::BlockOf(const Factor& f, std::pair<std::uint32_t, std::uint32_t>* block) const {
+bool PoseGraphSolver::BlockOf(const Factor& f,
+                              std::pair<std::uint32_t, std::uint32_t>* block) const {
   if (IsUnary(f.type) || pos_of_var_[f.a] < 0 || pos_of_var_[f.b] < 0) return false;
   const auto pa = static_cast<std::uint32_t>(pos_of_var_[f.a]);
   const auto pb = static_cast<std::uint32_t>(pos_of_var_[f.b]);
@@ -504,8 +505,8 @@ Result<UpdateSummary> PoseGraphSolver::UpdateImpl(PoseGraph& graph,
   if (graph.num_variables() > cap_.max_variables || graph.num_factors() > cap_.max_factors) {
     return Status::Error(ErrorCode::kCapacityExceeded, "solver: graph exceeds capacity");
   }
-  const bool batch = seen_variables_ == 0 ||
-                     (options.batch_interval > 0 && updates_since_batch_ + 1 >= options.batch_interval);
+  const bool batch = seen_variables_ == 0 || (options.batch_interval > 0 &&
+                                              updates_since_batch_ + 1 >= options.batch_interval);
   if (batch) {
     SolverOptions o;
     o.method = SolverOptions::Method::kGaussNewton;
@@ -606,7 +607,6 @@ Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
   for (std::uint32_t v = 0; v < n; ++v) anchored = anchored || graph.fixed(v);
   GLOSSY_RETURN_IF_ERROR(Reorder(graph));
   if (!anchored && n > 0) {
-    // Anchor variable 0: rebuild the order without it (it keeps its value).
     return Status::Error(ErrorCode::kFailedPrecondition,
                          "chordal initialisation needs a fixed variable as anchor");
   }
@@ -629,16 +629,19 @@ Status PoseGraphSolver::InitializeChordal(PoseGraph& graph) {
     if (pa < 0) C += Ja * Xa_known;
     if (pb < 0) C += Jb * Xb_known;
     if (pa >= 0) {
-      chol_.HDiag(static_cast<std::size_t>(pa)).topLeftCorner<3, 3>() += weight * Ja.transpose() * Ja;
+      chol_.HDiag(static_cast<std::size_t>(pa)).topLeftCorner<3, 3>() +=
+          weight * Ja.transpose() * Ja;
       columns_[static_cast<std::size_t>(pa)].topLeftCorner<3, 3>() -= weight * Ja.transpose() * C;
     }
     if (pb >= 0) {
-      chol_.HDiag(static_cast<std::size_t>(pb)).topLeftCorner<3, 3>() += weight * Jb.transpose() * Jb;
+      chol_.HDiag(static_cast<std::size_t>(pb)).topLeftCorner<3, 3>() +=
+          weight * Jb.transpose() * Jb;
       columns_[static_cast<std::size_t>(pb)].topLeftCorner<3, 3>() -= weight * Jb.transpose() * C;
     }
     if (pa >= 0 && pb >= 0) {
       Mat6& H = chol_.HOff(static_cast<std::size_t>(factor_slot_[f]));
-      H.topLeftCorner<3, 3>() += weight * (pa > pb ? Mat3(Ja.transpose() * Jb) : Mat3(Jb.transpose() * Ja));
+      H.topLeftCorner<3, 3>() +=
+          weight * (pa > pb ? Mat3(Ja.transpose() * Jb) : Mat3(Jb.transpose() * Ja));
     }
   };
   auto weights = [&](const Factor& f, double* kappa, double* tau) -> Status {

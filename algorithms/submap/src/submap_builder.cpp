@@ -38,7 +38,8 @@ bool SubmapBuilder::AddScan(const hal::SonarScan& scan, const geometry::Pose3& v
   for (int i = 0; i < n; ++i) {
     const float r = scan.range_m[static_cast<std::size_t>(i)];
     if (r == hal::SonarScan::kNoReturn) continue;
-    const Eigen::Vector3d p = sonar.Transform(static_cast<double>(r) * hal::BeamDirection(scan.fan, i));
+    const Eigen::Vector3d p =
+        sonar.Transform(static_cast<double>(r) * hal::BeamDirection(scan.fan, i));
     if (!submap_.points.PushBack(p.cast<float>())) ++dropped_;
   }
   ++submap_.scans;

@@ -44,7 +44,8 @@ class MemoryPlan {
   /// Budgets heap that a library allocates itself (OctoMap's trees, say) whose worst case the
   /// configuration bounds: counted against the budget and reported with its use, but not carved
   /// from the region (Get returns nullptr for it). Its owner reports use with RecordHeapUse.
-  [[nodiscard]] Status AddHeapBound(std::string_view name, std::size_t bytes, std::string_view basis);
+  [[nodiscard]] Status AddHeapBound(std::string_view name, std::size_t bytes,
+                                    std::string_view basis);
 
   /// The owner of heap bound `name` reports that it holds `bytes` now (use and high-water;
   /// a use over the bound is counted in the line's failures). Unknown names are ignored.

@@ -53,8 +53,7 @@ class Pool {
 
   /// Constructs a T from `args` in a free block; returns nullptr (counted) when none is free.
   template <class... Args>
-  [[nodiscard]] T* Acquire(Args&&... args) noexcept(
-      std::is_nothrow_constructible_v<T, Args...>) {
+  [[nodiscard]] T* Acquire(Args&&... args) noexcept(std::is_nothrow_constructible_v<T, Args...>) {
     if (free_head_ == kNone) {
       ++exhausted_;
       return nullptr;

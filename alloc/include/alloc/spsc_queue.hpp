@@ -17,8 +17,8 @@ namespace glossy::alloc {
 
 /// How a producer treats a full queue.
 enum class OverflowPolicy : std::uint8_t {
-  kRejectNew,     ///< TryPush: the new item is refused and counted (commands, submaps).
-  kDropOldest,    ///< PushOverwrite: the oldest item is discarded and counted (sensor streams).
+  kRejectNew,   ///< TryPush: the new item is refused and counted (commands, submaps).
+  kDropOldest,  ///< PushOverwrite: the oldest item is discarded and counted (sensor streams).
 };
 
 /// A lock-free single-producer single-consumer ring whose capacity is fixed at Init and whose
@@ -60,7 +60,8 @@ class SpscQueue {
     Result<std::span<Slot>> slots = arena.AllocateArray<Slot>(capacity);
     if (!slots.ok()) return slots.status();
     slots_ = slots.value();
-    for (std::size_t i = 0; i < capacity; ++i) slots_[i].seq.store(Free(i), std::memory_order_relaxed);
+    for (std::size_t i = 0; i < capacity; ++i)
+      slots_[i].seq.store(Free(i), std::memory_order_relaxed);
     mask_ = std::has_single_bit(capacity) ? capacity - 1 : 0;
     return Status::Ok();
   }
@@ -160,9 +161,8 @@ class SpscQueue {
   static constexpr std::uint64_t Holding(std::uint64_t pos) noexcept { return 2 * pos + 1; }
 
   Slot& SlotAt(std::uint64_t pos) noexcept {
-    const std::size_t index =
-        mask_ != 0 ? static_cast<std::size_t>(pos & mask_)
-                   : static_cast<std::size_t>(pos % slots_.size());
+    const std::size_t index = mask_ != 0 ? static_cast<std::size_t>(pos & mask_)
+                                         : static_cast<std::size_t>(pos % slots_.size());
     return slots_[index];
   }
 
@@ -199,7 +199,7 @@ class SpscQueue {
   std::span<Slot> slots_;
   std::size_t mask_ = 0;
   alignas(64) std::atomic<std::uint64_t> head_{0};  // written by the producer only
-  std::uint64_t cached_tail_ = 0;                    // producer's last read of tail_
+  std::uint64_t cached_tail_ = 0;                   // producer's last read of tail_
   alignas(64) std::atomic<std::uint64_t> tail_{0};  // claimed by CAS (consumer; producer on drop)
   alignas(64) std::atomic<std::uint64_t> high_water_{0};
   std::atomic<std::uint64_t> dropped_{0};

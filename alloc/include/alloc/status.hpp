@@ -81,7 +81,8 @@ template <class T>
 class [[nodiscard]] Result {
  public:
   /// Creates a result holding `value`.
-  Result(T value) noexcept(std::is_nothrow_move_constructible_v<T>)  // NOLINT(google-explicit-constructor)
+  Result(T value) noexcept(
+      std::is_nothrow_move_constructible_v<T>)  // NOLINT(google-explicit-constructor)
       : has_value_(true) {
     new (&storage_) T(std::move(value));
   }
@@ -150,8 +151,8 @@ class [[nodiscard]] Result {
 }  // namespace glossy
 
 /// Returns from the enclosing function when `expr` (a Status) is an error.
-#define GLOSSY_RETURN_IF_ERROR(expr)              \
-  do {                                            \
-    ::glossy::Status glossy_status_ = (expr);     \
+#define GLOSSY_RETURN_IF_ERROR(expr)                 \
+  do {                                               \
+    ::glossy::Status glossy_status_ = (expr);        \
     if (!glossy_status_.ok()) return glossy_status_; \
   } while (false)

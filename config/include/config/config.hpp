@@ -25,7 +25,8 @@ struct CapacityConfig {
   std::uint64_t scans_per_submap = 0;  ///< Table III "submap size" (100 scans).
   std::uint64_t beams_per_scan = 0;    ///< Profiling sonar beams (96).
   std::uint64_t max_factors = 0;       ///< Pose-graph factors of all kinds.
-  std::uint64_t max_factor_blocks = 0; ///< 6 × 6 blocks of the pose graph's Cholesky factor (fill).
+  std::uint64_t max_factor_blocks =
+      0;  ///< 6 × 6 blocks of the pose graph's Cholesky factor (fill).
   std::uint64_t max_loop_closures = 0;
   std::uint64_t max_keypoints_per_submap = 0;
   std::uint64_t rrt_max_nodes = 0;
@@ -43,7 +44,7 @@ struct QueueConfig {
 
 /// map: Table III's OctoMap volume, initial free space and voxel resolution.
 struct MapConfig {
-  Vec3 volume_min_m{};          ///< World-frame corner of the 10 × 10 × 3.75 m volume.
+  Vec3 volume_min_m{};  ///< World-frame corner of the 10 × 10 × 3.75 m volume.
   Vec3 volume_max_m{};
   Vec3 initial_free_space_m{};  ///< Box (3 × 3 × 4 m) around the start taken as free.
   double voxel_resolution_m = 0;
@@ -53,9 +54,9 @@ struct MapConfig {
 
 /// slam: noise of the pose-graph factors (Table III).
 struct SlamConfig {
-  Vec3 odometry_xyh_variance{};   ///< Ψ diagonal: m², m², rad² per submap.
-  Vec3 absolute_zpr_variance{};   ///< Φ diagonal: m², rad², rad².
-  double prior_position_variance_m2 = 0;   ///< Σ_0 translation block.
+  Vec3 odometry_xyh_variance{};             ///< Ψ diagonal: m², m², rad² per submap.
+  Vec3 absolute_zpr_variance{};             ///< Φ diagonal: m², rad², rad².
+  double prior_position_variance_m2 = 0;    ///< Σ_0 translation block.
   double prior_rotation_variance_rad2 = 0;  ///< Σ_0 rotation block.
 };
 
@@ -66,14 +67,15 @@ struct SaliencyConfig {
 
 /// planner: next-best-view RRT and revisit paths.
 struct PlannerConfig {
-  double rrt_extension_m = 0;       ///< Table III (1.5 m).
-  double virtual_velocity_mps = 0;  ///< Table III (0.5 m/s), scales virtual odometry noise.
-  Vec3 vehicle_box_m{};             ///< Collision box of the HAUV.
-  std::uint64_t nbv_iterations = 0;      ///< RRT samples per next-best-view call.
-  std::uint64_t nbv_max_iterations = 0;  ///< While no branch is worth nbv_min_gain, up to this many.
-  double nbv_lambda = 0;                 ///< Gain discount per metre of path (Bircher's λ).
-  double nbv_min_gain = 0;               ///< Exploration is complete below this branch value.
-  std::uint64_t gain_beam_stride = 0;    ///< Every n-th sonar beam is cast for gains.
+  double rrt_extension_m = 0;        ///< Table III (1.5 m).
+  double virtual_velocity_mps = 0;   ///< Table III (0.5 m/s), scales virtual odometry noise.
+  Vec3 vehicle_box_m{};              ///< Collision box of the HAUV.
+  std::uint64_t nbv_iterations = 0;  ///< RRT samples per next-best-view call.
+  std::uint64_t nbv_max_iterations =
+      0;                               ///< While no branch is worth nbv_min_gain, up to this many.
+  double nbv_lambda = 0;               ///< Gain discount per metre of path (Bircher's λ).
+  double nbv_min_gain = 0;             ///< Exploration is complete below this branch value.
+  std::uint64_t gain_beam_stride = 0;  ///< Every n-th sonar beam is cast for gains.
 };
 
 /// Which of the paper's methods runs.
@@ -92,28 +94,28 @@ enum class HalBackend : std::uint8_t { kSim, kReplay, kDds };
 
 /// hal.sonar: the profiling sonar's fan and mount (the paper's 96 beams over 29° × 1°).
 struct SonarConfig {
-  double fov_deg = 0;          ///< Fan width; beams spread in the sonar x–z plane.
-  double beam_width_deg = 0;   ///< Across the fan.
+  double fov_deg = 0;         ///< Fan width; beams spread in the sonar x–z plane.
+  double beam_width_deg = 0;  ///< Across the fan.
   double min_range_m = 0;
   double max_range_m = 0;
-  Vec3 mount_position_m{};     ///< Sonar origin in the body frame (forward, right, down).
-  Vec3 mount_rpy_deg{};        ///< Roll, pitch, yaw of the sonar frame; pitch < 0 looks down.
-  double rate_hz = 0;          ///< Scans per second; a submap lasts scans_per_submap / this.
+  Vec3 mount_position_m{};  ///< Sonar origin in the body frame (forward, right, down).
+  Vec3 mount_rpy_deg{};     ///< Roll, pitch, yaw of the sonar frame; pitch < 0 looks down.
+  double rate_hz = 0;       ///< Scans per second; a submap lasts scans_per_submap / this.
 };
 
 /// hal.sim: the simulator's step, vehicle limits and noise (calibrated against slam.*).
 struct SimConfig {
   double physics_rate_hz = 0;  ///< Sensor rates (hal.*_rate_hz) are rounded to whole steps.
-  Vec3 max_velocity_mps{};    ///< Surge, sway, heave.
+  Vec3 max_velocity_mps{};     ///< Surge, sway, heave.
   Vec3 max_accel_mps2{};
   double max_yaw_rate_dps = 0;
   double max_yaw_accel_dps2 = 0;
   double default_speed_mps = 0;
-  double collision_radius_m = 0;  ///< The vehicle stops this far from a surface.
-  double range_sigma_m = 0;       ///< σ_r of the sonar ranges.
-  double dropout_probability = 0; ///< Chance that a beam that hit returns nothing.
-  double dvl_bias_fraction = 0;   ///< Share of Ψ's x/y variance given to the DVL bias.
-  double yaw_white_fraction = 0;  ///< Share of Ψ's heading variance given to white AHRS noise.
+  double collision_radius_m = 0;   ///< The vehicle stops this far from a surface.
+  double range_sigma_m = 0;        ///< σ_r of the sonar ranges.
+  double dropout_probability = 0;  ///< Chance that a beam that hit returns nothing.
+  double dvl_bias_fraction = 0;    ///< Share of Ψ's x/y variance given to the DVL bias.
+  double yaw_white_fraction = 0;   ///< Share of Ψ's heading variance given to white AHRS noise.
 };
 
 /// How a log is replayed.

@@ -14,7 +14,7 @@ namespace glossy::app {
 enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitUsage = 2 };
 
 /// The configuration options every program takes: `--config FILE` and repeated
-/// `--set path=value`. ConsumeConfigArgument recognises them one at a time.
+/// `--set path=value`; Consume recognises them one at a time.
 struct ConfigArgs {
   config::LoadOptions load;
 
@@ -24,8 +24,7 @@ struct ConfigArgs {
 };
 
 /// Loads the configuration; on failure prints every error to stderr, prefixed by `program`.
-[[nodiscard]] bool LoadOrReport(const char* program, const ConfigArgs& args,
-                                config::Config& out);
+[[nodiscard]] bool LoadOrReport(const char* program, const ConfigArgs& args, config::Config& out);
 
 /// Plans and reserves glossyd's memory for `config`; on failure prints why to stderr.
 [[nodiscard]] bool ReserveOrReport(const char* program, const config::Config& config,

@@ -27,6 +27,7 @@ struct SensorPeriods {
 
 /// The nominal periods of the configured rates, each rounded to a whole multiple of `step_us`
 /// (1: to the microsecond; the simulator passes its physics step).
-[[nodiscard]] SensorPeriods SensorPeriodsFromConfig(const config::Config& c, std::int64_t step_us = 1);
+[[nodiscard]] SensorPeriods SensorPeriodsFromConfig(const config::Config& c,
+                                                    std::int64_t step_us = 1);
 
 }  // namespace glossy::hal

@@ -14,11 +14,11 @@ namespace glossy::hal {
 
 /// Why a sample was refused at the HAL boundary.
 enum class RejectReason : std::uint8_t {
-  kNonFinite = 0,   ///< NaN or infinity in any field.
-  kOutOfRange,      ///< Negative or out-of-window range, implausible value, bad fan geometry.
-  kTimeBackwards,   ///< Stamp not after the previous accepted stamp of the same stream.
-  kBadBeamCount,    ///< Beam count 0, above kMaxBeams, or not the configured count.
-  kTimeJump,        ///< Stamp more than max_time_jump_us ahead, not (yet) confirmed.
+  kNonFinite = 0,  ///< NaN or infinity in any field.
+  kOutOfRange,     ///< Negative or out-of-window range, implausible value, bad fan geometry.
+  kTimeBackwards,  ///< Stamp not after the previous accepted stamp of the same stream.
+  kBadBeamCount,   ///< Beam count 0, above kMaxBeams, or not the configured count.
+  kTimeJump,       ///< Stamp more than max_time_jump_us ahead, not (yet) confirmed.
 };
 inline constexpr int kRejectReasonCount = 5;
 /// Consecutive samples that must agree before a forward time jump is believed.
@@ -45,12 +45,12 @@ const char* RejectReasonName(RejectReason r) noexcept;
 
 /// Counters of one stream.
 struct StreamStats {
-  std::uint64_t received = 0;   ///< Samples the backend produced.
-  std::uint64_t delivered = 0;  ///< Samples that passed validation.
+  std::uint64_t received = 0;                                ///< Samples the backend produced.
+  std::uint64_t delivered = 0;                               ///< Samples that passed validation.
   std::array<std::uint64_t, kRejectReasonCount> rejected{};  ///< Refused, per reason.
-  std::uint64_t missed = 0;     ///< Samples missing according to the source's sequence numbers.
-  std::uint64_t gaps = 0;       ///< Times the sequence jumped forward (missed > 0 in one step).
-  std::uint64_t restarts = 0;   ///< Times the sequence went back (the source restarted).
+  std::uint64_t missed = 0;    ///< Samples missing according to the source's sequence numbers.
+  std::uint64_t gaps = 0;      ///< Times the sequence jumped forward (missed > 0 in one step).
+  std::uint64_t restarts = 0;  ///< Times the sequence went back (the source restarted).
   std::int64_t last_stamp_us = 0;
   std::int64_t largest_gap_us = 0;  ///< Largest stamp step between delivered samples.
 
@@ -59,12 +59,12 @@ struct StreamStats {
 
 /// What the HAL checks and derives, from the configuration.
 struct ValidationOptions {
-  std::uint16_t beams_per_scan = 96;     ///< Scans must carry exactly this many beams.
-  double water_density_kgm3 = 1000.0;    ///< ρ of depth = (p − p_atm) / (ρ g).
+  std::uint16_t beams_per_scan = 96;   ///< Scans must carry exactly this many beams.
+  double water_density_kgm3 = 1000.0;  ///< ρ of depth = (p − p_atm) / (ρ g).
   double atmospheric_pressure_pa = 101325.0;
   double gravity_mps2 = 9.80665;
-  double max_speed_mps = 10.0;           ///< DVL velocities beyond this are implausible.
-  double max_depth_m = 6000.0;           ///< Depths outside [−1, max] are implausible.
+  double max_speed_mps = 10.0;               ///< DVL velocities beyond this are implausible.
+  double max_depth_m = 6000.0;               ///< Depths outside [−1, max] are implausible.
   std::int64_t max_time_jump_us = 60000000;  ///< Larger forward steps need confirmation.
 };
 
@@ -172,7 +172,8 @@ class SteadyClock final : public Clock {
   [[nodiscard]] std::int64_t DoNowUs() const noexcept override;
 };
 
-/// Why `sample` is invalid, or nothing; checks fields only (not time order).
+/// True when every field of `sample` is valid; otherwise false with the first failing check in
+/// `reason`. Checks fields only (not time order).
 [[nodiscard]] bool CheckSample(const SensorSample& sample, const ValidationOptions& options,
                                RejectReason& reason) noexcept;
 /// Checks a sonar fan's fields (beam count against options, geometry, mount) as CheckSample does.

@@ -24,10 +24,10 @@ struct PoseXyzRpy {
 /// Doppler velocity log: body-frame (forward, right, down) velocity over the bottom.
 struct DvlSample {
   std::int64_t stamp_us = 0;
-  std::uint32_t seq = 0;       ///< Per-stream sequence number from the source.
+  std::uint32_t seq = 0;  ///< Per-stream sequence number from the source.
   double vx_mps = 0, vy_mps = 0, vz_mps = 0;
-  bool bottom_lock = false;    ///< False: no bottom track; velocities are not to be used.
-  double altitude_m = 0;       ///< Range to the bottom (0 when unknown).
+  bool bottom_lock = false;  ///< False: no bottom track; velocities are not to be used.
+  double altitude_m = 0;     ///< Range to the bottom (0 when unknown).
 };
 
 /// AHRS: absolute attitude (Euler ZYX) and body rates.
@@ -74,11 +74,11 @@ struct SonarScan {
 struct VehicleStatus {
   std::int64_t stamp_us = 0;
   std::uint32_t seq = 0;
-  std::uint32_t trajectory_id = 0;   ///< Trajectory being followed (0: none yet).
-  std::uint32_t waypoint_index = 0;  ///< Next waypoint to reach.
-  bool idle = true;                  ///< True when the last waypoint was reached.
-  bool collision = false;            ///< True when the vehicle was stopped by an obstacle.
-  std::uint32_t collisions = 0;      ///< Collisions since start.
+  std::uint32_t trajectory_id = 0;        ///< Trajectory being followed (0: none yet).
+  std::uint32_t waypoint_index = 0;       ///< Next waypoint to reach.
+  bool idle = true;                       ///< True when the last waypoint was reached.
+  bool collision = false;                 ///< True when the vehicle was stopped by an obstacle.
+  std::uint32_t collisions = 0;           ///< Collisions since start.
   std::uint32_t waypoints_abandoned = 0;  ///< Waypoints given up after 2 s blocked.
 };
 

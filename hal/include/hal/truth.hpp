@@ -22,7 +22,7 @@ struct TruePose {
 struct TrueScan {
   std::int64_t stamp_us = 0;
   std::uint32_t seq = 0;
-  PoseXyzRpy vehicle;                          ///< True vehicle pose at the scan.
+  PoseXyzRpy vehicle;  ///< True vehicle pose at the scan.
   std::uint16_t beam_count = 0;
   std::array<std::uint8_t, kMaxBeams> hit{};   ///< 1 when the beam hit a surface within range.
   std::array<float, 3 * kMaxBeams> point_m{};  ///< World x, y, z of each hit (0 otherwise).

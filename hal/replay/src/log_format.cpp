@@ -22,7 +22,12 @@ class Writer {
     n_ += sizeof(T);
   }
   void Pose(const hal::PoseXyzRpy& p) {
-    Put(p.x_m); Put(p.y_m); Put(p.z_m); Put(p.roll_rad); Put(p.pitch_rad); Put(p.yaw_rad);
+    Put(p.x_m);
+    Put(p.y_m);
+    Put(p.z_m);
+    Put(p.roll_rad);
+    Put(p.pitch_rad);
+    Put(p.yaw_rad);
   }
   [[nodiscard]] std::size_t size() const { return n_; }
 
@@ -71,14 +76,22 @@ Status Bad(const char* what) {
 
 const char* RecordTypeName(std::uint16_t type) noexcept {
   switch (static_cast<RecordType>(type)) {
-    case RecordType::kDvl: return "dvl";
-    case RecordType::kAttitude: return "attitude";
-    case RecordType::kDepth: return "depth";
-    case RecordType::kSonar: return "sonar";
-    case RecordType::kStatus: return "status";
-    case RecordType::kTrajectory: return "trajectory";
-    case RecordType::kTruePose: return "true_pose";
-    case RecordType::kTrueScan: return "true_scan";
+    case RecordType::kDvl:
+      return "dvl";
+    case RecordType::kAttitude:
+      return "attitude";
+    case RecordType::kDepth:
+      return "depth";
+    case RecordType::kSonar:
+      return "sonar";
+    case RecordType::kStatus:
+      return "status";
+    case RecordType::kTrajectory:
+      return "trajectory";
+    case RecordType::kTruePose:
+      return "true_pose";
+    case RecordType::kTrueScan:
+      return "true_scan";
   }
   return "unknown";
 }
@@ -95,8 +108,9 @@ void EncodeHeader(const LogHeader& h, std::span<std::byte, kHeaderBytes> out) no
 
 Status DecodeHeader(std::span<const std::byte> in, LogHeader& h) noexcept {
   if (in.size() < kHeaderBytes) {
-    return Status::Error(ErrorCode::kDataLoss, "byte 0: file is %zu bytes, shorter than the %zu-byte header",
-                         in.size(), kHeaderBytes);
+    return Status::Error(ErrorCode::kDataLoss,
+                         "byte 0: file is %zu bytes, shorter than the %zu-byte header", in.size(),
+                         kHeaderBytes);
   }
   if (std::memcmp(in.data(), kMagic, sizeof(kMagic)) != 0) {
     return Status::Error(ErrorCode::kParseError, "byte 0: not a Glossy log (bad magic)");
@@ -109,8 +123,9 @@ Status DecodeHeader(std::span<const std::byte> in, LogHeader& h) noexcept {
   r.Get(source);
   r.Get(crc);
   if (h.version != kVersion) {
-    return Status::Error(ErrorCode::kParseError, "byte 8: log version %u, this build reads version %u",
-                         h.version, kVersion);
+    return Status::Error(ErrorCode::kParseError,
+                         "byte 8: log version %u, this build reads version %u", h.version,
+                         kVersion);
   }
   if (header_bytes != kHeaderBytes) {
     return Status::Error(ErrorCode::kParseError, "byte 12: header size %u, expected %zu",
@@ -123,7 +138,8 @@ Status DecodeHeader(std::span<const std::byte> in, LogHeader& h) noexcept {
   return Status::Ok();
 }
 
-std::size_t EncodeSample(const hal::SensorSample& sample, std::byte* out, RecordType& type) noexcept {
+std::size_t EncodeSample(const hal::SensorSample& sample, std::byte* out,
+                         RecordType& type) noexcept {
   Writer w(out);
   std::visit(
       [&](const auto& s) {
@@ -131,28 +147,41 @@ std::size_t EncodeSample(const hal::SensorSample& sample, std::byte* out, Record
         w.Put(s.seq);
         if constexpr (std::is_same_v<T, hal::DvlSample>) {
           type = RecordType::kDvl;
-          w.Put(s.vx_mps); w.Put(s.vy_mps); w.Put(s.vz_mps);
-          w.Put(static_cast<std::uint8_t>(s.bottom_lock)); w.Put(s.altitude_m);
+          w.Put(s.vx_mps);
+          w.Put(s.vy_mps);
+          w.Put(s.vz_mps);
+          w.Put(static_cast<std::uint8_t>(s.bottom_lock));
+          w.Put(s.altitude_m);
         } else if constexpr (std::is_same_v<T, hal::AttitudeSample>) {
           type = RecordType::kAttitude;
-          w.Put(s.roll_rad); w.Put(s.pitch_rad); w.Put(s.yaw_rad);
-          w.Put(s.roll_rate_rps); w.Put(s.pitch_rate_rps); w.Put(s.yaw_rate_rps);
+          w.Put(s.roll_rad);
+          w.Put(s.pitch_rad);
+          w.Put(s.yaw_rad);
+          w.Put(s.roll_rate_rps);
+          w.Put(s.pitch_rate_rps);
+          w.Put(s.yaw_rate_rps);
         } else if constexpr (std::is_same_v<T, hal::DepthSample>) {
           type = RecordType::kDepth;
           w.Put(s.pressure_pa);
         } else if constexpr (std::is_same_v<T, hal::SonarScan>) {
           type = RecordType::kSonar;
           const std::uint16_t n = s.fan.beam_count <= hal::kMaxBeams ? s.fan.beam_count : 0;
-          w.Put(n); w.Put(s.fan.fov_rad); w.Put(s.fan.beam_width_rad);
-          w.Put(s.fan.min_range_m); w.Put(s.fan.max_range_m); w.Pose(s.fan.mount);
+          w.Put(n);
+          w.Put(s.fan.fov_rad);
+          w.Put(s.fan.beam_width_rad);
+          w.Put(s.fan.min_range_m);
+          w.Put(s.fan.max_range_m);
+          w.Pose(s.fan.mount);
           for (int i = 0; i < n; ++i) {
             w.Put(s.range_m[static_cast<std::size_t>(i)]);
             w.Put(s.intensity[static_cast<std::size_t>(i)]);
           }
         } else {
           type = RecordType::kStatus;
-          w.Put(s.trajectory_id); w.Put(s.waypoint_index);
-          w.Put(static_cast<std::uint8_t>(s.idle)); w.Put(static_cast<std::uint8_t>(s.collision));
+          w.Put(s.trajectory_id);
+          w.Put(s.waypoint_index);
+          w.Put(static_cast<std::uint8_t>(s.idle));
+          w.Put(static_cast<std::uint8_t>(s.collision));
           w.Put(s.collisions);
           w.Put(s.waypoints_abandoned);
         }
@@ -168,7 +197,11 @@ std::size_t EncodeTrajectory(const hal::Trajectory& t, std::byte* out) noexcept 
   w.Put(n);
   for (int i = 0; i < n; ++i) {
     const hal::Waypoint& p = t.waypoints[static_cast<std::size_t>(i)];
-    w.Put(p.x_m); w.Put(p.y_m); w.Put(p.z_m); w.Put(p.yaw_rad); w.Put(p.speed_mps);
+    w.Put(p.x_m);
+    w.Put(p.y_m);
+    w.Put(p.z_m);
+    w.Put(p.yaw_rad);
+    w.Put(p.speed_mps);
   }
   return w.size();
 }
@@ -176,7 +209,9 @@ std::size_t EncodeTrajectory(const hal::Trajectory& t, std::byte* out) noexcept 
 std::size_t EncodeTruePose(const hal::TruePose& p, std::byte* out) noexcept {
   Writer w(out);
   w.Pose(p.pose);
-  w.Put(p.u_mps); w.Put(p.v_mps); w.Put(p.w_mps);
+  w.Put(p.u_mps);
+  w.Put(p.v_mps);
+  w.Put(p.w_mps);
   return w.size();
 }
 
@@ -189,7 +224,9 @@ std::size_t EncodeTrueScan(const hal::TrueScan& s, std::byte* out) noexcept {
   for (int i = 0; i < n; ++i) {
     const auto k = static_cast<std::size_t>(i);
     w.Put(s.hit[k]);
-    w.Put(s.point_m[3 * k]); w.Put(s.point_m[3 * k + 1]); w.Put(s.point_m[3 * k + 2]);
+    w.Put(s.point_m[3 * k]);
+    w.Put(s.point_m[3 * k + 1]);
+    w.Put(s.point_m[3 * k + 2]);
   }
   return w.size();
 }
@@ -201,8 +238,12 @@ Status DecodeSample(RecordType type, std::int64_t stamp_us, std::span<const std:
     case RecordType::kDvl: {
       hal::DvlSample s;
       s.stamp_us = stamp_us;
-      r.Get(s.seq); r.Get(s.vx_mps); r.Get(s.vy_mps); r.Get(s.vz_mps);
-      r.GetBool(s.bottom_lock); r.Get(s.altitude_m);
+      r.Get(s.seq);
+      r.Get(s.vx_mps);
+      r.Get(s.vy_mps);
+      r.Get(s.vz_mps);
+      r.GetBool(s.bottom_lock);
+      r.Get(s.altitude_m);
       if (!r.Done()) return Bad("dvl");
       out = s;
       return Status::Ok();
@@ -210,8 +251,13 @@ Status DecodeSample(RecordType type, std::int64_t stamp_us, std::span<const std:
     case RecordType::kAttitude: {
       hal::AttitudeSample s;
       s.stamp_us = stamp_us;
-      r.Get(s.seq); r.Get(s.roll_rad); r.Get(s.pitch_rad); r.Get(s.yaw_rad);
-      r.Get(s.roll_rate_rps); r.Get(s.pitch_rate_rps); r.Get(s.yaw_rate_rps);
+      r.Get(s.seq);
+      r.Get(s.roll_rad);
+      r.Get(s.pitch_rad);
+      r.Get(s.yaw_rad);
+      r.Get(s.roll_rate_rps);
+      r.Get(s.pitch_rate_rps);
+      r.Get(s.yaw_rate_rps);
       if (!r.Done()) return Bad("attitude");
       out = s;
       return Status::Ok();
@@ -219,7 +265,8 @@ Status DecodeSample(RecordType type, std::int64_t stamp_us, std::span<const std:
     case RecordType::kDepth: {
       hal::DepthSample s;
       s.stamp_us = stamp_us;
-      r.Get(s.seq); r.Get(s.pressure_pa);
+      r.Get(s.seq);
+      r.Get(s.pressure_pa);
       if (!r.Done()) return Bad("depth");
       out = s;
       return Status::Ok();
@@ -228,11 +275,15 @@ Status DecodeSample(RecordType type, std::int64_t stamp_us, std::span<const std:
       hal::SonarScan s;
       s.stamp_us = stamp_us;
       std::uint16_t n = 0;
-      r.Get(s.seq); r.Get(n);
+      r.Get(s.seq);
+      r.Get(n);
       if (n > hal::kMaxBeams) return Bad("sonar");
       s.fan.beam_count = n;
-      r.Get(s.fan.fov_rad); r.Get(s.fan.beam_width_rad); r.Get(s.fan.min_range_m);
-      r.Get(s.fan.max_range_m); r.Pose(s.fan.mount);
+      r.Get(s.fan.fov_rad);
+      r.Get(s.fan.beam_width_rad);
+      r.Get(s.fan.min_range_m);
+      r.Get(s.fan.max_range_m);
+      r.Pose(s.fan.mount);
       for (int i = 0; i < n; ++i) {
         r.Get(s.range_m[static_cast<std::size_t>(i)]);
         r.Get(s.intensity[static_cast<std::size_t>(i)]);
@@ -244,8 +295,12 @@ Status DecodeSample(RecordType type, std::int64_t stamp_us, std::span<const std:
     case RecordType::kStatus: {
       hal::VehicleStatus s;
       s.stamp_us = stamp_us;
-      r.Get(s.seq); r.Get(s.trajectory_id); r.Get(s.waypoint_index);
-      r.GetBool(s.idle); r.GetBool(s.collision); r.Get(s.collisions);
+      r.Get(s.seq);
+      r.Get(s.trajectory_id);
+      r.Get(s.waypoint_index);
+      r.GetBool(s.idle);
+      r.GetBool(s.collision);
+      r.Get(s.collisions);
       r.Get(s.waypoints_abandoned);
       if (!r.Done()) return Bad("status");
       out = s;
@@ -266,7 +321,11 @@ Status DecodeTrajectory(std::int64_t stamp_us, std::span<const std::byte> payloa
   if (out.count > hal::kMaxWaypoints) return Bad("trajectory");
   for (int i = 0; i < out.count; ++i) {
     hal::Waypoint& p = out.waypoints[static_cast<std::size_t>(i)];
-    r.Get(p.x_m); r.Get(p.y_m); r.Get(p.z_m); r.Get(p.yaw_rad); r.Get(p.speed_mps);
+    r.Get(p.x_m);
+    r.Get(p.y_m);
+    r.Get(p.z_m);
+    r.Get(p.yaw_rad);
+    r.Get(p.speed_mps);
   }
   return r.Done() ? Status::Ok() : Bad("trajectory");
 }
@@ -276,7 +335,9 @@ Status DecodeTruePose(std::int64_t stamp_us, std::span<const std::byte> payload,
   Reader r(payload);
   out.stamp_us = stamp_us;
   r.Pose(out.pose);
-  r.Get(out.u_mps); r.Get(out.v_mps); r.Get(out.w_mps);
+  r.Get(out.u_mps);
+  r.Get(out.v_mps);
+  r.Get(out.w_mps);
   return r.Done() ? Status::Ok() : Bad("true_pose");
 }
 
@@ -293,7 +354,9 @@ Status DecodeTrueScan(std::int64_t stamp_us, std::span<const std::byte> payload,
     bool hit = false;
     r.GetBool(hit);  // a boolean: 0 or 1
     out.hit[k] = hit ? 1 : 0;
-    r.Get(out.point_m[3 * k]); r.Get(out.point_m[3 * k + 1]); r.Get(out.point_m[3 * k + 2]);
+    r.Get(out.point_m[3 * k]);
+    r.Get(out.point_m[3 * k + 1]);
+    r.Get(out.point_m[3 * k + 2]);
   }
   return r.Done() ? Status::Ok() : Bad("true_scan");
 }

@@ -186,7 +186,8 @@ hal::NextResult ReplayHal::DoNext(hal::SensorSample& out, std::int64_t timeout_u
     const std::int64_t wait = due_us_ - now;
     if (wait > 0) {
       const std::int64_t sleep_us = wait < timeout_us ? wait : timeout_us;
-      timespec ts{static_cast<time_t>(sleep_us / 1000000), static_cast<long>(sleep_us % 1000000) * 1000};
+      timespec ts{static_cast<time_t>(sleep_us / 1000000),
+                  static_cast<long>(sleep_us % 1000000) * 1000};
       nanosleep(&ts, nullptr);
       if (sleep_us < wait) return {hal::NextOutcome::kTimeout, {}};
     }

@@ -29,15 +29,15 @@ double FreeDistance(const World& w, const Vec3& p, double a) {
 // clamp further; anything above this is a mistake in the file, not a plan.
 constexpr double kMaxSurveySpeed_mps = 5.0;
 
-Status FromFile(const std::string& path, const World& world, double speed,
-                hal::Trajectory& out) {
+Status FromFile(const std::string& path, const World& world, double speed, hal::Trajectory& out) {
   Result<std::string> text = io::ReadRegularFile(path, io::kMaxJsonFileBytes, "survey");
   if (!text.ok()) return text.status();
   Result<nlohmann::json> parsed = io::ParseJson(*text, path);
   if (!parsed.ok()) return parsed.status();
   const nlohmann::json& j = *parsed;
   if (!j.is_object())
-    return Status::Error(ErrorCode::kParseError, "%s: the top level must be a JSON object", path.c_str());
+    return Status::Error(ErrorCode::kParseError, "%s: the top level must be a JSON object",
+                         path.c_str());
   for (auto it = j.begin(); it != j.end(); ++it) {
     if (it.key() != "speed_mps" && it.key() != "waypoints") {
       return Status::Error(ErrorCode::kParseError,
@@ -61,7 +61,8 @@ Status FromFile(const std::string& path, const World& world, double speed,
   for (std::size_t i = 0; i < w->size(); ++i) {
     const auto& e = (*w)[i];
     bool ok = e.is_array() && e.size() == 4;
-    for (std::size_t k = 0; ok && k < 4; ++k) ok = e[k].is_number() && std::isfinite(e[k].get<double>());
+    for (std::size_t k = 0; ok && k < 4; ++k)
+      ok = e[k].is_number() && std::isfinite(e[k].get<double>());
     if (!ok) {
       return Status::Error(ErrorCode::kParseError,
                            "%s: waypoints[%zu]: must be [x, y, z, yaw_deg] (finite numbers)",
@@ -80,7 +81,9 @@ Status FromFile(const std::string& path, const World& world, double speed,
                            "%s: waypoints[%zu]: yaw_deg %g must lie within +-3600", path.c_str(), i,
                            yaw_deg);
     }
-    out.waypoints[i] = {q.x(), q.y(), q.z(), std::remainder(yaw_deg * std::numbers::pi / 180.0, 2 * std::numbers::pi), speed};
+    out.waypoints[i] = {q.x(), q.y(), q.z(),
+                        std::remainder(yaw_deg * std::numbers::pi / 180.0, 2 * std::numbers::pi),
+                        speed};
   }
   out.count = static_cast<std::uint16_t>(w->size());
   return Status::Ok();
@@ -100,14 +103,16 @@ Status MakeSurvey(const std::string& name, const World& world, double speed_mps,
     r -= standoff_m;
     if (r < 0.3) {
       return Status::Error(ErrorCode::kFailedPrecondition,
-                           "perimeter survey: only %.2f m of free space around the start", r + standoff_m);
+                           "perimeter survey: only %.2f m of free space around the start",
+                           r + standoff_m);
     }
     out = {};
     constexpr int kPoints = 24;
     for (int k = 0; k <= kPoints; ++k) {
       const double a = world.start_yaw_rad + 2 * std::numbers::pi * k / kPoints;
-      out.waypoints[static_cast<std::size_t>(k)] = {p.x() + r * std::cos(a), p.y() + r * std::sin(a), p.z(),
-                                                    std::remainder(a, 2 * std::numbers::pi), speed_mps};
+      out.waypoints[static_cast<std::size_t>(k)] = {
+          p.x() + r * std::cos(a), p.y() + r * std::sin(a), p.z(),
+          std::remainder(a, 2 * std::numbers::pi), speed_mps};
     }
     out.count = kPoints + 1;
     return Status::Ok();
@@ -118,7 +123,8 @@ Status MakeSurvey(const std::string& name, const World& world, double speed_mps,
     const double y_lo = p.y() - FreeDistance(world, p, -std::numbers::pi / 2) + standoff_m;
     const double y_hi = p.y() + FreeDistance(world, p, std::numbers::pi / 2) - standoff_m;
     if (x_hi - x_lo < 0.5 || y_hi - y_lo < 0.5) {
-      return Status::Error(ErrorCode::kFailedPrecondition, "lawnmower survey: too little free space");
+      return Status::Error(ErrorCode::kFailedPrecondition,
+                           "lawnmower survey: too little free space");
     }
     out = {};
     int n = 0;

@@ -76,13 +76,22 @@ bool CastBox(const WorldObject& o, const Vec3& org, const Vec3& dir, double max_
     double t0 = (-o.half_size[a] - lo[a]) / ld[a];
     double t1 = (o.half_size[a] - lo[a]) / ld[a];
     if (t0 > t1) std::swap(t0, t1);
-    if (t0 > t_near) { t_near = t0; axis_near = a; }
-    if (t1 < t_far) { t_far = t1; axis_far = a; }
+    if (t0 > t_near) {
+      t_near = t0;
+      axis_near = a;
+    }
+    if (t1 < t_far) {
+      t_far = t1;
+      axis_far = a;
+    }
     if (t_near > t_far) return false;
   }
   double t = t_near;
   int axis = axis_near;
-  if (t <= kEps) { t = t_far; axis = axis_far; }
+  if (t <= kEps) {
+    t = t_far;
+    axis = axis_far;
+  }
   if (!Better(t, max_range, hit, false)) return false;
   hit.distance_m = t;
   hit.normal = Facing(o.rotation.col(axis), dir);
@@ -254,7 +263,8 @@ bool ParseObject(Ctx& c, const json& j, const std::string& p, const std::string&
                  World& w) {
   if (!j.is_object()) return c.Fail(p, "must be an object");
   auto type_it = j.find("type");
-  if (type_it == j.end() || !type_it->is_string()) return c.Fail(p + ".type", "missing or not a string");
+  if (type_it == j.end() || !type_it->is_string())
+    return c.Fail(p + ".type", "missing or not a string");
   const std::string type = type_it->get<std::string>();
   WorldObject o;
   double v[3] = {0, 0, 0};
@@ -313,7 +323,8 @@ bool ParseObject(Ctx& c, const json& j, const std::string& p, const std::string&
     if (o.radius <= 0) return c.Fail(p + ".radius", "must be positive");
     if (!(o.z_min < o.z_max)) return c.Fail(p + ".z_max", "must exceed z_min");
   } else if (type == "mesh") {
-    if (!OnlyKeys(c, j, p, {"type", "file", "position", "yaw_deg", "pitch_deg", "roll_deg", "scale"}))
+    if (!OnlyKeys(c, j, p,
+                  {"type", "file", "position", "yaw_deg", "pitch_deg", "roll_deg", "scale"}))
       return false;
     o.type = WorldObject::Type::kMesh;
     auto f = j.find("file");
@@ -393,8 +404,9 @@ std::uint32_t TriangleMesh::BuildNode(std::uint32_t begin, std::uint32_t end,
   int axis = 0;
   (hi - lo).maxCoeff(&axis);
   const std::uint32_t mid = begin + (end - begin) / 2;
-  std::nth_element(order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
-                   [&](std::uint32_t a, std::uint32_t b) { return centroid[a][axis] < centroid[b][axis]; });
+  std::nth_element(
+      order_.begin() + begin, order_.begin() + mid, order_.begin() + end,
+      [&](std::uint32_t a, std::uint32_t b) { return centroid[a][axis] < centroid[b][axis]; });
   BuildNode(begin, mid, centroid);
   const std::uint32_t right = BuildNode(mid, end, centroid);
   nodes_[index].first = right;
@@ -409,7 +421,7 @@ bool TriangleMesh::Cast(const Vec3& origin, const Vec3& dir, double max_range_m,
   Eigen::Vector3f inv;
   for (int a = 0; a < 3; ++a) {
     inv[a] = std::fabs(dir[a]) > 1e-12 ? static_cast<float>(1.0 / dir[a])
-                                        : std::copysign(1e30F, static_cast<float>(dir[a]) + 0.0F);
+                                       : std::copysign(1e30F, static_cast<float>(dir[a]) + 0.0F);
   }
   bool have = false;
   double best = max_range_m;
@@ -463,11 +475,21 @@ bool World::Cast(const Vec3& origin, const Vec3& dir, double max_range_m,
     RayHit h;
     bool got = false;
     switch (o.type) {
-      case WorldObject::Type::kPlane: got = CastPlane(o, origin, dir, range, h); break;
-      case WorldObject::Type::kBox: got = CastBox(o, origin, dir, range, h); break;
-      case WorldObject::Type::kSphere: got = CastSphere(o, origin, dir, range, h); break;
-      case WorldObject::Type::kCylinder: got = CastCylinder(o, origin, dir, range, h); break;
-      case WorldObject::Type::kCylinderWall: got = CastCylinderWall(o, origin, dir, range, h); break;
+      case WorldObject::Type::kPlane:
+        got = CastPlane(o, origin, dir, range, h);
+        break;
+      case WorldObject::Type::kBox:
+        got = CastBox(o, origin, dir, range, h);
+        break;
+      case WorldObject::Type::kSphere:
+        got = CastSphere(o, origin, dir, range, h);
+        break;
+      case WorldObject::Type::kCylinder:
+        got = CastCylinder(o, origin, dir, range, h);
+        break;
+      case WorldObject::Type::kCylinderWall:
+        got = CastCylinderWall(o, origin, dir, range, h);
+        break;
       case WorldObject::Type::kMesh:
         got = meshes[static_cast<std::size_t>(o.mesh)].Cast(origin, dir, range, h);
         break;
@@ -501,11 +523,17 @@ Status ParseWorld(const std::string& text, const std::string& source, const std:
   }
   if (!OnlyKeys(c, j, "", {"name", "bounds", "start", "objects"})) return c.error;
   if (auto n = j.find("name"); n != j.end()) {
-    if (!n->is_string()) { c.Fail(".name", "must be a string"); return c.error; }
+    if (!n->is_string()) {
+      c.Fail(".name", "must be a string");
+      return c.error;
+    }
     world.name = n->get<std::string>();
   }
   auto b = j.find("bounds");
-  if (b == j.end() || !b->is_object()) { c.Fail(".bounds", "missing or not an object"); return c.error; }
+  if (b == j.end() || !b->is_object()) {
+    c.Fail(".bounds", "missing or not an object");
+    return c.error;
+  }
   double lo[3], hi[3];
   if (!OnlyKeys(c, *b, ".bounds", {"min", "max"}) || !Vector(c, *b, ".bounds", "min", 3, lo) ||
       !Vector(c, *b, ".bounds", "max", 3, hi))
@@ -519,7 +547,8 @@ Status ParseWorld(const std::string& text, const std::string& source, const std:
   if (auto s = j.find("start"); s != j.end()) {
     double p[3] = {0, 0, 0}, yaw = 0;
     if (!s->is_object() || !OnlyKeys(c, *s, ".start", {"position", "yaw_deg"}) ||
-        !Vector(c, *s, ".start", "position", 3, p) || !Member(c, *s, ".start", "yaw_deg", yaw, false)) {
+        !Vector(c, *s, ".start", "position", 3, p) ||
+        !Member(c, *s, ".start", "yaw_deg", yaw, false)) {
       if (c.error.ok()) c.Fail(".start", "must be an object");
       return c.error;
     }
@@ -534,15 +563,18 @@ Status ParseWorld(const std::string& text, const std::string& source, const std:
     return c.error;
   }
   auto objs = j.find("objects");
-  if (objs == j.end() || !objs->is_array()) { c.Fail(".objects", "missing or not an array"); return c.error; }
+  if (objs == j.end() || !objs->is_array()) {
+    c.Fail(".objects", "missing or not an array");
+    return c.error;
+  }
   for (std::size_t i = 0; i < objs->size(); ++i) {
     if (!ParseObject(c, (*objs)[i], ".objects[" + std::to_string(i) + "]", base_dir, world))
       return c.error;
   }
   for (std::size_t i = 0; i < world.objects.size(); ++i) {
     if (const char* where = StartInside(world.objects[i], world.start_position)) {
-      const std::string what = std::string("the vehicle would start ") + where + " objects[" +
-                               std::to_string(i) + "]";
+      const std::string what =
+          std::string("the vehicle would start ") + where + " objects[" + std::to_string(i) + "]";
       c.Fail(j.contains("start") ? ".start.position" : ".start.position (default [0, 0, 0])",
              what.c_str());
       return c.error;

@@ -66,7 +66,8 @@ class Publisher {
   }
 
  private:
-  static constexpr std::size_t kWords = (sizeof(T) + sizeof(std::uint64_t) - 1) / sizeof(std::uint64_t);
+  static constexpr std::size_t kWords =
+      (sizeof(T) + sizeof(std::uint64_t) - 1) / sizeof(std::uint64_t);
   using Words = std::array<std::uint64_t, kWords>;
 
   std::atomic<std::uint64_t> sequence_{0};

@@ -40,17 +40,17 @@ struct Mission {
   Name method;       ///< "glossy", "no_revisits", "random_revisits", "dead_reckoning".
   Name hal_backend;  ///< "sim", "replay", "dds".
   Mode mode = Mode::kStarting;
-  std::uint32_t submaps = 0;     ///< Closed submaps.
-  std::uint64_t scans = 0;       ///< Sonar scans taken into submaps.
-  double elapsed_s = 0;          ///< Mission time (sensor clock).
+  std::uint32_t submaps = 0;            ///< Closed submaps.
+  std::uint64_t scans = 0;              ///< Sonar scans taken into submaps.
+  double elapsed_s = 0;                 ///< Mission time (sensor clock).
   std::uint64_t deadline_overruns = 0;  ///< Back-end stages that missed their submap deadline.
 };
 
 /// The current pose uncertainty (Eq. 4, 5).
 struct Uncertainty {
-  double d_sigma_r = 0;      ///< D(Σ_r) = det(Σ_r)^(1/3), world-frame XYH.
-  double d_sigma_allow = 0;  ///< D(Σ_allow).
-  double u_r = 0;            ///< U_r = D(Σ_r) / D(Σ_allow); a revisit is due when > 1.
+  double d_sigma_r = 0;                 ///< D(Σ_r) = det(Σ_r)^(1/3), world-frame XYH.
+  double d_sigma_allow = 0;             ///< D(Σ_allow).
+  double u_r = 0;                       ///< U_r = D(Σ_r) / D(Σ_allow); a revisit is due when > 1.
   std::array<double, 9> sigma_r_xyh{};  ///< Σ_r, row-major 3 x 3.
 };
 
@@ -68,11 +68,11 @@ struct RevisitCandidate {
 /// The last revisit decision: every candidate, which was chosen, or why none was.
 struct RevisitDecision {
   static constexpr std::size_t kMaxCandidates = 8;
-  bool made = false;             ///< False until the first decision.
-  std::uint32_t at_submap = 0;   ///< Submap count when it was made.
-  std::uint32_t count = 0;       ///< Candidates used of `candidates`.
+  bool made = false;            ///< False until the first decision.
+  std::uint32_t at_submap = 0;  ///< Submap count when it was made.
+  std::uint32_t count = 0;      ///< Candidates used of `candidates`.
   std::array<RevisitCandidate, kMaxCandidates> candidates{};
-  Name none_reason;              ///< Empty when a candidate was chosen.
+  Name none_reason;  ///< Empty when a candidate was chosen.
 };
 
 /// Loop-closure attempts (§4.6) and the last one's ICP figures.
@@ -101,7 +101,7 @@ struct Map {
 /// One line of the memory plan or one heap bound.
 struct MemoryLine {
   Name name;
-  bool heap = false;  ///< A heap bound (counted, not carved).
+  bool heap = false;           ///< A heap bound (counted, not carved).
   alloc::ResourceStats stats;  ///< Bytes: capacity, used, high-water, refused.
 };
 
@@ -122,9 +122,9 @@ struct StageTiming {
 struct StreamHealth {
   static constexpr std::size_t kMaxReasons = 8;
   Name name;
-  double age_s = -1;              ///< Since the last accepted sample (-1: none yet).
+  double age_s = -1;  ///< Since the last accepted sample (-1: none yet).
   std::uint64_t accepted = 0;
-  std::uint64_t missed = 0;       ///< By sequence-number gaps.
+  std::uint64_t missed = 0;  ///< By sequence-number gaps.
   std::uint32_t reason_count = 0;
   std::array<NamedCount, kMaxReasons> rejected{};
 };

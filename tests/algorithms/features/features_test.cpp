@@ -76,7 +76,8 @@ TEST(KdTree, RadiusAndNearestEqualBruteForce) {
 TEST(KdTree, BuildAndSearchDoNotAllocateAndCapacityIsChecked) {
   std::vector<Eigen::Vector3f> pts(500);
   for (std::size_t i = 0; i < pts.size(); ++i) {
-    pts[i] = Eigen::Vector3f(static_cast<float>(i % 10), static_cast<float>(i / 10 % 10), static_cast<float>(i / 100));
+    pts[i] = Eigen::Vector3f(static_cast<float>(i % 10), static_cast<float>(i / 10 % 10),
+                             static_cast<float>(i / 100));
   }
   Tree t(500);
   {
@@ -91,7 +92,8 @@ TEST(KdTree, BuildAndSearchDoNotAllocateAndCapacityIsChecked) {
 TEST(Normals, PlaneAndViewpointOrientation) {
   std::vector<Eigen::Vector3f> pts;
   for (int i = 0; i < 20; ++i) {
-    for (int j = 0; j < 20; ++j) pts.emplace_back(0.01f * static_cast<float>(i), 0.01f * static_cast<float>(j), 1.0f);
+    for (int j = 0; j < 20; ++j)
+      pts.emplace_back(0.01f * static_cast<float>(i), 0.01f * static_cast<float>(j), 1.0f);
   }
   Tree t(pts.size());
   ASSERT_TRUE(t.tree.Build(pts).ok());
@@ -113,7 +115,9 @@ TEST(PointCloudIo, AsciiBinaryAndCompressedReadTheSamePoints) {
       "WIDTH 3\nHEIGHT 1\nVIEWPOINT 1 2 3 1 0 0 0\nPOINTS 3\n";
   const float v[3][4] = {{1, 2, 3, 9}, {4, 5, 6, 9}, {-7, 8.5f, 0.25f, 9}};
   std::string ascii = header + "DATA ascii\n";
-  for (const auto& p : v) ascii += std::to_string(p[0]) + " " + std::to_string(p[1]) + " " + std::to_string(p[2]) + " 9\n";
+  for (const auto& p : v)
+    ascii +=
+        std::to_string(p[0]) + " " + std::to_string(p[1]) + " " + std::to_string(p[2]) + " 9\n";
   std::string binary = header + "DATA binary\n";
   binary.append(reinterpret_cast<const char*>(v), sizeof v);
   // binary_compressed: field-major data stored as LZF literal runs (a valid LZF stream).
@@ -128,7 +132,8 @@ TEST(PointCloudIo, AsciiBinaryAndCompressedReadTheSamePoints) {
     lzf.append(plain, i, n);
   }
   std::string compressed = header + "DATA binary_compressed\n";
-  const std::uint32_t sizes[2] = {static_cast<std::uint32_t>(lzf.size()), static_cast<std::uint32_t>(plain.size())};
+  const std::uint32_t sizes[2] = {static_cast<std::uint32_t>(lzf.size()),
+                                  static_cast<std::uint32_t>(plain.size())};
   compressed.append(reinterpret_cast<const char*>(sizes), 8);
   compressed += lzf;
   for (const std::string& text : {ascii, binary, compressed}) {
@@ -141,26 +146,42 @@ TEST(PointCloudIo, AsciiBinaryAndCompressedReadTheSamePoints) {
 }
 
 TEST(PointCloudIo, BadFilesGiveErrorsNamingWhere) {
-  const std::string h = "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\n";
+  const std::string h =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\n";
   auto error = [](const std::string& text) {
     const Result<PointCloud> c = ReadPcd(WriteTemp("bad.pcd", text));
     EXPECT_FALSE(c.ok());
     return c.ok() ? std::string() : std::string(c.status().message());
   };
-  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n").find("truncated: 2 points cannot fit in the 6 data bytes"),
+  EXPECT_NE(
+      error(h + "DATA ascii\n1 2 3\n").find("truncated: 2 points cannot fit in the 6 data bytes"),
+      std::string::npos);
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3          \n").find("truncated: 1 of 2 points"),
             std::string::npos);
-  EXPECT_NE(error(h + "DATA ascii\n1 2 3          \n").find("truncated: 1 of 2 points"), std::string::npos);
-  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n4 5      \n").find(":10: expected 3 values, found 2"), std::string::npos);
-  EXPECT_NE(error(h + "DATA ascii\n1 2 3\nnan 5 6\n").find("point 1: is not finite"), std::string::npos);
-  EXPECT_NE(error(h + "DATA binary\n12345678").find("truncated: 2 points cannot fit in the 8 data bytes"),
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3\n4 5      \n").find(":10: expected 3 values, found 2"),
             std::string::npos);
-  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 4026531840\n").find(":4: bad COUNT"), std::string::npos);
-  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4294967296\nHEIGHT 4294967296\nDATA ascii\n")
-                .find("WIDTH x HEIGHT overflows"), std::string::npos);
-  EXPECT_NE(error(h + "DATA binary").find("cannot fit in the 0 data bytes"), std::string::npos) << "no newline after DATA";
-  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4\n").find(":2: SIZE has 2 entries for 3 fields"), std::string::npos);
-  EXPECT_NE(error("FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nDATA ascii\n1 2\n").find("x, y and z are required"), std::string::npos);
-  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nDATA ascii\n").find("empty cloud"), std::string::npos);
+  EXPECT_NE(error(h + "DATA ascii\n1 2 3\nnan 5 6\n").find("point 1: is not finite"),
+            std::string::npos);
+  EXPECT_NE(
+      error(h + "DATA binary\n12345678").find("truncated: 2 points cannot fit in the 8 data bytes"),
+      std::string::npos);
+  EXPECT_NE(
+      error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 4026531840\n").find(":4: bad COUNT"),
+      std::string::npos);
+  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 4294967296\nHEIGHT "
+                  "4294967296\nDATA ascii\n")
+                .find("WIDTH x HEIGHT overflows"),
+            std::string::npos);
+  EXPECT_NE(error(h + "DATA binary").find("cannot fit in the 0 data bytes"), std::string::npos)
+      << "no newline after DATA";
+  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4\n").find(":2: SIZE has 2 entries for 3 fields"),
+            std::string::npos);
+  EXPECT_NE(error("FIELDS x y\nSIZE 4 4\nTYPE F F\nCOUNT 1 1\nWIDTH 1\nDATA ascii\n1 2\n")
+                .find("x, y and z are required"),
+            std::string::npos);
+  EXPECT_NE(error("FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 0\nDATA ascii\n")
+                .find("empty cloud"),
+            std::string::npos);
   // 24 data bytes cannot come from 2 compressed bytes (LZF makes at most 8 of them).
   const char sizes[10] = {16, 0, 0, 0, 24, 0, 0, 0, '\xff', '\xff'};
   EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(sizes, 10))
@@ -171,11 +192,14 @@ TEST(PointCloudIo, BadFilesGiveErrorsNamingWhere) {
   EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(sizes9, 17))
                 .find("truncated compressed data"),
             std::string::npos);
-  const char corrupt[12] = {4, 0, 0, 0, 24, 0, 0, 0, 40, 1, 2, 3};  // a back-reference before the start
-  EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(corrupt, 12)).find("corrupt compressed data"),
+  const char corrupt[12] = {4, 0, 0,  0, 24, 0,
+                            0, 0, 40, 1, 2,  3};  // a back-reference before the start
+  EXPECT_NE(error(h + "DATA binary_compressed\n" + std::string(corrupt, 12))
+                .find("corrupt compressed data"),
             std::string::npos);
   EXPECT_NE(error(h).find("header ends without DATA"), std::string::npos);
-  EXPECT_NE(error("FIELDS x y z\nBOGUS 1\n").find(":2: unknown header key 'BOGUS'"), std::string::npos);
+  EXPECT_NE(error("FIELDS x y z\nBOGUS 1\n").find(":2: unknown header key 'BOGUS'"),
+            std::string::npos);
   EXPECT_FALSE(ReadPcd("/nonexistent.pcd").ok());
 }
 
@@ -198,7 +222,8 @@ TEST(NormalsReference, Bun0MatchesPcl) {
                   {140, {-0.45109111f, -0.19499126f, -0.87091631f}}};
   for (const auto& e : expected) {
     ASSERT_TRUE(normals[e.index].valid);
-    for (int k = 0; k < 3; ++k) EXPECT_NEAR(normals[e.index].n[k], e.n[k], 1e-4) << e.index << "[" << k << "]";
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(normals[e.index].n[k], e.n[k], 1e-4) << e.index << "[" << k << "]";
   }
   // PCA over the whole cloud: normal ±(0.035592, 0.369596, 0.928511), curvature 0.0693136.
   std::vector<std::uint32_t> all(cloud->points.size());
@@ -218,9 +243,11 @@ namespace glossy::features {
 namespace {
 
 TEST(PointCloudIo, PlyAsciiAndBinaryAndErrors) {
-  const std::string header_common = "element vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
-                                    "property uchar red\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n";
-  const std::string ascii = "ply\nformat ascii 1.0\ncomment test\n" + header_common + "1 2 3 255\n-4 5.5 6 0\n";
+  const std::string header_common =
+      "element vertex 2\nproperty float x\nproperty float y\nproperty float z\n"
+      "property uchar red\nelement face 0\nproperty list uchar int vertex_indices\nend_header\n";
+  const std::string ascii =
+      "ply\nformat ascii 1.0\ncomment test\n" + header_common + "1 2 3 255\n-4 5.5 6 0\n";
   std::string le = "ply\nformat binary_little_endian 1.0\n" + header_common;
   const float v[2][3] = {{1, 2, 3}, {-4, 5.5f, 6}};
   for (const auto& p : v) {
@@ -252,8 +279,10 @@ TEST(PointCloudIo, PlyAsciiAndBinaryAndErrors) {
                   "y\nproperty float z\nend_header\n1 2 3       \n")
                 .find(":9: truncated vertex list: vertex 1 of 2 ends early"),
             std::string::npos);
-  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float y\nend_header\n1 2\n")
-                .find("x, y and z are required"), std::string::npos);
+  EXPECT_NE(error("ply\nformat ascii 1.0\nelement vertex 1\nproperty float x\nproperty float "
+                  "y\nend_header\n1 2\n")
+                .find("x, y and z are required"),
+            std::string::npos);
   EXPECT_NE(
       error("ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty "
             "float y\nproperty float z\nend_header\n1234")

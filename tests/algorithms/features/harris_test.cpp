@@ -24,7 +24,9 @@ std::vector<Eigen::Vector3f> Corner() {
 
 struct Cloud {
   explicit Cloud(std::vector<Eigen::Vector3f> p)
-      : pts(std::move(p)), memory(KdTree::RequiredBytes(pts.size()) + pts.size() * 40 + 64 * sizeof(Keypoint) + 512), arena(memory) {
+      : pts(std::move(p)),
+        memory(KdTree::RequiredBytes(pts.size()) + pts.size() * 40 + 64 * sizeof(Keypoint) + 512),
+        arena(memory) {
     EXPECT_TRUE(tree.Init(arena, pts.size()).ok());
     EXPECT_TRUE(tree.Build(pts).ok());
     EXPECT_TRUE(scratch.Init(arena, pts.size()).ok());
@@ -46,7 +48,8 @@ struct Cloud {
 TEST(Harris, ResponseFormulasOnThreeOrthogonalNormals) {
   // Three points with normals x, y and z: M = I/3, det = 1/27, tr = 1, λ_min = 1/3.
   Cloud c({{0, 0, 0}, {0.01f, 0, 0}, {0, 0.01f, 0}});
-  c.normals = {{Eigen::Vector3f::UnitX(), 0.1f, true}, {Eigen::Vector3f::UnitY(), 0.2f, true},
+  c.normals = {{Eigen::Vector3f::UnitX(), 0.1f, true},
+               {Eigen::Vector3f::UnitY(), 0.2f, true},
                {Eigen::Vector3f::UnitZ(), 0.3f, true}};
   const std::pair<HarrisMethod, float> expected[] = {{HarrisMethod::kHarris, 1.0f / 27},
                                                      {HarrisMethod::kNoble, 1.0f / 27},
@@ -72,7 +75,8 @@ TEST(Harris, APlaneHasNoResponseAndACornerIsFoundAndRefined) {
   // The strongest keypoint is at the corner; refinement puts it on the planes' intersection.
   const Keypoint* best = &c.keypoints[0];
   for (const Keypoint& k : c.keypoints) best = k.response > best->response ? &k : best;
-  EXPECT_LT((best->position - Eigen::Vector3f(1, 1, 1)).norm(), 0.01f) << best->position.transpose();
+  EXPECT_LT((best->position - Eigen::Vector3f(1, 1, 1)).norm(), 0.01f)
+      << best->position.transpose();
   // Deep inside a face the response is ~0 (all normals equal).
   for (std::size_t i = 0; i < c.pts.size(); ++i) {
     if ((c.pts[i] - Eigen::Vector3f(0.5f, 0.5f, 1.0f)).norm() < 0.01f) {

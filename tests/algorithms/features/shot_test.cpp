@@ -44,9 +44,13 @@ TEST(ShotReference, LocalFrameOfBun0MatchesPcl) {
   const struct {
     std::size_t i;
     Eigen::Vector3f x, y, z;
-  } expected[] = {{15, {-0.849213f, 0.528016f, 0.00593846f}, {0.274564f, 0.451135f, -0.849171f},
+  } expected[] = {{15,
+                   {-0.849213f, 0.528016f, 0.00593846f},
+                   {0.274564f, 0.451135f, -0.849171f},
                    {-0.451055f, -0.719497f, -0.528084f}},
-                  {45, {0.950556f, 0.0673042f, 0.303171f}, {0.156242f, -0.947328f, -0.279569f},
+                  {45,
+                   {0.950556f, 0.0673042f, 0.303171f},
+                   {0.156242f, -0.947328f, -0.279569f},
                    {0.268386f, 0.313114f, -0.911004f}}};
   for (const auto& e : expected) {
     const LocalFrame f = ComputeShotFrame(s.tree, s.points[e.i], 0.01f, s.scratch);
@@ -80,9 +84,9 @@ TEST(ShotReference, DescriptorOfBun0Point103MatchesPcl) {
   ASSERT_TRUE(ComputeShotAndFrame(s.tree, s.normals, s.points[103], 0.04f, s.scratch, f2, d2));
   for (std::size_t k = 0; k < kShotSize; ++k) ASSERT_EQ(d2[k], d103[k]) << k;
   const std::pair<std::size_t, float> expected[] = {
-      {9, 0.0072018504f},  {10, 0.0023103887f}, {11, 0.0024724449f}, {19, 0.0031367359f},
-      {20, 0.17439659f},   {21, 0.06542316f},   {42, 0.013304681f},  {53, 0.0073520984f},
-      {54, 0.013584172f},  {55, 0.0050609680f}};
+      {9, 0.0072018504f}, {10, 0.0023103887f}, {11, 0.0024724449f}, {19, 0.0031367359f},
+      {20, 0.17439659f},  {21, 0.06542316f},   {42, 0.013304681f},  {53, 0.0073520984f},
+      {54, 0.013584172f}, {55, 0.0050609680f}};
   for (const auto& [k, v] : expected) EXPECT_NEAR(d103[k], v, 1e-4) << "descriptor[" << k << "]";
 }
 
@@ -96,7 +100,8 @@ TEST(ShotReference, SubsetsAndSearchSurfacesGiveIdenticalDescriptors) {
   for (std::size_t i = 0; i < full.points.size(); i += 3) {
     const LocalFrame fa = ComputeShotFrame(full.tree, full.points[i], 0.04f, full.scratch);
     ShotDescriptor a, b;
-    const bool va = ComputeShot(full.tree, full.normals, full.points[i], fa, 0.04f, full.scratch, a);
+    const bool va =
+        ComputeShot(full.tree, full.normals, full.points[i], fa, 0.04f, full.scratch, a);
     const Eigen::Vector3f centre = cloud->points[i];  // the sub-cloud's own copy of the point
     const LocalFrame fb = ComputeShotFrame(full.tree, centre, 0.04f, full.scratch);
     const bool vb = ComputeShot(full.tree, full.normals, centre, fb, 0.04f, full.scratch, b);
@@ -128,7 +133,8 @@ std::vector<double> ShotDistancesUnder(const Eigen::Affine3d& move) {
     EXPECT_TRUE(ComputeShot(a.tree, a.normals, a.points[i], fa, 0.3f, a.scratch, da));
     EXPECT_TRUE(ComputeShot(b.tree, b.normals, b.points[i], fb, 0.3f, b.scratch, db));
     double dist2 = 0;
-    for (std::size_t k = 0; k < kShotSize; ++k) dist2 += std::pow(static_cast<double>(da[k] - db[k]), 2);
+    for (std::size_t k = 0; k < kShotSize; ++k)
+      dist2 += std::pow(static_cast<double>(da[k] - db[k]), 2);
     out.push_back(std::sqrt(dist2));
   }
   return out;
@@ -145,8 +151,9 @@ TEST(Shot, InvariantToRigidMotions) {
   // its inputs except at PCL's cosine-bin wrap (a vote past bin 9.5 goes to slot 0, not 10),
   // which we reproduce; a neighbour within rounding of that edge can shift a descriptor by
   // ~1e-4. So: nearly all below 1e-5, none far off.
-  const Eigen::Affine3d general = Eigen::Translation3d(0.5, -1.0, 2.0) *
-                                  Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -0.5, 0.8).normalized());
+  const Eigen::Affine3d general =
+      Eigen::Translation3d(0.5, -1.0, 2.0) *
+      Eigen::AngleAxisd(0.7, Eigen::Vector3d(0.3, -0.5, 0.8).normalized());
   const std::vector<double> d = ShotDistancesUnder(general);
   const auto below = std::count_if(d.begin(), d.end(), [](double x) { return x < 1e-5; });
   EXPECT_GE(static_cast<double>(below), 0.9 * static_cast<double>(d.size()));

@@ -19,9 +19,7 @@ Vec3 RandomVec(std::mt19937& rng, double scale) {
   return {u(rng), u(rng), u(rng)};
 }
 
-Pose3 RandomPose(std::mt19937& rng) {
-  return {ExpSO3(RandomVec(rng, 2.0)), RandomVec(rng, 5.0)};
-}
+Pose3 RandomPose(std::mt19937& rng) { return {ExpSO3(RandomVec(rng, 2.0)), RandomVec(rng, 5.0)}; }
 
 // Central-difference derivative of f(x.Retract(δ)) at δ = 0 (columns: the 6 tangent axes).
 template <int M, class F>
@@ -75,7 +73,8 @@ TEST(SO3, RightJacobianAndItsInverse) {
       Vec3 d = Vec3::Zero();
       d[k] = h;
       const Vec3 numeric = (LogSO3(ExpSO3(phi).transpose() * ExpSO3(phi + d)) -
-                            LogSO3(ExpSO3(phi).transpose() * ExpSO3(phi - d))) / (2 * h);
+                            LogSO3(ExpSO3(phi).transpose() * ExpSO3(phi - d))) /
+                           (2 * h);
       EXPECT_LT((numeric - Jr.col(k)).norm(), 1e-6);
     }
   }
@@ -165,8 +164,10 @@ TEST(Projections, RelativeXYHDefinitionAndJacobians) {
       v.z() = uu.z() + WrapAngle(v.z() - uu.z());
       return v;
     };
-    const auto na = NumericJacobian<3>(p, [&](const Pose3& x) { return wrap_near(RelativeXYH(x, q)); });
-    const auto nb = NumericJacobian<3>(q, [&](const Pose3& x) { return wrap_near(RelativeXYH(p, x)); });
+    const auto na =
+        NumericJacobian<3>(p, [&](const Pose3& x) { return wrap_near(RelativeXYH(x, q)); });
+    const auto nb =
+        NumericJacobian<3>(q, [&](const Pose3& x) { return wrap_near(RelativeXYH(p, x)); });
     EXPECT_LT((na - Ja).norm(), 1e-6);
     EXPECT_LT((nb - Jb).norm(), 1e-6);
   }

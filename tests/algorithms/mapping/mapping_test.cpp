@@ -21,12 +21,12 @@
 #include <memory>
 #include <vector>
 
-#include "sim_support.hpp"
-#include "hal/sonar_geometry.hpp"
 #include "alloc/allocation_counter.hpp"
+#include "hal/sonar_geometry.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
 #include "sim/surveys.hpp"
+#include "sim_support.hpp"
 #include "temp_path.hpp"
 
 namespace glossy::mapping {
@@ -72,9 +72,10 @@ TEST(SubmapMap, RayInsertionMarksTheHitOccupiedAndTheRayFree) {
   sonar.t = Eigen::Vector3d(0.07, 0.07, 0.07);
   m.InsertScan(OneBeamScan(3.0F), sonar);
   EXPECT_EQ(m.State({0.07 + 3.0, 0.07, 0.07}), Occupancy::kOccupied);
-  for (double x = 0.1; x < 2.8; x += 0.15) EXPECT_EQ(m.State({x, 0.07, 0.07}), Occupancy::kFree) << x;
-  EXPECT_EQ(m.State({3.5, 0.07, 0.07}), Occupancy::kUnknown);   // behind the hit
-  EXPECT_EQ(m.State({1.0, 0.5, 0.07}), Occupancy::kUnknown);    // off the ray
+  for (double x = 0.1; x < 2.8; x += 0.15)
+    EXPECT_EQ(m.State({x, 0.07, 0.07}), Occupancy::kFree) << x;
+  EXPECT_EQ(m.State({3.5, 0.07, 0.07}), Occupancy::kUnknown);  // behind the hit
+  EXPECT_EQ(m.State({1.0, 0.5, 0.07}), Occupancy::kUnknown);   // off the ray
 
   OwnedSubmapMap clear(0.15, ForScans(1));
   clear.InsertScan(OneBeamScan(hal::SonarScan::kNoReturn), sonar);
@@ -83,7 +84,8 @@ TEST(SubmapMap, RayInsertionMarksTheHitOccupiedAndTheRayFree) {
     occupied += clear.Tree().isNodeOccupied(*it) ? 1 : 0;
   }
   EXPECT_EQ(occupied, 0) << "a max-range beam only clears";
-  for (double x = 0.1; x < 5.9; x += 0.15) EXPECT_EQ(clear.State({x, 0.07, 0.07}), Occupancy::kFree) << x;
+  for (double x = 0.1; x < 5.9; x += 0.15)
+    EXPECT_EQ(clear.State({x, 0.07, 0.07}), Occupancy::kFree) << x;
   EXPECT_EQ(clear.State({6.4, 0.07, 0.07}), Occupancy::kUnknown);
 }
 
@@ -132,11 +134,13 @@ const Recorded& TankSubmaps() {
 GlobalMapOptions TankOptions() {
   const config::Config c = glossy::testing::DefaultConfig();
   GlobalMapOptions o;
-  o.volume_min_m = Eigen::Vector3d(c.map.volume_min_m[0], c.map.volume_min_m[1], c.map.volume_min_m[2]);
-  o.volume_max_m = Eigen::Vector3d(c.map.volume_max_m[0], c.map.volume_max_m[1], c.map.volume_max_m[2]);
+  o.volume_min_m =
+      Eigen::Vector3d(c.map.volume_min_m[0], c.map.volume_min_m[1], c.map.volume_min_m[2]);
+  o.volume_max_m =
+      Eigen::Vector3d(c.map.volume_max_m[0], c.map.volume_max_m[1], c.map.volume_max_m[2]);
   o.resolution_m = c.map.voxel_resolution_m;
-  o.initial_free_size_m = Eigen::Vector3d(c.map.initial_free_space_m[0], c.map.initial_free_space_m[1],
-                                          c.map.initial_free_space_m[2]);
+  o.initial_free_size_m = Eigen::Vector3d(
+      c.map.initial_free_space_m[0], c.map.initial_free_space_m[1], c.map.initial_free_space_m[2]);
   o.initial_free_center_m = glossy::testing::TankWorld().start_position;
   o.max_submaps = 16;
   return o;
@@ -163,7 +167,8 @@ std::size_t Differing(const GlobalMap& a, const GlobalMap& b) {
 // Voxels that hold anything (a log-odds or an observation).
 std::size_t Holding(const GlobalMap& g) {
   std::size_t n = 0;
-  for (std::size_t i = 0; i < g.Size(); ++i) n += g.LogOdds(i) != 0.0 || g.Observations(i) != 0 ? 1 : 0;
+  for (std::size_t i = 0; i < g.Size(); ++i)
+    n += g.LogOdds(i) != 0.0 || g.Observations(i) != 0 ? 1 : 0;
   return n;
 }
 
@@ -262,7 +267,8 @@ TEST(GlobalMap, ScanRaysAreCastInTheWorldGridAtTheSubmapsPose) {
   ASSERT_TRUE(m.InsertScan(OneBeamScan(2.0F), sonar));
   ASSERT_TRUE(m.InsertScan(OneBeamScan(hal::SonarScan::kNoReturn), sonar));
   // The base turned by 90° about z and placed at (1.07, −2.93, 1.07): the beams run along +y.
-  const geometry::Pose3 base{geometry::FromEulerZYX(0, 0, 1.5707963267948966), Eigen::Vector3d(1.07, -2.93, 1.07)};
+  const geometry::Pose3 base{geometry::FromEulerZYX(0, 0, 1.5707963267948966),
+                             Eigen::Vector3d(1.07, -2.93, 1.07)};
   Grid g;
   ASSERT_TRUE(g.map.Fuse(0, m, base));
   const auto at = [&](double y) {
@@ -272,8 +278,9 @@ TEST(GlobalMap, ScanRaysAreCastInTheWorldGridAtTheSubmapsPose) {
   };
   EXPECT_EQ(at(-0.93), Occupancy::kOccupied);  // hit once, crossed once by the max-range beam
   for (double y = -2.9; y < -1.0; y += 0.15) EXPECT_EQ(at(y), Occupancy::kFree) << y;
-  for (double y = -0.75; y < 2.95; y += 0.15) EXPECT_EQ(at(y), Occupancy::kFree) << y;  // max range clears
-  EXPECT_EQ(at(3.5), Occupancy::kUnknown);  // beyond max range
+  for (double y = -0.75; y < 2.95; y += 0.15)
+    EXPECT_EQ(at(y), Occupancy::kFree) << y;  // max range clears
+  EXPECT_EQ(at(3.5), Occupancy::kUnknown);    // beyond max range
   std::size_t off = 0;
   ASSERT_TRUE(g.map.Index({1.5, -1.0, 1.07}, off));
   EXPECT_EQ(g.map.Observed(off), Occupancy::kUnknown);  // off the rays
@@ -320,7 +327,8 @@ TEST(GlobalMap, FusingScanByScanEqualsFusingTheWholeSubmap) {
 TEST(GlobalMap, RefusionEqualsFusionFromScratchAndSkipsWhatDidNotMove) {
   const Recorded& rec = TankSubmaps();
   Grid incremental, scratch;
-  for (std::uint32_t m = 0; m < rec.maps.size(); ++m) incremental.map.Fuse(m, *rec.maps[m], rec.bases[m]);
+  for (std::uint32_t m = 0; m < rec.maps.size(); ++m)
+    incremental.map.Fuse(m, *rec.maps[m], rec.bases[m]);
   std::vector<geometry::Pose3> used = Moved(rec.bases);
   used[1] = rec.bases[1];  // submap 1 did not move
   int refused = 0;
@@ -348,7 +356,8 @@ TEST(GlobalMap, BatchRefusionEqualsFusionFromScratchWhetherItRebuildsOrNot) {
   const Recorded& rec = TankSubmaps();
   const std::vector<geometry::Pose3> moved = Moved(rec.bases);
   // Submaps 0–8 fused; each batch moves the first `moving` of them and brings submap 9, new.
-  for (const std::size_t moving : {std::size_t{2}, std::size_t{7}}) {  // 2 of 9: in place; 7: rebuilt
+  for (const std::size_t moving :
+       {std::size_t{2}, std::size_t{7}}) {  // 2 of 9: in place; 7: rebuilt
     Grid batch, scratch;
     for (std::uint32_t m = 0; m + 1 < kSubmaps; ++m) batch.map.Fuse(m, *rec.maps[m], rec.bases[m]);
     std::vector<SubmapAt> at;
@@ -432,7 +441,8 @@ TEST(GlobalMap, QueriesExportAndInitialFreeSpace) {
   EXPECT_DOUBLE_EQ(back.getResolution(), 0.15);
   std::size_t occupied = 0;
   for (auto it = back.begin_leafs(); it != back.end_leafs(); ++it) {
-    if (back.isNodeOccupied(*it)) occupied += static_cast<std::size_t>(std::pow(8, back.getTreeDepth() - it.getDepth()));
+    if (back.isNodeOccupied(*it))
+      occupied += static_cast<std::size_t>(std::pow(8, back.getTreeDepth() - it.getDepth()));
   }
   EXPECT_EQ(occupied, g.map.Counts().occupied);
   ASSERT_TRUE(g.map.WriteOccupiedPly(TempPath("map_test.ply").string()).ok());
@@ -444,7 +454,7 @@ TEST(GlobalMap, QueriesExportAndInitialFreeSpace) {
 TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
   GlobalMapOptions o;
   o.volume_min_m = Eigen::Vector3d(-1.07, 0.4, -0.31);  // not on a coarser level's grid
-  o.volume_max_m = Eigen::Vector3d(5.9, 5.2, 2.6);  // the nodes outweigh the fixed key ray
+  o.volume_max_m = Eigen::Vector3d(5.9, 5.2, 2.6);      // the nodes outweigh the fixed key ray
   o.max_submaps = 1;
   std::vector<std::byte> memory(GlobalMap::RequiredBytes(o));
   alloc::Arena arena(memory);
@@ -485,13 +495,16 @@ TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
   const std::size_t held = after - before;
   EXPECT_LE(held, bound);
   EXPECT_GT(held, bound * 9 / 10) << "the bound is loose";
-  std::printf("full-volume mirror: %zu voxels, %zu nodes, bound %zu B, glibc holds %zu B (%.1f %%)\n",
-              map.Size(), tree->size(), bound, held, 100.0 * static_cast<double>(held) / static_cast<double>(bound));
+  std::printf(
+      "full-volume mirror: %zu voxels, %zu nodes, bound %zu B, glibc holds %zu B (%.1f %%)\n",
+      map.Size(), tree->size(), bound, held,
+      100.0 * static_cast<double>(held) / static_cast<double>(bound));
 #endif
   // A partly known volume holds less, by the same measure.
   map.Remove(0, checker);
   OwnedSubmapMap half(0.15, {map.Size() / 2, 0});
-  for (std::size_t i = 0; i < map.Size() / 2; ++i) ASSERT_TRUE(half.InsertVoxel(map.Center(i), (i & 1) != 0));
+  for (std::size_t i = 0; i < map.Size() / 2; ++i)
+    ASSERT_TRUE(half.InsertVoxel(map.Center(i), (i & 1) != 0));
   map.Fuse(0, half, geometry::Pose3::Identity());
   // Measured, not recomputed: what the smaller mirror's build asked of malloc lies within what
   // the map reports for it (the report models glibc's chunks, so it is the larger).

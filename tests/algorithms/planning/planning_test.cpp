@@ -6,8 +6,8 @@
 #include <numbers>
 #include <vector>
 
-#include "mapping/global_map.hpp"
 #include "hal/sonar_geometry.hpp"
+#include "mapping/global_map.hpp"
 #include "planning/collision.hpp"
 #include "planning/nbv.hpp"
 #include "sim/world.hpp"
@@ -82,8 +82,9 @@ struct Scene {
       for (int i = 0; i < fan.beam_count; ++i) {
         sim::RayHit hit;
         const Eigen::Vector3d d = sonar.R * hal::BeamDirection(fan, i);
-        scan.range_m[static_cast<std::size_t>(i)] =
-            Room().Cast(sonar.t, d, fan.max_range_m, hit) ? static_cast<float>(hit.distance_m) : 0.0F;
+        scan.range_m[static_cast<std::size_t>(i)] = Room().Cast(sonar.t, d, fan.max_range_m, hit)
+                                                        ? static_cast<float>(hit.distance_m)
+                                                        : 0.0F;
       }
       m->InsertScan(scan, sonar);
       m->InsertVehicle(vehicle, Eigen::Vector3d(0.9, 0.6, 0.5));  // the vehicle was there
@@ -203,7 +204,8 @@ TEST(Nbv, ExplorationObservesMostOfTheRoomAndTerminates) {
     std::vector<PlanPose> poses;
     const double length = (step.next.position - current.position).norm();
     const int scans = std::max(1, static_cast<int>(std::ceil(length / 0.05)));
-    for (int k = 1; k <= scans; ++k) poses.push_back(Interpolate(current, step.next, static_cast<double>(k) / scans));
+    for (int k = 1; k <= scans; ++k)
+      poses.push_back(Interpolate(current, step.next, static_cast<double>(k) / scans));
     s.Observe(poses, o.fan);
     current = step.next;
     // Every executed step had a gain of at least min_gain unknown voxels. The gain counts
@@ -213,10 +215,11 @@ TEST(Nbv, ExplorationObservesMostOfTheRoomAndTerminates) {
     if (!(now > observed)) ++idle_steps;
     observed = now;
   }
-  std::printf("NBV: %d steps (%d observed nothing new), room observed %.3f, tree %zu nodes, "
-              "%llu blocked samples\n",
-              steps, idle_steps, observed, planner.Nodes().size(),
-              static_cast<unsigned long long>(planner.Stats().blocked_edges));
+  std::printf(
+      "NBV: %d steps (%d observed nothing new), room observed %.3f, tree %zu nodes, "
+      "%llu blocked samples\n",
+      steps, idle_steps, observed, planner.Nodes().size(),
+      static_cast<unsigned long long>(planner.Stats().blocked_edges));
   // 58 of 121 steps observed nothing new in the room when this check was written.
   EXPECT_LT(idle_steps, steps * 6 / 10);
   EXPECT_TRUE(complete) << "exploration did not terminate in 300 steps";
@@ -312,7 +315,8 @@ TEST(Revisit, PathFromTheCachedTreeReachesTheCandidateCollisionFree) {
   // Every waypoint but the candidate is a tree node.
   for (std::size_t k = 0; k + 1 < path.size(); ++k) {
     bool in_tree = false;
-    for (const TreeNode& n : planner.Nodes()) in_tree = in_tree || (n.pose.position - path[k].position).norm() < 1e-12;
+    for (const TreeNode& n : planner.Nodes())
+      in_tree = in_tree || (n.pose.position - path[k].position).norm() < 1e-12;
     EXPECT_TRUE(in_tree) << k;
   }
   // GETSENSORINFOGAIN along the path counts each voxel once: at least the last edge's gain, at

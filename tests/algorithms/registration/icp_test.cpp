@@ -20,7 +20,8 @@ namespace {
 
 struct Target {
   explicit Target(const std::vector<Eigen::Vector3f>& pts, float normal_radius = 0)
-      : points(pts), memory(features::KdTree::RequiredBytes(pts.size()) + pts.size() * 4 + 256),
+      : points(pts),
+        memory(features::KdTree::RequiredBytes(pts.size()) + pts.size() * 4 + 256),
         arena(memory) {
     EXPECT_TRUE(tree.Init(arena, points.size()).ok());
     EXPECT_TRUE(tree.Build(points).ok());
@@ -38,7 +39,8 @@ struct Target {
   std::vector<features::Normal> normals;
 };
 
-std::vector<Eigen::Vector3f> Transformed(const std::vector<Eigen::Vector3f>& pts, const Eigen::Affine3f& T) {
+std::vector<Eigen::Vector3f> Transformed(const std::vector<Eigen::Vector3f>& pts,
+                                         const Eigen::Affine3f& T) {
   std::vector<Eigen::Vector3f> out;
   for (const auto& p : pts) out.push_back(T * p);
   return out;
@@ -73,7 +75,8 @@ TEST(IcpReference, Bun0ToBun4MatchesPcl) {
   for (int i = 0; i < 3; ++i) {
     for (int j = 0; j < 4; ++j) {
       EXPECT_NEAR(r->transform(i, j), expected(i, j), (i == 0 && j == 1) ? 1e-2 : 1e-3)
-          << "(" << i << "," << j << ")\n" << r->transform;
+          << "(" << i << "," << j << ")\n"
+          << r->transform;
     }
   }
 }
@@ -97,8 +100,9 @@ TEST(IcpReference, PureShiftOfBun0IsRecovered) {
 TEST(Icp, PointToPlaneRecoversAKnownTransform) {
   const std::vector<Eigen::Vector3f> surface = Surface();
   Target target(surface, 0.12f);
-  const Eigen::Affine3f truth = Eigen::Translation3f(0.03f, -0.02f, 0.015f) *
-                                Eigen::AngleAxisf(0.04f, Eigen::Vector3f(0.2f, 0.3f, 1).normalized());
+  const Eigen::Affine3f truth =
+      Eigen::Translation3f(0.03f, -0.02f, 0.015f) *
+      Eigen::AngleAxisf(0.04f, Eigen::Vector3f(0.2f, 0.3f, 1).normalized());
   const std::vector<Eigen::Vector3f> source = Transformed(surface, truth.inverse());
   for (auto method : {IcpOptions::Method::kPointToPoint, IcpOptions::Method::kPointToPlane}) {
     IcpOptions o;
@@ -109,7 +113,8 @@ TEST(Icp, PointToPlaneRecoversAKnownTransform) {
     ASSERT_TRUE(r.ok());
     EXPECT_TRUE(r->converged);
     EXPECT_FALSE(r->degenerate);
-    EXPECT_LT((r->transform - truth.matrix().cast<double>()).norm(), 2e-3) << static_cast<int>(method);
+    EXPECT_LT((r->transform - truth.matrix().cast<double>()).norm(), 2e-3)
+        << static_cast<int>(method);
     EXPECT_GT(r->inlier_ratio, 0.95);
   }
 }
@@ -139,7 +144,8 @@ TEST(Icp, TrimmingIgnoresOutliers) {
 TEST(Icp, APlaneAgainstAShiftedPlaneIsDegenerate) {
   std::vector<Eigen::Vector3f> plane;
   for (int i = 0; i < 30; ++i) {
-    for (int j = 0; j < 30; ++j) plane.emplace_back(0.05f * static_cast<float>(i), 0.05f * static_cast<float>(j), 0.0f);
+    for (int j = 0; j < 30; ++j)
+      plane.emplace_back(0.05f * static_cast<float>(i), 0.05f * static_cast<float>(j), 0.0f);
   }
   Target target(plane, 0.12f);
   const std::vector<Eigen::Vector3f> shifted =
@@ -163,7 +169,8 @@ TEST(Icp, BadArgumentsAndNoOverlap) {
   IcpOptions plane;
   plane.method = IcpOptions::Method::kPointToPlane;
   EXPECT_FALSE(Align(surface, target.tree, {}, Mat4::Identity(), plane).ok()) << "no normals";
-  const std::vector<Eigen::Vector3f> far = Transformed(surface, Eigen::Affine3f(Eigen::Translation3f(10, 0, 0)));
+  const std::vector<Eigen::Vector3f> far =
+      Transformed(surface, Eigen::Affine3f(Eigen::Translation3f(10, 0, 0)));
   const Result<IcpResult> r = Align(far, target.tree, {}, Mat4::Identity(), {});
   ASSERT_TRUE(r.ok());
   EXPECT_FALSE(r->converged);

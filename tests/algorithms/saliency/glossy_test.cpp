@@ -31,8 +31,8 @@ std::vector<double> BruteForceRarity(const std::vector<std::set<std::uint32_t>>&
   for (const auto& ws : sets) {
     double sum = 0;
     for (std::uint32_t w : ws) {
-      const double n = static_cast<double>(std::count_if(sets.begin(), sets.end(),
-                                                         [w](const auto& s) { return s.count(w) != 0; }));
+      const double n = static_cast<double>(
+          std::count_if(sets.begin(), sets.end(), [w](const auto& s) { return s.count(w) != 0; }));
       sum += std::log2(N / n);
     }
     g.push_back(sum);
@@ -87,7 +87,8 @@ TEST(Glossy, EqualsBruteForceAfterEveryInsertionOf500Submaps) {
     const std::vector<double> g = BruteForceRarity(sets);
     const double gmax = *std::max_element(g.begin(), g.end());
     for (std::uint32_t i = 0; i < sets.size(); ++i) {
-      ASSERT_NEAR(t.index.Rarity(i), g[i], 1e-9 * (1 + g[i])) << "after " << s + 1 << ", submap " << i;
+      ASSERT_NEAR(t.index.Rarity(i), g[i], 1e-9 * (1 + g[i]))
+          << "after " << s + 1 << ", submap " << i;
       ASSERT_NEAR(t.index.Score(i), gmax > 0 ? g[i] / gmax : 0.0, 1e-9) << i;
     }
     // Top 3 excluding the two newest equals a sort of the brute-force scores.
@@ -106,7 +107,8 @@ TEST(Glossy, EqualsBruteForceAfterEveryInsertionOf500Submaps) {
 
 TEST(Glossy, BadWordsCapacityAndNoAllocation) {
   Index t(2, 10);
-  EXPECT_EQ(t.index.AddSubmap(std::vector<std::uint32_t>{3, 10}).status().code(), ErrorCode::kInvalidArgument);
+  EXPECT_EQ(t.index.AddSubmap(std::vector<std::uint32_t>{3, 10}).status().code(),
+            ErrorCode::kInvalidArgument);
   const std::uint32_t words[] = {1, 2, 3};
   {
     glossy::testing::ScopedNoAllocation guard("glossy");

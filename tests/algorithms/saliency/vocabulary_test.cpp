@@ -24,7 +24,8 @@ std::vector<float> Blobs(std::size_t clusters, std::size_t per, std::size_t d, s
   std::vector<float> x;
   for (std::size_t c = 0; c < clusters; ++c) {
     for (std::size_t i = 0; i < per; ++i) {
-      for (std::size_t k = 0; k < d; ++k) x.push_back(static_cast<float>((c * 7 + k * 3) % 11) + noise(rng));
+      for (std::size_t k = 0; k < d; ++k)
+        x.push_back(static_cast<float>((c * 7 + k * 3) % 11) + noise(rng));
     }
   }
   return x;
@@ -67,7 +68,8 @@ TEST(Vocabulary, AssignmentIsTheNearestCentre) {
     double best_d = 1e300;
     for (std::uint32_t w = 0; w < k; ++w) {
       double s = 0;
-      for (std::size_t i = 0; i < d; ++i) s += std::pow(static_cast<double>(q[i]) - static_cast<double>(voc->centre(w)[i]), 2);
+      for (std::size_t i = 0; i < d; ++i)
+        s += std::pow(static_cast<double>(q[i]) - static_cast<double>(voc->centre(w)[i]), 2);
       if (s < best_d) best_d = s, best = w;
     }
     glossy::testing::ScopedNoAllocation guard("assign");
@@ -103,8 +105,10 @@ TEST(Vocabulary, FileRoundTripAndCorruptionIsDetected) {
   std::string flipped = bytes;
   flipped[50] ^= 0x10;
   EXPECT_NE(load_modified(flipped).find("CRC-32 mismatch"), std::string::npos);
-  EXPECT_NE(load_modified(bytes.substr(0, bytes.size() - 9)).find("truncated centres"), std::string::npos);
-  EXPECT_NE(load_modified("GLVOCAX" + bytes.substr(7)).find("byte 0: not a Glossy vocabulary"), std::string::npos);
+  EXPECT_NE(load_modified(bytes.substr(0, bytes.size() - 9)).find("truncated centres"),
+            std::string::npos);
+  EXPECT_NE(load_modified("GLVOCAX" + bytes.substr(7)).find("byte 0: not a Glossy vocabulary"),
+            std::string::npos);
   EXPECT_NE(load_modified(bytes.substr(0, 10)).find("truncated header"), std::string::npos);
   // Issue 17: a directory or device is refused by name, never read (a directory aborted with
   // std::ios_base::failure in `glossy vocab info`, /dev/zero was read until memory ran out).

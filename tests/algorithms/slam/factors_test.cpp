@@ -51,7 +51,8 @@ void ExpectJacobiansMatch(const Factor& f, const Pose3& xa, const Pose3& xb, dou
     const Mat6& analytic = side == 0 ? lin.J_a : lin.J_b;
     EXPECT_LT((numeric - analytic).cwiseAbs().maxCoeff(), tol)
         << "factor type " << static_cast<int>(f.type) << " side " << side << "\nnumeric\n"
-        << numeric << "\nanalytic\n" << analytic;
+        << numeric << "\nanalytic\n"
+        << analytic;
   }
   EXPECT_NEAR(lin.error.squaredNorm(), FactorChi2(f, xa, xb), 1e-9 * (1 + lin.error.squaredNorm()));
 }

@@ -25,7 +25,8 @@ double FeedIncrementally(const G2oGraph& g2o, std::size_t batch_interval, std::s
   PoseGraphSolver& solver = p.solver;
   std::unordered_map<std::uint64_t, std::uint32_t> var;
   std::vector<std::vector<const G2oGraph::Edge*>> edges_to(g2o.vertices.size());
-  for (std::size_t i = 0; i < g2o.vertices.size(); ++i) var[g2o.vertices[i].id] = static_cast<std::uint32_t>(i);
+  for (std::size_t i = 0; i < g2o.vertices.size(); ++i)
+    var[g2o.vertices[i].id] = static_cast<std::uint32_t>(i);
   for (const G2oGraph::Edge& e : g2o.edges) {
     edges_to[std::max(var[e.from], var[e.to])].push_back(&e);
   }
@@ -40,7 +41,9 @@ double FeedIncrementally(const G2oGraph& g2o, std::size_t batch_interval, std::s
     }
     EXPECT_TRUE(graph.AddVariable(guess, v == 0).ok());
     for (const G2oGraph::Edge* e : edges_to[v]) {
-      EXPECT_TRUE(graph.AddFactor(*MakeBetween(var[e->from], var[e->to], e->measured, e->information)).ok());
+      EXPECT_TRUE(
+          graph.AddFactor(*MakeBetween(var[e->from], var[e->to], e->measured, e->information))
+              .ok());
     }
     if (v == 0) continue;  // one fixed vertex: nothing to solve yet
     const Result<UpdateSummary> u = solver.Update(graph, o);

@@ -1,6 +1,4 @@
 // SPDX-License-Identifier: MIT
-#include "slam/g2o_io.hpp"
-
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -8,6 +6,7 @@
 #include <unordered_map>
 
 #include "shared_data.hpp"
+#include "slam/g2o_io.hpp"
 #include "slam/solver.hpp"
 #include "slam_fixture.hpp"
 #include "temp_path.hpp"
@@ -48,7 +47,8 @@ TEST(G2o, BadInputNamesTheLine) {
             std::string::npos);
   EXPECT_NE(ErrorOf(v0 + "VERTEX_SE3:QUAT 1 1x 0 0 0 0 0 1\n").find(":2: '1x' is not a number"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(v0 + v1 + "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1 1 0 0 0 0 0 -1 0 0 0 0 1 0 0 0 1 0 0 1 0 1\n")
+  EXPECT_NE(ErrorOf(v0 + v1 +
+                    "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1 1 0 0 0 0 0 -1 0 0 0 0 1 0 0 0 1 0 0 1 0 1\n")
                 .find(":3: information matrix is not positive definite"),
             std::string::npos);
   EXPECT_NE(ErrorOf(v0 + v0).find(":2: duplicate vertex 0"), std::string::npos);
@@ -56,7 +56,8 @@ TEST(G2o, BadInputNamesTheLine) {
             std::string::npos);
   EXPECT_NE(ErrorOf(v0 + "VERTEX_SE3:QUAT 1 0 0 0 0 0 0 1 5\n").find(":2: unexpected trailing '5'"),
             std::string::npos);
-  EXPECT_NE(ErrorOf(v0 + v1 + "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1 1 0\n").find(":3: information: expected 21"),
+  EXPECT_NE(ErrorOf(v0 + v1 + "EDGE_SE3:QUAT 0 1 1 0 0 0 0 0 1 1 0\n")
+                .find(":3: information: expected 21"),
             std::string::npos);
   EXPECT_NE(ErrorOf("").find("no vertices"), std::string::npos);
   EXPECT_FALSE(ReadG2o("/nonexistent/x.g2o").ok());
@@ -75,8 +76,10 @@ TEST(G2o, NonRegularFilesAreRefused) {
 }
 
 TEST(G2o, RoundTripThroughWrite) {
-  const std::string text = "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nVERTEX_SE3:QUAT 5 1 2 3 0 0 0.6 0.8\n"
-                           "EDGE_SE3:QUAT 0 5 1 2 3 0 0 0.6 0.8" + std::string(kInfo) + "\n";
+  const std::string text =
+      "VERTEX_SE3:QUAT 0 0 0 0 0 0 0 1\nVERTEX_SE3:QUAT 5 1 2 3 0 0 0.6 0.8\n"
+      "EDGE_SE3:QUAT 0 5 1 2 3 0 0 0.6 0.8" +
+      std::string(kInfo) + "\n";
   const Result<G2oGraph> g = ReadG2o(WriteTemp("a.g2o", text));
   ASSERT_TRUE(g.ok()) << g.status().message();
   std::vector<Pose3> poses = {g->vertices[0].pose, g->vertices[1].pose};
@@ -114,4 +117,3 @@ TEST(G2oReference, Sphere2500MatchesTheReferenceOptimum) {
 
 }  // namespace
 }  // namespace glossy::slam
-

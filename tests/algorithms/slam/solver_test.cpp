@@ -9,8 +9,8 @@
 #include "geometry/projections.hpp"
 #include "no_allocation.hpp"
 #include "slam/block_cholesky.hpp"
-#include "slam_fixture.hpp"
 #include "slam/uncertainty.hpp"
+#include "slam_fixture.hpp"
 
 namespace glossy::slam {
 namespace {
@@ -119,7 +119,8 @@ void BuildWalk(PoseGraph& g, std::size_t n, std::mt19937& rng, bool loops) {
     if (i > 0) {
       truth = Pose3{FromEulerZYX(0.01 * noise(rng), 0.01 * noise(rng),
                                  geometry::ToEulerZYX(truth.R).yaw_rad + 0.3),
-                    truth.t + Vec3(std::cos(0.3 * static_cast<double>(i)), std::sin(0.3 * static_cast<double>(i)), 0.1 * noise(rng))};
+                    truth.t + Vec3(std::cos(0.3 * static_cast<double>(i)),
+                                   std::sin(0.3 * static_cast<double>(i)), 0.1 * noise(rng))};
     }
     truths.push_back(truth);
     Pose3 init = truth;
@@ -133,15 +134,19 @@ void BuildWalk(PoseGraph& g, std::size_t n, std::mt19937& rng, bool loops) {
       Vec3 u = geometry::RelativeXYH(truths[i - 1], truth);
       u += Vec3(noise(rng) * 0.06, noise(rng) * 0.06, noise(rng) * 0.005);
       ASSERT_TRUE(g.AddFactor(*MakeOdometryXYH(static_cast<std::uint32_t>(i - 1),
-                                               static_cast<std::uint32_t>(i), u, psi)).ok());
+                                               static_cast<std::uint32_t>(i), u, psi))
+                      .ok());
     }
-    ASSERT_TRUE(g.AddFactor(*MakeAbsoluteZPR(static_cast<std::uint32_t>(i), geometry::AbsoluteZPR(truth), phi)).ok());
+    ASSERT_TRUE(g.AddFactor(*MakeAbsoluteZPR(static_cast<std::uint32_t>(i),
+                                             geometry::AbsoluteZPR(truth), phi))
+                    .ok());
     if (loops && i >= 8 && i % 4 == 0) {
       const std::size_t j = i - 7;
       const Vec3 l = geometry::RelativeXYH(truths[j], truth);
-      ASSERT_TRUE(g.AddFactor(*MakeLoopXYH(static_cast<std::uint32_t>(j),
-                                           static_cast<std::uint32_t>(i), l,
-                                           Mat3(Vec3(1e-3, 1e-3, 1e-4).asDiagonal()))).ok());
+      ASSERT_TRUE(
+          g.AddFactor(*MakeLoopXYH(static_cast<std::uint32_t>(j), static_cast<std::uint32_t>(i), l,
+                                   Mat3(Vec3(1e-3, 1e-3, 1e-4).asDiagonal())))
+              .ok());
     }
   }
 }
@@ -149,7 +154,8 @@ void BuildWalk(PoseGraph& g, std::size_t n, std::mt19937& rng, bool loops) {
 TEST(Solver, GaussNewtonAndLevenbergMarquardtReachTheSameOptimum) {
   std::vector<double> chi2;
   std::vector<std::vector<Pose3>> poses;
-  for (auto method : {SolverOptions::Method::kGaussNewton, SolverOptions::Method::kLevenbergMarquardt}) {
+  for (auto method :
+       {SolverOptions::Method::kGaussNewton, SolverOptions::Method::kLevenbergMarquardt}) {
     std::mt19937 rng(31);
     Problem p(60, 200);
     BuildWalk(p.graph, 40, rng, true);
@@ -166,7 +172,8 @@ TEST(Solver, GaussNewtonAndLevenbergMarquardtReachTheSameOptimum) {
     EXPECT_NEAR(again->final_chi2, s->final_chi2, 1e-9 * s->final_chi2);
     chi2.push_back(s->final_chi2);
     poses.emplace_back();
-    for (std::uint32_t v = 0; v < p.graph.num_variables(); ++v) poses.back().push_back(p.graph.value(v));
+    for (std::uint32_t v = 0; v < p.graph.num_variables(); ++v)
+      poses.back().push_back(p.graph.value(v));
   }
   EXPECT_NEAR(chi2[0], chi2[1], 1e-9 * chi2[0]);
   for (std::size_t v = 0; v < poses[0].size(); ++v) {
@@ -228,7 +235,8 @@ TEST(Solver, FixedVariablesDoNotMove) {
   ASSERT_TRUE(p.graph.AddVariable(Pose3::Identity(), /*fixed=*/true).ok());
   ASSERT_TRUE(p.graph.AddVariable(Pose3{Mat3::Identity(), Vec3(1.3, 0.2, 0)}).ok());
   Mat6 info = Mat6::Identity();
-  ASSERT_TRUE(p.graph.AddFactor(*MakeBetween(0, 1, Pose3{Mat3::Identity(), Vec3(1, 0, 0)}, info)).ok());
+  ASSERT_TRUE(
+      p.graph.AddFactor(*MakeBetween(0, 1, Pose3{Mat3::Identity(), Vec3(1, 0, 0)}, info)).ok());
   ASSERT_TRUE(p.solver.Optimize(p.graph, {}).ok());
   EXPECT_LT(p.graph.value(0).t.norm(), 1e-15);
   EXPECT_LT((p.graph.value(1).t - Vec3(1, 0, 0)).norm(), 1e-9);
@@ -308,7 +316,8 @@ TEST(VirtualOdometry, EqualsABatchSolveWithTheVirtualNodesAdded) {
               x.t + Vec3(0.8 * std::cos(0.2 * i), 0.8 * std::sin(0.2 * i), 0.05)};
     path.push_back(x);
   }
-  const Result<VirtualOdometryResult> prop = PropagateVirtualOdometry(p.graph.value(r), *sigma_r, path, model);
+  const Result<VirtualOdometryResult> prop =
+      PropagateVirtualOdometry(p.graph.value(r), *sigma_r, path, model);
   ASSERT_TRUE(prop.ok()) << prop.status().message();
 
   // The same nodes and factors added to the real graph, then a batch solve.
@@ -317,10 +326,14 @@ TEST(VirtualOdometry, EqualsABatchSolveWithTheVirtualNodesAdded) {
   for (const Pose3& v : path) {
     const auto id = p.graph.AddVariable(v);
     ASSERT_TRUE(id.ok());
-    ASSERT_TRUE(p.graph.AddFactor(*MakeOdometryXYH(prev, *id, geometry::RelativeXYH(prev_pose, v),
-                                                   VirtualOdometryVariance(prev_pose, v, model))).ok());
-    ASSERT_TRUE(p.graph.AddFactor(*MakeAbsoluteZPR(*id, geometry::AbsoluteZPR(v),
-                                                   model.absolute_zpr_variance)).ok());
+    ASSERT_TRUE(p.graph
+                    .AddFactor(*MakeOdometryXYH(prev, *id, geometry::RelativeXYH(prev_pose, v),
+                                                VirtualOdometryVariance(prev_pose, v, model)))
+                    .ok());
+    ASSERT_TRUE(
+        p.graph
+            .AddFactor(*MakeAbsoluteZPR(*id, geometry::AbsoluteZPR(v), model.absolute_zpr_variance))
+            .ok());
     prev = *id;
     prev_pose = v;
   }
@@ -328,7 +341,8 @@ TEST(VirtualOdometry, EqualsABatchSolveWithTheVirtualNodesAdded) {
   const Result<Mat6> batch = p.solver.Marginal(prev);
   ASSERT_TRUE(batch.ok());
   EXPECT_LT((prop->covariance - *batch).norm(), 1e-9 * batch->norm());
-  EXPECT_NEAR(prop->d_opt, DOptimality(WorldXYHCovariance(path.back(), *batch)), 1e-9 * prop->d_opt);
+  EXPECT_NEAR(prop->d_opt, DOptimality(WorldXYHCovariance(path.back(), *batch)),
+              1e-9 * prop->d_opt);
   EXPECT_GT(prop->d_opt, DOptimality(WorldXYHCovariance(p.graph.value(r), *sigma_r)))
       << "uncertainty grows along a path without loop closures";
 }
@@ -341,7 +355,8 @@ TEST(VirtualOdometry, PropagationDoesNotAllocate) {
   model.odometry_xyh_variance = Vec3(4.14e-3, 4.14e-3, 2.7e-5);
   model.absolute_zpr_variance = Vec3(1e-5, 1e-8, 1e-8);
   glossy::testing::ScopedNoAllocation guard("virtual odometry");
-  const Result<VirtualOdometryResult> r = PropagateVirtualOdometry(Pose3::Identity(), sigma, path, model);
+  const Result<VirtualOdometryResult> r =
+      PropagateVirtualOdometry(Pose3::Identity(), sigma, path, model);
   EXPECT_TRUE(r.ok());
 }
 

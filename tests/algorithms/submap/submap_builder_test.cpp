@@ -5,10 +5,10 @@
 
 #include <vector>
 
-#include "sim_support.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "no_allocation.hpp"
 #include "sim/surveys.hpp"
+#include "sim_support.hpp"
 
 namespace glossy::submap {
 namespace {

@@ -11,8 +11,8 @@
 #include <limits>
 
 #include "alloc/crc32.hpp"
-#include "replay/recorder.hpp"
 #include "hal/from_config.hpp"
+#include "replay/recorder.hpp"
 #include "replay/replay_hal.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
@@ -75,7 +75,8 @@ TEST(Log, RoundTripsEveryRecordType) {
     ++counts[rec.type];
     if (rec.type < 16) {
       hal::SensorSample s;
-      ASSERT_TRUE(DecodeSample(static_cast<RecordType>(rec.type), rec.stamp_us, rec.payload, s).ok());
+      ASSERT_TRUE(
+          DecodeSample(static_cast<RecordType>(rec.type), rec.stamp_us, rec.payload, s).ok());
       ASSERT_LT(k, sent.size());
       EXPECT_EQ(glossy::testing::SampleBytes(s), glossy::testing::SampleBytes(sent[k])) << k;
       ++k;
@@ -95,11 +96,11 @@ TEST(Log, RoundTripsEveryRecordType) {
   }
   EXPECT_TRUE(r.Error().ok()) << r.Error().c_str();
   EXPECT_EQ(k, sent.size());
-  EXPECT_EQ(counts[1], 15);   // DVL 5 Hz × 3 s
-  EXPECT_EQ(counts[2], 60);   // attitude 20 Hz
-  EXPECT_EQ(counts[3], 30);   // depth 10 Hz
-  EXPECT_EQ(counts[4], 30);   // sonar 10 Hz
-  EXPECT_EQ(counts[5], 6);    // status 2 Hz
+  EXPECT_EQ(counts[1], 15);  // DVL 5 Hz × 3 s
+  EXPECT_EQ(counts[2], 60);  // attitude 20 Hz
+  EXPECT_EQ(counts[3], 30);  // depth 10 Hz
+  EXPECT_EQ(counts[4], 30);  // sonar 10 Hz
+  EXPECT_EQ(counts[5], 6);   // status 2 Hz
   EXPECT_EQ(counts[16], 1);
   EXPECT_EQ(counts[32], 60);
   EXPECT_EQ(counts[33], 30);
@@ -107,7 +108,8 @@ TEST(Log, RoundTripsEveryRecordType) {
 
 // Replays until something other than a sample, checking each sample against `sent` in order;
 // `count` is the number of samples delivered.
-hal::NextResult ReplayAgainst(ReplayHal& replay, const std::vector<hal::SensorSample>& sent, std::size_t& count) {
+hal::NextResult ReplayAgainst(ReplayHal& replay, const std::vector<hal::SensorSample>& sent,
+                              std::size_t& count) {
   hal::SensorSample s;
   hal::NextResult res;
   count = 0;
@@ -159,12 +161,13 @@ TEST(Log, TruncationAtEveryByteKeepsTheGoodPrefix) {
     Record rec;
     ReadOutcome o;
     while ((o = r.Next(rec)) == ReadOutcome::kRecord) ++n;
-    const auto expected = static_cast<std::size_t>(
-        std::upper_bound(ends.begin(), ends.end(), cut) - ends.begin());
+    const auto expected =
+        static_cast<std::size_t>(std::upper_bound(ends.begin(), ends.end(), cut) - ends.begin());
     ASSERT_EQ(n, expected) << cut;
     if (n < ends.size() && cut != (n == 0 ? kHeaderBytes : ends[n - 1])) {
       ASSERT_EQ(o, ReadOutcome::kError) << cut;
-      const std::string want = "byte " + std::to_string(n == 0 ? kHeaderBytes : ends[n - 1]) + ": truncated";
+      const std::string want =
+          "byte " + std::to_string(n == 0 ? kHeaderBytes : ends[n - 1]) + ": truncated";
       EXPECT_NE(r.Error().message().find(want), std::string_view::npos) << r.Error().c_str();
     } else {
       EXPECT_EQ(o, ReadOutcome::kEnd) << cut;
@@ -263,7 +266,8 @@ TEST(Log, UnknownTypesAreSkippedAndAMalformedSampleEndsTheStream) {
   const hal::NextResult r = replay.Next(s, 0);
   ASSERT_EQ(r.outcome, hal::NextOutcome::kError);
   EXPECT_NE(r.status.message().find(path + ": byte " + std::to_string(bad_at) + ": depth payload"),
-            std::string_view::npos) << r.status.c_str();
+            std::string_view::npos)
+      << r.status.c_str();
   EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kEndOfStream);
   EXPECT_EQ(replay.Next(s, 0).outcome, hal::NextOutcome::kEndOfStream);
   EXPECT_EQ(replay.Skipped(), 1U);

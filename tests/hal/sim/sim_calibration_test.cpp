@@ -7,17 +7,15 @@
 #include <cmath>
 
 #include "geometry/projections.hpp"
-#include "hal/sonar_geometry.hpp"
 #include "geometry/se3.hpp"
+#include "hal/sonar_geometry.hpp"
 #include "nav/dead_reckoning.hpp"
 #include "sim/surveys.hpp"
-#include "submap/submap_builder.hpp"
 #include "sim_support.hpp"
+#include "submap/submap_builder.hpp"
 
 namespace glossy::sim {
 namespace {
-
-
 
 void CheckWithin20Percent(const char* what, double measured, double expected) {
   EXPECT_GT(measured, 0.8 * expected) << what << ": " << measured << " vs " << expected;
@@ -62,7 +60,8 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
     const geometry::Pose3 tru = hal::ToPose3(truth.Scan().vehicle);
     zpr_err.push_back(geometry::AbsoluteZPR(est) - geometry::AbsoluteZPR(tru));
     if (have_prev) {
-      Eigen::Vector3d e = geometry::RelativeXYH(prev_est, est) - geometry::RelativeXYH(prev_true, tru);
+      Eigen::Vector3d e =
+          geometry::RelativeXYH(prev_est, est) - geometry::RelativeXYH(prev_true, tru);
       e.z() = geometry::WrapAngle(e.z());
       xyh_err.push_back(e);
       travelled += (tru.t - prev_true.t).head<2>().norm();

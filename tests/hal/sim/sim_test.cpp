@@ -6,11 +6,11 @@
 #include <fstream>
 #include <iterator>
 
+#include "geometry/se3.hpp"
+#include "no_allocation.hpp"
 #include "replay/recorder.hpp"
 #include "replay/replay_hal.hpp"
 #include "sim/surveys.hpp"
-#include "geometry/se3.hpp"
-#include "no_allocation.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
 
@@ -80,8 +80,10 @@ TEST(SimHal, SonarRangesMatchTheGeometryWithSigmaR) {
   World w;
   ASSERT_TRUE(ParseWorld(R"({"bounds": {"min": [-50,-50,-1], "max": [50,50,10]},
       "start": {"position": [0,0,1]}, "objects": [{"type":"plane","point":[0,0,5],"normal":[0,0,-1]}]})",
-                         "floor", ".", w).ok());
-  config::Config c = DefaultConfig({"hal.sonar.mount_rpy_deg=[0,-60,0]", "hal.sim.dropout_probability=0"});
+                         "floor", ".", w)
+                  .ok());
+  config::Config c =
+      DefaultConfig({"hal.sonar.mount_rpy_deg=[0,-60,0]", "hal.sim.dropout_probability=0"});
   SimOptions o = SimOptionsFromConfig(c);
   SimHal sim(w, o);
   TruthTap truth;
@@ -93,11 +95,13 @@ TEST(SimHal, SonarRangesMatchTheGeometryWithSigmaR) {
     ASSERT_EQ(sim.Next(s, 0).outcome, hal::NextOutcome::kSample);
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr) continue;
-    const Mat3 Rv = geometry::FromEulerZYX(truth.Scan().vehicle.roll_rad, truth.Scan().vehicle.pitch_rad,
-                                           truth.Scan().vehicle.yaw_rad);
+    const Mat3 Rv =
+        geometry::FromEulerZYX(truth.Scan().vehicle.roll_rad, truth.Scan().vehicle.pitch_rad,
+                               truth.Scan().vehicle.yaw_rad);
     const Mat3 Rs = Rv * geometry::FromEulerZYX(0, -60 * M_PI / 180, 0);
-    const Vec3 origin = Vec3(truth.Scan().vehicle.x_m, truth.Scan().vehicle.y_m, truth.Scan().vehicle.z_m) +
-                        Rv * Vec3(0.5, 0, 0.2);
+    const Vec3 origin =
+        Vec3(truth.Scan().vehicle.x_m, truth.Scan().vehicle.y_m, truth.Scan().vehicle.z_m) +
+        Rv * Vec3(0.5, 0, 0.2);
     for (int i = 0; i < 96; ++i) {
       const double a = -0.5 * o.fan.fov_rad + o.fan.fov_rad * i / 95.0;
       const Vec3 d = Rs * Vec3(std::cos(a), 0, std::sin(a));
@@ -118,7 +122,8 @@ TEST(SimHal, BeyondMaxRangeIsNoReturn) {
   World w;
   ASSERT_TRUE(ParseWorld(R"({"bounds": {"min": [-50,-50,-1], "max": [50,50,100]},
       "start": {"position": [0,0,1]}, "objects": [{"type":"plane","point":[0,0,50],"normal":[0,0,-1]}]})",
-                         "deep", ".", w).ok());
+                         "deep", ".", w)
+                  .ok());
   SimHal sim(w, SimOptionsFromConfig(DefaultConfig()));
   hal::SensorSample s;
   int scans = 0;
@@ -168,7 +173,8 @@ std::vector<std::byte> RecordSurvey(const std::string& path, std::uint64_t seed)
   o.duration_us = 20000000;
   SimHal sim(TankWorld(), o);
   replay::Recorder rec;
-  EXPECT_TRUE(rec.Open(path, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim}).ok());
+  EXPECT_TRUE(
+      rec.Open(path, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim}).ok());
   static_cast<hal::SensorSource&>(sim).SetObserver(&rec);
   static_cast<hal::CommandSink&>(sim).SetObserver(&rec);
   sim.SetTruthSink(&rec);

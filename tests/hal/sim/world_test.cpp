@@ -18,13 +18,16 @@ using glossy::testing::TempPath;
 World Parse(const std::string& text, Status* status = nullptr) {
   World w;
   Status s = ParseWorld(text, "test.json", "/nonexistent", w);
-  if (status != nullptr) *status = s;
-  else EXPECT_TRUE(s.ok()) << s.c_str();
+  if (status != nullptr)
+    *status = s;
+  else
+    EXPECT_TRUE(s.ok()) << s.c_str();
   return w;
 }
 
 std::string One(const std::string& object) {
-  return R"({"bounds": {"min": [-10, -10, -10], "max": [10, 10, 10]}, "objects": [)" + object + "]}";
+  return R"({"bounds": {"min": [-10, -10, -10], "max": [10, 10, 10]}, "objects": [)" + object +
+         "]}";
 }
 
 double CastDistance(const World& w, Vec3 o, Vec3 d, double max_range = 100) {
@@ -34,9 +37,11 @@ double CastDistance(const World& w, Vec3 o, Vec3 d, double max_range = 100) {
 
 TEST(World, PrimitivesGiveAnalyticDistances) {
   EXPECT_NEAR(CastDistance(Parse(One(R"({"type":"plane","point":[0,0,3],"normal":[0,0,-1]})")),
-                           {0, 0, 1}, {0, 0, 1}), 2.0, 1e-12);
+                           {0, 0, 1}, {0, 0, 1}),
+              2.0, 1e-12);
   EXPECT_NEAR(CastDistance(Parse(One(R"({"type":"plane","point":[0,0,3],"normal":[0,0,-1]})")),
-                           {0, 0, 1}, {1, 0, 1}), 2.0 * std::sqrt(2.0), 1e-12);
+                           {0, 0, 1}, {1, 0, 1}),
+              2.0 * std::sqrt(2.0), 1e-12);
   const World sphere = Parse(One(R"({"type":"sphere","center":[5,0,0],"radius":1})"));
   EXPECT_NEAR(CastDistance(sphere, {0, 0, 0}, {1, 0, 0}), 4.0, 1e-12);
   EXPECT_NEAR(CastDistance(sphere, {5, 0, 0}, {0, 1, 0}), 1.0, 1e-12);  // from inside
@@ -50,9 +55,9 @@ TEST(World, PrimitivesGiveAnalyticDistances) {
   EXPECT_LT(CastDistance(wall, {1, 0, -1}, {0, 1, 0}), 0);  // above the wall's top
   const World cyl =
       Parse(One(R"({"type":"cylinder","center":[0,0,2],"radius":0.5,"height":2,"axis":[0,0,1]})"));
-  EXPECT_NEAR(CastDistance(cyl, {3, 0, 2}, {-1, 0, 0}), 2.5, 1e-12);   // side
-  EXPECT_NEAR(CastDistance(cyl, {0.2, 0, -1}, {0, 0, 1}), 2.0, 1e-12); // top cap at z = 1
-  EXPECT_LT(CastDistance(cyl, {3, 0, 3.5}, {-1, 0, 0}), 0);            // below the bottom cap
+  EXPECT_NEAR(CastDistance(cyl, {3, 0, 2}, {-1, 0, 0}), 2.5, 1e-12);    // side
+  EXPECT_NEAR(CastDistance(cyl, {0.2, 0, -1}, {0, 0, 1}), 2.0, 1e-12);  // top cap at z = 1
+  EXPECT_LT(CastDistance(cyl, {3, 0, 3.5}, {-1, 0, 0}), 0);             // below the bottom cap
 }
 
 TEST(World, NormalFacesTheRayAndRangeLimitHolds) {
@@ -73,8 +78,10 @@ TEST(World, MeshMatchesPrimitiveAndBvhMatchesBruteForce) {
            "f 1 2 3 4\nf 5 8 7 6\nf 1 5 6 2\nf 2 6 7 3\nf 3 7 8 4\nf 4 8 5 1\n";
   }
   World mesh;
-  ASSERT_TRUE(ParseWorld(One(R"({"type":"mesh","file":"cube.obj","position":[3,0,0],"yaw_deg":30})"),
-                         "t.json", dir.string(), mesh).ok());
+  ASSERT_TRUE(
+      ParseWorld(One(R"({"type":"mesh","file":"cube.obj","position":[3,0,0],"yaw_deg":30})"),
+                 "t.json", dir.string(), mesh)
+          .ok());
   const World box = Parse(One(R"({"type":"box","center":[3,0,0],"size":[2,2,2],"yaw_deg":30})"));
   EXPECT_EQ(mesh.TriangleCount(), 12U);
   std::mt19937 rng(3);
@@ -128,12 +135,15 @@ TEST(World, ErrorsNameTheFileAndPath) {
   EXPECT_EQ(s.message(), "test.json: objects[0].colour: unknown key");
   Parse(One(R"({"type":"mesh","file":"missing.ply"})"), &s);
   EXPECT_NE(s.message().find("objects[0].file: /nonexistent/missing.ply: cannot open"),
-            std::string_view::npos) << s.c_str();
+            std::string_view::npos)
+      << s.c_str();
   Parse("{not json", &s);
   EXPECT_EQ(s.message(),
             "test.json:1:3: invalid JSON: syntax error while parsing object key - invalid literal; "
             "last read: '{no'; expected string literal");
-  Parse(R"({"bounds": {"min": [0,0,0], "max": [1,1,1]}, "start": {"position": [5,5,5]}, "objects": []})", &s);
+  Parse(
+      R"({"bounds": {"min": [0,0,0], "max": [1,1,1]}, "start": {"position": [5,5,5]}, "objects": []})",
+      &s);
   EXPECT_EQ(s.message(), "test.json: start.position: must lie inside bounds");
 }
 
@@ -144,14 +154,16 @@ TEST(World, RefusesAStartInsideASolidAbsurdSizesAndRepeatedKeys) {
             "objects": [{"type":"sphere","center":[0,0,0],"radius":0.5},
                         {"type":"box","center":[1,1,1.5],"size":[2,2,2],"yaw_deg":30}]})",
         &s);
-  EXPECT_EQ(s.message(), "test.json: start.position: the vehicle would start inside the box objects[1]");
+  EXPECT_EQ(s.message(),
+            "test.json: start.position: the vehicle would start inside the box objects[1]");
   // No start: the default, the origin, is checked too.
   Parse(One(R"({"type":"sphere","center":[0,0,0.2],"radius":0.5})"), &s);
   EXPECT_EQ(s.message(),
             "test.json: start.position (default [0, 0, 0]): the vehicle would start inside the "
             "sphere objects[0]");
   Parse(One(R"({"type":"cylinder","center":[0,0,0],"radius":0.2,"height":1,"axis":[1,0,0]})"), &s);
-  EXPECT_NE(s.message().find("inside the cylinder objects[0]"), std::string_view::npos) << s.c_str();
+  EXPECT_NE(s.message().find("inside the cylinder objects[0]"), std::string_view::npos)
+      << s.c_str();
   Parse(R"({"bounds": {"min": [1,1,1], "max": [5,5,5]}, "objects": []})", &s);
   EXPECT_EQ(s.message(), "test.json: start.position: (default [0, 0, 0]) must lie inside bounds");
   Parse(One(R"({"type":"sphere","center":[5,0,0],"radius":1e300})"), &s);
@@ -175,13 +187,15 @@ TEST(World, BadMeshFilesGiveLineNumbers) {
   std::filesystem::create_directories(dir);
   {
     std::ofstream(dir / "bad.obj") << "v 0 0 0\nv 1 0 0\nf 1 2 7\n";
-    std::ofstream(dir / "trunc.ply") << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
-                                        "property float y\nproperty float z\nelement face 1\n"
-                                        "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n";
+    std::ofstream(dir / "trunc.ply")
+        << "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"
+           "property float y\nproperty float z\nelement face 1\n"
+           "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n";
   }
   std::vector<Vec3> c;
   Status s = ReadMesh((dir / "bad.obj").string(), c);
-  EXPECT_NE(s.message().find("bad.obj:3: face index out of range"), std::string_view::npos) << s.c_str();
+  EXPECT_NE(s.message().find("bad.obj:3: face index out of range"), std::string_view::npos)
+      << s.c_str();
   s = ReadMesh((dir / "trunc.ply").string(), c);
   EXPECT_NE(s.message().find("truncated vertex list"), std::string_view::npos) << s.c_str();
 }

@@ -50,7 +50,7 @@ class KdTree {
  private:
   struct Node {
     float split = 0;
-    std::int32_t dim = -1;       // -1: leaf
+    std::int32_t dim = -1;             // -1: leaf
     std::uint32_t begin = 0, end = 0;  // leaf: range of perm_
     std::uint32_t left = 0, right = 0;
   };

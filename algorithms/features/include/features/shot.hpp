@@ -11,7 +11,8 @@
 
 namespace glossy::features {
 
-/// SHOT's local reference frame at a point (Tombari et al.; PCL's SHOTLocalReferenceFrameEstimation).
+/// SHOT's local reference frame at a point (Tombari et al.; PCL's
+/// SHOTLocalReferenceFrameEstimation).
 struct LocalFrame {
   Eigen::Vector3f x = Eigen::Vector3f::Zero();
   Eigen::Vector3f y = Eigen::Vector3f::Zero();
@@ -39,7 +40,8 @@ struct ShotScratch {
   }
   /// Arena bytes Init takes.
   static std::size_t RequiredBytes(std::size_t max_neighbours) {
-    return max_neighbours * (2 * sizeof(std::uint32_t) + 2 * sizeof(float) + sizeof(Eigen::Vector3d)) +
+    return max_neighbours *
+               (2 * sizeof(std::uint32_t) + 2 * sizeof(float) + sizeof(Eigen::Vector3d)) +
            5 * 64;
   }
 };

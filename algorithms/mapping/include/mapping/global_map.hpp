@@ -37,8 +37,8 @@ struct GlobalMapOptions {
 
 /// Voxel counts in the volume.
 struct MapCounts {
-  std::uint64_t voxels = 0;    ///< All voxels of the volume.
-  std::uint64_t known = 0;     ///< Observed by at least one submap.
+  std::uint64_t voxels = 0;  ///< All voxels of the volume.
+  std::uint64_t known = 0;   ///< Observed by at least one submap.
   std::uint64_t occupied = 0;
   std::uint64_t free = 0;
   [[nodiscard]] double ObservedFraction() const noexcept {
@@ -48,12 +48,12 @@ struct MapCounts {
 
 /// What fusion did.
 struct FusionStats {
-  std::uint64_t submaps_fused = 0;     ///< Submaps that contribute now.
-  std::uint64_t refusions = 0;         ///< Submaps moved and fused again.
-  std::uint64_t rebuilds = 0;          ///< FuseAll batches that rebuilt the grid.
-  std::uint64_t voxels_added = 0;      ///< Voxel contributions added (all time).
-  std::uint64_t ray_voxels = 0;        ///< Voxels rays crossed before their ends, added (all time).
-  std::uint64_t out_of_volume = 0;     ///< Contributions outside the volume, rejected (all time).
+  std::uint64_t submaps_fused = 0;  ///< Submaps that contribute now.
+  std::uint64_t refusions = 0;      ///< Submaps moved and fused again.
+  std::uint64_t rebuilds = 0;       ///< FuseAll batches that rebuilt the grid.
+  std::uint64_t voxels_added = 0;   ///< Voxel contributions added (all time).
+  std::uint64_t ray_voxels = 0;     ///< Voxels rays crossed before their ends, added (all time).
+  std::uint64_t out_of_volume = 0;  ///< Contributions outside the volume, rejected (all time).
 };
 
 /// A submap and its (new) base pose, for GlobalMap::FuseAll.
@@ -80,8 +80,8 @@ class GlobalMap {
   /// observations in at `pose`); otherwise only the observations recorded since the last call
   /// are added, at the pose it is fused at. Returns true when the grid changed. `map` must be
   /// the same object each time for a given id and not cleared meanwhile (asserted).
-  bool Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pose3& pose,
-            double tol_m = 0.0, double tol_rad = 0.0);
+  bool Fuse(std::uint32_t id, const SubmapMap& map, const geometry::Pose3& pose, double tol_m = 0.0,
+            double tol_rad = 0.0);
   /// Re-fuses a batch of submaps at new poses (after a loop closure), each as Fuse would. When
   /// more than half of the fused submaps moved, the grid is rebuilt from every fused submap
   /// instead (one pass each rather than out and in for each moved one); the result is the same
@@ -97,7 +97,9 @@ class GlobalMap {
   [[nodiscard]] Occupancy Observed(std::size_t index) const noexcept;
   /// The summed log-odds of a voxel and how many observations touched it.
   [[nodiscard]] double LogOdds(std::size_t index) const noexcept { return cells_[index].log_odds; }
-  [[nodiscard]] std::int32_t Observations(std::size_t index) const noexcept { return cells_[index].observations; }
+  [[nodiscard]] std::int32_t Observations(std::size_t index) const noexcept {
+    return cells_[index].observations;
+  }
   /// True when `p` lies in the initial free space.
   [[nodiscard]] bool InInitialFreeSpace(const Eigen::Vector3d& p) const noexcept;
   /// Casts a ray through the grid: the first occupied voxel within `max_range_m`, if any.
@@ -160,9 +162,9 @@ class GlobalMap {
     bool fused = false;
     const SubmapMap* map = nullptr;
     geometry::Pose3 pose;
-    std::size_t observations = 0;   // how many of the map's observations are in the grid
-    std::uint32_t generation = 0;   // the map's generation then
-    std::uint64_t batch_mark = 0;   // the last FuseAll batch that named it
+    std::size_t observations = 0;  // how many of the map's observations are in the grid
+    std::uint32_t generation = 0;  // the map's generation then
+    std::uint64_t batch_mark = 0;  // the last FuseAll batch that named it
   };
   // Adds (sign +1) or takes out (−1) observations [from, to) of `map` at `pose`.
   void Apply(const SubmapMap& map, std::size_t from, std::size_t to, const geometry::Pose3& pose,
@@ -175,7 +177,8 @@ class GlobalMap {
   void TouchPoint(const octomap::point3d& p, float log_odds, int sign) noexcept;
   // Index of grid cell (x, y, z), each within dims_.
   [[nodiscard]] std::size_t CellIndex(int x, int y, int z) const noexcept {
-    return (static_cast<std::size_t>(z) * static_cast<std::size_t>(dims_.y()) + static_cast<std::size_t>(y)) *
+    return (static_cast<std::size_t>(z) * static_cast<std::size_t>(dims_.y()) +
+            static_cast<std::size_t>(y)) *
                static_cast<std::size_t>(dims_.x()) +
            static_cast<std::size_t>(x);
   }
@@ -235,10 +238,7 @@ void GlobalMap::Traverse(const Eigen::Vector3d& origin, const Eigen::Vector3d& d
   double t = 0;
   while (t <= max_range_m) {
     if ((cell.array() < 0).any() || (cell.array() >= dims_.array()).any()) return;
-    const std::size_t index = (static_cast<std::size_t>(cell.z()) * static_cast<std::size_t>(dims_.y()) +
-                               static_cast<std::size_t>(cell.y())) * static_cast<std::size_t>(dims_.x()) +
-                              static_cast<std::size_t>(cell.x());
-    if (!visit(index)) return;
+    if (!visit(CellIndex(cell.x(), cell.y(), cell.z()))) return;
     int a = 0;
     if (t_max[1] < t_max[a]) a = 1;
     if (t_max[2] < t_max[a]) a = 2;

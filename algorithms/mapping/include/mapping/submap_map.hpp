@@ -42,12 +42,12 @@ inline constexpr float kMissLogOdds = -0.40546511F;  // log(0.4 / 0.6)
 struct Observation {
   enum class Kind : std::uint8_t { kScan, kVehicle, kVoxel };
   Kind kind = Kind::kScan;
-  bool hit = false;              ///< kVoxel: observed occupied (else free).
-  std::uint16_t beams = 0;       ///< kScan: beams, their ranges from `first_range`.
+  bool hit = false;         ///< kVoxel: observed occupied (else free).
+  std::uint16_t beams = 0;  ///< kScan: beams, their ranges from `first_range`.
   std::uint32_t first_range = 0;
-  geometry::Pose3 pose;          ///< kScan: the sonar; kVehicle: the vehicle; kVoxel: t = the point.
+  geometry::Pose3 pose;  ///< kScan: the sonar; kVehicle: the vehicle; kVoxel: t = the point.
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();  ///< kVehicle: the box.
-  hal::SonarFan fan;             ///< kScan: the fan's geometry.
+  hal::SonarFan fan;                                 ///< kScan: the fan's geometry.
 };
 
 /// Storage a submap map needs: observations (a scan and a vehicle box per scan is two) and
@@ -79,14 +79,17 @@ class SubmapMap {
   /// voxels of its axis-aligned bound are observed free. The vehicle was there, so that water is
   /// free even where the sonar never looked (behind it); it is the region the collision checker
   /// asks about.
-  bool InsertVehicle(const geometry::Pose3& vehicle_in_base, const Eigen::Vector3d& size_m) noexcept;
+  bool InsertVehicle(const geometry::Pose3& vehicle_in_base,
+                     const Eigen::Vector3d& size_m) noexcept;
   /// Records one observation of the voxel containing `p` (base frame): occupied or free.
   bool InsertVoxel(const Eigen::Vector3d& p, bool occupied) noexcept;
   /// Forgets every observation (the map can be reused; the global map must not hold it then).
   void Clear();
 
   /// The observations, in the order recorded.
-  [[nodiscard]] std::span<const Observation> Observations() const noexcept { return observations_.span(); }
+  [[nodiscard]] std::span<const Observation> Observations() const noexcept {
+    return observations_.span();
+  }
   /// The ranges of scan observation `o`.
   [[nodiscard]] std::span<const float> Ranges(const Observation& o) const noexcept {
     return ranges_.span().subspan(o.first_range, o.beams);

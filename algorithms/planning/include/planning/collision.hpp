@@ -19,9 +19,9 @@ enum class Blocked : std::uint8_t { kNo = 0, kOccupied, kUnknown, kOutOfVolume }
 /// Counters of the checker.
 struct CollisionStats {
   std::uint64_t pose_checks = 0;
-  std::uint64_t fcl_queries = 0;     ///< fcl::collide calls against the map's OcTree.
-  std::uint64_t occupied_hits = 0;   ///< Poses FCL found in contact with occupied voxels.
-  std::uint64_t unknown_hits = 0;    ///< Poses whose box reaches unknown space.
+  std::uint64_t fcl_queries = 0;    ///< fcl::collide calls against the map's OcTree.
+  std::uint64_t occupied_hits = 0;  ///< Poses FCL found in contact with occupied voxels.
+  std::uint64_t unknown_hits = 0;   ///< Poses whose box reaches unknown space.
 };
 
 /// A pose of the vehicle for planning: position and heading (hovering: roll = pitch = 0).

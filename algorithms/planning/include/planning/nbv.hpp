@@ -21,16 +21,16 @@ namespace glossy::planning {
 
 /// Planner settings (planner.* of the configuration, the sonar fan of hal.sonar).
 struct NbvOptions {
-  double extension_m = 1.5;        ///< Table III RRT extension.
-  int iterations = 30;             ///< New samples per call.
-  int max_iterations = 300;        ///< While no branch beats min_gain, keep sampling up to this.
-  double lambda = 0.5;             ///< Discount per metre of path (Bircher's λ).
-  double min_gain = 20;            ///< Exploration is complete below this branch value.
-  double speed_mps = 0.5;          ///< Virtual velocity: with scan_period_s, the scan spacing.
+  double extension_m = 1.5;  ///< Table III RRT extension.
+  int iterations = 30;       ///< New samples per call.
+  int max_iterations = 300;  ///< While no branch beats min_gain, keep sampling up to this.
+  double lambda = 0.5;       ///< Discount per metre of path (Bircher's λ).
+  double min_gain = 20;      ///< Exploration is complete below this branch value.
+  double speed_mps = 0.5;    ///< Virtual velocity: with scan_period_s, the scan spacing.
   double scan_period_s = 0.1;
-  int beam_stride = 4;             ///< Every n-th beam of the fan is cast for gains.
+  int beam_stride = 4;  ///< Every n-th beam of the fan is cast for gains.
   hal::SonarFan fan;
-  std::size_t max_nodes = 2000;    ///< capacities.rrt_max_nodes.
+  std::size_t max_nodes = 2000;  ///< capacities.rrt_max_nodes.
   std::uint64_t seed = 1;
 };
 
@@ -46,13 +46,13 @@ struct TreeNode {
 
 /// The result of one planning call.
 struct NbvStep {
-  bool complete = false;     ///< No branch worth more than min_gain: exploration is done.
+  bool complete = false;       ///< No branch worth more than min_gain: exploration is done.
   bool start_blocked = false;  ///< The vehicle's own pose is not free in the map: no plan.
-  PlanPose next;             ///< First edge of the best branch: the pose to go to.
+  PlanPose next;               ///< First edge of the best branch: the pose to go to.
   double best_value = 0;
   std::int32_t best_node = -1;
   std::size_t nodes = 0;
-  int added = 0;             ///< Nodes added by this call.
+  int added = 0;  ///< Nodes added by this call.
 };
 
 /// Counters.
@@ -71,7 +71,8 @@ class NbvPlanner {
   /// Arena bytes Init needs.
   static std::size_t RequiredBytes(const NbvOptions& o, std::size_t map_cells) noexcept;
   /// Takes storage for the tree and the gain scratch from `arena`.
-  [[nodiscard]] Status Init(alloc::Arena& arena, const NbvOptions& o, const mapping::GlobalMap& map);
+  [[nodiscard]] Status Init(alloc::Arena& arena, const NbvOptions& o,
+                            const mapping::GlobalMap& map);
 
   /// Re-roots (or starts) the tree at `current`, grows it, and returns the first edge of the best
   /// branch. Collision checks use `cc`, which must be up to date with the map.
@@ -89,7 +90,9 @@ class NbvPlanner {
                                    alloc::FixedVector<PlanPose>& out, int* tree_edges) noexcept;
 
   /// The tree (index 0 … size-1; the root is Root()).
-  [[nodiscard]] std::span<const TreeNode> Nodes() const noexcept { return {nodes_.data(), nodes_.size()}; }
+  [[nodiscard]] std::span<const TreeNode> Nodes() const noexcept {
+    return {nodes_.data(), nodes_.size()};
+  }
   [[nodiscard]] std::int32_t Root() const noexcept { return root_; }
   [[nodiscard]] const NbvStats& Stats() const noexcept { return stats_; }
 

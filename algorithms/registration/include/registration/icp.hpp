@@ -19,13 +19,15 @@ using Vec6 = Eigen::Matrix<double, 6, 1>;
 struct IcpOptions {
   enum class Method : std::uint8_t { kPointToPoint, kPointToPlane };
   Method method = Method::kPointToPoint;
-  float max_correspondence_m = 0.05f;    ///< Pairs farther apart are not used; (0, 1e4].
-  int max_iterations = 50;               ///< [1, 1e6].
-  double transformation_epsilon = 1e-8;  ///< Converged when the step's ‖Δt‖² and 1 − cos Δθ are below.
-  double relative_mse_epsilon = 1e-5;    ///< … or when the mean squared error changes less, relatively.
-  double trim_fraction = 1.0;            ///< Keep this fraction of the closest pairs (trimmed ICP).
-  double degeneracy_ratio = 1e-6;        ///< Degenerate when λ_min / λ_max of the Hessian is below.
-  int min_correspondences = 6;           ///< At least 3.
+  float max_correspondence_m = 0.05f;  ///< Pairs farther apart are not used; (0, 1e4].
+  int max_iterations = 50;             ///< [1, 1e6].
+  double transformation_epsilon =
+      1e-8;  ///< Converged when the step's ‖Δt‖² and 1 − cos Δθ are below.
+  double relative_mse_epsilon =
+      1e-5;                        ///< … or when the mean squared error changes less, relatively.
+  double trim_fraction = 1.0;      ///< Keep this fraction of the closest pairs (trimmed ICP).
+  double degeneracy_ratio = 1e-6;  ///< Degenerate when λ_min / λ_max of the Hessian is below.
+  int min_correspondences = 6;     ///< At least 3.
 };
 
 /// Ok when every field of `o` is finite and in its range (documented at each field; epsilons
@@ -38,14 +40,14 @@ struct IcpResult {
   Mat4 transform = Mat4::Identity();  ///< Maps source points into the target frame.
   Mat6 hessian = Mat6::Zero();        ///< Σ JᵀJ at the solution, tangent order [δt; δθ], the
                                 ///< rotation about the target frame's origin (T ← Exp(δ) T).
-  Mat6 information = Mat6::Zero();    ///< hessian / σ², σ² the residual variance (for Γ).
-  Vec6 eigenvalues = Vec6::Zero();    ///< Ascending, of the point-to-plane Hessian when target
-                                      ///< normals are given (else of `hessian`), both taken with
-                                      ///< the rotation about `centre`: the degeneracy measure,
-                                      ///< independent of where the clouds sit.
+  Mat6 information = Mat6::Zero();  ///< hessian / σ², σ² the residual variance (for Γ).
+  Vec6 eigenvalues = Vec6::Zero();  ///< Ascending, of the point-to-plane Hessian when target
+                                    ///< normals are given (else of `hessian`), both taken with
+                                    ///< the rotation about `centre`: the degeneracy measure,
+                                    ///< independent of where the clouds sit.
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< The target's centroid (target frame).
-  double fitness = 0;       ///< PCL's fitness score: mean squared distance to the nearest target point.
-  double rmse = 0;          ///< Over the correspondences used in the last iteration.
+  double fitness = 0;  ///< PCL's fitness score: mean squared distance to the nearest target point.
+  double rmse = 0;     ///< Over the correspondences used in the last iteration.
   double inlier_ratio = 0;  ///< Source points with a target point within max_correspondence_m.
   int iterations = 0;
   bool converged = false;

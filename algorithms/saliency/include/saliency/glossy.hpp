@@ -13,8 +13,8 @@ namespace glossy::saliency {
 /// One revisit candidate: a submap and its GloSSy score.
 struct Candidate {
   std::uint32_t submap = 0;
-  double score = 0;  ///< S_G(t) ∈ [0, 1] (Eq. 2).
-  double rarity = 0; ///< G_s(t) (Eq. 1).
+  double score = 0;   ///< S_G(t) ∈ [0, 1] (Eq. 2).
+  double rarity = 0;  ///< G_s(t) (Eq. 1).
 };
 
 /// The global submap saliency of Section III-B. Every submap keeps only its word set W_s; an
@@ -60,11 +60,11 @@ class GlossyIndex {
  private:
   std::size_t max_submaps_ = 0, num_words_ = 0, words_per_set_ = 0;
   std::size_t num_submaps_ = 0;
-  std::span<std::uint64_t> sets_;           // W_s as bitsets, words_per_set_ each
-  std::span<std::uint32_t> set_size_;       // |W_s|
-  std::span<double> log_sum_;               // Σ_{j∈W_s} log2 n_j
-  std::span<std::uint32_t> word_count_;     // n_w
-  std::span<std::uint32_t> postings_;       // word w's submaps at [w · max_submaps, …)
+  std::span<std::uint64_t> sets_;        // W_s as bitsets, words_per_set_ each
+  std::span<std::uint32_t> set_size_;    // |W_s|
+  std::span<double> log_sum_;            // Σ_{j∈W_s} log2 n_j
+  std::span<std::uint32_t> word_count_;  // n_w
+  std::span<std::uint32_t> postings_;    // word w's submaps at [w · max_submaps, …)
 };
 
 }  // namespace glossy::saliency

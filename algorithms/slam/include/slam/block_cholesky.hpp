@@ -85,7 +85,7 @@ class BlockCholesky {
   std::size_t n_ = 0;
   std::int64_t failed_column_ = -1;
   std::span<std::int32_t> parent_, ancestor_, mark_, map_;
-  std::span<std::uint32_t> col_ptr_, row_idx_;   // column structure of L (rows ascending)
+  std::span<std::uint32_t> col_ptr_, row_idx_;             // column structure of L (rows ascending)
   std::span<std::uint32_t> row_ptr_, row_slot_, row_col_;  // row j: slots and columns of L_jk
   std::span<std::uint32_t> hrow_ptr_, hrow_col_, fill_;
   std::span<Mat6> l_diag_, l_off_, h_diag_, h_off_;

@@ -39,10 +39,10 @@ constexpr bool IsUnary(FactorType type) {
 /// pose graph's arena.
 struct Factor {
   FactorType type = FactorType::kPrior;
-  std::uint32_t a = 0;         ///< First (or only) variable.
-  std::uint32_t b = 0;         ///< Second variable of binary factors.
-  Pose3 measured_pose;         ///< kPrior, kBetween.
-  Vec3 measured = Vec3::Zero();  ///< kOdometryXYH, kAbsoluteZPR, kLoopXYH.
+  std::uint32_t a = 0;                   ///< First (or only) variable.
+  std::uint32_t b = 0;                   ///< Second variable of binary factors.
+  Pose3 measured_pose;                   ///< kPrior, kBetween.
+  Vec3 measured = Vec3::Zero();          ///< kOdometryXYH, kAbsoluteZPR, kLoopXYH.
   Mat6 sqrt_information = Mat6::Zero();  ///< W with WᵀW = information (top-left dim × dim).
 
   [[nodiscard]] int dim() const { return FactorDim(type); }

@@ -40,7 +40,7 @@ struct IncrementalOptions {
   int max_iterations = 10;              ///< Gauss-Newton steps per update at most.
   double step_tolerance = 1e-9;         ///< Step tolerance of the batch steps.
   std::size_t batch_interval = 100;     ///< Reorder and relinearise everything every N updates.
-  bool compute_chi2 = false;            ///< Evaluate χ² for the summary (costs a pass over all factors).
+  bool compute_chi2 = false;  ///< Evaluate χ² for the summary (costs a pass over all factors).
 };
 
 /// What one incremental update did.
@@ -48,9 +48,9 @@ struct UpdateSummary {
   int iterations = 0;
   std::size_t relinearized_factors = 0;
   std::size_t columns_refactored = 0;  ///< Block columns of L recomputed (all iterations).
-  bool reordered = false;  ///< A batch step (new ordering, full relinearisation) ran.
-  bool reanalyzed = false; ///< The symbolic factorisation was recomputed.
-  double chi2 = 0;         ///< χ² after the update, when asked for (else 0).
+  bool reordered = false;              ///< A batch step (new ordering, full relinearisation) ran.
+  bool reanalyzed = false;             ///< The symbolic factorisation was recomputed.
+  double chi2 = 0;                     ///< χ² after the update, when asked for (else 0).
 };
 
 /// Sparse Gauss-Newton / Levenberg–Marquardt on the pose graph with a block Cholesky factor,
@@ -101,7 +101,8 @@ class PoseGraphSolver {
   /// Chordal initialisation for batch problems: rotations from the linear relaxation
   /// min Σ κ‖R_j − R_i R̃_ij‖²_F projected onto SO(3), then translations by linear least squares
   /// with those rotations (between-factors only; weights κ, τ from their information as in
-  /// SE-Sync). Fixed variables anchor the solution; without one, variable 0 does.
+  /// SE-Sync). Fixed variables anchor the solution; a graph without one is refused
+  /// (kFailedPrecondition): fix a variable first.
   [[nodiscard]] Status InitializeChordal(PoseGraph& graph);
 
   /// Incorporates the variables and factors added since the last call and takes Gauss-Newton

@@ -16,9 +16,9 @@ namespace glossy::submap {
 
 /// One submap: base pose and points in the base frame.
 struct Submap {
-  std::uint32_t index = 0;               ///< 0, 1, 2, … in order of creation.
-  std::int64_t base_stamp_us = 0;        ///< Stamp of the first scan.
-  geometry::Pose3 base_pose;             ///< Vehicle pose (estimate) at the first scan, world.
+  std::uint32_t index = 0;         ///< 0, 1, 2, … in order of creation.
+  std::int64_t base_stamp_us = 0;  ///< Stamp of the first scan.
+  geometry::Pose3 base_pose;       ///< Vehicle pose (estimate) at the first scan, world.
   std::uint32_t scans = 0;
   alloc::FixedVector<Eigen::Vector3f> points;   ///< Returns, base frame.
   alloc::FixedVector<Eigen::Vector3f> origins;  ///< Sonar origin of each scan, base frame.

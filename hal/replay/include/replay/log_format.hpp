@@ -17,7 +17,8 @@ namespace glossy::replay {
 inline constexpr char kMagic[8] = {'G', 'L', 'O', 'S', 'S', 'Y', 'L', 'G'};
 inline constexpr std::uint32_t kVersion = 1;
 inline constexpr std::size_t kHeaderBytes = 32;
-inline constexpr std::size_t kRecordHeaderBytes = 16;  ///< type u16, flags u16, length u32, stamp i64
+inline constexpr std::size_t kRecordHeaderBytes =
+    16;  ///< type u16, flags u16, length u32, stamp i64
 inline constexpr std::size_t kRecordTrailerBytes = 4;  ///< CRC-32
 inline constexpr std::size_t kMaxPayloadBytes = 4096;
 

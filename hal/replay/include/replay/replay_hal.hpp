@@ -78,7 +78,8 @@ struct ReplayOptions {
 /// dropped.
 class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
  public:
-  explicit ReplayHal(const ReplayOptions& options) : hal::SensorSource(options.validation), options_(options) {}
+  explicit ReplayHal(const ReplayOptions& options)
+      : hal::SensorSource(options.validation), options_(options) {}
   /// Opens the log.
   [[nodiscard]] Status Open(const std::string& path) { return reader_.Open(path); }
   /// The reader (header, error, good bytes).

@@ -26,7 +26,7 @@ struct RayHit {
 /// A triangle mesh with a bounding-volume hierarchy (median split, ≤ 4 triangles per leaf).
 class TriangleMesh {
  public:
-  /// Builds the BVH over `triangles` (three corners each, world frame).
+  /// Builds the BVH over the triangles in `corners` (three consecutive corners each, world frame).
   void Build(std::vector<Vec3> corners);
   /// Closest hit within (0, max_range_m], if any.
   bool Cast(const Vec3& origin, const Vec3& dir, double max_range_m, RayHit& hit) const noexcept;
@@ -51,14 +51,14 @@ class TriangleMesh {
 struct WorldObject {
   enum class Type : std::uint8_t { kPlane, kBox, kSphere, kCylinder, kCylinderWall, kMesh };
   Type type = Type::kPlane;
-  Vec3 center = Vec3::Zero();    ///< Plane: a point on it; cylinder: middle of its axis.
-  Vec3 normal = Vec3::UnitZ();   ///< Plane normal; cylinder axis (unit).
-  Vec3 half_size = Vec3::Zero(); ///< Box half extents.
+  Vec3 center = Vec3::Zero();        ///< Plane: a point on it; cylinder: middle of its axis.
+  Vec3 normal = Vec3::UnitZ();       ///< Plane normal; cylinder axis (unit).
+  Vec3 half_size = Vec3::Zero();     ///< Box half extents.
   Mat3 rotation = Mat3::Identity();  ///< Box orientation (box frame to world).
   double radius = 0;
-  double z_min = 0, z_max = 0;   ///< Cylinder wall vertical extent.
-  double half_height = 0;        ///< Solid cylinder.
-  int mesh = -1;                 ///< Index into World::meshes.
+  double z_min = 0, z_max = 0;  ///< Cylinder wall vertical extent.
+  double half_height = 0;       ///< Solid cylinder.
+  int mesh = -1;                ///< Index into World::meshes.
 };
 
 /// A loaded world.
