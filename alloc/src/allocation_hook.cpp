@@ -30,7 +30,11 @@ namespace counter = glossy::alloc::internal;
 
 #ifdef GLOSSY_HOOK_SANITIZER
 
-#include <sanitizer/allocator_interface.h>
+// Declared here: GCC ships no <sanitizer/allocator_interface.h>, but its libasan and libtsan
+// export this function as clang's do.
+extern "C" int __sanitizer_install_malloc_and_free_hooks(void (*malloc_hook)(const volatile void*,
+                                                                             std::size_t),
+                                                         void (*free_hook)(const volatile void*));
 
 namespace {
 

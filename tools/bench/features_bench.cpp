@@ -8,6 +8,7 @@
 #include <random>
 #include <vector>
 
+#include "features/cloud_bundle.hpp"
 #include "features/harris.hpp"
 #include "features/kdtree.hpp"
 #include "features/normals.hpp"
@@ -25,8 +26,7 @@ using bench::SubmapCloud;
 struct Submap {
   explicit Submap(float shift = 0)
       : points(SubmapCloud(shift, 1)),
-        memory(KdTree::RequiredBytes(points.size()) + ShotScratch::RequiredBytes(points.size()) +
-               1024),
+        memory(CloudBundle::RequiredBytes(points.size(), points.size())),
         arena(memory) {
     ok = tree.Init(arena, points.size()).ok() && scratch.Init(arena, points.size()).ok() &&
          tree.Build(points).ok();

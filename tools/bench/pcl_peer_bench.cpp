@@ -12,6 +12,7 @@
 
 #include <chrono>
 
+#include "features/cloud_bundle.hpp"
 #include "features/harris.hpp"
 #include "features/kdtree.hpp"
 #include "features/normals.hpp"
@@ -39,9 +40,7 @@ const Eigen::Vector3f kView(2.5f, 0, 0);
 struct Ours {
   explicit Ours(const std::vector<Eigen::Vector3f>& p)
       : pts(p),
-        memory(features::KdTree::RequiredBytes(p.size()) +
-               features::ShotScratch::RequiredBytes(p.size()) +
-               p.size() * sizeof(features::Keypoint) + 1024),
+        memory(features::CloudBundle::RequiredBytes(p.size(), p.size())),
         arena(memory),
         normals(p.size()),
         responses(p.size()) {

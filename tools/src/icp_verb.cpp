@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "features/cloud_bundle.hpp"
 #include "features/point_cloud_io.hpp"
 #include "registration/icp.hpp"
 #include "tools/number_option.hpp"
@@ -78,18 +79,14 @@ int RunIcp(int argc, char** argv) {
     }
   }
   const std::size_t n = target->points.size();
-  std::vector<std::byte> memory(features::KdTree::RequiredBytes(n) + n * sizeof(std::uint32_t) +
-                                256);
-  alloc::Arena arena(memory);
-  features::KdTree tree;
-  alloc::FixedVector<std::uint32_t> scratch;
-  Status s = tree.Init(arena, n);
-  if (s.ok()) s = scratch.Init(arena, n);
-  if (s.ok()) s = tree.Build(target->points);
+  features::OwnedCloudBundle bundle(n, 0);
+  Status s = bundle.status();
+  if (s.ok()) s = bundle->SetPoints(target->points);
   if (!s.ok()) {
     std::fprintf(stderr, "glossy icp: %s\n", s.c_str());
     return app::kExitFailure;
   }
+  const features::KdTree& tree = bundle->tree();
   if (normal_radius == 0) {
     // 5 × the median nearest-neighbour spacing over up to 1000 target points.
     std::vector<float> spacing;
@@ -106,13 +103,15 @@ int RunIcp(int argc, char** argv) {
                                     : std::clamp(5.0f * spacing[spacing.size() / 2], 1e-6f,
                                                  features::kMaxRadius_m);
   }
-  std::vector<features::Normal> normals(n);
-  features::EstimateNormals(tree, normal_radius, target->viewpoint, scratch, normals);
+  if (Status ns = bundle->ComputeNormals(normal_radius, target->viewpoint); !ns.ok()) {
+    std::fprintf(stderr, "glossy icp: %s\n", ns.c_str());
+    return app::kExitFailure;
+  }
   // The source on the target's origin (shifted in double); the result back in file coordinates.
   const Eigen::Vector3d& origin = target->origin;
   const std::vector<Eigen::Vector3f> source_points = features::PointsRelativeTo(*source, origin);
-  Result<registration::IcpResult> r =
-      registration::Align(source_points, tree, normals, registration::Mat4::Identity(), o);
+  Result<registration::IcpResult> r = registration::Align(source_points, tree, bundle->normals(),
+                                                          registration::Mat4::Identity(), o);
   if (!r.ok()) {
     std::fprintf(stderr, "glossy icp: %s\n", r.status().c_str());
     return app::kExitFailure;

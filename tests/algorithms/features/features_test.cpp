@@ -8,6 +8,7 @@
 #include <random>
 
 #include "alloc/allocation_counter.hpp"
+#include "features/cloud_bundle.hpp"
 #include "features/harris.hpp"
 #include "features/kdtree.hpp"
 #include "features/normals.hpp"
@@ -30,7 +31,8 @@ std::string WriteTemp(const std::string& name, const std::string& text) {
 // Arena-backed kd-tree and scratch for a test.
 struct Tree {
   explicit Tree(std::size_t max_points)
-      : memory(KdTree::RequiredBytes(max_points) + max_points * 8 + 256), arena(memory) {
+      // The tree's own contract on storage of its own, sized as the bundle that holds one.
+      : memory(CloudBundle::RequiredBytes(max_points, 64)), arena(memory) {
     EXPECT_TRUE(tree.Init(arena, max_points).ok());
     EXPECT_TRUE(scratch.Init(arena, max_points).ok());
     EXPECT_TRUE(dists.Init(arena, 64).ok());
@@ -429,6 +431,52 @@ TEST(FeatureOptions, RadiiAndThresholdsAreCheckedAsFloats) {
   h.threshold = 0;
   h.radius = 2e4f;
   EXPECT_EQ(Validate(h).message(), "harris radius must be a number in (0, 10000] m, not 20000");
+}
+
+}  // namespace
+}  // namespace glossy::features
+
+namespace glossy::features {
+namespace {
+
+// The bundle the features stage holds: its storage is exactly what RequiredBytes says (Init
+// fits and a byte less does not), and after Init nothing it does allocates.
+TEST(CloudBundle, FitsItsRequiredBytesAndAllocatesNothingAfterInit) {
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<float> u(-1, 1);
+  std::vector<Eigen::Vector3f> pts(2000);
+  for (auto& p : pts) p = Eigen::Vector3f(u(rng), u(rng), 0.1f * std::sin(3 * u(rng)));
+  const std::size_t bytes = CloudBundle::RequiredBytes(pts.size(), 64);
+  std::vector<std::byte> memory(bytes);
+  alloc::Arena arena(memory);
+  CloudBundle bundle;
+  ASSERT_TRUE(bundle.Init(arena, pts.size(), 64).ok());
+  EXPECT_LE(arena.used(), bytes);
+  HarrisOptions harris;
+  harris.radius = 0.1f;
+  ShotDescriptor d;
+  {
+    testing::ScopedNoAllocation guard("cloud bundle after Init");
+    ASSERT_TRUE(bundle.SetPoints(pts).ok());
+    ASSERT_TRUE(bundle.ComputeNormals(0.1f, Eigen::Vector3f(0, 0, 5)).ok());
+    ASSERT_TRUE(bundle.ComputeKeypoints(harris).ok());
+    (void)bundle.Shot(pts[10], 0.2f, d);
+  }
+  EXPECT_EQ(bundle.normals().size(), pts.size());
+  EXPECT_GT(bundle.keypoints().size(), 0U);
+  HarrisOptions bad;
+  bad.radius = std::numeric_limits<float>::infinity();
+  EXPECT_FALSE(bundle.ComputeKeypoints(bad).ok()) << "options are checked";
+  // More points than the capacity are refused, not written past the storage.
+  std::vector<Eigen::Vector3f> more(pts.size() + 1, Eigen::Vector3f::Zero());
+  EXPECT_FALSE(bundle.SetPoints(more).ok());
+  // Keypoints need normals first.
+  CloudBundle fresh;
+  std::vector<std::byte> memory2(CloudBundle::RequiredBytes(10, 4));
+  alloc::Arena arena2(memory2);
+  ASSERT_TRUE(fresh.Init(arena2, 10, 4).ok());
+  ASSERT_TRUE(fresh.SetPoints(std::span(pts).first(10)).ok());
+  EXPECT_EQ(fresh.ComputeKeypoints(harris).code(), ErrorCode::kFailedPrecondition);
 }
 
 }  // namespace

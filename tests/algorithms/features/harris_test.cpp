@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include "features/cloud_bundle.hpp"
 #include "no_allocation.hpp"
 
 namespace glossy::features {
@@ -25,7 +26,8 @@ std::vector<Eigen::Vector3f> Corner() {
 struct Cloud {
   explicit Cloud(std::vector<Eigen::Vector3f> p)
       : pts(std::move(p)),
-        memory(KdTree::RequiredBytes(pts.size()) + pts.size() * 40 + 64 * sizeof(Keypoint) + 512),
+        // The raw functions on storage of their own, sized as the bundle that holds them.
+        memory(CloudBundle::RequiredBytes(pts.size(), 64)),
         arena(memory) {
     EXPECT_TRUE(tree.Init(arena, pts.size()).ok());
     EXPECT_TRUE(tree.Build(pts).ok());

@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <random>
 
+#include "features/cloud_bundle.hpp"
 #include "features/point_cloud_io.hpp"
 #include "no_allocation.hpp"
 #include "shared_data.hpp"
@@ -16,22 +17,16 @@ namespace {
 // A cloud with its kd-tree, normals and SHOT scratch.
 struct Surface {
   explicit Surface(std::vector<Eigen::Vector3f> pts, float normal_radius, Eigen::Vector3f viewpoint)
-      : points(std::move(pts)),
-        memory(KdTree::RequiredBytes(points.size()) + ShotScratch::RequiredBytes(points.size()) +
-               points.size() * 4 + 512),
-        arena(memory) {
-    EXPECT_TRUE(tree.Init(arena, points.size()).ok());
-    EXPECT_TRUE(tree.Build(points).ok());
-    EXPECT_TRUE(scratch.Init(arena, points.size()).ok());
-    normals.resize(points.size());
-    EstimateNormals(tree, normal_radius, viewpoint, scratch.indices, normals);
+      : points(std::move(pts)), bundle(points), tree(bundle->tree()), scratch(bundle->scratch()) {
+    EXPECT_TRUE(bundle.status().ok()) << bundle.status().c_str();
+    EXPECT_TRUE(bundle->ComputeNormals(normal_radius, viewpoint).ok());
+    normals = bundle->normals();
   }
   std::vector<Eigen::Vector3f> points;
-  std::vector<std::byte> memory;
-  alloc::Arena arena;
-  KdTree tree;
-  ShotScratch scratch;
-  std::vector<Normal> normals;
+  OwnedCloudBundle bundle;
+  const KdTree& tree;
+  ShotScratch& scratch;
+  std::span<const Normal> normals;
 };
 
 TEST(ShotReference, LocalFrameOfBun0MatchesPcl) {

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "features/cloud_bundle.hpp"
 #include "features/point_cloud_io.hpp"
 #include "shared_data.hpp"
 #include "temp_path.hpp"
@@ -20,23 +21,16 @@ namespace {
 
 struct Target {
   explicit Target(const std::vector<Eigen::Vector3f>& pts, float normal_radius = 0)
-      : points(pts),
-        memory(features::KdTree::RequiredBytes(pts.size()) + pts.size() * 4 + 256),
-        arena(memory) {
-    EXPECT_TRUE(tree.Init(arena, points.size()).ok());
-    EXPECT_TRUE(tree.Build(points).ok());
+      : bundle(pts), tree(bundle->tree()) {
+    EXPECT_TRUE(bundle.status().ok()) << bundle.status().c_str();
     if (normal_radius > 0) {
-      EXPECT_TRUE(scratch.Init(arena, points.size()).ok());
-      normals.resize(points.size());
-      features::EstimateNormals(tree, normal_radius, Eigen::Vector3f(0, 0, 10), scratch, normals);
+      EXPECT_TRUE(bundle->ComputeNormals(normal_radius, Eigen::Vector3f(0, 0, 10)).ok());
+      normals = bundle->normals();
     }
   }
-  std::vector<Eigen::Vector3f> points;
-  std::vector<std::byte> memory;
-  alloc::Arena arena;
-  features::KdTree tree;
-  alloc::FixedVector<std::uint32_t> scratch;
-  std::vector<features::Normal> normals;
+  features::OwnedCloudBundle bundle;
+  const features::KdTree& tree;
+  std::span<const features::Normal> normals;
 };
 
 std::vector<Eigen::Vector3f> Transformed(const std::vector<Eigen::Vector3f>& pts,

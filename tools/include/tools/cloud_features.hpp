@@ -1,18 +1,17 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
-#include <cstddef>
-#include <vector>
+#include <span>
 
-#include "alloc/arena.hpp"
+#include "features/cloud_bundle.hpp"
 #include "features/harris.hpp"
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
 
 namespace glossy::tools {
 
-/// A point cloud with its kd-tree, normals and Harris3D keypoints, for the tools that describe
-/// clouds (glossy features, glossy vocab build).
+/// A point cloud read from a file (with its origin) and its features::CloudBundle, for the tools
+/// that describe clouds (glossy features, glossy vocab build).
 class CloudFeatures {
  public:
   explicit CloudFeatures(features::PointCloud cloud);
@@ -23,21 +22,17 @@ class CloudFeatures {
   [[nodiscard]] Status Compute(float normal_radius, const features::HarrisOptions& harris);
 
   /// SHOT352 at `centre` (frame and descriptor with the same radius); false when invalid.
-  bool Shot(const Eigen::Vector3f& centre, float radius, features::ShotDescriptor& out);
+  bool Shot(const Eigen::Vector3f& centre, float radius, features::ShotDescriptor& out) {
+    return bundle_->Shot(centre, radius, out);
+  }
 
   const features::PointCloud& cloud() const { return cloud_; }
-  const std::vector<features::Normal>& normals() const { return normals_; }
-  const alloc::FixedVector<features::Keypoint>& keypoints() const { return keypoints_; }
+  std::span<const features::Normal> normals() const { return bundle_->normals(); }
+  const alloc::FixedVector<features::Keypoint>& keypoints() const { return bundle_->keypoints(); }
 
  private:
   features::PointCloud cloud_;
-  std::vector<std::byte> memory_;
-  alloc::Arena arena_;
-  features::KdTree tree_;
-  features::ShotScratch scratch_;
-  alloc::FixedVector<features::Keypoint> keypoints_;
-  std::vector<features::Normal> normals_;
-  std::vector<float> responses_;
+  features::OwnedCloudBundle bundle_;
 };
 
 }  // namespace glossy::tools
