@@ -2,6 +2,7 @@
 # slam: factors, pose graph, block Cholesky, ordering, solver, marginals, virtual odometry.
 add_library(glossy_slam STATIC
   src/block_cholesky.cpp
+  src/chordal.cpp
   src/factors.cpp
   src/g2o_io.cpp
   src/ordering.cpp
