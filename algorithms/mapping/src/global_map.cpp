@@ -18,25 +18,10 @@
 
 #include "alloc/checked_size.hpp"
 #include "hal/sonar_geometry.hpp"
+#include "mapping/internal/octomap_mirror.hpp"
 
 namespace glossy::mapping {
 namespace {
-
-// Bytes glibc's malloc (64-bit) takes for a request of n: a chunk of n plus its 8-byte header,
-// rounded up to 16, at least 32; requests from the mmap threshold (128 KiB unless glibc raised
-// it, in which case the chunk rule applies and gives less) take whole pages.
-std::size_t MallocBytes(std::size_t n) noexcept {
-  static const auto page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
-  if (n >= 128 * 1024) return (n + 16 + page - 1) / page * page;
-  return std::max<std::size_t>(32, (n + 8 + 15) / 16 * 16);
-}
-
-// An OcTree's own heap, empty: its key-ray buffer (one, OctoMap is built without OpenMP here),
-// the vector holding it, and 4 KiB for the small rest (the level-size table).
-std::size_t TreeFixedBytes() noexcept {
-  return MallocBytes(GlobalMap::kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey)) +
-         MallocBytes(sizeof(octomap::KeyRay)) + 4096;
-}
 
 bool Moved(const geometry::Pose3& a, const geometry::Pose3& b, double tol_m, double tol_rad) {
   const double dt = (a.t - b.t).norm();
@@ -105,37 +90,35 @@ std::size_t GlobalMap::OctreeBoundNodes(const GlobalMapOptions& o) noexcept {
   return nodes.value();
 }
 
-std::size_t GlobalMap::OctreeHeapBytes(std::size_t nodes, std::size_t leaves) noexcept {
-  const alloc::CheckedSize n = nodes;
-  return (alloc::CheckedSize(MallocBytes(sizeof(octomap::OcTree) + 32)) + TreeFixedBytes() +
-          n * MallocBytes(sizeof(octomap::OcTreeNode)) +
-          (n - leaves) * MallocBytes(8 * sizeof(octomap::AbstractOcTreeNode*)))
-      .value();
-}
-
 std::size_t GlobalMap::OctreeBoundBytes(const GlobalMapOptions& o) noexcept {
   const std::size_t leaves = CellCount(o);
   if (leaves == alloc::kSizeOverflow) return alloc::kSizeOverflow;
-  return OctreeHeapBytes(OctreeBoundNodes(o), leaves);
+  return internal::OctreeHeapBytes(OctreeBoundNodes(o), leaves);
 }
 
 std::size_t GlobalMap::FixedHeapBytes() noexcept {
-  return TreeFixedBytes() + MallocBytes(kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey));
+  using internal::MallocBytes;
+  return MallocBytes(sizeof(internal::OctomapSpace)) + internal::TreeFixedBytes() +
+         MallocBytes(internal::kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey));
 }
+
+GlobalMap::GlobalMap() : octomap_(std::make_unique<internal::OctomapSpace>()) {}
+
+GlobalMap::~GlobalMap() = default;
 
 Status GlobalMap::Init(alloc::Arena& arena, const GlobalMapOptions& o) {
   if (!(o.resolution_m > 0) || !(o.volume_min_m.array() < o.volume_max_m.array()).all()) {
     return Status::Error(ErrorCode::kInvalidArgument, "global map: empty volume or bad resolution");
   }
   options_ = o;
-  key_space_.setResolution(o.resolution_m);
+  octomap_->key_space.setResolution(o.resolution_m);
   inverse_resolution_ = 1.0 / o.resolution_m;  // OctoMap's resolution_factor
   for (int a = 0; a < 3; ++a) {
     origin_key_[a] = static_cast<int>(std::floor(o.volume_min_m[a] / o.resolution_m));
     dims_[a] = static_cast<int>(std::ceil(o.volume_max_m[a] / o.resolution_m)) - origin_key_[a];
   }
   // OctoMap's key of world voxel 0 is coordToKey(0.0) (its voxel [0, res)).
-  grid_offset_ = origin_key_ + Eigen::Vector3i::Constant(key_space_.coordToKey(0.0));
+  grid_offset_ = origin_key_ + Eigen::Vector3i::Constant(octomap_->key_space.coordToKey(0.0));
   const std::size_t n = static_cast<std::size_t>(dims_.x()) * static_cast<std::size_t>(dims_.y()) *
                         static_cast<std::size_t>(dims_.z());
   GLOSSY_RETURN_IF_ERROR(arena.AllocateInto(cells_, n));
@@ -191,7 +174,7 @@ void GlobalMap::NextStamp() noexcept {
 
 void GlobalMap::TouchPoint(const octomap::point3d& p, float log_odds, int sign) noexcept {
   octomap::OcTreeKey k;
-  if (!key_space_.coordToKeyChecked(p, k)) {
+  if (!octomap_->key_space.coordToKeyChecked(p, k)) {
     if (sign > 0) ++stats_.out_of_volume;
     return;
   }
@@ -239,12 +222,13 @@ void GlobalMap::ApplyScan(const SubmapMap& map, const Observation& o, const geom
     if (hit) TouchPoint(ends[i], kHitLogOdds, sign);
   }
   for (std::size_t i = 0; i < ranges.size(); ++i) {
-    if (!key_space_.computeRayKeys(from, ends[i], ray_)) {  // beyond OctoMap's key range
+    if (!octomap_->key_space.computeRayKeys(from, ends[i],
+                                            octomap_->ray)) {  // beyond OctoMap's key range
       if (sign > 0) ++stats_.out_of_volume;
       continue;
     }
-    if (sign > 0) stats_.ray_voxels += ray_.size();
-    for (const octomap::OcTreeKey& k : ray_) TouchKey(k, kMissLogOdds, sign);
+    if (sign > 0) stats_.ray_voxels += octomap_->ray.size();
+    for (const octomap::OcTreeKey& k : octomap_->ray) TouchKey(k, kMissLogOdds, sign);
     if (ranges[i] == hal::SonarScan::kNoReturn) TouchPoint(ends[i], kMissLogOdds, sign);
   }
 }
@@ -427,7 +411,7 @@ std::shared_ptr<const octomap::OcTree> GlobalMap::Octree() {
     tree->setNodeValue(ToOctomap(Center(i)), static_cast<float>(cells_[i].log_odds), true);
   }
   tree->updateInnerOccupancy();
-  octree_bytes_ = OctreeHeapBytes(tree->size(), tree->getNumLeafNodes());
+  octree_bytes_ = internal::OctreeHeapBytes(tree->size(), tree->getNumLeafNodes());
   octree_high_water_ = std::max(octree_high_water_, octree_bytes_);
   octree_ = std::move(tree);
   dirty_ = false;

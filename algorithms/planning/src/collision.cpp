@@ -5,6 +5,7 @@
 #include <fcl/geometry/shape/box.h>
 #include <fcl/narrowphase/collision.h>
 #include <fcl/narrowphase/collision_object.h>
+#include <octomap/OcTree.h>
 
 #include <algorithm>
 #include <cmath>

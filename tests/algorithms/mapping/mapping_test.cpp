@@ -24,6 +24,7 @@
 #include "alloc/allocation_counter.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "mapping/global_map.hpp"
+#include "mapping/internal/octomap_mirror.hpp"
 #include "mapping/submap_map.hpp"
 #include "sim/surveys.hpp"
 #include "sim_support.hpp"
@@ -519,12 +520,12 @@ TEST(GlobalMap, OctreeMirrorOfAFullVolumeMeetsItsMemoryBound) {
 }
 
 TEST(GlobalMap, FixedHeapIsWhatConstructionAllocates) {
-  EXPECT_EQ(octomap::KeyRay().sizeMax(), GlobalMap::kOctomapKeyRayKeys);
+  EXPECT_EQ(octomap::KeyRay().sizeMax(), internal::kOctomapKeyRayKeys);
   alloc::ScopedAllocationCounter counter;
   {
     const GlobalMap map;
     EXPECT_LE(counter.bytes(), GlobalMap::FixedHeapBytes());
-    EXPECT_GT(counter.bytes(), 2 * GlobalMap::kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey));
+    EXPECT_GT(counter.bytes(), 2 * internal::kOctomapKeyRayKeys * sizeof(octomap::OcTreeKey));
   }
 }
 

@@ -10,8 +10,6 @@
 // export (.bt) and FCL collision checks.
 #pragma once
 
-#include <octomap/OcTree.h>
-
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -23,7 +21,19 @@
 #include "geometry/se3.hpp"
 #include "mapping/submap_map.hpp"
 
+namespace octomap {
+class OcTree;
+class OcTreeKey;
+}  // namespace octomap
+namespace octomath {
+class Vector3;
+}  // namespace octomath
+
 namespace glossy::mapping {
+
+namespace internal {
+struct OctomapSpace;
+}  // namespace internal
 
 /// Volume, resolution and initial free space.
 struct GlobalMapOptions {
@@ -66,8 +76,14 @@ struct SubmapAt {
 /// The global map.
 class GlobalMap {
  public:
-  /// Voxels of the volume of `o`. This and the other sizes below (RequiredBytes, OctreeBound…,
-  /// OctreeHeapBytes) are computed with checked arithmetic: alloc::kSizeOverflow when the true
+  /// Makes OctoMap's key space (FixedHeapBytes on the heap, once); the grid comes with Init.
+  GlobalMap();
+  ~GlobalMap();
+  GlobalMap(const GlobalMap&) = delete;
+  GlobalMap& operator=(const GlobalMap&) = delete;
+
+  /// Voxels of the volume of `o`. This and the other sizes below (RequiredBytes, OctreeBound…)
+  /// are computed with checked arithmetic: alloc::kSizeOverflow when the true
   /// value does not fit in 64 bits, never a value wrapped modulo 2^64.
   static std::size_t CellCount(const GlobalMapOptions& o) noexcept;
   /// Arena bytes Init needs for `o`.
@@ -136,11 +152,6 @@ class GlobalMap {
   [[nodiscard]] std::size_t OctreeBytes() const noexcept { return octree_bytes_; }
   [[nodiscard]] std::size_t OctreeHighWaterBytes() const noexcept { return octree_high_water_; }
 
-  /// Heap of an OcTree with `nodes` nodes of which `leaves` are leaves: the nodes, the inner
-  /// nodes' arrays of eight child pointers, the tree object and its key-ray buffer, each
-  /// allocation as glibc's malloc stores it (OctoMap's memoryUsage() counts the nodes and
-  /// arrays without the allocator's share).
-  static std::size_t OctreeHeapBytes(std::size_t nodes, std::size_t leaves) noexcept;
   /// The mirror lives on OctoMap's heap, not in an arena; these bound it for the memory plan.
   /// Worst case for the volume of `o`: every voxel known and none pruned, so the voxels are
   /// the leaves and, level by level up to the root, every inner node that can lie above them
@@ -149,8 +160,6 @@ class GlobalMap {
   static std::size_t OctreeBoundBytes(const GlobalMapOptions& o) noexcept;
   /// Heap a GlobalMap holds from construction on: OctoMap's key-space tree and key ray.
   static std::size_t FixedHeapBytes() noexcept;
-  /// OctoMap's KeyRay capacity (keys), private in OctoMap 1.9 (checked by a test).
-  static constexpr std::size_t kOctomapKeyRayKeys = 100000;
 
  private:
   struct Cell {
@@ -174,7 +183,7 @@ class GlobalMap {
   // key, by point (the last two reject and count what lies outside the volume).
   void TouchIndex(std::size_t index, float log_odds, int sign) noexcept;
   void TouchKey(const octomap::OcTreeKey& k, float log_odds, int sign) noexcept;
-  void TouchPoint(const octomap::point3d& p, float log_odds, int sign) noexcept;
+  void TouchPoint(const octomath::Vector3& p, float log_odds, int sign) noexcept;
   // Index of grid cell (x, y, z), each within dims_.
   [[nodiscard]] std::size_t CellIndex(int x, int y, int z) const noexcept {
     return (static_cast<std::size_t>(z) * static_cast<std::size_t>(dims_.y()) +
@@ -200,10 +209,9 @@ class GlobalMap {
   std::uint32_t stamp_ = 0;
   std::uint64_t batch_mark_ = 0;
   double inverse_resolution_ = 1.0 / 0.15;
-  // OctoMap's key arithmetic and ray traversal (an empty tree at the grid's resolution; its
-  // KeyRay is allocated once, at construction).
-  octomap::OcTree key_space_{0.15};
-  octomap::KeyRay ray_;
+  // OctoMap's key arithmetic and ray traversal (internal/octomap_mirror.hpp), made at
+  // construction.
+  std::unique_ptr<internal::OctomapSpace> octomap_;
   Eigen::Vector3i grid_offset_ = Eigen::Vector3i::Zero();  // OctoMap's key of cell (0,0,0)
   bool dirty_ = true;
   std::shared_ptr<octomap::OcTree> octree_;
