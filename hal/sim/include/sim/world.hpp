@@ -82,8 +82,8 @@ struct World {
 /// Parses world JSON text; `source` names it in errors and `base_dir` resolves mesh files.
 [[nodiscard]] Status ParseWorld(const std::string& text, const std::string& source,
                                 const std::string& base_dir, World& world);
-/// Reads a triangle mesh (PLY ascii / binary_little_endian with faces, or OBJ) into corners,
-/// three per triangle (polygons are fanned).
+/// Reads a triangle mesh into corners, three per triangle (polygons are fanned): PLY in any of
+/// its three formats (io/ply.hpp, with its limits) or OBJ, faces of at most 64 vertices.
 [[nodiscard]] Status ReadMesh(const std::string& path, std::vector<Vec3>& corners);
 
 }  // namespace glossy::sim
