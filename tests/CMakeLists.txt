@@ -191,6 +191,11 @@ glossy_add_gtest(NAME replay_tests LABEL functional
   SOURCES hal/replay/log_test.cpp support/gtest_main.cpp
   LIBS glossy_sim glossy_replay glossy_config)
 
+# The DDS message conversion as pure functions: no network namespace, no participant.
+glossy_add_gtest(NAME dds_convert_tests LABEL unit
+  SOURCES hal/dds/convert_test.cpp support/gtest_main.cpp
+  LIBS glossy_dds_internal)
+
 # DdsHal against `glossy sim --dds`, inside a loopback-only network namespace (exit 77: skipped).
 add_executable(dds_tests hal/dds/dds_test.cpp support/gtest_main.cpp)
 glossy_target_warnings(dds_tests)

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "alloc/checked_size.hpp"
+#include "dds_hal/dds_hal.hpp"
 #include "mapping/from_config.hpp"
 #include "planning/from_config.hpp"
 #include "hal/messages.hpp"
@@ -121,6 +122,13 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   };
   for (const Line& line : lines) {
     GLOSSY_RETURN_IF_ERROR(plan.Add(line.name, line.bytes.value(), line.basis));
+  }
+  // The DDS link's per-stream buffers (DdsHal::Open takes them from this line), when the HAL is
+  // DDS. Its depth is 32 bits, so the size cannot overflow.
+  if (c.hal.backend == config::HalBackend::kDds) {
+    GLOSSY_RETURN_IF_ERROR(
+        plan.Add("hal.dds", dds_hal::DdsHal::RequiredBytes(dds_hal::DdsOptionsFromConfig(c)),
+                 "DdsHal::RequiredBytes(5 streams x buffer_depth SensorSamples)"));
   }
   // Heap that OctoMap allocates itself, bounded by the map volume: the global map's mirror (the
   // previous one lives on in the collision checker while the next is built) and the key-space

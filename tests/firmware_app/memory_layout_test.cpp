@@ -9,8 +9,8 @@
 #include "alloc/checked_size.hpp"
 #include "alloc/spsc_queue.hpp"
 #include "mapping/from_config.hpp"
-#include "planning/from_config.hpp"
 #include "mapping/global_map.hpp"
+#include "planning/from_config.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
 
@@ -49,9 +49,13 @@ TEST(MemoryLayout, DefaultPlanFitsItsBudgetAndReserves) {
   slam::PoseGraph graph;
   slam::PoseGraphSolver solver;
   ASSERT_NE(plan.Get("slam.graph"), nullptr);
-  EXPECT_TRUE(graph.Init(*plan.Get("slam.graph"), c.capacities.max_submaps, c.capacities.max_factors).ok());
-  EXPECT_TRUE(solver.Init(*plan.Get("slam.solver"), {c.capacities.max_submaps, c.capacities.max_factors,
-                                                     c.capacities.max_factor_blocks}).ok());
+  EXPECT_TRUE(
+      graph.Init(*plan.Get("slam.graph"), c.capacities.max_submaps, c.capacities.max_factors).ok());
+  EXPECT_TRUE(
+      solver
+          .Init(*plan.Get("slam.solver"), {c.capacities.max_submaps, c.capacities.max_factors,
+                                           c.capacities.max_factor_blocks})
+          .ok());
 }
 
 TEST(MemoryLayout, SizesFollowTheCapacities) {

@@ -197,9 +197,9 @@ void SimHal::Move(double dt) noexcept {
 }
 
 void SimHal::Emit(const hal::SensorSample& s) noexcept {
-  GLOSSY_ASSERT(count_ < kPending, "SimHal pending queue overflow");
-  pending_[static_cast<std::size_t>((head_ + count_) % kPending)] = s;
-  ++count_;
+  // At most one sample per stream per step, so the ring never fills: a refusal is a bug.
+  const bool queued = pending_.TryPush(s);
+  GLOSSY_ASSERT(queued, "SimHal pending queue overflow (capacity %zu)", pending_.capacity());
 }
 
 void SimHal::CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept {
@@ -322,15 +322,14 @@ void SimHal::Step() noexcept {
 }
 
 hal::NextResult SimHal::DoNext(hal::SensorSample& out, std::int64_t) noexcept {
-  while (count_ == 0) {
+  while (pending_.empty()) {
     if (options_.duration_us > 0 && time_us_ >= options_.duration_us) {
       return {hal::NextOutcome::kEndOfStream, {}};
     }
     Step();
   }
-  out = pending_[static_cast<std::size_t>(head_)];
-  head_ = (head_ + 1) % kPending;
-  --count_;
+  out = pending_.Front();
+  pending_.Pop();
   return {hal::NextOutcome::kSample, {}};
 }
 

@@ -11,13 +11,15 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <span>
 #include <sstream>
 #include <thread>
+#include <vector>
 
+#include "../hal_contract.hpp"
+#include "dds_hal/dds_hal.hpp"
 #include "mapping/from_config.hpp"
 #include "planning/from_config.hpp"
-#include "dds_hal/dds_hal.hpp"
-#include "../hal_contract.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
 
@@ -33,8 +35,12 @@ class Vehicle {
  public:
   Vehicle(const std::string& tag, std::vector<std::string> extra) {
     out_ = TempPath("vehicle_" + tag + ".json").string();
-    std::vector<std::string> args = {GLOSSY_TOOL, "sim", "--dds", "--set",
-                                     "hal.dds_config_file=\"" + kLoopback + "\"", "--world",
+    std::vector<std::string> args = {GLOSSY_TOOL,
+                                     "sim",
+                                     "--dds",
+                                     "--set",
+                                     "hal.dds_config_file=\"" + kLoopback + "\"",
+                                     "--world",
                                      std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json"};
     args.insert(args.end(), extra.begin(), extra.end());
     std::vector<char*> argv;
@@ -71,8 +77,10 @@ class Vehicle {
   // Waits for a normal exit (bounded).
   bool Wait(int seconds) {
     for (int i = 0; i <= seconds * 100 && pid_ > 0; ++i) {
-      if (waitpid(pid_, &status_, WNOHANG) == pid_) pid_ = -1;
-      else if (i < seconds * 100) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      if (waitpid(pid_, &status_, WNOHANG) == pid_)
+        pid_ = -1;
+      else if (i < seconds * 100)
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
     return pid_ <= 0;
   }
@@ -97,7 +105,21 @@ dds_hal::DdsOptions Options() {
   return d;
 }
 
+// Arena storage for a DdsHal's stream buffers (glossyd takes it from the memory plan's hal.dds
+// line), sized by DdsHal::RequiredBytes.
+class HalMemory {
+ public:
+  explicit HalMemory(const dds_hal::DdsOptions& o)
+      : bytes_(dds_hal::DdsHal::RequiredBytes(o)), arena_(std::span<std::byte>(bytes_)) {}
+  alloc::Arena& arena() { return arena_; }
+
+ private:
+  std::vector<std::byte> bytes_;
+  alloc::Arena arena_;
+};
+
 struct DdsInstance {
+  HalMemory memory{Options()};
   dds_hal::DdsHal hal{Options()};
   std::unique_ptr<Vehicle> vehicle;
   hal::SensorSource& sensors() { return hal; }
@@ -110,7 +132,7 @@ struct DdsBackend {
   static constexpr bool kReactsToCommands = true;
   std::unique_ptr<DdsInstance> Make() {
     auto inst = std::make_unique<DdsInstance>();
-    Status s = inst->hal.Open();
+    Status s = inst->hal.Open(inst->memory.arena());
     EXPECT_TRUE(s.ok()) << s.c_str();
     if (!s.ok()) return nullptr;
     inst->vehicle = std::make_unique<Vehicle>(
@@ -125,20 +147,24 @@ INSTANTIATE_TYPED_TEST_SUITE_P(Dds, HalContract, Backends);
 
 TEST(DdsConfig, RefusesMissingOrNonLoopbackConfigurations) {
   std::string xml;
-  EXPECT_NE(dds_hal::ReadLoopbackConfig("", xml).message().find("refusing to start"), std::string_view::npos);
+  EXPECT_NE(dds_hal::ReadLoopbackConfig("", xml).message().find("refusing to start"),
+            std::string_view::npos);
   EXPECT_NE(dds_hal::ReadLoopbackConfig("/nonexistent.xml", xml).message().find("cannot open"),
             std::string_view::npos);
   const auto path = TempPath("default_dds.xml");
-  std::ofstream(path) << "<CycloneDDS><Domain><General><AllowMulticast>true</AllowMulticast></General></Domain></CycloneDDS>";
+  std::ofstream(path) << "<CycloneDDS><Domain><General><AllowMulticast>true</AllowMulticast></"
+                         "General></Domain></CycloneDDS>";
   EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("not a loopback-only"),
             std::string_view::npos);
   // Loopback peers do not make a real interface acceptable, and vice versa.
-  std::ofstream(path) << R"(<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="eth0"/></Interfaces>
+  std::ofstream(path)
+      << R"(<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="eth0"/></Interfaces>
       <AllowMulticast>false</AllowMulticast></General><Discovery><Peers><Peer address="127.0.0.1"/></Peers>
       </Discovery></Domain></CycloneDDS>)";
   EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("other than lo"),
             std::string_view::npos);
-  std::ofstream(path) << R"(<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo"/></Interfaces>
+  std::ofstream(path)
+      << R"(<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo"/></Interfaces>
       <AllowMulticast>false</AllowMulticast></General><Discovery><Peers><Peer address="10.0.0.7"/></Peers>
       </Discovery></Domain></CycloneDDS>)";
   EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("Peer that is not"),
@@ -146,13 +172,21 @@ TEST(DdsConfig, RefusesMissingOrNonLoopbackConfigurations) {
   EXPECT_TRUE(dds_hal::ReadLoopbackConfig(kLoopback, xml).ok());
   // One process, one configuration per domain: a second, different file is refused.
   std::ofstream(path) << xml << "\n<!-- a different file -->\n";
+  HalMemory first_memory(Options()), second_memory(Options());
   dds_hal::DdsHal first(Options());
-  ASSERT_TRUE(first.Open().ok());
+  ASSERT_TRUE(first.Open(first_memory.arena()).ok());
   dds_hal::DdsOptions other = Options();
   other.config_file = path.string();
   dds_hal::DdsHal second(other);
-  EXPECT_NE(second.Open().message().find("already runs in this process with another configuration"),
+  EXPECT_NE(second.Open(second_memory.arena())
+                .message()
+                .find("already runs in this process with another configuration"),
             std::string_view::npos);
+  EXPECT_EQ(second_memory.arena().used(), 0u) << "a failed Open gives its buffers back";
+  // Stream buffers that do not fit the arena are refused before any participant exists.
+  alloc::Arena none;
+  dds_hal::DdsHal third(Options());
+  EXPECT_NE(third.Open(none).message().find("DdsHal stream buffers"), std::string_view::npos);
 }
 
 // Reads sonar scans until the vehicle has stopped and nothing arrived for 2 s.
@@ -174,8 +208,9 @@ std::uint64_t DrainUntilQuiet(dds_hal::DdsHal& hal, Vehicle& v, int max_seconds)
 }
 
 TEST(DdsDelivery, TenHertzSonarOverSixtySecondsDeliversAtLeast999Permille) {
+  HalMemory memory(Options());
   dds_hal::DdsHal hal(Options());
-  ASSERT_TRUE(hal.Open().ok());
+  ASSERT_TRUE(hal.Open(memory.arena()).ok());
   Vehicle v("delivery", {"--duration", "60", "--wait-subscriber", "15"});
   const std::uint64_t scans = DrainUntilQuiet(hal, v, 120);
   const nlohmann::json summary = v.Summary();
@@ -183,9 +218,18 @@ TEST(DdsDelivery, TenHertzSonarOverSixtySecondsDeliversAtLeast999Permille) {
   const std::uint64_t published = summary["published"]["sonar"].get<std::uint64_t>();
   const hal::StreamStats& st = static_cast<hal::SensorSource&>(hal).Stats(hal::Stream::kSonar);
   std::printf("sonar: published %llu, delivered %llu, missed %llu, gaps %llu, dds lost %llu\n",
-              static_cast<unsigned long long>(published), static_cast<unsigned long long>(st.delivered),
+              static_cast<unsigned long long>(published),
+              static_cast<unsigned long long>(st.delivered),
               static_cast<unsigned long long>(st.missed), static_cast<unsigned long long>(st.gaps),
               static_cast<unsigned long long>(hal.ReaderStats(hal::Stream::kSonar).samples_lost));
+  const dds_hal::DdsReaderStats reader = hal.ReaderStats(hal::Stream::kSonar);
+  std::printf("sonar buffer: capacity %llu, high-water %llu, overflows %llu\n",
+              static_cast<unsigned long long>(reader.buffer.capacity),
+              static_cast<unsigned long long>(reader.buffer.high_water),
+              static_cast<unsigned long long>(reader.buffer.overflows));
+  EXPECT_EQ(reader.buffer.capacity, Options().buffer_depth);
+  EXPECT_GE(reader.buffer.high_water, 1u);
+  EXPECT_EQ(reader.buffer.overflows, reader.local_overflows);
   EXPECT_EQ(published, 600U);
   EXPECT_EQ(scans, st.delivered);
   EXPECT_GE(static_cast<double>(st.delivered), 0.999 * static_cast<double>(published));
@@ -193,8 +237,9 @@ TEST(DdsDelivery, TenHertzSonarOverSixtySecondsDeliversAtLeast999Permille) {
 }
 
 TEST(DdsDelivery, SurvivesAVehicleRestartAndReportsTheGap) {
+  HalMemory memory(Options());
   dds_hal::DdsHal hal(Options());
-  ASSERT_TRUE(hal.Open().ok());
+  ASSERT_TRUE(hal.Open(memory.arena()).ok());
   hal::SensorSource& src = hal;
   auto read_for = [&](double seconds) {
     hal::SensorSample s;

@@ -11,9 +11,9 @@ namespace glossy::tools {
 
 /// How the vehicle process runs.
 struct SimDdsOptions {
-  double time_scale = 1.0;            ///< Simulated seconds per wall-clock second.
-  double wait_subscriber_s = 0;       ///< Wait up to this long for a sonar subscriber first.
-  std::string record;                 ///< Optional log of what the vehicle published.
+  double time_scale = 1.0;       ///< Simulated seconds per wall-clock second.
+  double wait_subscriber_s = 0;  ///< Wait up to this long for a sonar subscriber first.
+  std::string record;            ///< Optional log of what the vehicle published.
 };
 
 /// `glossy sim --dds`: the simulated vehicle as a separate process on DDS (loopback config).

@@ -3,13 +3,17 @@
 // docs/dds.md). DdsHal is the onboard side (sensors in, trajectories out); DdsVehicleLink is the
 // vehicle side (`glossy sim --dds`). Every participant is created on a domain configured from
 // an explicit XML file (config/dds/loopback.xml by default), never on Cyclone's default.
+// Sources: domain.cpp (configuration check, domain registry, participant), convert.cpp (hal
+// messages <-> IDL types, pure functions), dds_hal.cpp (DdsHal), vehicle_link.cpp.
 #pragma once
 
-#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <string>
 
+#include "alloc/arena.hpp"
+#include "alloc/resource_stats.hpp"
 #include "config/config.hpp"
 #include "hal/interfaces.hpp"
 
@@ -25,9 +29,10 @@ inline constexpr const char* kTrajectoryTopic = "rt/hauv/trajectory";
 
 /// Where and how to connect.
 struct DdsOptions {
-  std::string config_file;          ///< Cyclone XML; required (the loopback configuration).
+  std::string config_file;  ///< Cyclone XML; required (the loopback configuration).
   std::uint32_t domain_id = 0;
-  std::uint32_t history_depth = 32; ///< Keep-last depth of each sensor reader.
+  std::uint32_t history_depth = 32;         ///< Keep-last depth of each sensor reader.
+  std::uint32_t buffer_depth = 32;          ///< DdsHal's per-stream buffer between DDS and Next().
   std::int64_t attitude_period_us = 50000;  ///< Nominal periods, to number IMU and pressure
   std::int64_t depth_period_us = 100000;    ///< samples (their ROS types carry no sequence).
   std::int64_t sonar_period_us = 100000;    ///< Published as LaserScan scan_time.
@@ -44,10 +49,14 @@ struct DdsReaderStats {
   std::uint64_t samples_lost = 0;      ///< Samples the middleware knows it lost.
   std::uint64_t samples_rejected = 0;  ///< Refused for lack of resources.
   std::uint64_t local_overflows = 0;   ///< Not taken because DdsHal's stream buffer was full.
+  /// DdsHal's stream buffer: capacity and use (samples), high-water, and overflows (=
+  /// local_overflows: samples left in the reader's history because the buffer was full).
+  alloc::ResourceStats buffer;
 };
 
-/// Opaque DDS state (entities and preallocated samples).
-struct DdsState;
+/// Opaque DDS state of each side (entities, preallocated samples, buffers).
+struct DdsHalState;
+struct DdsLinkState;
 
 /// Onboard side: a SensorSource of the HAUV's sensor topics and a CommandSink for trajectories.
 class DdsHal final : public hal::SensorSource, public hal::CommandSink {
@@ -55,8 +64,14 @@ class DdsHal final : public hal::SensorSource, public hal::CommandSink {
   explicit DdsHal(const DdsOptions& options);
   ~DdsHal() override;
 
-  /// Creates the domain from the configuration file, the participant, readers and writer.
-  [[nodiscard]] Status Open();
+  /// Bytes of arena Open takes for `options` (the memory plan's hal.dds line): one buffer of
+  /// buffer_depth SensorSamples per stream.
+  [[nodiscard]] static std::size_t RequiredBytes(const DdsOptions& options) noexcept;
+
+  /// Takes the stream buffers from `arena` (RequiredBytes(options)), then creates the domain
+  /// from the configuration file, the participant, readers and writer. On failure nothing stays
+  /// open and the arena is rewound.
+  [[nodiscard]] Status Open(alloc::Arena& arena);
   /// True when a vehicle publishes at least one sensor topic.
   [[nodiscard]] bool VehicleConnected() const noexcept;
   /// Middleware counters of one stream.
@@ -68,7 +83,7 @@ class DdsHal final : public hal::SensorSource, public hal::CommandSink {
   void Drain() noexcept;
 
   DdsOptions options_;
-  std::unique_ptr<DdsState> state_;
+  std::unique_ptr<DdsHalState> state_;
 };
 
 /// Vehicle side: publishes sensor samples, receives trajectory commands.
@@ -90,7 +105,7 @@ class DdsVehicleLink {
 
  private:
   DdsOptions options_;
-  std::unique_ptr<DdsState> state_;
+  std::unique_ptr<DdsLinkState> state_;
 };
 
 /// Reads a Cyclone XML configuration and checks that it keeps DDS on the loopback interface

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <random>
 
+#include "alloc/ring.hpp"
 #include "config/config.hpp"
 #include "hal/interfaces.hpp"
 #include "hal/truth.hpp"
@@ -122,9 +123,8 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   std::uint64_t dropouts_ = 0;
   hal::TruthSink* truth_ = nullptr;
   // Samples due but not yet delivered (at most one per stream per step).
-  static constexpr int kPending = 8;
-  std::array<hal::SensorSample, kPending> pending_{};
-  int head_ = 0, count_ = 0;
+  static constexpr std::size_t kPending = 8;
+  alloc::InlineRing<hal::SensorSample, kPending> pending_;
 };
 
 }  // namespace glossy::sim
