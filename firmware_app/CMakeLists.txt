@@ -4,6 +4,7 @@
 add_library(glossy_app STATIC src/memory_layout.cpp src/startup.cpp)
 target_include_directories(glossy_app PUBLIC include)
 target_link_libraries(glossy_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap glossy_mapping
+                      glossy_features glossy_saliency
                       glossy_planning glossy_sim glossy_dds)
 glossy_target_warnings(glossy_app)
 

@@ -50,6 +50,9 @@ endfunction()
 
 glossy_add_cli_test(glossyd.default_plan functional
   COMMAND $<TARGET_FILE:glossyd> REGEX "memory plan .*slam\\.graph.*total")
+# The malloc-level counter sees every allocation after the plan is sealed (stdio's buffer was one).
+glossy_add_cli_test(glossyd.no_heap_after_seal functional
+  COMMAND $<TARGET_FILE:glossyd> REGEX "heap allocations after seal: 0\\)")
 glossy_add_cli_test(glossyd.over_budget functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --set memory.budget_bytes=1000
   REGEX "refusing to start: memory plan needs [0-9]+ bytes .* but memory.budget_bytes is 1000; largest: submap.points")

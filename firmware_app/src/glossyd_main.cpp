@@ -26,6 +26,11 @@ constexpr const char* kUsage =
 
 int main(int argc, char** argv) {
   using namespace glossy;
+  // stdio allocates a stream's buffer with malloc on its first output; give stdout a static one
+  // so that output after the memory plan is sealed allocates nothing (the malloc-level counter
+  // saw exactly that one allocation).
+  static char stdout_buffer[BUFSIZ];
+  std::setvbuf(stdout, stdout_buffer, _IOLBF, sizeof stdout_buffer);
   app::ConfigArgs config_args;
   bool print_config = false;
   for (int i = 1; i < argc; ++i) {

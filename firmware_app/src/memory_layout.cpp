@@ -5,10 +5,13 @@
 #include <string>
 
 #include "alloc/checked_size.hpp"
+#include "alloc/spsc_queue.hpp"
 #include "dds_hal/dds_hal.hpp"
+#include "features/cloud_bundle.hpp"
+#include "hal/messages.hpp"
 #include "mapping/from_config.hpp"
 #include "planning/from_config.hpp"
-#include "hal/messages.hpp"
+#include "saliency/glossy.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
 #include "submap/submap_builder.hpp"
@@ -16,14 +19,10 @@
 namespace glossy::app {
 namespace {
 
-// Per-item sizes of state whose owning component is not yet in the tree. Each is an upper
-// bound for the record it names; the component, when it lands, replaces its line here with
-// its own RequiredBytes(capacity).
-constexpr std::size_t kPointBytes = 12;           // float x, y, z
-constexpr std::size_t kScanPoseBytes = 56;        // stamp + 6 doubles
-constexpr std::size_t kNormalBytes = 16;          // float nx, ny, nz, curvature
-constexpr std::size_t kKdNodeBytes = 20;          // per point: index plus node share
-constexpr std::size_t kShotBytes = 352 * 4;       // SHOT352 as float
+// Per-item sizes of the submap store (each submap's returns and scan poses), whose owner, the
+// mission pipeline, is not yet in the tree; it will replace these lines with its RequiredBytes.
+constexpr std::size_t kPointBytes = 12;     // float x, y, z
+constexpr std::size_t kScanPoseBytes = 56;  // stamp + 6 doubles
 
 // "count x N B": the basis column of the report.
 std::string Per(const std::string& count, std::size_t item_bytes) {
@@ -32,11 +31,11 @@ std::string Per(const std::string& count, std::size_t item_bytes) {
 
 }  // namespace
 
-std::size_t QueueBytes(std::uint64_t depth, std::size_t item_bytes) {
-  // SpscQueue's slot: an 8-byte sequence number, then the item, padded to 8 bytes.
-  const alloc::CheckedSize slot =
-      (alloc::CheckedSize(sizeof(std::uint64_t)) + item_bytes).RoundUp(8);
-  return (alloc::CheckedSize(depth) * slot + 64).value();
+// The basis of a queue line: SpscQueue's own size for the configured depth.
+template <class T>
+std::string QueueBasis(const char* depth_key) {
+  return std::string("SpscQueue::RequiredBytes(") + depth_key + "), " + std::to_string(sizeof(T)) +
+         " B items";
 }
 
 Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
@@ -46,18 +45,9 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   using C = alloc::CheckedSize;
   const auto& cap = c.capacities;
   const auto& q = c.queues;
-  // The HAL's own sample types (issue 3) size the sensor queues.
-  constexpr std::size_t kDvlSampleBytes = sizeof(hal::DvlSample);
-  constexpr std::size_t kAttitudeSampleBytes = sizeof(hal::AttitudeSample);
-  constexpr std::size_t kDepthSampleBytes = sizeof(hal::DepthSample);
-  constexpr std::size_t kTrajectoryBytes = sizeof(hal::Trajectory);
-  constexpr std::size_t scan_bytes = sizeof(hal::SonarScan);
-  const C points = C(cap.scans_per_submap) * cap.beams_per_scan;              // per submap
-  const std::size_t word_bytes = (c.saliency.dictionary_size + 63) / 64 * 8;  // <= 4096 words
-  auto slot_of = [](std::size_t item) { return QueueBytes(1, item) - 64; };
-  const std::size_t feature_point_bytes = kNormalBytes + kKdNodeBytes;
-  const std::size_t icp_point_bytes = 2 * kPointBytes + 4;  // point, normal-less match, weight
-  const mapping::GlobalMapOptions map_options = mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
+  const C points = C(cap.scans_per_submap) * cap.beams_per_scan;  // per submap
+  const mapping::GlobalMapOptions map_options =
+      mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
   const planning::NbvOptions nbv_options = planning::NbvOptionsFromConfig(c);
   const slam::PoseGraphSolver::Capacities solver{cap.max_submaps, cap.max_factors,
                                                  cap.max_factor_blocks};
@@ -77,18 +67,18 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
     std::string basis;
   };
   const Line lines[] = {
-      {"queue.dvl", QueueBytes(q.dvl_depth, kDvlSampleBytes),
-       Per("queues.dvl_depth", slot_of(kDvlSampleBytes))},
-      {"queue.attitude", QueueBytes(q.attitude_depth, kAttitudeSampleBytes),
-       Per("queues.attitude_depth", slot_of(kAttitudeSampleBytes))},
-      {"queue.depth", QueueBytes(q.depth_depth, kDepthSampleBytes),
-       Per("queues.depth_depth", slot_of(kDepthSampleBytes))},
-      {"queue.sonar", QueueBytes(q.sonar_depth, scan_bytes),
-       Per("queues.sonar_depth", slot_of(scan_bytes))},
-      {"queue.commands", QueueBytes(q.command_depth, kTrajectoryBytes),
-       Per("queues.command_depth", slot_of(kTrajectoryBytes))},
-      {"queue.submaps", QueueBytes(q.submap_depth, sizeof(std::uint32_t)),
-       Per("queues.submap_depth", slot_of(sizeof(std::uint32_t)))},
+      {"queue.dvl", alloc::SpscQueue<hal::DvlSample>::RequiredBytes(q.dvl_depth),
+       QueueBasis<hal::DvlSample>("queues.dvl_depth")},
+      {"queue.attitude", alloc::SpscQueue<hal::AttitudeSample>::RequiredBytes(q.attitude_depth),
+       QueueBasis<hal::AttitudeSample>("queues.attitude_depth")},
+      {"queue.depth", alloc::SpscQueue<hal::DepthSample>::RequiredBytes(q.depth_depth),
+       QueueBasis<hal::DepthSample>("queues.depth_depth")},
+      {"queue.sonar", alloc::SpscQueue<hal::SonarScan>::RequiredBytes(q.sonar_depth),
+       QueueBasis<hal::SonarScan>("queues.sonar_depth")},
+      {"queue.commands", alloc::SpscQueue<hal::Trajectory>::RequiredBytes(q.command_depth),
+       QueueBasis<hal::Trajectory>("queues.command_depth")},
+      {"queue.submaps", alloc::SpscQueue<std::uint32_t>::RequiredBytes(q.submap_depth),
+       QueueBasis<std::uint32_t>("queues.submap_depth")},
       {"submap.builder",
        submap::SubmapBuilder::RequiredBytes(cap.scans_per_submap, cap.beams_per_scan),
        "SubmapBuilder::RequiredBytes(scans_per_submap, beams_per_scan)"},
@@ -96,24 +86,23 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
        Per("max_submaps x scans_per_submap x beams_per_scan", kPointBytes)},
       {"submap.scan_poses", C(cap.max_submaps) * cap.scans_per_submap * kScanPoseBytes,
        Per("max_submaps x scans_per_submap", kScanPoseBytes)},
-      {"submap.words", C(cap.max_submaps) * word_bytes, Per("max_submaps", word_bytes)},
-      {"features.scratch",
-       points * feature_point_bytes + C(cap.max_keypoints_per_submap) * kShotBytes,
-       Per("scans_per_submap x beams_per_scan", feature_point_bytes) + " + " +
-           Per("max_keypoints_per_submap", kShotBytes)},
+      {"features.bundle",
+       features::CloudBundle::RequiredBytes(points.value(), cap.max_keypoints_per_submap),
+       "CloudBundle::RequiredBytes(scans_per_submap x beams_per_scan, "
+       "max_keypoints_per_submap)"},
       {"saliency.index",
-       C(c.saliency.dictionary_size) * cap.max_submaps * sizeof(std::uint32_t) +
-           C(cap.max_submaps) * 16,
-       Per("dictionary_size x max_submaps", sizeof(std::uint32_t)) + " + " +
-           Per("max_submaps", 16)},
-      {"registration.scratch", C(2) * points * icp_point_bytes,
-       Per("2 x scans_per_submap x beams_per_scan", icp_point_bytes)},
+       saliency::GlossyIndex::RequiredBytes(cap.max_submaps, c.saliency.dictionary_size),
+       "GlossyIndex::RequiredBytes(max_submaps, dictionary_size): W_s, counts, postings"},
+      {"registration.target", features::CloudBundle::RequiredBytes(points.value(), 0),
+       "CloudBundle::RequiredBytes(scans_per_submap x beams_per_scan, 0): a loop-closure "
+       "target's tree and normals"},
       {"slam.graph", slam::PoseGraph::RequiredBytes(cap.max_submaps, cap.max_factors),
        "PoseGraph::RequiredBytes(max_submaps, max_factors)"},
       {"slam.solver", slam::PoseGraphSolver::RequiredBytes(solver),
        "PoseGraphSolver::RequiredBytes(max_submaps, max_factors, max_factor_blocks)"},
       {"map.submaps",
-       C(cap.max_submaps) * mapping::SubmapMap::RequiredBytes(mapping::SubmapMapCapacityFromConfig(c)),
+       C(cap.max_submaps) *
+           mapping::SubmapMap::RequiredBytes(mapping::SubmapMapCapacityFromConfig(c)),
        "max_submaps x SubmapMap::RequiredBytes(2 x scans_per_submap observations, "
        "scans_per_submap x beams_per_scan ranges)"},
       {"map.global", mapping::GlobalMap::RequiredBytes(map_options),

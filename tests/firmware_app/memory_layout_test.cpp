@@ -8,6 +8,7 @@
 
 #include "alloc/checked_size.hpp"
 #include "alloc/spsc_queue.hpp"
+#include "hal/messages.hpp"
 #include "mapping/from_config.hpp"
 #include "mapping/global_map.hpp"
 #include "planning/from_config.hpp"
@@ -71,23 +72,28 @@ TEST(MemoryLayout, SizesFollowTheCapacities) {
   EXPECT_GT(Bytes(deep, "queue.sonar"), Bytes(shallow, "queue.sonar"));
 }
 
-// QueueBytes must cover what SpscQueue really takes, for small and large items.
+// A queue line is SpscQueue's own RequiredBytes; a queue must fit in exactly that, for small and
+// large items (so the line is enough, not merely equal to a second formula).
 template <class T>
 void ExpectQueueFits(std::size_t depth) {
-  EXPECT_GE(QueueBytes(depth, sizeof(T)), alloc::SpscQueue<T>::RequiredBytes(depth));
-  std::vector<std::byte> region(QueueBytes(depth, sizeof(T)));
+  std::vector<std::byte> region(alloc::SpscQueue<T>::RequiredBytes(depth));
   alloc::Arena arena(region);
   alloc::SpscQueue<T> q;
   EXPECT_TRUE(q.Init(arena, depth).ok()) << sizeof(T) << "-byte items, depth " << depth;
 }
 
-TEST(MemoryLayout, QueueLinesCoverTheQueuesRealSize) {
+TEST(MemoryLayout, QueueLinesAreEnoughForTheQueues) {
   for (std::size_t depth : {1u, 2u, 15u, 64u, 1000u}) {
     ExpectQueueFits<std::uint32_t>(depth);
     ExpectQueueFits<std::uint64_t>(depth);
     ExpectQueueFits<std::array<double, 8>>(depth);
     ExpectQueueFits<std::array<char, 900>>(depth);
+    ExpectQueueFits<hal::SonarScan>(depth);
   }
+  alloc::MemoryPlan plan;
+  ASSERT_TRUE(PlanMemory(Default(), plan).ok());
+  EXPECT_EQ(Bytes(plan, "queue.sonar"),
+            alloc::SpscQueue<hal::SonarScan>::RequiredBytes(Default().queues.sonar_depth));
 }
 
 // Sizes are computed with checked arithmetic: a volume whose grid needs more than 2^64 bytes

@@ -9,10 +9,10 @@
 #include <csignal>
 #include <cstdio>
 
-#include "mapping/from_config.hpp"
-#include "planning/from_config.hpp"
 #include "app/startup.hpp"
 #include "dds_hal/dds_hal.hpp"
+#include "mapping/from_config.hpp"
+#include "planning/from_config.hpp"
 #include "replay/recorder.hpp"
 
 namespace glossy::tools {
@@ -44,7 +44,8 @@ int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions 
     return app::kExitFailure;
   }
   if (dds.wait_subscriber_s > 0) {
-    const std::int64_t until = clock.NowUs() + static_cast<std::int64_t>(dds.wait_subscriber_s * 1e6);
+    const std::int64_t until =
+        clock.NowUs() + static_cast<std::int64_t>(dds.wait_subscriber_s * 1e6);
     while (link.SonarSubscribers() == 0 && clock.NowUs() < until && !g_stop.load()) {
       timespec ts{0, 10000000};
       nanosleep(&ts, nullptr);
@@ -67,7 +68,8 @@ int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions 
   hal::CommandSink& commands = simhal;
   replay::Recorder rec;
   if (!dds.record.empty()) {
-    if (Status s = rec.Open(dds.record, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim});
+    if (Status s = rec.Open(dds.record,
+                            {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim});
         !s.ok()) {
       std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
       return app::kExitFailure;
@@ -108,19 +110,21 @@ int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions 
     }
   }
   (void)rec.Close();
-  std::printf("{\"mode\":\"dds\",\"world\":\"%s\",\"seed\":%llu,\"sim_time_s\":%.3f,\"published\":{",
-              world.name.c_str(), static_cast<unsigned long long>(o.seed),
-              static_cast<double>(simhal.SimTimeUs()) * 1e-6);
+  std::printf(
+      "{\"mode\":\"dds\",\"world\":\"%s\",\"seed\":%llu,\"sim_time_s\":%.3f,\"published\":{",
+      world.name.c_str(), static_cast<unsigned long long>(o.seed),
+      static_cast<double>(simhal.SimTimeUs()) * 1e-6);
   for (int k = 0; k < hal::kStreamCount; ++k) {
     std::printf("%s\"%s\":%llu", k == 0 ? "" : ",", hal::StreamName(static_cast<hal::Stream>(k)),
                 static_cast<unsigned long long>(published[k]));
   }
-  std::printf("},\"publish_errors\":%llu,\"commands_received\":%llu,\"commands_rejected\":%llu,"
-              "\"collisions\":%u,\"stopped_by_signal\":%s}\n",
-              static_cast<unsigned long long>(publish_errors),
-              static_cast<unsigned long long>(commands_received),
-              static_cast<unsigned long long>(commands_rejected), simhal.CurrentStatus().collisions,
-              g_stop.load() ? "true" : "false");
+  std::printf(
+      "},\"publish_errors\":%llu,\"commands_received\":%llu,\"commands_rejected\":%llu,"
+      "\"collisions\":%u,\"stopped_by_signal\":%s}\n",
+      static_cast<unsigned long long>(publish_errors),
+      static_cast<unsigned long long>(commands_received),
+      static_cast<unsigned long long>(commands_rejected), simhal.CurrentStatus().collisions,
+      g_stop.load() ? "true" : "false");
   std::fflush(stdout);
   return publish_errors == 0 ? app::kExitOk : app::kExitFailure;
 }

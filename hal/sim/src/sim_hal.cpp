@@ -139,11 +139,20 @@ void SimHal::Move(double dt) noexcept {
     ++rays_;
     // Clearance all round (a sphere of the collision radius, by 14 rays from the new position):
     // the motion ray alone would let the vehicle slide over the top of an obstacle.
-    static const Vec3 kDirs[14] = {
-        {1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1},
-        Vec3(1, 1, 1).normalized(), Vec3(1, 1, -1).normalized(), Vec3(1, -1, 1).normalized(),
-        Vec3(1, -1, -1).normalized(), Vec3(-1, 1, 1).normalized(), Vec3(-1, 1, -1).normalized(),
-        Vec3(-1, -1, 1).normalized(), Vec3(-1, -1, -1).normalized()};
+    static const Vec3 kDirs[14] = {{1, 0, 0},
+                                   {-1, 0, 0},
+                                   {0, 1, 0},
+                                   {0, -1, 0},
+                                   {0, 0, 1},
+                                   {0, 0, -1},
+                                   Vec3(1, 1, 1).normalized(),
+                                   Vec3(1, 1, -1).normalized(),
+                                   Vec3(1, -1, 1).normalized(),
+                                   Vec3(1, -1, -1).normalized(),
+                                   Vec3(-1, 1, 1).normalized(),
+                                   Vec3(-1, 1, -1).normalized(),
+                                   Vec3(-1, -1, 1).normalized(),
+                                   Vec3(-1, -1, -1).normalized()};
     for (int k = 0; k < 14 && !blocked && options_.collision_radius_m > 0; ++k) {
       ++rays_;
       // Only directions the step moves towards can close in on a surface.
@@ -166,8 +175,10 @@ void SimHal::Move(double dt) noexcept {
   }
   // Time pressed against the surface: grows while blocked, holds while slipping within the
   // contact episode, and ends with it.
-  if (!in_contact_) blocked_us_ = 0;
-  else if (blocked) blocked_us_ += options_.physics_step_us;
+  if (!in_contact_)
+    blocked_us_ = 0;
+  else if (blocked)
+    blocked_us_ += options_.physics_step_us;
   // A waypoint the vehicle cannot reach (inside or too close to a surface) is given up after
   // kGiveUpBlockedUs of contact, so that the trajectory ends and the status says so.
   if (have_trajectory_ && !status_.idle && blocked_us_ >= kGiveUpBlockedUs) {
@@ -237,8 +248,9 @@ void SimHal::CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept {
     }
     scan.range_m[k] = static_cast<float>(noisy);
     // Never exactly kNoReturn, and within the window after float rounding.
-    scan.range_m[k] = std::clamp(scan.range_m[k], std::nextafter(static_cast<float>(fan.min_range_m), 1e9F),
-                                 std::nextafter(static_cast<float>(fan.max_range_m), 0.0F));
+    scan.range_m[k] =
+        std::clamp(scan.range_m[k], std::nextafter(static_cast<float>(fan.min_range_m), 1e9F),
+                   std::nextafter(static_cast<float>(fan.max_range_m), 0.0F));
     scan.intensity[k] = static_cast<float>(std::fabs(hit.normal.dot(dir)));
   }
 }
@@ -256,7 +268,8 @@ void SimHal::Step() noexcept {
     const double dts = static_cast<double>(options_.dvl_period_us) * 1e-6;
     const double phi = std::exp(-dts / nz.dvl_bias_tau_s);
     for (int a = 0; a < 3; ++a) {
-      dvl_bias_[a] = phi * dvl_bias_[a] + nz.dvl_bias_sigma_mps * std::sqrt(1 - phi * phi) * Gauss();
+      dvl_bias_[a] =
+          phi * dvl_bias_[a] + nz.dvl_bias_sigma_mps * std::sqrt(1 - phi * phi) * Gauss();
     }
     const Vec3 v_body = Rv.transpose() * (Rz(state_.yaw_rad) * state_.velocity);
     hal::DvlSample d;
@@ -280,11 +293,14 @@ void SimHal::Step() noexcept {
     a.seq = next_seq(hal::Stream::kAttitude);
     a.roll_rad = state_.roll_rad + nz.roll_sigma_rad * Gauss();
     a.pitch_rad = state_.pitch_rad + nz.pitch_sigma_rad * Gauss();
-    a.yaw_rad = geometry::WrapAngle(state_.yaw_rad + yaw_drift_rad_ + nz.yaw_white_sigma_rad * Gauss());
-    a.roll_rate_rps = 0.3 * kDeg * (2 * std::numbers::pi / 7.0) * std::cos(2 * std::numbers::pi * t / 7.0) +
-                      nz.rate_sigma_rps * Gauss();
-    a.pitch_rate_rps = 0.3 * kDeg * (2 * std::numbers::pi / 11.0) * std::cos(2 * std::numbers::pi * t / 11.0) +
-                       nz.rate_sigma_rps * Gauss();
+    a.yaw_rad =
+        geometry::WrapAngle(state_.yaw_rad + yaw_drift_rad_ + nz.yaw_white_sigma_rad * Gauss());
+    a.roll_rate_rps =
+        0.3 * kDeg * (2 * std::numbers::pi / 7.0) * std::cos(2 * std::numbers::pi * t / 7.0) +
+        nz.rate_sigma_rps * Gauss();
+    a.pitch_rate_rps =
+        0.3 * kDeg * (2 * std::numbers::pi / 11.0) * std::cos(2 * std::numbers::pi * t / 11.0) +
+        nz.rate_sigma_rps * Gauss();
     a.yaw_rate_rps = state_.yaw_rate_rps + nz.rate_sigma_rps * Gauss();
     Emit(a);
     if (truth_ != nullptr) {
@@ -301,8 +317,8 @@ void SimHal::Step() noexcept {
     hal::DepthSample d;
     d.stamp_us = stamp;
     d.seq = next_seq(hal::Stream::kDepth);
-    d.pressure_pa = hal::PressureAtDepth(state_.position.z() + nz.depth_sigma_m * Gauss(),
-                                         options_.validation);
+    d.pressure_pa =
+        hal::PressureAtDepth(state_.position.z() + nz.depth_sigma_m * Gauss(), options_.validation);
     Emit(d);
   }
   if (time_us_ % options_.sonar_period_us == 0) {

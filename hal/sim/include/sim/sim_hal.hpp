@@ -25,9 +25,9 @@ struct NoiseModel {
   double yaw_white_sigma_rad = 0;  ///< Per AHRS sample.
   double yaw_walk_rad2_per_s = 0;  ///< Heading random walk (gyro drift) variance rate.
   double roll_sigma_rad = 0, pitch_sigma_rad = 0;
-  double depth_sigma_m = 0;        ///< Depth equivalent of the pressure noise.
-  double rate_sigma_rps = 1e-4;    ///< Body-rate noise.
-  double range_sigma_m = 0;        ///< σ_r of sonar ranges.
+  double depth_sigma_m = 0;      ///< Depth equivalent of the pressure noise.
+  double rate_sigma_rps = 1e-4;  ///< Body-rate noise.
+  double range_sigma_m = 0;      ///< σ_r of sonar ranges.
   double dropout_probability = 0;
 };
 
