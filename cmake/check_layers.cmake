@@ -29,12 +29,10 @@ set(rules
   "algorithms/planning|alloc,geometry,hal,mapping,slam,config"
 )
 
-# The include prefix of each folder's public headers, where it differs from the folder's name.
+# The include prefix of each folder's public headers: its path ("hal/sim" for "hal/sim/..."),
+# except hal's own headers ("hal/..."), which hal/include and hal/src share.
 set(own_prefix_hal/include hal)
 set(own_prefix_hal/src hal)
-set(own_prefix_hal/sim sim)
-set(own_prefix_hal/replay replay)
-set(own_prefix_hal/dds dds_hal)
 
 set(violations 0)
 foreach(rule IN LISTS rules)
@@ -48,6 +46,8 @@ foreach(rule IN LISTS rules)
   endif()
   if(DEFINED own_prefix_${folder})
     list(APPEND allowed ${own_prefix_${folder}})
+  elseif(folder MATCHES "^hal/")
+    list(APPEND allowed ${folder})
   else()
     get_filename_component(own "${folder}" NAME)
     list(APPEND allowed ${own})
@@ -65,7 +65,13 @@ foreach(rule IN LISTS rules)
       if(NOT header MATCHES "/")
         continue()  # a header of the same folder, or a generated one (hauv.h)
       endif()
-      string(REGEX REPLACE "/.*" "" prefix "${header}")
+      # The library a header belongs to: hal/sim, hal/replay and hal/dds by their two-part
+      # prefix, every other library by its first path component.
+      if(header MATCHES "^hal/(sim|replay|dds)/")
+        string(REGEX REPLACE "^(hal/[a-z]+)/.*" "\\1" prefix "${header}")
+      else()
+        string(REGEX REPLACE "/.*" "" prefix "${header}")
+      endif()
       if(prefix STREQUAL "..")
         message(SEND_ERROR "layers: ${source} includes \"${header}\" by a relative path")
         math(EXPR violations "${violations} + 1")

@@ -1,13 +1,13 @@
 # SPDX-License-Identifier: MIT
 # firmware_app: start-up shared by glossyd and the tools (config arguments, memory plan), and
 # the glossyd executable.
-add_library(glossy_app STATIC src/memory_layout.cpp src/startup.cpp)
-target_include_directories(glossy_app PUBLIC include)
-target_link_libraries(glossy_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap glossy_mapping
+add_library(glossy_firmware_app STATIC src/memory_layout.cpp src/startup.cpp)
+target_include_directories(glossy_firmware_app PUBLIC include)
+target_link_libraries(glossy_firmware_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap glossy_mapping
                       glossy_features glossy_saliency
-                      glossy_planning glossy_sim glossy_dds)
-glossy_target_warnings(glossy_app)
+                      glossy_planning glossy_hal_sim glossy_hal_dds)
+glossy_target_warnings(glossy_firmware_app)
 
 add_executable(glossyd src/glossyd_main.cpp)
-target_link_libraries(glossyd PRIVATE glossy_app glossy_alloc_hook)
+target_link_libraries(glossyd PRIVATE glossy_firmware_app glossy_alloc_hook)
 glossy_target_warnings(glossyd)

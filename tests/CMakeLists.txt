@@ -22,7 +22,7 @@ glossy_add_gtest(NAME status_tests LABEL unit
 
 glossy_add_gtest(NAME config_tests LABEL unit
   SOURCES config/config_test.cpp firmware_app/memory_layout_test.cpp support/gtest_main.cpp
-  LIBS glossy_config glossy_app nlohmann_json::nlohmann_json)
+  LIBS glossy_config glossy_firmware_app nlohmann_json::nlohmann_json)
 
 # Programs as an operator runs them: exact exit code (a crash fails) and an output pattern.
 # REQUIRES lists files (the public reference data) without which the test reports SKIPPED
@@ -175,34 +175,34 @@ glossy_add_gtest(NAME hal_tests LABEL unit
 # The backend contract (TYPED_TEST) against the simulator and replay (DDS: dds_tests below).
 glossy_add_gtest(NAME hal_contract_tests LABEL functional
   SOURCES hal/hal_contract_test.cpp support/gtest_main.cpp
-  LIBS glossy_sim glossy_replay glossy_config)
+  LIBS glossy_hal_sim glossy_hal_replay glossy_config)
 
 glossy_add_gtest(NAME world_tests LABEL unit
   SOURCES hal/sim/world_test.cpp support/gtest_main.cpp
-  LIBS glossy_sim)
+  LIBS glossy_hal_sim)
 
 glossy_add_gtest(NAME sim_tests LABEL functional
   SOURCES hal/sim/sim_test.cpp support/gtest_main.cpp
-  LIBS glossy_sim glossy_replay glossy_config)
+  LIBS glossy_hal_sim glossy_hal_replay glossy_config)
 
 glossy_add_gtest(NAME sim_calibration_tests LABEL functional TIMEOUT 300
   SOURCES hal/sim/sim_calibration_test.cpp support/gtest_main.cpp
-  LIBS glossy_sim glossy_nav glossy_submap glossy_replay glossy_config)
+  LIBS glossy_hal_sim glossy_nav glossy_submap glossy_hal_replay glossy_config)
 
 # Logs are recorded from the simulator, so this runs it.
 glossy_add_gtest(NAME replay_tests LABEL functional
   SOURCES hal/replay/log_test.cpp support/gtest_main.cpp
-  LIBS glossy_sim glossy_replay glossy_config)
+  LIBS glossy_hal_sim glossy_hal_replay glossy_config)
 
 # The DDS message conversion as pure functions: no network namespace, no participant.
 glossy_add_gtest(NAME dds_convert_tests LABEL unit
   SOURCES hal/dds/convert_test.cpp support/gtest_main.cpp
-  LIBS glossy_dds_internal)
+  LIBS glossy_hal_dds_internal)
 
 # DdsHal against `glossy sim --dds`, inside a loopback-only network namespace (exit 77: skipped).
 add_executable(dds_tests hal/dds/dds_test.cpp support/gtest_main.cpp)
 glossy_target_warnings(dds_tests)
-target_link_libraries(dds_tests PRIVATE glossy_app glossy_dds glossy_sim glossy_replay glossy_config glossy_test_support
+target_link_libraries(dds_tests PRIVATE glossy_firmware_app glossy_hal_dds glossy_hal_sim glossy_hal_replay glossy_config glossy_test_support
                       GTest::gtest nlohmann_json::nlohmann_json glossy_alloc_hook)
 target_compile_definitions(dds_tests PRIVATE GLOSSY_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
                            GLOSSY_TOOL="$<TARGET_FILE:glossy>")
@@ -222,8 +222,8 @@ endforeach()
 # libFuzzer targets, one per input parser (clang only: configure with CXX=clang++
 # -DGLOSSY_FUZZ=ON). .ci/run seeds each from valid files and runs it for a bounded time.
 if(GLOSSY_FUZZ)
-  foreach(pair IN ITEMS log_reader:glossy_replay config:glossy_config world:glossy_sim
-                        survey:glossy_sim mesh:glossy_sim cloud:glossy_features g2o:glossy_slam
+  foreach(pair IN ITEMS log_reader:glossy_hal_replay config:glossy_config world:glossy_hal_sim
+                        survey:glossy_hal_sim mesh:glossy_hal_sim cloud:glossy_features g2o:glossy_slam
                         vocabulary:glossy_saliency)
     string(REPLACE ":" ";" pair "${pair}")
     list(GET pair 0 target)
@@ -258,7 +258,7 @@ glossy_add_cli_test(glossy.sim_dds_needs_loopback_config functional EXIT 1
 
 glossy_add_gtest(NAME submap_tests LABEL functional
   SOURCES algorithms/submap/submap_builder_test.cpp support/gtest_main.cpp
-  LIBS glossy_submap glossy_sim glossy_replay glossy_config)
+  LIBS glossy_submap glossy_hal_sim glossy_hal_replay glossy_config)
 
 # A vocabulary trained from a recorded survey log (issue 5: glossy vocab build LOG...).
 glossy_add_cli_test(glossy.sim_survey_for_vocab functional
@@ -272,11 +272,11 @@ set_tests_properties(glossy.vocab_build_from_log PROPERTIES FIXTURES_REQUIRED cl
 
 glossy_add_gtest(NAME mapping_tests LABEL functional
   SOURCES algorithms/mapping/mapping_test.cpp support/gtest_main.cpp
-  LIBS glossy_mapping glossy_sim glossy_replay glossy_config)
+  LIBS glossy_mapping glossy_hal_sim glossy_hal_replay glossy_config)
 
 glossy_add_gtest(NAME planning_tests LABEL functional TIMEOUT 300
   SOURCES algorithms/planning/planning_test.cpp support/gtest_main.cpp
-  LIBS glossy_planning glossy_sim glossy_config)
+  LIBS glossy_planning glossy_hal_sim glossy_config)
 
 # glossy map on a recorded survey (issue 6).
 glossy_add_cli_test(glossy.map_from_log functional

@@ -5,8 +5,8 @@ add_executable(glossy src/glossy_main.cpp src/config_verb.cpp src/bench_verb.cpp
   src/vocab_verb.cpp src/cloud_features.cpp src/sim_verb.cpp src/sim_dds.cpp src/log_verb.cpp src/map_verb.cpp
   src/number_option.cpp)
 target_include_directories(glossy PRIVATE include)
-target_link_libraries(glossy PRIVATE glossy_app glossy_slam glossy_registration glossy_saliency
-                      glossy_sim glossy_replay glossy_dds glossy_nav glossy_submap glossy_mapping
+target_link_libraries(glossy PRIVATE glossy_firmware_app glossy_slam glossy_registration glossy_saliency
+                      glossy_hal_sim glossy_hal_replay glossy_hal_dds glossy_nav glossy_submap glossy_mapping
                       glossy_io benchmark::benchmark
                       glossy_alloc_hook)
 glossy_target_warnings(glossy)
@@ -16,7 +16,7 @@ if(GLOSSY_BENCH)
   add_library(glossy_bench_suites OBJECT bench/alloc_bench.cpp bench/posegraph_bench.cpp
     bench/features_bench.cpp bench/hal_bench.cpp bench/maps_bench.cpp)
   target_link_libraries(glossy_bench_suites PUBLIC glossy_alloc glossy_slam glossy_registration
-    glossy_saliency glossy_sim glossy_replay glossy_app benchmark::benchmark)
+    glossy_saliency glossy_hal_sim glossy_hal_replay glossy_firmware_app benchmark::benchmark)
   target_compile_definitions(glossy_bench_suites PRIVATE
     GLOSSY_SHARED_DATA_DIR="${GLOSSY_SHARED_DATA_DIR}" GLOSSY_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
   glossy_target_warnings(glossy_bench_suites)

@@ -8,8 +8,8 @@
 
 #include "alloc/allocation_counter.hpp"
 #include "alloc/memory_plan.hpp"
-#include "app/startup.hpp"
 #include "config/config.hpp"
+#include "firmware_app/startup.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
 
@@ -31,35 +31,36 @@ int main(int argc, char** argv) {
   // saw exactly that one allocation).
   static char stdout_buffer[BUFSIZ];
   std::setvbuf(stdout, stdout_buffer, _IOLBF, sizeof stdout_buffer);
-  app::ConfigArgs config_args;
+  firmware_app::ConfigArgs config_args;
   bool print_config = false;
   for (int i = 1; i < argc; ++i) {
     std::string error;
     if (config_args.Consume(argc, argv, i, error)) {
       if (!error.empty()) {
         std::fprintf(stderr, "glossyd: %s\n%s", error.c_str(), kUsage);
-        return app::kExitUsage;
+        return firmware_app::kExitUsage;
       }
     } else if (std::strcmp(argv[i], "--print-config") == 0) {
       print_config = true;
     } else if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
       std::fputs(kUsage, stdout);
-      return app::kExitOk;
+      return firmware_app::kExitOk;
     } else {
       std::fprintf(stderr, "glossyd: unknown argument '%s'\n%s", argv[i], kUsage);
-      return app::kExitUsage;
+      return firmware_app::kExitUsage;
     }
   }
 
   config::Config config;
-  if (!app::LoadOrReport("glossyd", config_args, config)) return app::kExitFailure;
+  if (!firmware_app::LoadOrReport("glossyd", config_args, config))
+    return firmware_app::kExitFailure;
   if (print_config) {
     std::printf("%s\n", config::ToJsonString(config).c_str());
-    return app::kExitOk;
+    return firmware_app::kExitOk;
   }
 
   alloc::MemoryPlan plan;
-  if (!app::ReserveOrReport("glossyd", config, plan)) return app::kExitFailure;
+  if (!firmware_app::ReserveOrReport("glossyd", config, plan)) return firmware_app::kExitFailure;
   // Components that exist take their storage from the plan now, so a plan that is too small
   // for them fails here, at start, and the report shows what they use.
   slam::PoseGraph graph;
@@ -73,7 +74,7 @@ int main(int argc, char** argv) {
   }
   if (!s.ok()) {
     std::fprintf(stderr, "glossyd: refusing to start: pose graph: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   // Start-up ends here: the report is composed first, since composing it allocates.
   const std::string report = plan.FormatTable();
@@ -91,5 +92,5 @@ int main(int argc, char** argv) {
                "glossyd: the mission pipeline is not in this build; exiting "
                "(heap allocations after seal: %" PRIu64 ")\n",
                alloc::PostSealAllocations());
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }

@@ -1,13 +1,13 @@
 // SPDX-License-Identifier: MIT
-#include "app/memory_layout.hpp"
+#include "firmware_app/memory_layout.hpp"
 
 #include <cstdint>
 #include <string>
 
 #include "alloc/checked_size.hpp"
 #include "alloc/spsc_queue.hpp"
-#include "dds_hal/dds_hal.hpp"
 #include "features/cloud_bundle.hpp"
+#include "hal/dds/dds_hal.hpp"
 #include "hal/messages.hpp"
 #include "mapping/from_config.hpp"
 #include "planning/from_config.hpp"
@@ -16,7 +16,7 @@
 #include "slam/solver.hpp"
 #include "submap/submap_builder.hpp"
 
-namespace glossy::app {
+namespace glossy::firmware_app {
 namespace {
 
 // Per-item sizes of the submap store (each submap's returns and scan poses), whose owner, the
@@ -116,7 +116,7 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   // DDS. Its depth is 32 bits, so the size cannot overflow.
   if (c.hal.backend == config::HalBackend::kDds) {
     GLOSSY_RETURN_IF_ERROR(
-        plan.Add("hal.dds", dds_hal::DdsHal::RequiredBytes(dds_hal::DdsOptionsFromConfig(c)),
+        plan.Add("hal.dds", hal::dds::DdsHal::RequiredBytes(hal::dds::DdsOptionsFromConfig(c)),
                  "DdsHal::RequiredBytes(5 streams x buffer_depth SensorSamples)"));
   }
   // Heap that OctoMap allocates itself, bounded by the map volume: the global map's mirror (the
@@ -130,4 +130,4 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   return Status::Ok();
 }
 
-}  // namespace glossy::app
+}  // namespace glossy::firmware_app

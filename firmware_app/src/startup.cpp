@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: MIT
-#include "app/startup.hpp"
+#include "firmware_app/startup.hpp"
 
 #include <cstdio>
 #include <cstring>
 
-#include "app/memory_layout.hpp"
+#include "firmware_app/memory_layout.hpp"
 
-namespace glossy::app {
+namespace glossy::firmware_app {
 
 bool ConfigArgs::Consume(int argc, char** argv, int& i, std::string& error) {
   const char* arg = argv[i];
@@ -49,4 +49,4 @@ bool ReserveOrReport(const char* program, const config::Config& config, alloc::M
   return true;
 }
 
-}  // namespace glossy::app
+}  // namespace glossy::firmware_app

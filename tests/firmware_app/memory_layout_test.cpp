@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "app/memory_layout.hpp"
+#include "firmware_app/memory_layout.hpp"
 
 #include <gtest/gtest.h>
 
@@ -15,7 +15,7 @@
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
 
-namespace glossy::app {
+namespace glossy::firmware_app {
 namespace {
 
 config::Config Default(std::vector<std::string> sets = {}) {
@@ -143,4 +143,4 @@ TEST(MemoryLayout, HugeVolumesGiveTheTrueSizeOrAnOverflowNamingTheLine) {
 }
 
 }  // namespace
-}  // namespace glossy::app
+}  // namespace glossy::firmware_app

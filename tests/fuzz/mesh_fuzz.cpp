@@ -5,14 +5,14 @@
 #include <vector>
 
 #include "fuzz_input.hpp"
-#include "sim/world.hpp"
+#include "hal/sim/world.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size == 0) return 0;
   const char* ext = (data[0] & 1) != 0 ? ".obj" : ".ply";
   const std::string path = glossy::fuzz::InputFile(data + 1, size - 1, ext);
-  std::vector<glossy::sim::Vec3> corners;
-  const glossy::Status s = glossy::sim::ReadMesh(path, corners);
+  std::vector<glossy::hal::sim::Vec3> corners;
+  const glossy::Status s = glossy::hal::sim::ReadMesh(path, corners);
   if (!s.ok() && s.message().empty()) __builtin_trap();
   return 0;
 }

@@ -4,9 +4,9 @@
 
 #include <filesystem>
 
-#include "replay/recorder.hpp"
-#include "replay/replay_hal.hpp"
-#include "sim/surveys.hpp"
+#include "hal/replay/recorder.hpp"
+#include "hal/replay/replay_hal.hpp"
+#include "hal/sim/surveys.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
 
@@ -14,8 +14,8 @@ namespace glossy::testing {
 namespace {
 
 struct SimInstance {
-  sim::SimHal hal;
-  explicit SimInstance(const sim::SimOptions& o) : hal(TankWorld(), o) {}
+  hal::sim::SimHal hal;
+  explicit SimInstance(const hal::sim::SimOptions& o) : hal(TankWorld(), o) {}
   hal::SensorSource& sensors() { return hal; }
   hal::CommandSink& commands() { return hal; }
   std::int64_t timeout_us() const { return 100000; }
@@ -25,15 +25,15 @@ struct SimBackend {
   static constexpr const char* kName = "sim";
   static constexpr bool kReactsToCommands = true;
   std::unique_ptr<SimInstance> Make() {
-    sim::SimOptions o = sim::SimOptionsFromConfig(DefaultConfig());
+    hal::sim::SimOptions o = hal::sim::SimOptionsFromConfig(DefaultConfig());
     o.duration_us = 120000000;
     return std::make_unique<SimInstance>(o);
   }
 };
 
 struct ReplayInstance {
-  replay::ReplayHal hal;
-  explicit ReplayInstance(const replay::ReplayOptions& o) : hal(o) {}
+  hal::replay::ReplayHal hal;
+  explicit ReplayInstance(const hal::replay::ReplayOptions& o) : hal(o) {}
   hal::SensorSource& sensors() { return hal; }
   hal::CommandSink& commands() { return hal; }
   std::int64_t timeout_us() const { return 100000; }
@@ -46,24 +46,25 @@ struct ReplayBackend {
     const std::string path = TempPath("contract_replay.log").string();
     {
       const config::Config c = DefaultConfig();
-      sim::SimOptions o = sim::SimOptionsFromConfig(c);
+      hal::sim::SimOptions o = hal::sim::SimOptionsFromConfig(c);
       o.duration_us = 30000000;
-      sim::SimHal simhal(TankWorld(), o);
-      replay::Recorder rec;
-      EXPECT_TRUE(
-          rec.Open(path, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim}).ok());
+      hal::sim::SimHal simhal(TankWorld(), o);
+      hal::replay::Recorder rec;
+      EXPECT_TRUE(rec.Open(path, {hal::replay::kVersion, config::ConfigHash(c),
+                                  hal::replay::LogSource::kSim})
+                      .ok());
       static_cast<hal::SensorSource&>(simhal).SetObserver(&rec);
       simhal.SetTruthSink(&rec);
       hal::Trajectory t;
-      EXPECT_TRUE(sim::MakeSurvey("perimeter", TankWorld(), 0.3, t).ok());
+      EXPECT_TRUE(hal::sim::MakeSurvey("perimeter", TankWorld(), 0.3, t).ok());
       EXPECT_TRUE(static_cast<hal::CommandSink&>(simhal).Send(t).ok());
       hal::SensorSample s;
       while (simhal.Next(s, 0).outcome == hal::NextOutcome::kSample) {
       }
       EXPECT_TRUE(rec.Close().ok());
     }
-    replay::ReplayOptions ro;
-    ro.validation = sim::SimOptionsFromConfig(DefaultConfig()).validation;
+    hal::replay::ReplayOptions ro;
+    ro.validation = hal::sim::SimOptionsFromConfig(DefaultConfig()).validation;
     auto inst = std::make_unique<ReplayInstance>(ro);
     EXPECT_TRUE(inst->hal.Open(path).ok());
     return inst;

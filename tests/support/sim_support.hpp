@@ -8,9 +8,9 @@
 #include <vector>
 
 #include "config/config.hpp"
-#include "replay/log_format.hpp"
-#include "sim/sim_hal.hpp"
-#include "sim/world.hpp"
+#include "hal/replay/log_format.hpp"
+#include "hal/sim/sim_hal.hpp"
+#include "hal/sim/world.hpp"
 
 namespace glossy::testing {
 
@@ -24,10 +24,10 @@ inline config::Config DefaultConfig(std::vector<std::string> overrides = {}) {
 }
 
 /// The paper's tank (config/worlds/tank.json).
-inline const sim::World& TankWorld() {
-  static const sim::World world = [] {
-    sim::World w;
-    Status s = sim::LoadWorld(std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json", w);
+inline const hal::sim::World& TankWorld() {
+  static const hal::sim::World world = [] {
+    hal::sim::World w;
+    Status s = hal::sim::LoadWorld(std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json", w);
     EXPECT_TRUE(s.ok()) << s.c_str();
     return w;
   }();
@@ -36,9 +36,9 @@ inline const sim::World& TankWorld() {
 
 /// The bytes a sample would have in a log (for exact comparisons).
 inline std::vector<std::byte> SampleBytes(const hal::SensorSample& s) {
-  std::vector<std::byte> b(replay::kMaxPayloadBytes + 16);
-  replay::RecordType type{};
-  const std::size_t n = replay::EncodeSample(s, b.data() + 16, type);
+  std::vector<std::byte> b(hal::replay::kMaxPayloadBytes + 16);
+  hal::replay::RecordType type{};
+  const std::size_t n = hal::replay::EncodeSample(s, b.data() + 16, type);
   const std::int64_t stamp = hal::StampOf(s);
   std::memcpy(b.data(), &stamp, 8);
   b[8] = static_cast<std::byte>(type);

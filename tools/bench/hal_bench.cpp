@@ -8,10 +8,10 @@
 #include <fstream>
 
 #include "config/config.hpp"
-#include "replay/recorder.hpp"
-#include "replay/replay_hal.hpp"
-#include "sim/sim_hal.hpp"
-#include "sim/surveys.hpp"
+#include "hal/replay/recorder.hpp"
+#include "hal/replay/replay_hal.hpp"
+#include "hal/sim/sim_hal.hpp"
+#include "hal/sim/surveys.hpp"
 
 namespace glossy {
 namespace {
@@ -21,10 +21,11 @@ config::Config Defaults() {
   return *r.config;
 }
 
-const sim::World& Tank() {
-  static const sim::World w = [] {
-    sim::World world;
-    Status s = sim::LoadWorld(std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json", world);
+const hal::sim::World& Tank() {
+  static const hal::sim::World w = [] {
+    hal::sim::World world;
+    Status s =
+        hal::sim::LoadWorld(std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json", world);
     if (!s.ok()) std::fprintf(stderr, "%s\n", s.c_str());
     return world;
   }();
@@ -32,8 +33,8 @@ const sim::World& Tank() {
 }
 
 // A 240 × 240 height field (114,242 triangles) as the sea bed of a 20 m box.
-const sim::World& MeshWorld() {
-  static const sim::World w = [] {
+const hal::sim::World& MeshWorld() {
+  static const hal::sim::World w = [] {
     const auto dir = std::filesystem::temp_directory_path() / "glossy_bench_mesh";
     std::filesystem::create_directories(dir);
     {
@@ -55,18 +56,18 @@ const sim::World& MeshWorld() {
                  "start": {"position": [0, 0, 1], "yaw_deg": 0},
                  "objects": [{"type": "mesh", "file": "seabed.obj"}]})";
     }
-    sim::World world;
-    Status s = sim::LoadWorld((dir / "world.json").string(), world);
+    hal::sim::World world;
+    Status s = hal::sim::LoadWorld((dir / "world.json").string(), world);
     if (!s.ok()) std::fprintf(stderr, "%s\n", s.c_str());
     return world;
   }();
   return w;
 }
 
-void ScanBench(benchmark::State& state, const sim::World& world, double pitch_deg) {
+void ScanBench(benchmark::State& state, const hal::sim::World& world, double pitch_deg) {
   config::Config c = Defaults();
   c.hal.sonar.mount_rpy_deg[1] = pitch_deg;
-  sim::SimHal sim(world, sim::SimOptionsFromConfig(c));
+  hal::sim::SimHal sim(world, hal::sim::SimOptionsFromConfig(c));
   hal::SonarScan scan;
   hal::TrueScan truth;
   int hits = 0;
@@ -91,9 +92,9 @@ BENCHMARK(BM_ScanMesh)->Name("hal/sim_scan_mesh_114k_triangles");
 // One simulated second of every sensor at the configured rates (10 scans, 100 physics steps).
 void BM_SimSecond(benchmark::State& state) {
   const config::Config c = Defaults();
-  sim::SimHal sim(Tank(), sim::SimOptionsFromConfig(c));
+  hal::sim::SimHal sim(Tank(), hal::sim::SimOptionsFromConfig(c));
   hal::Trajectory t;
-  (void)sim::MakeSurvey("perimeter", Tank(), 0.3, t);
+  (void)hal::sim::MakeSurvey("perimeter", Tank(), 0.3, t);
   (void)static_cast<hal::CommandSink&>(sim).Send(t);
   hal::SensorSample s;
   for (auto _ : state) {
@@ -110,11 +111,11 @@ std::string RecordLog() {
     const std::string p =
         (std::filesystem::temp_directory_path() / "glossy_bench_replay.log").string();
     const config::Config c = Defaults();
-    sim::SimOptions o = sim::SimOptionsFromConfig(c);
+    hal::sim::SimOptions o = hal::sim::SimOptionsFromConfig(c);
     o.duration_us = 60000000;
-    sim::SimHal sim(Tank(), o);
-    replay::Recorder rec;
-    (void)rec.Open(p, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim});
+    hal::sim::SimHal sim(Tank(), o);
+    hal::replay::Recorder rec;
+    (void)rec.Open(p, {hal::replay::kVersion, config::ConfigHash(c), hal::replay::LogSource::kSim});
     static_cast<hal::SensorSource&>(sim).SetObserver(&rec);
     sim.SetTruthSink(&rec);
     hal::SensorSample s;
@@ -131,7 +132,7 @@ void BM_Replay(benchmark::State& state) {
   const std::string path = RecordLog();
   std::uint64_t records = 0, bytes = 0;
   for (auto _ : state) {
-    replay::ReplayHal replay({});
+    hal::replay::ReplayHal replay({});
     (void)replay.Open(path);
     hal::SensorSample s;
     std::uint64_t n = 0;
@@ -147,7 +148,7 @@ BENCHMARK(BM_Replay)->Name("hal/replay_60s_log")->Unit(benchmark::kMillisecond);
 
 // Recording: encode, CRC and write one sonar scan record.
 void BM_RecordScan(benchmark::State& state) {
-  replay::Recorder rec;
+  hal::replay::Recorder rec;
   const std::string p =
       (std::filesystem::temp_directory_path() / "glossy_bench_record.log").string();
   (void)rec.Open(p, {});

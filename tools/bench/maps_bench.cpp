@@ -8,6 +8,8 @@
 #include <vector>
 
 #include "config/config.hpp"
+#include "hal/sim/sim_hal.hpp"
+#include "hal/sim/surveys.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "mapping/from_config.hpp"
 #include "mapping/global_map.hpp"
@@ -15,8 +17,6 @@
 #include "planning/collision.hpp"
 #include "planning/from_config.hpp"
 #include "planning/nbv.hpp"
-#include "sim/sim_hal.hpp"
-#include "sim/surveys.hpp"
 #include "submap/submap_builder.hpp"
 
 namespace glossy {
@@ -24,10 +24,10 @@ namespace {
 
 config::Config Defaults() { return *config::LoadConfig({}).config; }
 
-const sim::World& Tank() {
-  static const sim::World w = [] {
-    sim::World world;
-    (void)sim::LoadWorld(std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json", world);
+const hal::sim::World& Tank() {
+  static const hal::sim::World w = [] {
+    hal::sim::World world;
+    (void)hal::sim::LoadWorld(std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json", world);
     return world;
   }();
   return w;
@@ -46,12 +46,12 @@ const TankSubmaps& Submaps(std::size_t n) {
   if (cache.maps.size() >= n) return cache;
   cache = TankSubmaps{};
   const config::Config c = Defaults();
-  sim::SimHal simhal(Tank(), sim::SimOptionsFromConfig(c));
+  hal::sim::SimHal simhal(Tank(), hal::sim::SimOptionsFromConfig(c));
   hal::LatestTruth truth;
   simhal.SetTruthSink(&truth);
   hal::Trajectory lawn, perim;
-  (void)sim::MakeSurvey("lawnmower", Tank(), 0.3, lawn);
-  (void)sim::MakeSurvey("perimeter", Tank(), 0.3, perim);
+  (void)hal::sim::MakeSurvey("lawnmower", Tank(), 0.3, lawn);
+  (void)hal::sim::MakeSurvey("perimeter", Tank(), 0.3, perim);
   std::uint32_t loops = 0;
   hal::SensorSample s;
   std::uint32_t in_submap = 0;

@@ -24,7 +24,7 @@ int RunBench(int argc, char** argv) {
           "usage: glossy bench [SUITE] [--benchmark_* options]\n"
           "  SUITE: alloc, posegraph, features, hal, maps, planner (benchmarks are named "
           "SUITE/...)");
-      return app::kExitOk;
+      return firmware_app::kExitOk;
     }
     args.emplace_back(argv[i]);
   }
@@ -32,14 +32,15 @@ int RunBench(int argc, char** argv) {
   for (std::string& a : args) c_args.push_back(a.data());
   int c_argc = static_cast<int>(c_args.size());
   benchmark::Initialize(&c_argc, c_args.data());
-  if (benchmark::ReportUnrecognizedArguments(c_argc, c_args.data())) return app::kExitUsage;
+  if (benchmark::ReportUnrecognizedArguments(c_argc, c_args.data()))
+    return firmware_app::kExitUsage;
   const std::size_t ran = benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
   if (ran == 0) {
     std::fprintf(stderr, "glossy bench: no benchmark matched\n");
-    return app::kExitUsage;
+    return firmware_app::kExitUsage;
   }
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }
 
 }  // namespace glossy::tools

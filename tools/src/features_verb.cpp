@@ -77,7 +77,7 @@ int RunFeatures(int argc, char** argv) {
     Status parsed;
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
-      return app::kExitOk;
+      return firmware_app::kExitOk;
     } else if (a == "--normal-radius") {
       parsed = number(&normal_radius, radius);
     } else if (a == "--shot-radius") {
@@ -130,7 +130,7 @@ int RunFeatures(int argc, char** argv) {
   Result<features::PointCloud> loaded = features::ReadPointCloud(input);
   if (!loaded.ok()) {
     std::fprintf(stderr, "glossy features: %s\n", loaded.status().c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   harris.radius = harris_radius;
   harris.threshold = threshold;
@@ -138,7 +138,7 @@ int RunFeatures(int argc, char** argv) {
   const Status s = f.Compute(normal_radius, harris);
   if (!s.ok()) {
     std::fprintf(stderr, "glossy features: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   const auto t1 = std::chrono::steady_clock::now();
   const auto& pts = f.cloud().points;
@@ -149,7 +149,7 @@ int RunFeatures(int argc, char** argv) {
   const std::string normals_path = prefix + ".normals.csv",
                     keypoints_path = prefix + ".keypoints.csv", shot_path = prefix + ".shot.csv";
   std::FILE* fn = Open(normals_path);
-  if (!fn) return app::kExitFailure;
+  if (!fn) return firmware_app::kExitFailure;
   std::size_t valid_normals = 0;
   std::fprintf(fn, "x,y,z,nx,ny,nz,curvature\n");
   for (std::size_t i = 0; i < n; ++i) {
@@ -163,17 +163,17 @@ int RunFeatures(int argc, char** argv) {
       std::fputs(",nan,nan,nan,nan\n", fn);
     }
   }
-  if (!Close(fn, normals_path)) return app::kExitFailure;
+  if (!Close(fn, normals_path)) return firmware_app::kExitFailure;
   std::FILE* fk = Open(keypoints_path);
-  if (!fk) return app::kExitFailure;
+  if (!fk) return firmware_app::kExitFailure;
   std::fprintf(fk, "x,y,z,response,index\n");
   for (const features::Keypoint& k : keypoints) {
     PrintPosition(fk, origin, k.position);
     std::fprintf(fk, ",%.9g,%u\n", D(k.response), k.index);
   }
-  if (!Close(fk, keypoints_path)) return app::kExitFailure;
+  if (!Close(fk, keypoints_path)) return firmware_app::kExitFailure;
   std::FILE* fs = Open(shot_path);
-  if (!fs) return app::kExitFailure;
+  if (!fs) return firmware_app::kExitFailure;
   std::size_t computed = 0, valid = 0;
   auto write_shot = [&](std::uint32_t index, const Eigen::Vector3f& centre) {
     features::ShotDescriptor d;
@@ -195,7 +195,7 @@ int RunFeatures(int argc, char** argv) {
   } else {
     for (const features::Keypoint& k : keypoints) write_shot(k.index, k.position);
   }
-  if (!Close(fs, shot_path)) return app::kExitFailure;
+  if (!Close(fs, shot_path)) return firmware_app::kExitFailure;
   const auto t3 = std::chrono::steady_clock::now();
   auto ms = [](auto a, auto b) { return std::chrono::duration<double, std::milli>(b - a).count(); };
   std::printf(
@@ -205,7 +205,7 @@ int RunFeatures(int argc, char** argv) {
       "\"origin_m\":[%.17g,%.17g,%.17g]}\n",
       input.c_str(), n, valid_normals, keypoints.size(), computed, valid, ms(t0, t1), ms(t1, t3),
       origin.x(), origin.y(), origin.z());
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }
 
 }  // namespace glossy::tools

@@ -40,7 +40,7 @@ namespace glossy::tools {
 
 int UsageError(const char* verb, const std::string& message, const char* usage) {
   std::fprintf(stderr, "glossy %s: %s\n%s", verb, message.c_str(), usage);
-  return app::kExitUsage;
+  return firmware_app::kExitUsage;
 }
 
 }  // namespace glossy::tools
@@ -48,11 +48,11 @@ int UsageError(const char* verb, const std::string& message, const char* usage) 
 int main(int argc, char** argv) {
   if (argc < 2) {
     PrintUsage(stderr);
-    return glossy::app::kExitUsage;
+    return glossy::firmware_app::kExitUsage;
   }
   if (std::strcmp(argv[1], "--help") == 0 || std::strcmp(argv[1], "-h") == 0) {
     PrintUsage(stdout);
-    return glossy::app::kExitOk;
+    return glossy::firmware_app::kExitOk;
   }
   for (const Verb& v : kVerbs) {
     if (std::strcmp(argv[1], v.name) != 0) continue;
@@ -60,10 +60,10 @@ int main(int argc, char** argv) {
       return v.run(argc - 1, argv + 1);
     } catch (const std::bad_alloc&) {
       std::fprintf(stderr, "glossy %s: out of memory\n", v.name);
-      return glossy::app::kExitFailure;
+      return glossy::firmware_app::kExitFailure;
     }
   }
   std::fprintf(stderr, "glossy: unknown verb '%s'\n", argv[1]);
   PrintUsage(stderr);
-  return glossy::app::kExitUsage;
+  return glossy::firmware_app::kExitUsage;
 }

@@ -51,7 +51,7 @@ int RunIcp(int argc, char** argv) {
     };
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
-      return app::kExitOk;
+      return firmware_app::kExitOk;
     } else if (a == "--point-to-plane") {
       o.method = registration::IcpOptions::Method::kPointToPlane;
     } else if (a == "--max-corr") {
@@ -75,7 +75,7 @@ int RunIcp(int argc, char** argv) {
   for (const auto* r : {&source, &target}) {
     if (!r->ok()) {
       std::fprintf(stderr, "glossy icp: %s\n", r->status().c_str());
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
   }
   const std::size_t n = target->points.size();
@@ -84,7 +84,7 @@ int RunIcp(int argc, char** argv) {
   if (s.ok()) s = bundle->SetPoints(target->points);
   if (!s.ok()) {
     std::fprintf(stderr, "glossy icp: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   const features::KdTree& tree = bundle->tree();
   if (normal_radius == 0) {
@@ -105,7 +105,7 @@ int RunIcp(int argc, char** argv) {
   }
   if (Status ns = bundle->ComputeNormals(normal_radius, target->viewpoint); !ns.ok()) {
     std::fprintf(stderr, "glossy icp: %s\n", ns.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   // The source on the target's origin (shifted in double); the result back in file coordinates.
   const Eigen::Vector3d& origin = target->origin;
@@ -114,7 +114,7 @@ int RunIcp(int argc, char** argv) {
                                                           registration::Mat4::Identity(), o);
   if (!r.ok()) {
     std::fprintf(stderr, "glossy icp: %s\n", r.status().c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   r->transform = registration::AbsoluteTransform(r->transform, origin);
   std::printf("{\"source\":\"%s\",\"target\":\"%s\",\"method\":\"%s\",\"transform\":[",
@@ -129,7 +129,7 @@ int RunIcp(int argc, char** argv) {
       r->fitness, r->inlier_ratio, r->rmse, r->iterations, r->converged ? "true" : "false",
       r->degenerate ? "true" : "false", r->eigenvalues[0], static_cast<double>(normal_radius),
       origin.x(), origin.y(), origin.z());
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }
 
 }  // namespace glossy::tools

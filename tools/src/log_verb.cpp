@@ -6,8 +6,8 @@
 #include <map>
 #include <string>
 
+#include "hal/replay/replay_hal.hpp"
 #include "hal/sonar_geometry.hpp"
-#include "replay/replay_hal.hpp"
 #include "tools/verbs.hpp"
 
 namespace glossy::tools {
@@ -23,15 +23,15 @@ constexpr const char* kUsage =
 
 int Usage(const std::string& message) { return UsageError("log", message, kUsage); }
 
-const char* SourceName(replay::LogSource s) {
+const char* SourceName(hal::replay::LogSource s) {
   switch (s) {
-    case replay::LogSource::kSim:
+    case hal::replay::LogSource::kSim:
       return "sim";
-    case replay::LogSource::kDds:
+    case hal::replay::LogSource::kDds:
       return "dds";
-    case replay::LogSource::kReplay:
+    case hal::replay::LogSource::kReplay:
       return "replay";
-    case replay::LogSource::kUnknown:
+    case hal::replay::LogSource::kUnknown:
       break;
   }
   return "unknown";
@@ -55,25 +55,25 @@ std::string JsonEscape(std::string_view s) {
 }
 
 int Info(const std::string& path) {
-  replay::LogReader r;
+  hal::replay::LogReader r;
   if (Status s = r.Open(path); !s.ok()) {
     std::fprintf(stderr, "glossy log: %s\n", s.c_str());
     std::printf("{\"file\":\"%s\",\"error\":\"%s\"}\n", JsonEscape(path).c_str(),
                 JsonEscape(s.message()).c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
-  // The reader decodes and checks every record as ReplayHal does (replay::DecodeRecord), so a
+  // The reader decodes and checks every record as ReplayHal does (hal::replay::DecodeRecord), so a
   // log that glossy map or log export rejects is reported here with the same located error.
   std::map<std::string, std::uint64_t> counts;
   std::uint64_t records = 0;
   std::int64_t first = 0, last = 0;
-  replay::Record rec;
-  replay::ReadOutcome o;
-  while ((o = r.Next(rec)) == replay::ReadOutcome::kRecord) {
+  hal::replay::Record rec;
+  hal::replay::ReadOutcome o;
+  while ((o = r.Next(rec)) == hal::replay::ReadOutcome::kRecord) {
     if (records == 0) first = rec.stamp_us;
     last = rec.stamp_us;
     ++records;
-    ++counts[replay::RecordTypeName(rec.type)];
+    ++counts[hal::replay::RecordTypeName(rec.type)];
   }
   std::printf(
       "{\"file\":\"%s\",\"version\":%u,\"source\":\"%s\",\"config_hash\":\"%016llx\","
@@ -93,20 +93,20 @@ int Info(const std::string& path) {
       static_cast<long long>(first), static_cast<long long>(last),
       (static_cast<double>(last) - static_cast<double>(first)) * 1e-6,
       static_cast<unsigned long long>(r.GoodBytes()));
-  if (o == replay::ReadOutcome::kError) {
+  if (o == hal::replay::ReadOutcome::kError) {
     std::printf("\"%s\"}\n", JsonEscape(r.Error().message()).c_str());
     std::fprintf(stderr, "glossy log: %s\n", r.Error().c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   std::printf("null}\n");
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }
 
 int Export(const std::string& path, const std::string& dir) {
-  replay::LogReader r;
+  hal::replay::LogReader r;
   if (Status s = r.Open(path); !s.ok()) {
     std::fprintf(stderr, "glossy log: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
@@ -134,16 +134,16 @@ int Export(const std::string& path, const std::string& dir) {
       std::fprintf(stderr, "glossy log: %s: cannot create\n", p.c_str());
       for (Csv& d : files)
         if (d.f != nullptr) std::fclose(d.f);
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
     std::fprintf(c.f, "%s\n", c.header);
   }
   std::uint64_t records = 0;
-  replay::Record rec;
-  replay::ReadOutcome o;
-  // The reader decodes every record (replay::DecodeRecord, as ReplayHal and glossy map read
+  hal::replay::Record rec;
+  hal::replay::ReadOutcome o;
+  // The reader decodes every record (hal::replay::DecodeRecord, as ReplayHal and glossy map read
   // them): a malformed payload ends the good prefix with a located error.
-  while ((o = r.Next(rec)) == replay::ReadOutcome::kRecord) {
+  while ((o = r.Next(rec)) == hal::replay::ReadOutcome::kRecord) {
     ++records;
     const long long t = rec.stamp_us;
     if (const auto* s = std::get_if<hal::SensorSample>(&rec.value)) {
@@ -194,16 +194,16 @@ int Export(const std::string& path, const std::string& dir) {
   std::printf("{\"file\":\"%s\",\"out\":\"%s\",\"records\":%llu,\"complete\":%s}\n",
               JsonEscape(path).c_str(), JsonEscape(dir).c_str(),
               static_cast<unsigned long long>(records),
-              o == replay::ReadOutcome::kEnd ? "true" : "false");
-  if (o == replay::ReadOutcome::kError) {
+              o == hal::replay::ReadOutcome::kEnd ? "true" : "false");
+  if (o == hal::replay::ReadOutcome::kError) {
     std::fprintf(stderr, "glossy log: %s\n", r.Error().c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   if (write_failed) {
     std::fprintf(stderr, "glossy log: writing CSV files under %s failed\n", dir.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }
 
 }  // namespace
@@ -211,7 +211,7 @@ int Export(const std::string& path, const std::string& dir) {
 int RunLog(int argc, char** argv) {
   if (argc >= 2 && (std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h")) {
     std::fputs(kUsage, stdout);
-    return app::kExitOk;
+    return firmware_app::kExitOk;
   }
   if (argc < 3) return Usage("expected info|export and a LOG");
   const std::string sub = argv[1];

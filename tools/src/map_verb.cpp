@@ -13,14 +13,14 @@
 #include "alloc/checked_size.hpp"
 #include "alloc/memory_plan.hpp"
 #include "hal/from_config.hpp"
+#include "hal/replay/replay_hal.hpp"
+#include "hal/sim/sim_hal.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "mapping/from_config.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
 #include "nav/dead_reckoning.hpp"
 #include "planning/from_config.hpp"
-#include "replay/replay_hal.hpp"
-#include "sim/sim_hal.hpp"
 #include "submap/submap_builder.hpp"
 #include "tools/verbs.hpp"
 
@@ -58,7 +58,7 @@ std::string ByReason(const hal::StreamStats& st) {
 // The streams and ground truth of a replay with their rejections, by reason: as text
 // ("sonar 50 (out_of_range 50); true_scan 3 (non_finite 3)") and as JSON
 // ({"sonar":{"out_of_range":50},"true_scan":{"non_finite":3}}).
-void Rejections(const replay::ReplayHal& replay, std::string& text, std::string& json) {
+void Rejections(const hal::replay::ReplayHal& replay, std::string& text, std::string& json) {
   struct Named {
     const char* name;
     const hal::StreamStats* stats;
@@ -102,7 +102,7 @@ void Rejections(const replay::ReplayHal& replay, std::string& text, std::string&
 }
 
 int Map(int argc, char** argv) {
-  app::ConfigArgs cargs;
+  firmware_app::ConfigArgs cargs;
   std::string log, out, poses = "deadreckoning";
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
@@ -111,7 +111,7 @@ int Map(int argc, char** argv) {
     if (!error.empty()) return Usage(error);
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
-      return app::kExitOk;
+      return firmware_app::kExitOk;
     }
     if (a == "--poses" || a == "--out") {
       if (i + 1 >= argc) return Usage(a + " needs a value");
@@ -128,7 +128,7 @@ int Map(int argc, char** argv) {
   if (poses != "deadreckoning" && poses != "true") return Usage("--poses is deadreckoning or true");
   const bool use_truth = poses == "true";
   config::Config c;
-  if (!app::LoadOrReport("glossy map", cargs, c)) return app::kExitFailure;
+  if (!firmware_app::LoadOrReport("glossy map", cargs, c)) return firmware_app::kExitFailure;
   const auto t0 = std::chrono::steady_clock::now();
 
   // glossy map's memory, planned from the configuration before anything is read (glossyd's
@@ -159,17 +159,17 @@ int Map(int argc, char** argv) {
   if (planned.ok()) planned = plan.Reserve(c.memory.budget_bytes, /*prefault=*/false);
   if (!planned.ok()) {
     std::fprintf(stderr, "glossy map: refusing to map %s: %s\n", log.c_str(), planned.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
 
   // Samples through the HAL's own replay (validation, depth from pressure, counters); the
   // log's ground truth through its evaluation-only side channel.
-  replay::ReplayOptions ro;
+  hal::replay::ReplayOptions ro;
   ro.validation = hal::ValidationFromConfig(c);
-  replay::ReplayHal replay(ro);
+  hal::replay::ReplayHal replay(ro);
   if (Status s = replay.Open(log); !s.ok()) {
     std::fprintf(stderr, "glossy map: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   hal::LatestTruth truth;
   if (use_truth) replay.SetTruthSink(&truth);
@@ -213,7 +213,7 @@ int Map(int argc, char** argv) {
       const mapping::GlobalMapOptions mo = mapping::MapOptionsFromConfig(c, vehicle.t);
       if (Status st = global.Init(global_arena, mo); !st.ok()) {
         std::fprintf(stderr, "glossy map: %s\n", st.c_str());
-        return app::kExitFailure;
+        return firmware_app::kExitFailure;
       }
       global_ready = true;
     }
@@ -225,7 +225,7 @@ int Map(int argc, char** argv) {
       submaps.push_back(std::make_unique<mapping::SubmapMap>(c.map.voxel_resolution_m));
       if (Status st = submaps.back()->Init(submap_arena, submap_capacity); !st.ok()) {
         std::fprintf(stderr, "glossy map: %s\n", st.c_str());  // the plan sized it: a bug
-        return app::kExitFailure;
+        return firmware_app::kExitFailure;
       }
       bases.push_back(vehicle);
       base_inverse = vehicle.Inverse();
@@ -265,7 +265,7 @@ int Map(int argc, char** argv) {
                  static_cast<unsigned long long>(sonar.TotalRejected()),
                  static_cast<unsigned long long>(no_pose), use_truth ? "true" : "dead-reckoning",
                  rejected_text.empty() ? "" : "; rejected: ", rejected_text.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
@@ -274,7 +274,7 @@ int Map(int argc, char** argv) {
   for (const Status& st : {global.WriteBt(bt), global.WriteOccupiedPly(ply)}) {
     if (!st.ok()) {
       std::fprintf(stderr, "glossy map: %s\n", st.c_str());
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
   }
   plan.RecordHeapUse("map.octree", global.OctreeHighWaterBytes());
@@ -299,7 +299,7 @@ int Map(int argc, char** argv) {
       mapping::GlobalMap::OctreeBoundBytes(global.Options()), bt.c_str(), ply.c_str(),
       damaged ? "false" : "true", capped ? "true" : "false", rejected_json.c_str(),
       plan.BudgetedBytes(), static_cast<unsigned long long>(c.memory.budget_bytes), seconds);
-  return damaged ? app::kExitFailure : app::kExitOk;
+  return damaged ? firmware_app::kExitFailure : firmware_app::kExitOk;
 }
 
 }  // namespace
@@ -318,7 +318,7 @@ int RunMap(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::fprintf(stderr, "glossy map: %s\n", e.what());
   }
-  return app::kExitFailure;
+  return firmware_app::kExitFailure;
 }
 
 }  // namespace glossy::tools

@@ -85,7 +85,7 @@ bool Load(const std::string& path, const slam::G2oGraph& g2o, std::uint64_t budg
 
 int RunPosegraph(int argc, char** argv) {
   Args a;
-  app::ConfigArgs cargs;
+  firmware_app::ConfigArgs cargs;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     std::string error;
@@ -100,7 +100,7 @@ int RunPosegraph(int argc, char** argv) {
     };
     if (arg == "--help" || arg == "-h") {
       std::fputs(kUsage, stdout);
-      return app::kExitOk;
+      return firmware_app::kExitOk;
     } else if (arg == "-o") {
       const char* v = value("-o");
       if (!v) return Usage("-o needs a file");
@@ -150,29 +150,30 @@ int RunPosegraph(int argc, char** argv) {
   if (a.action == "marginals" && !a.has_pose) return Usage("marginals needs --pose ID");
 
   config::Config config;
-  if (!app::LoadOrReport("glossy posegraph", cargs, config)) return app::kExitFailure;
+  if (!firmware_app::LoadOrReport("glossy posegraph", cargs, config))
+    return firmware_app::kExitFailure;
 
   const auto start = std::chrono::steady_clock::now();
   const Result<slam::G2oGraph> g2o = slam::ReadG2o(a.input);
   if (!g2o.ok()) {
     std::fprintf(stderr, "glossy posegraph: %s\n", g2o.status().c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   Loaded loaded;
-  if (!Load(a.input, *g2o, config.memory.budget_bytes, loaded)) return app::kExitFailure;
+  if (!Load(a.input, *g2o, config.memory.budget_bytes, loaded)) return firmware_app::kExitFailure;
   const auto loaded_at = std::chrono::steady_clock::now();
   if (a.init == "chordal") {
     const Status s = loaded.solver.InitializeChordal(loaded.graph);
     if (!s.ok()) {
       std::fprintf(stderr, "glossy posegraph: %s\n", s.c_str());
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
   }
   const Result<slam::SolveSummary> r = loaded.solver.Optimize(loaded.graph, a.options);
   const auto solved_at = std::chrono::steady_clock::now();
   if (!r.ok()) {
     std::fprintf(stderr, "glossy posegraph: %s\n", r.status().c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   const double solve_s = std::chrono::duration<double>(solved_at - loaded_at).count();
   const double total_s = std::chrono::duration<double>(solved_at - start).count();
@@ -185,7 +186,7 @@ int RunPosegraph(int argc, char** argv) {
       const Status s = slam::WriteG2o(a.output, *g2o, poses);
       if (!s.ok()) {
         std::fprintf(stderr, "glossy posegraph: %s\n", s.c_str());
-        return app::kExitFailure;
+        return firmware_app::kExitFailure;
       }
     }
     std::printf(
@@ -196,7 +197,7 @@ int RunPosegraph(int argc, char** argv) {
         a.options.method == SolverOptions::Method::kGaussNewton ? "gn" : "lm", a.init.c_str(),
         r->initial_chi2, r->final_chi2, r->iterations, r->converged ? "true" : "false",
         r->factor_blocks, solve_s, total_s);
-    return app::kExitOk;
+    return firmware_app::kExitOk;
   }
 
   std::uint32_t var = 0;
@@ -210,13 +211,13 @@ int RunPosegraph(int argc, char** argv) {
   if (!found) {
     std::fprintf(stderr, "glossy posegraph: %s has no vertex %llu\n", a.input.c_str(),
                  static_cast<unsigned long long>(a.pose));
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   const Result<slam::Mat6> m = loaded.solver.Marginal(var);
   if (!m.ok()) {
     std::fprintf(stderr, "glossy posegraph: vertex %llu: %s\n",
                  static_cast<unsigned long long>(a.pose), m.status().c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   std::printf(
       "{\"input\":\"%s\",\"pose\":%llu,\"final_chi2\":%.10g,\"order\":\"tx ty tz rx ry rz\","
@@ -228,7 +229,7 @@ int RunPosegraph(int argc, char** argv) {
     std::printf("]");
   }
   std::printf("]}\n");
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }
 
 }  // namespace glossy::tools

@@ -9,11 +9,11 @@
 #include <csignal>
 #include <cstdio>
 
-#include "app/startup.hpp"
-#include "dds_hal/dds_hal.hpp"
+#include "firmware_app/startup.hpp"
+#include "hal/dds/dds_hal.hpp"
+#include "hal/replay/recorder.hpp"
 #include "mapping/from_config.hpp"
 #include "planning/from_config.hpp"
-#include "replay/recorder.hpp"
 
 namespace glossy::tools {
 namespace {
@@ -33,15 +33,15 @@ void SleepUntil(std::int64_t wall_us, const hal::SteadyClock& clock) {
 
 }  // namespace
 
-int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions o,
+int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::SimOptions o,
               const hal::Trajectory& plan, const SimDdsOptions& dds) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   hal::SteadyClock clock;
-  dds_hal::DdsVehicleLink link(dds_hal::DdsOptionsFromConfig(c));
+  hal::dds::DdsVehicleLink link(hal::dds::DdsOptionsFromConfig(c));
   if (Status s = link.Open(); !s.ok()) {
     std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   if (dds.wait_subscriber_s > 0) {
     const std::int64_t until =
@@ -63,16 +63,16 @@ int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions 
   // continues forward in time (at --time-scale 1).
   const std::int64_t wall0 = clock.NowUs();
   o.start_stamp_us = wall0;
-  sim::SimHal simhal(world, o);
+  hal::sim::SimHal simhal(world, o);
   hal::SensorSource& sensors = simhal;
   hal::CommandSink& commands = simhal;
-  replay::Recorder rec;
+  hal::replay::Recorder rec;
   if (!dds.record.empty()) {
-    if (Status s = rec.Open(dds.record,
-                            {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim});
+    if (Status s = rec.Open(dds.record, {hal::replay::kVersion, config::ConfigHash(c),
+                                         hal::replay::LogSource::kSim});
         !s.ok()) {
       std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
     sensors.SetObserver(&rec);
     commands.SetObserver(&rec);
@@ -126,7 +126,7 @@ int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions 
       static_cast<unsigned long long>(commands_rejected), simhal.CurrentStatus().collisions,
       g_stop.load() ? "true" : "false");
   std::fflush(stdout);
-  return publish_errors == 0 ? app::kExitOk : app::kExitFailure;
+  return publish_errors == 0 ? firmware_app::kExitOk : firmware_app::kExitFailure;
 }
 
 }  // namespace glossy::tools

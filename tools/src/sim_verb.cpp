@@ -6,9 +6,9 @@
 #include <cstring>
 #include <string>
 
-#include "replay/recorder.hpp"
-#include "sim/sim_hal.hpp"
-#include "sim/surveys.hpp"
+#include "hal/replay/recorder.hpp"
+#include "hal/sim/sim_hal.hpp"
+#include "hal/sim/surveys.hpp"
 #include "tools/number_option.hpp"
 #include "tools/sim_dds.hpp"
 #include "tools/verbs.hpp"
@@ -68,7 +68,7 @@ struct PathTruth final : hal::TruthSink {
 }  // namespace
 
 int RunSim(int argc, char** argv) {
-  app::ConfigArgs cargs;
+  firmware_app::ConfigArgs cargs;
   std::string world_file, survey = "perimeter", record;
   double duration_s = 60, speed = 0.3;
   std::uint64_t seed = 0;
@@ -82,7 +82,7 @@ int RunSim(int argc, char** argv) {
     if (!error.empty()) return Usage(error);
     if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
-      return app::kExitOk;
+      return firmware_app::kExitOk;
     }
     if (a == "--dds") {
       dds = true;
@@ -120,38 +120,38 @@ int RunSim(int argc, char** argv) {
     if (!parsed.ok()) return Usage(parsed.c_str());
   }
   config::Config c;
-  if (!app::LoadOrReport("glossy sim", cargs, c)) return app::kExitFailure;
+  if (!firmware_app::LoadOrReport("glossy sim", cargs, c)) return firmware_app::kExitFailure;
   if (world_file.empty()) world_file = c.hal.world_file;
   if (have_seed) c.hal.seed = seed;
-  sim::World world;
-  if (Status s = sim::LoadWorld(world_file, world); !s.ok()) {
+  hal::sim::World world;
+  if (Status s = hal::sim::LoadWorld(world_file, world); !s.ok()) {
     std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   hal::Trajectory plan;
-  if (Status s = sim::MakeSurvey(survey, world, speed, plan); !s.ok()) {
+  if (Status s = hal::sim::MakeSurvey(survey, world, speed, plan); !s.ok()) {
     std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
-  sim::SimOptions o = sim::SimOptionsFromConfig(c);
+  hal::sim::SimOptions o = hal::sim::SimOptionsFromConfig(c);
   o.duration_us = static_cast<std::int64_t>(std::llround(duration_s * 1e6));
   if (dds) {
     dds_options.record = record;
     return RunSimDds(c, world, o, plan, dds_options);
   }
 
-  sim::SimHal simhal(world, o);
+  hal::sim::SimHal simhal(world, o);
   hal::SensorSource& sensors = simhal;
   hal::CommandSink& commands = simhal;
-  replay::Recorder rec;
+  hal::replay::Recorder rec;
   PathTruth path;
   simhal.SetTruthSink(&path);
   if (!record.empty()) {
-    if (Status s =
-            rec.Open(record, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim});
+    if (Status s = rec.Open(
+            record, {hal::replay::kVersion, config::ConfigHash(c), hal::replay::LogSource::kSim});
         !s.ok()) {
       std::fprintf(stderr, "glossy sim: %s\n", s.c_str());
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
     sensors.SetObserver(&rec);
     commands.SetObserver(&rec);
@@ -166,7 +166,7 @@ int RunSim(int argc, char** argv) {
       t.stamp_us = o.start_stamp_us + simhal.SimTimeUs();
       if (Status st = commands.Send(t); !st.ok()) {
         std::fprintf(stderr, "glossy sim: %s\n", st.c_str());
-        return app::kExitFailure;
+        return firmware_app::kExitFailure;
       }
     }
     const hal::NextResult r = sensors.Next(s, 0);
@@ -191,9 +191,9 @@ int RunSim(int argc, char** argv) {
   std::printf("}\n");
   if (!closed.ok()) {
     std::fprintf(stderr, "glossy sim: %s\n", closed.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }
 
 }  // namespace glossy::tools

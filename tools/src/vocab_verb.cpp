@@ -11,13 +11,13 @@
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
 #include "hal/from_config.hpp"
+#include "hal/replay/log_format.hpp"
+#include "hal/replay/replay_hal.hpp"
+#include "hal/sim/sim_hal.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "io/file.hpp"
 #include "nav/dead_reckoning.hpp"
-#include "replay/log_format.hpp"
-#include "replay/replay_hal.hpp"
 #include "saliency/vocabulary.hpp"
-#include "sim/sim_hal.hpp"
 #include "submap/submap_builder.hpp"
 #include "tools/cloud_features.hpp"
 #include "tools/number_option.hpp"
@@ -60,9 +60,9 @@ Result<std::size_t> Describe(features::PointCloud cloud, float normal_r, float s
 Result<bool> IsLog(const std::string& path) {
   Result<std::FILE*> f = io::OpenRegularFile(path, io::kUnbounded, "log or point-cloud");
   if (!f.ok()) return f.status();
-  char magic[sizeof(replay::kMagic)] = {};
+  char magic[sizeof(hal::replay::kMagic)] = {};
   const bool is_log = std::fread(magic, 1, sizeof(magic), *f) == sizeof(magic) &&
-                      std::memcmp(magic, replay::kMagic, sizeof(magic)) == 0;
+                      std::memcmp(magic, hal::replay::kMagic, sizeof(magic)) == 0;
   std::fclose(*f);
   return is_log;
 }
@@ -75,9 +75,9 @@ struct LogCount {
 Result<LogCount> DescribeLog(const std::string& path, const config::Config& c, float normal_r,
                              float shot_r, const features::HarrisOptions& harris,
                              std::vector<float>& out) {
-  replay::ReplayOptions ro;
+  hal::replay::ReplayOptions ro;
   ro.validation = hal::ValidationFromConfig(c);
-  replay::ReplayHal replay(ro);
+  hal::replay::ReplayHal replay(ro);
   GLOSSY_RETURN_IF_ERROR(replay.Open(path));
   const std::size_t scans = static_cast<std::size_t>(c.capacities.scans_per_submap);
   std::vector<std::byte> memory(submap::SubmapBuilder::RequiredBytes(scans, hal::kMaxBeams));
@@ -115,7 +115,7 @@ int RunVocab(int argc, char** argv) {
   const std::string action = argv[1];
   if (action == "--help" || action == "-h") {
     std::fputs(kUsage, stdout);
-    return app::kExitOk;
+    return firmware_app::kExitOk;
   }
   if (action == "info") {
     if (argc != 3) return Usage("info takes one FILE");
@@ -123,19 +123,19 @@ int RunVocab(int argc, char** argv) {
     if (!v.ok()) {
       std::fprintf(stderr, "glossy vocab: %s\n", v.status().c_str());
       std::printf("{\"file\":\"%s\",\"ok\":false}\n", argv[2]);
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
     std::printf(
         "{\"file\":\"%s\",\"ok\":true,\"words\":%zu,\"dimension\":%zu,\"seed\":%llu,"
         "\"training_descriptors\":%llu}\n",
         argv[2], v->size(), v->dimension(), static_cast<unsigned long long>(v->seed()),
         static_cast<unsigned long long>(v->training_count()));
-    return app::kExitOk;
+    return firmware_app::kExitOk;
   }
   if (action != "build") return Usage("unknown action '" + action + "'");
   std::vector<std::string> inputs;
   std::string output;
-  app::ConfigArgs cargs;
+  firmware_app::ConfigArgs cargs;
   std::uint64_t words = 0, seed = 1;
   float normal_r = 0.15f, shot_r = 0.3f;
   features::HarrisOptions harris;
@@ -180,20 +180,20 @@ int RunVocab(int argc, char** argv) {
   if (inputs.empty() || output.empty() || words == 0)
     return Usage("build needs clouds, --words and -o");
   config::Config config;
-  if (!app::LoadOrReport("glossy vocab", cargs, config)) return app::kExitFailure;
+  if (!firmware_app::LoadOrReport("glossy vocab", cargs, config)) return firmware_app::kExitFailure;
   std::vector<float> descriptors;
   std::size_t submaps = 0;
   for (const std::string& path : inputs) {
     const Result<bool> is_log = IsLog(path);
     if (!is_log.ok()) {
       std::fprintf(stderr, "glossy vocab: %s\n", is_log.status().c_str());
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
     if (*is_log) {
       const Result<LogCount> n = DescribeLog(path, config, normal_r, shot_r, harris, descriptors);
       if (!n.ok()) {
         std::fprintf(stderr, "glossy vocab: %s\n", n.status().c_str());
-        return app::kExitFailure;
+        return firmware_app::kExitFailure;
       }
       submaps += n->submaps;
       std::fprintf(stderr, "glossy vocab: %s: %zu submaps, %zu descriptors\n", path.c_str(),
@@ -204,13 +204,13 @@ int RunVocab(int argc, char** argv) {
     Result<features::PointCloud> cloud = features::ReadPointCloud(path);
     if (!cloud.ok()) {
       std::fprintf(stderr, "glossy vocab: %s\n", cloud.status().c_str());
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
     const Result<std::size_t> added =
         Describe(std::move(cloud).value(), normal_r, shot_r, harris, descriptors);
     if (!added.ok()) {
       std::fprintf(stderr, "glossy vocab: %s: %s\n", path.c_str(), added.status().c_str());
-      return app::kExitFailure;
+      return firmware_app::kExitFailure;
     }
     std::fprintf(stderr, "glossy vocab: %s: %zu descriptors\n", path.c_str(), *added);
   }
@@ -218,19 +218,19 @@ int RunVocab(int argc, char** argv) {
       descriptors, features::kShotSize, static_cast<std::size_t>(words), seed);
   if (!v.ok()) {
     std::fprintf(stderr, "glossy vocab: %s\n", v.status().c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   const Status s = v->Save(output);
   if (!s.ok()) {
     std::fprintf(stderr, "glossy vocab: %s\n", s.c_str());
-    return app::kExitFailure;
+    return firmware_app::kExitFailure;
   }
   std::printf(
       "{\"output\":\"%s\",\"inputs\":%zu,\"submaps\":%zu,\"descriptors\":%zu,\"words\":%zu,"
       "\"seed\":%llu}\n",
       output.c_str(), inputs.size(), submaps, descriptors.size() / features::kShotSize, v->size(),
       static_cast<unsigned long long>(v->seed()));
-  return app::kExitOk;
+  return firmware_app::kExitOk;
 }
 
 }  // namespace glossy::tools

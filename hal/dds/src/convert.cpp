@@ -6,7 +6,7 @@
 
 #include "geometry/se3.hpp"
 
-namespace glossy::dds_hal::convert {
+namespace glossy::hal::dds::convert {
 
 namespace {
 
@@ -217,4 +217,4 @@ void FromDds(const Traj& m, hal::Trajectory& out) noexcept {
   }
 }
 
-}  // namespace glossy::dds_hal::convert
+}  // namespace glossy::hal::dds::convert

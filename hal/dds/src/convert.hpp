@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // Conversion between the HAL's messages and the IDL types of hal/dds/hauv.idl (the mapping of
-// docs/dds.md), as pure functions: no DDS entity, no allocation. Internal to glossy_dds (and its
-// unit tests, dds_convert_tests).
+// docs/dds.md), as pure functions: no DDS entity, no allocation. Internal to glossy_hal_dds (and
+// its unit tests, dds_convert_tests).
 #pragma once
 
 #include <cstdint>
@@ -9,7 +9,7 @@
 #include "hal/messages.hpp"
 #include "hauv.h"
 
-namespace glossy::dds_hal::convert {
+namespace glossy::hal::dds::convert {
 
 using Time = builtin_interfaces_msg_dds__Time_;
 using Dvl = hauv_msg_dds__Dvl_;
@@ -76,4 +76,4 @@ void FromDds(const Scan& m, const hal::SonarFan& fan, hal::SonarScan& out) noexc
 /// count of 0 (a trajectory CommandSink::Send would refuse).
 void FromDds(const Traj& m, hal::Trajectory& out) noexcept;
 
-}  // namespace glossy::dds_hal::convert
+}  // namespace glossy::hal::dds::convert

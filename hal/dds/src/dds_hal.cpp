@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // DdsHal: the onboard side. Readers of the five sensor topics feed one buffer per stream (an
 // alloc::Ring from the arena given to Open); Next hands out the oldest stamp first.
-#include "dds_hal/dds_hal.hpp"
+#include "hal/dds/dds_hal.hpp"
 
 #include <dds/dds.h>
 
@@ -12,7 +12,7 @@
 #include "convert.hpp"
 #include "domain.hpp"
 
-namespace glossy::dds_hal {
+namespace glossy::hal::dds {
 
 namespace {
 
@@ -245,4 +245,4 @@ Status DdsHal::DoSend(const hal::Trajectory& command) noexcept {
   return rc < 0 ? DdsError("write trajectory", rc) : Status::Ok();
 }
 
-}  // namespace glossy::dds_hal
+}  // namespace glossy::hal::dds

@@ -1,8 +1,8 @@
 // SPDX-License-Identifier: MIT
-#include "dds_hal/dds_hal.hpp"
+#include "hal/dds/dds_hal.hpp"
 #include "hal/from_config.hpp"
 
-namespace glossy::dds_hal {
+namespace glossy::hal::dds {
 
 DdsOptions DdsOptionsFromConfig(const config::Config& c) {
   // The vehicle's nominal rates (hal.*), never the simulator's options: a live vehicle has none.
@@ -19,4 +19,4 @@ DdsOptions DdsOptionsFromConfig(const config::Config& c) {
   return d;
 }
 
-}  // namespace glossy::dds_hal
+}  // namespace glossy::hal::dds

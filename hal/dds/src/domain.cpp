@@ -11,7 +11,7 @@
 #include "hauv.h"
 #include "io/file.hpp"
 
-namespace glossy::dds_hal {
+namespace glossy::hal::dds {
 
 namespace {
 
@@ -191,4 +191,4 @@ void Participant::Close() noexcept {
 }
 
 }  // namespace internal
-}  // namespace glossy::dds_hal
+}  // namespace glossy::hal::dds

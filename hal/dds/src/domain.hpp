@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: MIT
 // What DdsHal and DdsVehicleLink share below the conversion: the process's registry of DDS
 // domains (each created from a checked loopback configuration, deleted with its last user), a
-// participant with the six topics, QoS profiles and error values. Internal to glossy_dds.
+// participant with the six topics, QoS profiles and error values. Internal to glossy_hal_dds.
 #pragma once
 
 #include <dds/dds.h>
@@ -10,9 +10,9 @@
 #include <memory>
 
 #include "alloc/status.hpp"
-#include "dds_hal/dds_hal.hpp"
+#include "hal/dds/dds_hal.hpp"
 
-namespace glossy::dds_hal::internal {
+namespace glossy::hal::dds::internal {
 
 /// Topic names of the five sensor streams, indexed by hal::Stream.
 extern const char* const kSensorTopics[hal::kStreamCount];
@@ -62,4 +62,4 @@ class Participant {
   dds_entity_t trajectory_topic_ = 0;
 };
 
-}  // namespace glossy::dds_hal::internal
+}  // namespace glossy::hal::dds::internal

@@ -4,10 +4,10 @@
 #include <dds/dds.h>
 
 #include "convert.hpp"
-#include "dds_hal/dds_hal.hpp"
 #include "domain.hpp"
+#include "hal/dds/dds_hal.hpp"
 
-namespace glossy::dds_hal {
+namespace glossy::hal::dds {
 
 using internal::DdsError;
 
@@ -106,4 +106,4 @@ bool DdsVehicleLink::TakeCommand(hal::Trajectory& out) noexcept {
   return got;
 }
 
-}  // namespace glossy::dds_hal
+}  // namespace glossy::hal::dds

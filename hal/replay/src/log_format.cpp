@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "replay/log_format.hpp"
+#include "hal/replay/log_format.hpp"
 
 #include <bit>
 #include <cstring>
@@ -7,7 +7,7 @@
 
 #include "alloc/crc32.hpp"
 
-namespace glossy::replay {
+namespace glossy::hal::replay {
 namespace {
 
 static_assert(std::endian::native == std::endian::little, "the log format is little-endian");
@@ -382,4 +382,4 @@ Status DecodeRecord(std::uint16_t type, std::int64_t stamp_us, std::span<const s
   return Status::Ok();
 }
 
-}  // namespace glossy::replay
+}  // namespace glossy::hal::replay

@@ -1,12 +1,12 @@
 // SPDX-License-Identifier: MIT
-#include "replay/recorder.hpp"
+#include "hal/replay/recorder.hpp"
 
 #include <cerrno>
 #include <cstring>
 
 #include "alloc/crc32.hpp"
 
-namespace glossy::replay {
+namespace glossy::hal::replay {
 
 Recorder::~Recorder() { (void)Close(); }
 
@@ -94,4 +94,4 @@ void Recorder::OnTrueScan(const hal::TrueScan& scan) {
   Write(RecordType::kTrueScan, scan.stamp_us, EncodeTrueScan(scan, record_ + kRecordHeaderBytes));
 }
 
-}  // namespace glossy::replay
+}  // namespace glossy::hal::replay

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "replay/replay_hal.hpp"
+#include "hal/replay/replay_hal.hpp"
 
 #include <time.h>
 
@@ -9,7 +9,7 @@
 #include "alloc/crc32.hpp"
 #include "io/file.hpp"
 
-namespace glossy::replay {
+namespace glossy::hal::replay {
 
 LogReader::~LogReader() {
   if (file_ != nullptr) std::fclose(file_);
@@ -198,4 +198,4 @@ hal::NextResult ReplayHal::DoNext(hal::SensorSample& out, std::int64_t timeout_u
   return {hal::NextOutcome::kSample, {}};
 }
 
-}  // namespace glossy::replay
+}  // namespace glossy::hal::replay

@@ -6,11 +6,11 @@
 #include <filesystem>
 #include <string_view>
 
+#include "hal/sim/world.hpp"
 #include "io/file.hpp"
 #include "io/ply.hpp"
-#include "sim/world.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 Status MeshError(const std::string& path, const char* what, std::size_t line) {
@@ -116,4 +116,4 @@ Status ReadMesh(const std::string& path, std::vector<Vec3>& corners) {
   return s;
 }
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

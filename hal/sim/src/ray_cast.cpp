@@ -6,10 +6,10 @@
 #include <cmath>
 #include <limits>
 
+#include "hal/sim/world.hpp"
 #include "ray_math.hpp"
-#include "sim/world.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 using internal::Better;
@@ -189,4 +189,4 @@ std::size_t World::TriangleCount() const noexcept {
   return n;
 }
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

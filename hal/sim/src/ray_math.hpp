@@ -2,9 +2,9 @@
 // Ray-casting helpers shared by the primitives (ray_cast.cpp) and the meshes (triangle_mesh.cpp).
 #pragma once
 
-#include "sim/world.hpp"
+#include "hal/sim/world.hpp"
 
-namespace glossy::sim::internal {
+namespace glossy::hal::sim::internal {
 
 // Hits closer than this are the ray's own origin.
 inline constexpr double kEps = 1e-9;
@@ -17,4 +17,4 @@ inline bool Better(double t, double max_range, const RayHit& hit, bool have) {
   return t > kEps && t <= max_range && (!have || t < hit.distance_m);
 }
 
-}  // namespace glossy::sim::internal
+}  // namespace glossy::hal::sim::internal

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "sim/sim_hal.hpp"
+#include "hal/sim/sim_hal.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include "hal/from_config.hpp"
 #include "hal/sonar_geometry.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
@@ -361,4 +361,4 @@ Status SimHal::DoSend(const hal::Trajectory& command) noexcept {
   return Status::Ok();
 }
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

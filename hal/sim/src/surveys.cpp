@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "sim/surveys.hpp"
+#include "hal/sim/surveys.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -9,7 +9,7 @@
 #include "io/file.hpp"
 #include "io/json.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 // Free horizontal distance from `p` along yaw `a` (capped by the bounds).
@@ -141,4 +141,4 @@ Status MakeSurvey(const std::string& name, const World& world, double speed_mps,
   return FromFile(name, world, speed_mps, out);
 }
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

@@ -5,10 +5,10 @@
 #include <cmath>
 #include <limits>
 
+#include "hal/sim/world.hpp"
 #include "ray_math.hpp"
-#include "sim/world.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 using internal::Facing;
@@ -134,4 +134,4 @@ bool TriangleMesh::Cast(const Vec3& origin, const Vec3& dir, double max_range_m,
   return have;
 }
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

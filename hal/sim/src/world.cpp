@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: MIT
 // World files (JSON, docs/ARCHITECTURE.md §4.3): parsing, validation and loading.
-#include "sim/world.hpp"
+#include "hal/sim/world.hpp"
 
 #include <Eigen/Geometry>
 #include <cmath>
@@ -13,7 +13,7 @@
 #include "io/file.hpp"
 #include "io/json.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 // Largest coordinate, size or angle a world file may give (1,000 km or degrees): beyond any
@@ -288,4 +288,4 @@ Status LoadWorld(const std::string& path, World& world) {
   return ParseWorld(*text, path, std::filesystem::path(path).parent_path().string(), world);
 }
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

@@ -22,11 +22,11 @@
 #include <vector>
 
 #include "alloc/allocation_counter.hpp"
+#include "hal/sim/surveys.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/internal/octomap_mirror.hpp"
 #include "mapping/submap_map.hpp"
-#include "sim/surveys.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
 
@@ -104,11 +104,11 @@ const Recorded& TankSubmaps() {
   static const Recorded rec = [] {
     Recorded r;
     const config::Config c = glossy::testing::DefaultConfig();
-    sim::SimHal simhal(glossy::testing::TankWorld(), sim::SimOptionsFromConfig(c));
+    hal::sim::SimHal simhal(glossy::testing::TankWorld(), hal::sim::SimOptionsFromConfig(c));
     hal::LatestTruth truth;
     simhal.SetTruthSink(&truth);
     hal::Trajectory t;
-    (void)sim::MakeSurvey("lawnmower", glossy::testing::TankWorld(), 0.3, t);
+    (void)hal::sim::MakeSurvey("lawnmower", glossy::testing::TankWorld(), 0.3, t);
     (void)static_cast<hal::CommandSink&>(simhal).Send(t);
     hal::SensorSample s;
     geometry::Pose3 base;

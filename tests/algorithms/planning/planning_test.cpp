@@ -6,11 +6,11 @@
 #include <numbers>
 #include <vector>
 
+#include "hal/sim/world.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "mapping/global_map.hpp"
 #include "planning/collision.hpp"
 #include "planning/nbv.hpp"
-#include "sim/world.hpp"
 
 namespace glossy::planning {
 namespace {
@@ -18,10 +18,10 @@ namespace {
 constexpr double kDeg = std::numbers::pi / 180.0;
 
 // A closed 6 × 6 × 3 m room (surface at z = 0, floor at z = 3) and the map volume around it.
-const sim::World& Room() {
-  static const sim::World w = [] {
-    sim::World world;
-    const Status s = sim::ParseWorld(R"({"bounds": {"min": [-4, -4, -0.5], "max": [4, 4, 3.5]},
+const hal::sim::World& Room() {
+  static const hal::sim::World w = [] {
+    hal::sim::World world;
+    const Status s = hal::sim::ParseWorld(R"({"bounds": {"min": [-4, -4, -0.5], "max": [4, 4, 3.5]},
         "start": {"position": [0, 0, 1.5]},
         "objects": [
           {"type": "plane", "point": [3, 0, 0], "normal": [-1, 0, 0]},
@@ -30,7 +30,7 @@ const sim::World& Room() {
           {"type": "plane", "point": [0, -3, 0], "normal": [0, 1, 0]},
           {"type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]},
           {"type": "plane", "point": [0, 0, 3], "normal": [0, 0, -1]}]})",
-                                     "room", ".", world);
+                                          "room", ".", world);
     EXPECT_TRUE(s.ok()) << s.c_str();
     return world;
   }();
@@ -80,7 +80,7 @@ struct Scene {
       const geometry::Pose3 vehicle{geometry::FromEulerZYX(0, 0, p.yaw_rad), p.position};
       const geometry::Pose3 sonar = vehicle * hal::MountPose(fan);
       for (int i = 0; i < fan.beam_count; ++i) {
-        sim::RayHit hit;
+        hal::sim::RayHit hit;
         const Eigen::Vector3d d = sonar.R * hal::BeamDirection(fan, i);
         scan.range_m[static_cast<std::size_t>(i)] = Room().Cast(sonar.t, d, fan.max_range_m, hit)
                                                         ? static_cast<float>(hit.distance_m)

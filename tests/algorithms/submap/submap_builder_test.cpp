@@ -5,9 +5,9 @@
 
 #include <vector>
 
+#include "hal/sim/surveys.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "no_allocation.hpp"
-#include "sim/surveys.hpp"
 #include "sim_support.hpp"
 
 namespace glossy::submap {
@@ -17,12 +17,12 @@ namespace {
 // return, and submaps close every scans_per_submap scans.
 TEST(SubmapBuilder, PointsMatchTheSimulatorsTrueReturns) {
   const config::Config c = glossy::testing::DefaultConfig({"hal.sim.dropout_probability=0"});
-  sim::SimOptions o = sim::SimOptionsFromConfig(c);
-  sim::SimHal simhal(glossy::testing::TankWorld(), o);
+  hal::sim::SimOptions o = hal::sim::SimOptionsFromConfig(c);
+  hal::sim::SimHal simhal(glossy::testing::TankWorld(), o);
   hal::LatestTruth truth;
   simhal.SetTruthSink(&truth);
   hal::Trajectory t;
-  ASSERT_TRUE(sim::MakeSurvey("perimeter", glossy::testing::TankWorld(), 0.3, t).ok());
+  ASSERT_TRUE(hal::sim::MakeSurvey("perimeter", glossy::testing::TankWorld(), 0.3, t).ok());
   ASSERT_TRUE(static_cast<hal::CommandSink&>(simhal).Send(t).ok());
   std::vector<std::byte> memory(SubmapBuilder::RequiredBytes(100, 96));
   alloc::Arena arena(memory);

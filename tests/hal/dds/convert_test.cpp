@@ -13,7 +13,7 @@
 #include "hal/interfaces.hpp"
 #include "no_allocation.hpp"
 
-namespace glossy::dds_hal::convert {
+namespace glossy::hal::dds::convert {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -374,4 +374,4 @@ TEST(DdsConvert, ConversionsNeverAllocate) {
 }
 
 }  // namespace
-}  // namespace glossy::dds_hal::convert
+}  // namespace glossy::hal::dds::convert

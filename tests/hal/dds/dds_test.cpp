@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "../hal_contract.hpp"
-#include "dds_hal/dds_hal.hpp"
+#include "hal/dds/dds_hal.hpp"
 #include "mapping/from_config.hpp"
 #include "planning/from_config.hpp"
 #include "sim_support.hpp"
@@ -97,10 +97,10 @@ class Vehicle {
   std::string out_;
 };
 
-dds_hal::DdsOptions Options() {
+hal::dds::DdsOptions Options() {
   config::Config c = DefaultConfig();
   c.hal.dds_config_file = kLoopback;
-  dds_hal::DdsOptions d = dds_hal::DdsOptionsFromConfig(c);
+  hal::dds::DdsOptions d = hal::dds::DdsOptionsFromConfig(c);
   d.history_depth = 64;
   return d;
 }
@@ -109,8 +109,8 @@ dds_hal::DdsOptions Options() {
 // line), sized by DdsHal::RequiredBytes.
 class HalMemory {
  public:
-  explicit HalMemory(const dds_hal::DdsOptions& o)
-      : bytes_(dds_hal::DdsHal::RequiredBytes(o)), arena_(std::span<std::byte>(bytes_)) {}
+  explicit HalMemory(const hal::dds::DdsOptions& o)
+      : bytes_(hal::dds::DdsHal::RequiredBytes(o)), arena_(std::span<std::byte>(bytes_)) {}
   alloc::Arena& arena() { return arena_; }
 
  private:
@@ -120,7 +120,7 @@ class HalMemory {
 
 struct DdsInstance {
   HalMemory memory{Options()};
-  dds_hal::DdsHal hal{Options()};
+  hal::dds::DdsHal hal{Options()};
   std::unique_ptr<Vehicle> vehicle;
   hal::SensorSource& sensors() { return hal; }
   hal::CommandSink& commands() { return hal; }
@@ -147,37 +147,37 @@ INSTANTIATE_TYPED_TEST_SUITE_P(Dds, HalContract, Backends);
 
 TEST(DdsConfig, RefusesMissingOrNonLoopbackConfigurations) {
   std::string xml;
-  EXPECT_NE(dds_hal::ReadLoopbackConfig("", xml).message().find("refusing to start"),
+  EXPECT_NE(hal::dds::ReadLoopbackConfig("", xml).message().find("refusing to start"),
             std::string_view::npos);
-  EXPECT_NE(dds_hal::ReadLoopbackConfig("/nonexistent.xml", xml).message().find("cannot open"),
+  EXPECT_NE(hal::dds::ReadLoopbackConfig("/nonexistent.xml", xml).message().find("cannot open"),
             std::string_view::npos);
   const auto path = TempPath("default_dds.xml");
   std::ofstream(path) << "<CycloneDDS><Domain><General><AllowMulticast>true</AllowMulticast></"
                          "General></Domain></CycloneDDS>";
-  EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("not a loopback-only"),
+  EXPECT_NE(hal::dds::ReadLoopbackConfig(path.string(), xml).message().find("not a loopback-only"),
             std::string_view::npos);
   // Loopback peers do not make a real interface acceptable, and vice versa.
   std::ofstream(path)
       << R"(<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="eth0"/></Interfaces>
       <AllowMulticast>false</AllowMulticast></General><Discovery><Peers><Peer address="127.0.0.1"/></Peers>
       </Discovery></Domain></CycloneDDS>)";
-  EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("other than lo"),
+  EXPECT_NE(hal::dds::ReadLoopbackConfig(path.string(), xml).message().find("other than lo"),
             std::string_view::npos);
   std::ofstream(path)
       << R"(<CycloneDDS><Domain><General><Interfaces><NetworkInterface name="lo"/></Interfaces>
       <AllowMulticast>false</AllowMulticast></General><Discovery><Peers><Peer address="10.0.0.7"/></Peers>
       </Discovery></Domain></CycloneDDS>)";
-  EXPECT_NE(dds_hal::ReadLoopbackConfig(path.string(), xml).message().find("Peer that is not"),
+  EXPECT_NE(hal::dds::ReadLoopbackConfig(path.string(), xml).message().find("Peer that is not"),
             std::string_view::npos);
-  EXPECT_TRUE(dds_hal::ReadLoopbackConfig(kLoopback, xml).ok());
+  EXPECT_TRUE(hal::dds::ReadLoopbackConfig(kLoopback, xml).ok());
   // One process, one configuration per domain: a second, different file is refused.
   std::ofstream(path) << xml << "\n<!-- a different file -->\n";
   HalMemory first_memory(Options()), second_memory(Options());
-  dds_hal::DdsHal first(Options());
+  hal::dds::DdsHal first(Options());
   ASSERT_TRUE(first.Open(first_memory.arena()).ok());
-  dds_hal::DdsOptions other = Options();
+  hal::dds::DdsOptions other = Options();
   other.config_file = path.string();
-  dds_hal::DdsHal second(other);
+  hal::dds::DdsHal second(other);
   EXPECT_NE(second.Open(second_memory.arena())
                 .message()
                 .find("already runs in this process with another configuration"),
@@ -185,12 +185,12 @@ TEST(DdsConfig, RefusesMissingOrNonLoopbackConfigurations) {
   EXPECT_EQ(second_memory.arena().used(), 0u) << "a failed Open gives its buffers back";
   // Stream buffers that do not fit the arena are refused before any participant exists.
   alloc::Arena none;
-  dds_hal::DdsHal third(Options());
+  hal::dds::DdsHal third(Options());
   EXPECT_NE(third.Open(none).message().find("DdsHal stream buffers"), std::string_view::npos);
 }
 
 // Reads sonar scans until the vehicle has stopped and nothing arrived for 2 s.
-std::uint64_t DrainUntilQuiet(dds_hal::DdsHal& hal, Vehicle& v, int max_seconds) {
+std::uint64_t DrainUntilQuiet(hal::dds::DdsHal& hal, Vehicle& v, int max_seconds) {
   hal::SensorSample s;
   std::uint64_t scans = 0;
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(max_seconds);
@@ -209,7 +209,7 @@ std::uint64_t DrainUntilQuiet(dds_hal::DdsHal& hal, Vehicle& v, int max_seconds)
 
 TEST(DdsDelivery, TenHertzSonarOverSixtySecondsDeliversAtLeast999Permille) {
   HalMemory memory(Options());
-  dds_hal::DdsHal hal(Options());
+  hal::dds::DdsHal hal(Options());
   ASSERT_TRUE(hal.Open(memory.arena()).ok());
   Vehicle v("delivery", {"--duration", "60", "--wait-subscriber", "15"});
   const std::uint64_t scans = DrainUntilQuiet(hal, v, 120);
@@ -222,7 +222,7 @@ TEST(DdsDelivery, TenHertzSonarOverSixtySecondsDeliversAtLeast999Permille) {
               static_cast<unsigned long long>(st.delivered),
               static_cast<unsigned long long>(st.missed), static_cast<unsigned long long>(st.gaps),
               static_cast<unsigned long long>(hal.ReaderStats(hal::Stream::kSonar).samples_lost));
-  const dds_hal::DdsReaderStats reader = hal.ReaderStats(hal::Stream::kSonar);
+  const hal::dds::DdsReaderStats reader = hal.ReaderStats(hal::Stream::kSonar);
   std::printf("sonar buffer: capacity %llu, high-water %llu, overflows %llu\n",
               static_cast<unsigned long long>(reader.buffer.capacity),
               static_cast<unsigned long long>(reader.buffer.high_water),
@@ -238,7 +238,7 @@ TEST(DdsDelivery, TenHertzSonarOverSixtySecondsDeliversAtLeast999Permille) {
 
 TEST(DdsDelivery, SurvivesAVehicleRestartAndReportsTheGap) {
   HalMemory memory(Options());
-  dds_hal::DdsHal hal(Options());
+  hal::dds::DdsHal hal(Options());
   ASSERT_TRUE(hal.Open(memory.arena()).ok());
   hal::SensorSource& src = hal;
   auto read_for = [&](double seconds) {

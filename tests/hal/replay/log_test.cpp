@@ -12,12 +12,12 @@
 
 #include "alloc/crc32.hpp"
 #include "hal/from_config.hpp"
-#include "replay/recorder.hpp"
-#include "replay/replay_hal.hpp"
+#include "hal/replay/recorder.hpp"
+#include "hal/replay/replay_hal.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
 
-namespace glossy::replay {
+namespace glossy::hal::replay {
 namespace {
 
 std::string TempPath(const std::string& name) {
@@ -40,10 +40,10 @@ void WriteAll(const std::string& path, const std::vector<std::byte>& b) {
 // Records 3 s of the simulator (samples, a command, truth) and returns the samples seen.
 std::vector<hal::SensorSample> RecordSim(const std::string& path, std::uint64_t seed = 1) {
   const config::Config c = glossy::testing::DefaultConfig();
-  sim::SimOptions o = sim::SimOptionsFromConfig(c);
+  hal::sim::SimOptions o = hal::sim::SimOptionsFromConfig(c);
   o.seed = seed;
   o.duration_us = 3000000;
-  sim::SimHal sim(glossy::testing::TankWorld(), o);
+  hal::sim::SimHal sim(glossy::testing::TankWorld(), o);
   Recorder rec;
   EXPECT_TRUE(rec.Open(path, {kVersion, config::ConfigHash(c), LogSource::kSim}).ok());
   static_cast<hal::SensorSource&>(sim).SetObserver(&rec);
@@ -552,4 +552,4 @@ TEST(HostileLog, WriteLogsForTheCliTests) {
 }
 
 }  // namespace
-}  // namespace glossy::replay
+}  // namespace glossy::hal::replay

@@ -8,13 +8,13 @@
 
 #include "geometry/projections.hpp"
 #include "geometry/se3.hpp"
+#include "hal/sim/surveys.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "nav/dead_reckoning.hpp"
-#include "sim/surveys.hpp"
 #include "sim_support.hpp"
 #include "submap/submap_builder.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 void CheckWithin20Percent(const char* what, double measured, double expected) {
@@ -99,4 +99,4 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
 }
 
 }  // namespace
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

@@ -7,14 +7,14 @@
 #include <iterator>
 
 #include "geometry/se3.hpp"
+#include "hal/replay/recorder.hpp"
+#include "hal/replay/replay_hal.hpp"
+#include "hal/sim/surveys.hpp"
 #include "no_allocation.hpp"
-#include "replay/recorder.hpp"
-#include "replay/replay_hal.hpp"
-#include "sim/surveys.hpp"
 #include "sim_support.hpp"
 #include "temp_path.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 using glossy::testing::DefaultConfig;
@@ -172,9 +172,10 @@ std::vector<std::byte> RecordSurvey(const std::string& path, std::uint64_t seed)
   o.seed = seed;
   o.duration_us = 20000000;
   SimHal sim(TankWorld(), o);
-  replay::Recorder rec;
+  hal::replay::Recorder rec;
   EXPECT_TRUE(
-      rec.Open(path, {replay::kVersion, config::ConfigHash(c), replay::LogSource::kSim}).ok());
+      rec.Open(path, {hal::replay::kVersion, config::ConfigHash(c), hal::replay::LogSource::kSim})
+          .ok());
   static_cast<hal::SensorSource&>(sim).SetObserver(&rec);
   static_cast<hal::CommandSink&>(sim).SetObserver(&rec);
   sim.SetTruthSink(&rec);
@@ -247,9 +248,9 @@ TEST(Surveys, RefusesUnknownKeysFarWaypointsAndAbsurdSpeeds) {
 }
 
 }  // namespace
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 // After start-up the per-sample path (simulate, record, replay, dead reckoning) never touches
@@ -260,8 +261,8 @@ TEST(HalMemory, SimRecordAndReplayDoNotAllocatePerSample) {
   o.duration_us = 20000000;
   SimHal sim(TankWorld(), o);
   const std::string path = TempPath("noalloc.log").string();
-  replay::Recorder rec;
-  ASSERT_TRUE(rec.Open(path, {replay::kVersion, 0, replay::LogSource::kSim}).ok());
+  hal::replay::Recorder rec;
+  ASSERT_TRUE(rec.Open(path, {hal::replay::kVersion, 0, hal::replay::LogSource::kSim}).ok());
   static_cast<hal::SensorSource&>(sim).SetObserver(&rec);
   static_cast<hal::CommandSink&>(sim).SetObserver(&rec);
   sim.SetTruthSink(&rec);
@@ -276,7 +277,7 @@ TEST(HalMemory, SimRecordAndReplayDoNotAllocatePerSample) {
   }
   ASSERT_TRUE(rec.Close().ok());
   EXPECT_EQ(n, 940U);  // 20 s × (5 + 20 + 10 + 10 + 2) samples per second
-  replay::ReplayHal replay({});
+  hal::replay::ReplayHal replay({});
   ASSERT_TRUE(replay.Open(path).ok());
   std::size_t m = 0;
   {
@@ -287,4 +288,4 @@ TEST(HalMemory, SimRecordAndReplayDoNotAllocatePerSample) {
 }
 
 }  // namespace
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "sim/world.hpp"
+#include "hal/sim/world.hpp"
 
 #include <gtest/gtest.h>
 
@@ -10,7 +10,7 @@
 
 #include "temp_path.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 namespace {
 
 using glossy::testing::TempPath;
@@ -213,4 +213,4 @@ TEST(World, TankWorldLoads) {
 }
 
 }  // namespace
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

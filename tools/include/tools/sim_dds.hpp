@@ -5,7 +5,7 @@
 
 #include "config/config.hpp"
 #include "hal/messages.hpp"
-#include "sim/sim_hal.hpp"
+#include "hal/sim/sim_hal.hpp"
 
 namespace glossy::tools {
 
@@ -17,7 +17,7 @@ struct SimDdsOptions {
 };
 
 /// `glossy sim --dds`: the simulated vehicle as a separate process on DDS (loopback config).
-int RunSimDds(const config::Config& c, const sim::World& world, sim::SimOptions o,
+int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::SimOptions o,
               const hal::Trajectory& plan, const SimDdsOptions& dds);
 
 }  // namespace glossy::tools

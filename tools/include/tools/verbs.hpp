@@ -3,7 +3,7 @@
 
 #include <string>
 
-#include "app/startup.hpp"
+#include "firmware_app/startup.hpp"
 
 namespace glossy::tools {
 

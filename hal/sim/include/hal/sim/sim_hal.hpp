@@ -11,10 +11,10 @@
 #include "alloc/ring.hpp"
 #include "config/config.hpp"
 #include "hal/interfaces.hpp"
+#include "hal/sim/world.hpp"
 #include "hal/truth.hpp"
-#include "sim/world.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 
 /// Sensor noise of the simulator. Calibrate() derives it from the pose-graph noise so that the
 /// per-submap XYH odometry error has covariance Ψ and the ZPR error Φ (Table III).
@@ -127,4 +127,4 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   alloc::InlineRing<hal::SensorSample, kPending> pending_;
 };
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

@@ -17,7 +17,7 @@
 #include "config/config.hpp"
 #include "hal/interfaces.hpp"
 
-namespace glossy::dds_hal {
+namespace glossy::hal::dds {
 
 /// Topic names (ROS 2 convention: "rt/" prefix).
 inline constexpr const char* kDvlTopic = "rt/hauv/dvl";
@@ -112,4 +112,4 @@ class DdsVehicleLink {
 /// (NetworkInterface "lo" or 127.0.0.1, multicast off); the message names the file.
 [[nodiscard]] Status ReadLoopbackConfig(const std::string& path, std::string& xml);
 
-}  // namespace glossy::dds_hal
+}  // namespace glossy::hal::dds

@@ -9,10 +9,10 @@
 #include <string>
 
 #include "hal/interfaces.hpp"
+#include "hal/replay/log_format.hpp"
 #include "hal/truth.hpp"
-#include "replay/log_format.hpp"
 
-namespace glossy::replay {
+namespace glossy::hal::replay {
 
 /// One record as read; `payload` points into the reader's buffer until the next call, `value`
 /// is the payload decoded (DecodeRecord).
@@ -112,4 +112,4 @@ class ReplayHal final : public hal::SensorSource, public hal::CommandSink {
   bool paced_start_ = false;
 };
 
-}  // namespace glossy::replay
+}  // namespace glossy::hal::replay

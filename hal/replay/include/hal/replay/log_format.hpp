@@ -12,7 +12,7 @@
 #include "hal/messages.hpp"
 #include "hal/truth.hpp"
 
-namespace glossy::replay {
+namespace glossy::hal::replay {
 
 inline constexpr char kMagic[8] = {'G', 'L', 'O', 'S', 'S', 'Y', 'L', 'G'};
 inline constexpr std::uint32_t kVersion = 1;
@@ -83,4 +83,4 @@ using RecordValue =
 [[nodiscard]] Status DecodeTrueScan(std::int64_t stamp_us, std::span<const std::byte> payload,
                                     hal::TrueScan& out) noexcept;
 
-}  // namespace glossy::replay
+}  // namespace glossy::hal::replay

@@ -11,7 +11,7 @@
 
 #include "alloc/status.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 
 using Vec3 = Eigen::Vector3d;
 using Mat3 = Eigen::Matrix3d;
@@ -86,4 +86,4 @@ struct World {
 /// its three formats (io/ply.hpp, with its limits) or OBJ, faces of at most 64 vertices.
 [[nodiscard]] Status ReadMesh(const std::string& path, std::vector<Vec3>& corners);
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

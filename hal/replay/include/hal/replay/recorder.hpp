@@ -8,10 +8,10 @@
 #include <string>
 
 #include "hal/interfaces.hpp"
+#include "hal/replay/log_format.hpp"
 #include "hal/truth.hpp"
-#include "replay/log_format.hpp"
 
-namespace glossy::replay {
+namespace glossy::hal::replay {
 
 /// Counters of a recorder.
 struct RecorderStats {
@@ -54,4 +54,4 @@ class Recorder final : public hal::HalObserver, public hal::TruthSink {
   char stdio_buffer_[1 << 16]{};
 };
 
-}  // namespace glossy::replay
+}  // namespace glossy::hal::replay

@@ -6,9 +6,9 @@
 #include <string>
 
 #include "hal/messages.hpp"
-#include "sim/world.hpp"
+#include "hal/sim/world.hpp"
 
-namespace glossy::sim {
+namespace glossy::hal::sim {
 
 /// Builds a survey from the start pose of `world`:
 /// - "perimeter": a circle around the start, `standoff_m` inside the nearest wall found by
@@ -20,4 +20,4 @@ namespace glossy::sim {
                                 hal::Trajectory& out, double standoff_m = 1.5,
                                 double row_spacing_m = 1.0);
 
-}  // namespace glossy::sim
+}  // namespace glossy::hal::sim

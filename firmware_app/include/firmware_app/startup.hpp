@@ -8,7 +8,7 @@
 #include "alloc/memory_plan.hpp"
 #include "config/config.hpp"
 
-namespace glossy::app {
+namespace glossy::firmware_app {
 
 /// Exit codes shared by glossyd and every `glossy` verb.
 enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitUsage = 2 };
@@ -30,4 +30,4 @@ struct ConfigArgs {
 [[nodiscard]] bool ReserveOrReport(const char* program, const config::Config& config,
                                    alloc::MemoryPlan& plan);
 
-}  // namespace glossy::app
+}  // namespace glossy::firmware_app
