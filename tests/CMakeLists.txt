@@ -138,6 +138,10 @@ glossy_add_cli_test(glossy.bench_alloc_runs functional
           --benchmark_min_time=0.01
   REGEX "alloc/arena_allocate/16")
 
+glossy_add_gtest(NAME nav_tests LABEL unit
+  SOURCES algorithms/nav/dead_reckoning_test.cpp support/gtest_main.cpp
+  LIBS glossy_nav)
+
 glossy_add_gtest(NAME geometry_tests LABEL unit
   SOURCES algorithms/geometry/se3_test.cpp support/gtest_main.cpp
   LIBS glossy_geometry)

@@ -127,6 +127,10 @@ void* memalign(std::size_t alignment, std::size_t size) {
 }
 
 void* aligned_alloc(std::size_t alignment, std::size_t size) {
+  if (!IsPowerOfTwo(alignment)) {  // as glibc's own aligned_alloc (2.38)
+    errno = EINVAL;
+    return nullptr;
+  }
   return Counted(__libc_memalign(alignment, size), size);
 }
 

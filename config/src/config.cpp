@@ -530,9 +530,11 @@ LoadResult LoadConfig(const LoadOptions& options) {
     Result<std::string> text =
         io::ReadRegularFile(options.file, io::kMaxJsonFileBytes, "configuration");
     if (!text.ok()) {
+      // The message starts with the path; the error's place is the path already.
       const std::string message(text.status().message());
       const std::size_t cut = message.find(": ");
-      errors.push_back({options.file, message.substr(cut + 2)});
+      errors.push_back(
+          {options.file, cut == std::string::npos ? message : message.substr(cut + 2)});
       return result;
     }
     if (text->empty()) {
@@ -565,10 +567,15 @@ LoadResult LoadConfig(const LoadOptions& options) {
     json value;
     if (parsed.ok()) {
       value = std::move(*parsed);
-    } else if (json::accept(text)) {
-      // Valid JSON refused by the checks (too deep, overflowing, repeated keys): an error.
+    } else if (json::accept(text) ||
+               parsed.status().message().find("number overflow") != std::string_view::npos) {
+      // JSON refused by the checks (too deep, repeated keys, a number beyond a double): an
+      // error, not a bare word.
+      const std::string_view message = parsed.status().message();
       errors.push_back(
-          {path, std::string(parsed.status().message().substr(path.size() + 2)) + " (from --set)"});
+          {path, std::string(message.size() > path.size() + 2 ? message.substr(path.size() + 2)
+                                                              : message) +
+                     " (from --set)"});
       continue;
     } else {
       value = text;  // a bare word is a string

@@ -197,6 +197,13 @@ TEST(Config, HostileJsonIsALocatedError) {
   r = Load({"map.volume_min_m=" + std::string(100, '[') + std::string(100, ']')});
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.Message().find("nested deeper"), std::string::npos) << r.Message();
+  // A --set number beyond a double is that error, not a bare word.
+  r = Load({"memory.budget_bytes=1e999"});
+  ASSERT_FALSE(r.ok());
+  EXPECT_TRUE(HasError(r, "memory.budget_bytes", "number overflow parsing '1e999' (from --set)"))
+      << r.Message();
+  // A bare word is still a string (an address is not a malformed number).
+  EXPECT_TRUE(Load({"web.bind_address=127.0.0.1"}).ok());
   // An unknown key is quoted cut, not in full.
   r = Load({}, WriteTemp("longkey.json", "{\"" + std::string(1'000'000, 'k') + "\": 1}"));
   ASSERT_FALSE(r.ok());

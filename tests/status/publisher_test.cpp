@@ -76,7 +76,9 @@ TEST(Publisher, ReadersNeverSeeATornSnapshot) {
     readers.emplace_back([&] {
       Snapshot s;
       std::uint64_t last = 0;
-      while (!done.load(std::memory_order_acquire)) {
+      // Until the writer is done, and once more after (a reader scheduled late still reads).
+      for (bool more = true; more;) {
+        more = !done.load(std::memory_order_acquire);
         if (!p.TryRead(s)) continue;
         reads.fetch_add(1, std::memory_order_relaxed);
         if (!Consistent(s)) torn.fetch_add(1, std::memory_order_relaxed);

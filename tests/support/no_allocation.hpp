@@ -18,7 +18,9 @@ namespace glossy::testing {
 /// library's allocations count). Requires the counting hook (glossy_alloc_hook) to be linked;
 /// fails at construction otherwise, so a missing hook cannot pass silently. With
 /// EIGEN_RUNTIME_NO_MALLOC (defined for every target) it also forbids Eigen's heap, so that
-/// Eigen itself stops at the allocating expression in builds where eigen_assert is on.
+/// Eigen itself stops at the allocating expression in builds where eigen_assert is on (CI's
+/// builds define NDEBUG: there the malloc counter is what catches it). Eigen's flag is one
+/// process-wide bool: use one guard at a time when several threads run Eigen code.
 class ScopedNoAllocation {
  public:
   explicit ScopedNoAllocation(const char* what = "scope") : what_(what) {

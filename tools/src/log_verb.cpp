@@ -159,7 +159,7 @@ int Export(const std::string& path, const std::string& dir) {
       } else if (auto* sc = std::get_if<hal::SonarScan>(s)) {
         const int n = sc->fan.beam_count;
         for (int i = 0; i < n; ++i) {
-          const double angle = n > 1 ? -0.5 * sc->fan.fov_rad + sc->fan.fov_rad * i / (n - 1) : 0.0;
+          const double angle = hal::BeamAngle(sc->fan, i);
           std::fprintf(files[3].f, "%lld,%u,%d,%.6f,%.6g,%.6g\n", t, sc->seq, i, angle,
                        static_cast<double>(sc->range_m[static_cast<std::size_t>(i)]),
                        static_cast<double>(sc->intensity[static_cast<std::size_t>(i)]));

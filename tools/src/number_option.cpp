@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <string>
 #include <type_traits>
 
@@ -61,6 +62,10 @@ Result<T> ParseOption(std::string_view option, const char* text, OptionRange<T> 
     char* end = nullptr;
     const double d = std::strtod(text, &end);
     if (end != text + length || !std::isfinite(d)) return Refuse(option, text, range, noun);
+    // Converting a double beyond T's range is undefined behaviour: refuse it before the cast.
+    if (std::fabs(d) > static_cast<double>(std::numeric_limits<T>::max())) {
+      return Refuse(option, text, range, noun);
+    }
     value = static_cast<T>(d);
     if (!std::isfinite(value)) return Refuse(option, text, range, noun);
   } else {

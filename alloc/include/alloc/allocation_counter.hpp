@@ -9,8 +9,8 @@ namespace glossy::alloc {
 /// Heap activity counted by the allocation hook (target glossy_alloc_hook, linked into glossyd,
 /// the tools and the tests) at the level of malloc: malloc, calloc, realloc, aligned_alloc,
 /// posix_memalign and free, so allocations by Eigen, OctoMap, FCL, Cyclone DDS and the C++
-/// library count as well as operator new. A realloc that moves counts as one allocation and one
-/// deallocation.
+/// library count as well as operator new. Every successful realloc (moving or in place) counts
+/// as one allocation and one deallocation.
 struct AllocationCounts {
   std::uint64_t allocations = 0;
   std::uint64_t deallocations = 0;
