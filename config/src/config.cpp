@@ -400,6 +400,20 @@ void MergeKnown(json& base, const json& patch, const std::string& prefix) {
   }
 }
 
+// io::ParseJson's message for a --set value ("path:1:6: invalid JSON: …", "path: duplicate key
+// …") as "column 6: invalid JSON: … (from --set)": the path is the error's place already.
+std::string SetValueError(std::string_view message, const std::string& path) {
+  if (message.substr(0, path.size()) == path) message.remove_prefix(path.size());
+  if (!message.empty() && message[0] == ':') message.remove_prefix(1);
+  std::string detail(message);
+  const std::size_t a = detail.find(':'), b = detail.find(": ");
+  const bool located = a != std::string::npos && b != std::string::npos && a < b &&
+                       detail.find_first_not_of("0123456789:") == b + 1;
+  if (located) detail = "column " + detail.substr(a + 1, b - a - 1) + detail.substr(b);
+  while (!detail.empty() && detail[0] == ' ') detail.erase(0, 1);
+  return detail + " (from --set)";
+}
+
 bool ParseDocument(std::string_view text, const std::string& source, json& out,
                    std::vector<ConfigError>& errors) {
   Result<json> parsed = io::ParseJson(text, source);
@@ -571,11 +585,7 @@ LoadResult LoadConfig(const LoadOptions& options) {
                parsed.status().message().find("number overflow") != std::string_view::npos) {
       // JSON refused by the checks (too deep, repeated keys, a number beyond a double): an
       // error, not a bare word.
-      const std::string_view message = parsed.status().message();
-      errors.push_back(
-          {path, std::string(message.size() > path.size() + 2 ? message.substr(path.size() + 2)
-                                                              : message) +
-                     " (from --set)"});
+      errors.push_back({path, SetValueError(parsed.status().message(), path)});
       continue;
     } else {
       value = text;  // a bare word is a string
