@@ -11,9 +11,10 @@ namespace glossy::status {
 
 /// Hands a value of T from one writer thread to any number of reader threads (a sequence lock).
 /// Publish never blocks and never waits for readers; a reader copies the value and retries when
-/// a publish overlapped its copy, so it never sees a torn value. The value is held as relaxed
-/// atomic words, so no access is a data race (ThreadSanitizer-clean), and the object needs no
-/// heap: it is its own storage. One writer at a time (each end of the mission has its own).
+/// a publish overlapped its copy, so it never sees a torn value. The value is held as atomic words
+/// (release stores, acquire loads: plain moves on x86), so no access is a data race
+/// (ThreadSanitizer-clean), and the object needs no heap: it is its own storage. One writer at a
+/// time (each end of the mission has its own).
 template <class T>
 class Publisher {
   static_assert(std::is_trivially_copyable_v<T>, "published values are copied word by word");
@@ -29,8 +30,9 @@ class Publisher {
     std::memcpy(w.data(), &value, sizeof(T));
     const std::uint64_t s = sequence_.load(std::memory_order_relaxed);
     sequence_.store(s + 1, std::memory_order_relaxed);  // odd: a publish is under way
-    std::atomic_thread_fence(std::memory_order_release);
-    for (std::size_t i = 0; i < kWords; ++i) words_[i].store(w[i], std::memory_order_relaxed);
+    // Release stores of the words (no standalone fence: GCC's ThreadSanitizer has none): a reader
+    // whose acquire load sees a new word also sees the odd sequence stored before it.
+    for (std::size_t i = 0; i < kWords; ++i) words_[i].store(w[i], std::memory_order_release);
     sequence_.store(s + 2, std::memory_order_release);
     publishes_.fetch_add(1, std::memory_order_relaxed);
   }
@@ -44,8 +46,9 @@ class Publisher {
       const std::uint64_t before = sequence_.load(std::memory_order_acquire);
       if (before == 0) return false;
       if ((before & 1) == 0) {
-        for (std::size_t i = 0; i < kWords; ++i) w[i] = words_[i].load(std::memory_order_relaxed);
-        std::atomic_thread_fence(std::memory_order_acquire);
+        // Acquire loads: the second sequence load cannot move before them, and one that reads a
+        // newer publish's word makes that publish's odd sequence visible to it.
+        for (std::size_t i = 0; i < kWords; ++i) w[i] = words_[i].load(std::memory_order_acquire);
         if (sequence_.load(std::memory_order_relaxed) == before) {
           std::memcpy(static_cast<void*>(&out), w.data(), sizeof(T));
           return true;
