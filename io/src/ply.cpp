@@ -147,24 +147,10 @@ double LoadDouble(const unsigned char* p, Type t, bool swap) {
   return 0;
 }
 
+// A binary integer (list lengths and indices, whose types the header check allows only as
+// integers): every PLY integer type fits a double exactly.
 std::int64_t LoadInt(const unsigned char* p, Type t, bool swap) {
-  switch (t) {
-    case Type::kInt8:
-      return static_cast<signed char>(p[0]);
-    case Type::kUint8:
-      return p[0];
-    case Type::kInt16:
-      return Load<std::int16_t>(p, swap);
-    case Type::kUint16:
-      return Load<std::uint16_t>(p, swap);
-    case Type::kInt32:
-      return Load<std::int32_t>(p, swap);
-    case Type::kUint32:
-      return Load<std::uint32_t>(p, swap);
-    default:
-      break;
-  }
-  return 0;  // list lengths and indices are integer types (checked in the header)
+  return static_cast<std::int64_t>(LoadDouble(p, t, swap));
 }
 
 class Parser {

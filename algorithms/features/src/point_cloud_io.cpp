@@ -31,46 +31,19 @@ Status Error(const std::string& path, const std::string& where, const std::strin
 // offset: 3 bytes give at most 7 + 255 + 2 = 264), so at most 88 bytes per input byte.
 std::uint64_t LzfMaxOutput(std::uint64_t n) { return 264 * (n / 3) + (n % 3 == 2 ? 8 : 0); }
 
-// Walks an LZF stream without writing: its decoded size, or false when it is corrupt (a token
-// cut short, a back-reference before the start) or would exceed `limit` bytes.
-bool LzfDecodedSize(const unsigned char* in, std::size_t in_size, std::size_t limit,
-                    std::size_t* out_size) {
-  std::size_t ip = 0, op = 0;
-  while (ip < in_size) {
-    const unsigned ctrl = in[ip++];
-    std::size_t len = 0;
-    if (ctrl < 32) {
-      len = ctrl + 1;
-      if (ip + len > in_size) return false;
-      ip += len;
-    } else {
-      len = ctrl >> 5;
-      if (len == 7) {
-        if (ip >= in_size) return false;
-        len += in[ip++];
-      }
-      if (ip >= in_size) return false;
-      const std::size_t back = ((ctrl & 0x1f) << 8) + in[ip++] + 1;
-      len += 2;
-      if (back > op) return false;
-    }
-    if (len > limit - op) return false;
-    op += len;
-  }
-  *out_size = op;
-  return true;
-}
-
-// Decompresses LZF (the codec of PCD binary_compressed). False on corrupt input.
-bool LzfDecompress(const unsigned char* in, std::size_t in_size, unsigned char* out,
-                   std::size_t out_size) {
+// Decodes an LZF stream (the codec of PCD binary_compressed) into `out`, or only walks it when
+// `out` is null: its decoded size in `out_size`, or false when it is corrupt (a token cut short,
+// a back-reference before the start) or would exceed `limit` bytes. One walker for both, so the
+// size check before allocating and the decoding cannot disagree.
+bool LzfDecode(const unsigned char* in, std::size_t in_size, unsigned char* out, std::size_t limit,
+               std::size_t* out_size) {
   std::size_t ip = 0, op = 0;
   while (ip < in_size) {
     const unsigned ctrl = in[ip++];
     if (ctrl < 32) {
       const std::size_t len = ctrl + 1;
-      if (ip + len > in_size || op + len > out_size) return false;
-      std::memcpy(out + op, in + ip, len);
+      if (ip + len > in_size || len > limit - op) return false;
+      if (out != nullptr) std::memcpy(out + op, in + ip, len);
       ip += len;
       op += len;
     } else {
@@ -82,11 +55,15 @@ bool LzfDecompress(const unsigned char* in, std::size_t in_size, unsigned char* 
       if (ip >= in_size) return false;
       const std::size_t back = ((ctrl & 0x1f) << 8) + in[ip++] + 1;
       len += 2;
-      if (back > op || op + len > out_size) return false;
-      for (std::size_t k = 0; k < len; ++k, ++op) out[op] = out[op - back];
+      if (back > op || len > limit - op) return false;
+      if (out != nullptr) {
+        for (std::size_t k = 0; k < len; ++k) out[op + k] = out[op + k - back];
+      }
+      op += len;
     }
   }
-  return op == out_size;
+  *out_size = op;
+  return true;
 }
 
 double ReadScalar(const unsigned char* p, const Field& f) {
@@ -372,13 +349,14 @@ Result<PointCloud> ReadPcd(const std::string& path) {
   }
   // The stream must decode to exactly the declared size before that much memory is set aside.
   std::size_t decoded = 0;
-  if (!LzfDecodedSize(raw + pos + 8, compressed, uncompressed, &decoded) ||
+  if (!LzfDecode(raw + pos + 8, compressed, nullptr, uncompressed, &decoded) ||
       decoded != uncompressed) {
     return Error(path, "byte " + std::to_string(pos + 8), "corrupt compressed data");
   }
   std::vector<unsigned char> plain(uncompressed);
   cloud.points.resize(points);
-  if (!LzfDecompress(raw + pos + 8, compressed, plain.data(), plain.size())) {
+  if (!LzfDecode(raw + pos + 8, compressed, plain.data(), plain.size(), &decoded) ||
+      decoded != plain.size()) {
     return Error(path, "byte " + std::to_string(pos + 8), "corrupt compressed data");
   }
   // Field-major layout: field f's values for all points start at points × offset(f).

@@ -147,6 +147,33 @@ TEST(PointCloudIo, AsciiBinaryAndCompressedReadTheSamePoints) {
   }
 }
 
+// binary_compressed with a back-reference (the literal-run test above never copies from the
+// output): 3 points of x = y = z = 1.0f are 36 bytes of one 4-byte pattern, an 8-byte stream: a
+// 4-byte literal run, then a long back-reference of 32 bytes at distance 4 (overlapping).
+TEST(PointCloudIo, CompressedBackReferencesDecode) {
+  const std::string header =
+      "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\n"
+      "DATA binary_compressed\n";
+  const float one = 1.0f;
+  std::string lzf(1, '\x03');
+  lzf.append(reinterpret_cast<const char*>(&one), 4);
+  lzf += std::string{'\xE0', static_cast<char>(32 - 2 - 7), '\x03'};
+  const std::uint32_t sizes[2] = {static_cast<std::uint32_t>(lzf.size()), 36};
+  std::string text = header;
+  text.append(reinterpret_cast<const char*>(sizes), 8);
+  text += lzf;
+  const Result<PointCloud> c = ReadPcd(WriteTemp("backref.pcd", text));
+  ASSERT_TRUE(c.ok()) << c.status().message();
+  ASSERT_EQ(c->points.size(), 3u);
+  for (const auto& p : c->points) EXPECT_EQ(p, Eigen::Vector3f(1, 1, 1));
+  // One byte short of the declared size: refused before decoding into memory.
+  std::string shorter = header;
+  const std::uint32_t wrong[2] = {sizes[0], 37};
+  shorter.append(reinterpret_cast<const char*>(wrong), 8);
+  shorter += lzf;
+  EXPECT_FALSE(ReadPcd(WriteTemp("backref_bad.pcd", shorter)).ok());
+}
+
 TEST(PointCloudIo, BadFilesGiveErrorsNamingWhere) {
   const std::string h =
       "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\n";
