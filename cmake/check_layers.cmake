@@ -27,6 +27,8 @@ set(rules
   "algorithms/slam|alloc,geometry,io"
   "algorithms/mapping|alloc,geometry,hal,config"
   "algorithms/planning|alloc,geometry,hal,mapping,slam,config"
+  "algorithms/policy|alloc,geometry,hal,config,mapping,planning,saliency,slam"
+  "algorithms/mission|alloc,geometry,hal,config,io,status,nav,submap,features,saliency,registration,slam,mapping,planning,policy"
 )
 
 # The include prefix of each folder's public headers: its path ("hal/sim" for "hal/sim/..."),

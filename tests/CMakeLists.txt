@@ -447,3 +447,14 @@ glossy_add_cli_test(glossy.icp_utm_offset functional
 # The tree is clang-formatted (.clang-format); an unformatted change fails here.
 add_test(NAME format.check COMMAND ${PROJECT_SOURCE_DIR}/scripts/check_format.sh)
 set_tests_properties(format.check PROPERTIES LABELS unit TIMEOUT 120)
+
+# The mission pipeline (issue 12): loop closures, Algorithm 1, evaluation, whole missions.
+glossy_add_gtest(NAME loop_closure_tests LABEL functional TIMEOUT 300
+  SOURCES algorithms/mission/loop_closure_test.cpp support/gtest_main.cpp
+  LIBS glossy_mission glossy_hal_sim glossy_config)
+glossy_add_gtest(NAME policy_tests LABEL functional TIMEOUT 300
+  SOURCES algorithms/policy/policy_test.cpp support/gtest_main.cpp
+  LIBS glossy_policy glossy_hal_sim glossy_config)
+glossy_add_gtest(NAME evaluation_tests LABEL unit
+  SOURCES firmware_app/evaluation_test.cpp support/gtest_main.cpp
+  LIBS glossy_firmware_app)

@@ -24,8 +24,8 @@ namespace {
 
 using nlohmann::json;
 
-constexpr std::array<std::string_view, 4> kPolicyNames = {"glossy", "no_revisits",
-                                                          "random_revisits", "dead_reckoning"};
+constexpr std::array<std::string_view, 4> kPolicyNames = {"ours", "no_revisit", "random_revisit",
+                                                          "dead_reckoning"};
 constexpr std::array<std::string_view, 3> kBackendNames = {"sim", "replay", "dds"};
 constexpr std::array<std::string_view, 2> kReplaySpeedNames = {"fast", "recorded"};
 
@@ -75,11 +75,39 @@ void VisitFields(Config_& c, V& v) {
   v.Real("planner.nbv_lambda", c.planner.nbv_lambda, 0.0, 100.0);
   v.Real("planner.nbv_min_gain", c.planner.nbv_min_gain, 0.0, 1e9);
   v.Integer("planner.gain_beam_stride", c.planner.gain_beam_stride, 1, 96);
+  v.Real("planner.min_depth_m", c.planner.min_depth_m, -1.0e4, 1.0e4);
+  v.Real("planner.max_depth_m", c.planner.max_depth_m, -1.0e4, 1.0e4);
+  v.Real("planner.depth_margin_m", c.planner.depth_margin_m, 0.0, 100.0);
 
   v.Choice("policy.method", c.policy.method, kPolicyNames);
   v.Integer("policy.revisit_candidates", c.policy.revisit_candidates, 1, 64);
   v.Real("policy.allowed_d_opt", c.policy.allowed_d_opt, 1e-12, 1e6);
   v.Real("policy.alpha", c.policy.alpha, 0.0, 1.0);
+  v.Integer("policy.exclude_recent_submaps", c.policy.exclude_recent_submaps, 1, 1000);
+  v.Integer("policy.revisit_cooldown_submaps", c.policy.revisit_cooldown_submaps, 0, 100000);
+  v.Real("policy.revisit_reached_m", c.policy.revisit_reached_m, 0.05, 100.0);
+
+  v.Real("features.normal_radius_m", c.features.normal_radius_m, 0.01, 10.0);
+  v.Real("features.harris_radius_m", c.features.harris_radius_m, 0.01, 10.0);
+  v.Real("features.harris_threshold", c.features.harris_threshold, 0.0, 1.0);
+  v.Real("features.shot_radius_m", c.features.shot_radius_m, 0.01, 10.0);
+  v.Text("features.vocabulary_file", c.features.vocabulary_file);
+
+  v.Integer("loop_closure.max_candidates", c.loop_closure.max_candidates, 0, 64);
+  v.Real("loop_closure.min_predicted_overlap", c.loop_closure.min_predicted_overlap, 0.0, 1.0);
+  v.Real("loop_closure.mahalanobis_gate", c.loop_closure.mahalanobis_gate, 0.0, 1e6);
+  v.Real("loop_closure.icp_max_correspondence_m", c.loop_closure.icp_max_correspondence_m, 0.001,
+         100.0);
+  v.Integer("loop_closure.icp_max_iterations", c.loop_closure.icp_max_iterations, 1, 10000);
+  v.Integer("loop_closure.min_inliers", c.loop_closure.min_inliers, 3, 1000000);
+  v.Real("loop_closure.min_inlier_ratio", c.loop_closure.min_inlier_ratio, 0.0, 1.0);
+  v.Real("loop_closure.max_rmse_m", c.loop_closure.max_rmse_m, 1e-6, 10.0);
+  v.Real("loop_closure.degeneracy_ratio", c.loop_closure.degeneracy_ratio, 0.0, 0.999);
+  v.Real("loop_closure.consistency_gate", c.loop_closure.consistency_gate, 0.0, 1e6);
+  v.Vector("loop_closure.covariance_floor_xyh", c.loop_closure.covariance_floor_xyh, 1e-12, 1.0);
+
+  v.Integer("mission.submaps", c.mission.submaps, 1, 100000);
+  v.Real("mission.max_duration_s", c.mission.max_duration_s, 1.0, 1e7);
 
   v.Choice("hal.backend", c.hal.backend, kBackendNames);
   v.Text("hal.world_file", c.hal.world_file);
@@ -472,6 +500,12 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
     errors.push_back({"planner.nbv_max_iterations", "must be at least planner.nbv_iterations (" +
                                                         std::to_string(c.planner.nbv_iterations) +
                                                         ")"});
+  }
+  if (!(c.planner.min_depth_m < c.planner.max_depth_m)) {
+    errors.push_back({"planner.min_depth_m", "must be less than planner.max_depth_m"});
+  }
+  if (c.mission.submaps > c.capacities.max_submaps) {
+    errors.push_back({"mission.submaps", "exceeds capacities.max_submaps"});
   }
   if (c.policy.revisit_candidates > c.capacities.max_submaps) {
     errors.push_back({"policy.revisit_candidates", "exceeds capacities.max_submaps"});

@@ -56,7 +56,7 @@ TEST(Config, DefaultHoldsTableIII) {
   EXPECT_EQ(c.slam.odometry_xyh_variance, (Vec3{4.14e-3, 4.14e-3, 0.027e-3}));
   EXPECT_EQ(c.slam.absolute_zpr_variance, (Vec3{1e-5, 0.001e-5, 0.001e-5}));
   EXPECT_EQ(c.web.bind_address, "127.0.0.1");
-  EXPECT_EQ(c.policy.method, PolicyMethod::kGlossy);
+  EXPECT_EQ(c.policy.method, PolicyMethod::kOurs);
 }
 
 TEST(Config, DefaultFileHasEveryFieldAndNothingElse) {
@@ -82,11 +82,11 @@ TEST(Config, DefaultFileHasEveryFieldAndNothingElse) {
 
 TEST(Config, SetOverridesTypedValuesAndBareStrings) {
   const LoadResult r =
-      Load({"memory.budget_bytes=1000", "policy.method=no_revisits", "map.volume_min_m=[-1,-2,-3]",
+      Load({"memory.budget_bytes=1000", "policy.method=no_revisit", "map.volume_min_m=[-1,-2,-3]",
             "web.enabled=false", "hal.world_file=my world.json"});
   ASSERT_TRUE(r.ok()) << r.Message();
   EXPECT_EQ(r.config->memory.budget_bytes, 1000u);
-  EXPECT_EQ(r.config->policy.method, PolicyMethod::kNoRevisits);
+  EXPECT_EQ(r.config->policy.method, PolicyMethod::kNoRevisit);
   EXPECT_EQ(r.config->map.volume_min_m, (Vec3{-1, -2, -3}));
   EXPECT_FALSE(r.config->web.enabled);
   EXPECT_EQ(r.config->hal.world_file, "my world.json");
@@ -111,7 +111,7 @@ TEST(Config, EveryBadFieldIsReportedWithItsPathInOneResult) {
   EXPECT_TRUE(HasError(r, "map.volume_max_m", "array of 3 numbers")) << r.Message();
   EXPECT_TRUE(HasError(r, "policy.alpha", "out of range [0, 1]")) << r.Message();
   EXPECT_TRUE(HasError(r, "web.enabled", "expected true or false")) << r.Message();
-  EXPECT_TRUE(HasError(r, "policy.method", "expected one of glossy, no_revisits")) << r.Message();
+  EXPECT_TRUE(HasError(r, "policy.method", "expected one of ours, no_revisit")) << r.Message();
   EXPECT_TRUE(HasError(r, "queues.sonar_depth", "out of range [1, 65536]")) << r.Message();
   EXPECT_TRUE(HasError(r, "hal.seed", "at least 0")) << r.Message();
   EXPECT_TRUE(HasError(r, "bogus.field", "unknown key")) << r.Message();

@@ -75,18 +75,54 @@ struct PlannerConfig {
       0;                               ///< While no branch is worth nbv_min_gain, up to this many.
   double nbv_lambda = 0;               ///< Gain discount per metre of path (Bircher's λ).
   double nbv_min_gain = 0;             ///< Exploration is complete below this branch value.
+  double min_depth_m = 0;  ///< The planner keeps the vehicle's centre at least this deep …
+  double max_depth_m = 0;  ///< … and no deeper than this (also inside the world's water).
+  double depth_margin_m = 0;  ///< Clearance kept from the surface and the floor.
   std::uint64_t gain_beam_stride = 0;  ///< Every n-th sonar beam is cast for gains.
 };
 
 /// Which of the paper's methods runs.
-enum class PolicyMethod : std::uint8_t { kGlossy, kNoRevisits, kRandomRevisits, kDeadReckoning };
+enum class PolicyMethod : std::uint8_t { kOurs, kNoRevisit, kRandomRevisit, kDeadReckoning };
 
 /// policy: Algorithm 1.
 struct PolicyConfig {
-  PolicyMethod method = PolicyMethod::kGlossy;
+  PolicyMethod method = PolicyMethod::kOurs;
   std::uint64_t revisit_candidates = 0;  ///< Table III N (3).
-  double allowed_d_opt = 0;  ///< D(Σ_allow) of Eq. 5; Table III's "U_r threshold" (10⁻¹).
+  double allowed_d_opt = 0;  ///< D(Σ_allow) of Eq. 5 (docs/policy.md: how it was calibrated).
   double alpha = 0;          ///< Eq. 6 weighting α (0.6).
+  std::uint64_t exclude_recent_submaps = 0;  ///< The newest submaps are never candidates.
+  std::uint64_t revisit_cooldown_submaps = 0;  ///< A submap revisited or failed is skipped so long.
+  double revisit_reached_m = 0;  ///< A revisit ends when the vehicle is this close to its target.
+};
+
+/// features: normals, Harris3D and SHOT of a submap's cloud (Section III-A).
+struct FeaturesConfig {
+  double normal_radius_m = 0;
+  double harris_radius_m = 0;
+  double harris_threshold = 0;
+  double shot_radius_m = 0;
+  std::string vocabulary_file;  ///< The bag of words (saliency.dictionary_size words).
+};
+
+/// loop_closure: candidates, ICP and validation (ARCHITECTURE.md §4.6, docs/loop-closures.md).
+struct LoopClosureConfig {
+  std::uint64_t max_candidates = 0;   ///< ICP attempts per closed submap at most.
+  double min_predicted_overlap = 0;   ///< Fraction of the new submap's cells seen by a candidate.
+  double mahalanobis_gate = 0;        ///< χ² (3 DoF) gate of the predicted relative pose.
+  double icp_max_correspondence_m = 0;
+  std::uint64_t icp_max_iterations = 0;
+  std::uint64_t min_inliers = 0;
+  double min_inlier_ratio = 0;
+  double max_rmse_m = 0;
+  double degeneracy_ratio = 0;        ///< λ_min / λ_max of the ICP Hessian below: degenerate.
+  double consistency_gate = 0;        ///< χ² (3 DoF) gate of ICP's result against the prediction.
+  Vec3 covariance_floor_xyh{};        ///< Γ is never tighter than this (m², m², rad²).
+};
+
+/// mission: how glossyd flies (ends).
+struct MissionConfig {
+  std::uint64_t submaps = 0;  ///< A mission ends after this many submaps (the paper's 25).
+  double max_duration_s = 0;  ///< … or after this much simulated time.
 };
 
 /// Where sensor samples come from.
@@ -160,6 +196,9 @@ struct Config {
   SaliencyConfig saliency;
   PlannerConfig planner;
   PolicyConfig policy;
+  FeaturesConfig features;
+  LoopClosureConfig loop_closure;
+  MissionConfig mission;
   HalConfig hal;
   WebConfig web;
 };
@@ -202,7 +241,7 @@ struct LoadOptions {
 struct FieldInfo {
   std::string path;
   std::string type;     ///< "integer", "number", "array[3]", "boolean", "string", "choice"
-  std::string allowed;  ///< "[1, 65536]", "glossy | no_revisits | …", "" for free strings
+  std::string allowed;  ///< "[1, 65536]", "ours | no_revisit | …", "" for free strings
 };
 
 /// The schema, in declaration order (what `glossy config schema` prints).
@@ -214,7 +253,7 @@ struct FieldInfo {
 /// FNV-1a 64-bit hash of the configuration's compact JSON form (log headers use it).
 [[nodiscard]] std::uint64_t ConfigHash(const Config& config);
 
-/// Name of a policy method as written in the configuration ("glossy").
+/// Name of a policy method as written in the configuration ("ours").
 [[nodiscard]] std::string_view PolicyMethodName(PolicyMethod m) noexcept;
 /// Name of a HAL backend as written in the configuration ("sim").
 [[nodiscard]] std::string_view HalBackendName(HalBackend b) noexcept;

@@ -37,7 +37,7 @@ enum class Mode : std::uint8_t { kStarting, kExplore, kRevisit, kHold, kDone };
 
 /// The mission as a whole.
 struct Mission {
-  Name method;       ///< "glossy", "no_revisits", "random_revisits", "dead_reckoning".
+  Name method;       ///< "ours", "no_revisit", "random_revisit", "dead_reckoning".
   Name hal_backend;  ///< "sim", "replay", "dds".
   Mode mode = Mode::kStarting;
   std::uint32_t submaps = 0;            ///< Closed submaps.

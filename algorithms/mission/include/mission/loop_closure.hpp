@@ -1,0 +1,165 @@
+// SPDX-License-Identifier: MIT
+// Loop closures (ARCHITECTURE.md §4.6, docs/loop-closures.md): for a newly closed submap, the
+// past submaps (not the previous one) whose predicted overlap with it is large enough, gated by
+// the Mahalanobis distance of the predicted relative pose under the joint marginal; ICP
+// point-to-plane seeded by the prediction; acceptance only when ICP converged, is not
+// degenerate, has enough inliers and a small RMSE, and agrees with the prediction within a χ²
+// gate. An accepted match becomes an XYH loop-closure factor with Γ from ICP's information,
+// never tighter than a documented floor. Every attempt is reported with its numbers and, when
+// rejected, the reason. All storage from an arena; nothing allocates after Init.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+#include <string_view>
+
+#include "alloc/arena.hpp"
+#include "alloc/fixed_vector.hpp"
+#include "alloc/status.hpp"
+#include "config/config.hpp"
+#include "features/cloud_bundle.hpp"
+#include "geometry/se3.hpp"
+#include "registration/icp.hpp"
+#include "slam/factors.hpp"
+#include "slam/pose_graph.hpp"
+#include "slam/solver.hpp"
+
+namespace glossy::mission {
+
+/// Settings (loop_closure.* of the configuration).
+struct LoopClosureOptions {
+  std::size_t max_candidates = 3;        ///< ICP attempts per closed submap at most.
+  double min_predicted_overlap = 0.3;    ///< Fraction of the new submap's cells a candidate shares.
+  double mahalanobis_gate = 11.34;       ///< χ² (3 DoF, 99 %) of the predicted relative pose.
+  double overlap_cell_m = 0.5;           ///< Cell of the coarse occupancy used for overlap.
+  registration::IcpOptions icp;          ///< Point-to-plane, seeded by the prediction.
+  std::size_t min_inliers = 200;
+  double min_inlier_ratio = 0.3;
+  double max_rmse_m = 0.08;
+  double consistency_gate = 11.34;       ///< χ² (3 DoF) of ICP's XYH against the prediction.
+  slam::Vec3 covariance_floor_xyh{1e-4, 1e-4, 3e-6};  ///< Γ ≥ diag(floor).
+  float normal_radius_m = 0.3f;          ///< Target normals for point-to-plane.
+};
+
+/// The options from the configuration (loop_closure.*, features.normal_radius_m).
+[[nodiscard]] LoopClosureOptions LoopClosureOptionsFromConfig(const config::Config& c);
+
+/// Why an attempt was not accepted.
+enum class LoopRejection : std::uint8_t {
+  kNone = 0,         ///< Accepted.
+  kOverlap,          ///< Predicted overlap below min_predicted_overlap (not attempted).
+  kMahalanobis,      ///< Relative pose outside the gate (not attempted).
+  kNotConverged,     ///< ICP did not converge.
+  kDegenerate,       ///< ICP's Hessian leaves a direction unconstrained.
+  kFewInliers,       ///< Fewer inliers than min_inliers or min_inlier_ratio.
+  kRmse,             ///< RMSE above max_rmse_m.
+  kInconsistent,     ///< ICP's result disagrees with the prediction (χ² gate).
+  kCapacity,         ///< No room for the factor (capacities.max_loop_closures or max_factors).
+};
+inline constexpr int kLoopRejectionCount = 9;
+/// "accepted", "overlap", "mahalanobis", "not_converged", "degenerate", "few_inliers", "rmse",
+/// "inconsistent", "capacity".
+[[nodiscard]] std::string_view LoopRejectionName(LoopRejection r) noexcept;
+
+/// One attempt (a candidate that passed overlap and gate, ICP run) with all its numbers.
+struct LoopAttempt {
+  std::uint32_t query = 0;      ///< The new submap (variable index = submap index).
+  std::uint32_t candidate = 0;  ///< The past submap.
+  double predicted_overlap = 0;
+  double mahalanobis = 0;            ///< χ² of the prediction against the gate.
+  slam::Vec3 predicted_xyh = slam::Vec3::Zero();  ///< L(x_candidate, x_query) predicted.
+  slam::Vec3 measured_xyh = slam::Vec3::Zero();   ///< From ICP.
+  slam::Mat3 covariance = slam::Mat3::Zero();     ///< Γ (after the floor).
+  double rmse_m = 0, inlier_ratio = 0, degeneracy = 0, consistency_chi2 = 0;
+  std::size_t inliers = 0;
+  int iterations = 0;
+  bool converged = false;
+  bool accepted = false;
+  LoopRejection reason = LoopRejection::kNone;
+};
+
+/// A past or new submap as the loop closer sees it.
+struct SubmapCloud {
+  std::span<const Eigen::Vector3f> points;  ///< Returns in the submap's base frame.
+  Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();  ///< Mean sonar origin, base frame.
+};
+
+/// Counters by reason, all time.
+struct LoopClosureStats {
+  std::uint64_t candidates_considered = 0;
+  std::uint64_t attempted = 0;  ///< ICP runs.
+  std::uint64_t accepted = 0;
+  std::array<std::uint64_t, kLoopRejectionCount> by_reason{};
+};
+
+/// Finds and validates loop closures for each new submap.
+class LoopCloser {
+ public:
+  /// Arena bytes Init needs for submaps of up to `max_points` points, `max_submaps` submaps.
+  static std::size_t RequiredBytes(const LoopClosureOptions& o, std::size_t max_points,
+                                   std::size_t max_submaps) noexcept;
+  [[nodiscard]] Status Init(alloc::Arena& arena, const LoopClosureOptions& o,
+                            std::size_t max_points, std::size_t max_submaps);
+
+  /// Registers submap `index` (0, 1, 2, … in order) so it can be a candidate later: keeps its
+  /// coarse occupancy (for overlap) in the arena. Its points must stay valid (the caller's
+  /// submap store keeps them).
+  [[nodiscard]] Status AddSubmap(std::uint32_t index, const SubmapCloud& cloud);
+
+  /// For submap `query` (already a variable of `graph`, the solver factorised with it, i.e.
+  /// after the odometry update): considers every past submap except query − 1, predicts the
+  /// relative pose from the graph's current values and the solver's joint marginal, runs ICP on
+  /// the best `max_candidates` by predicted overlap that pass the gate, and appends a kLoopXYH
+  /// factor to `graph` for each accepted one. `clouds[i]` is submap i (i ≤ query). Calls
+  /// `on_attempt` for every attempt (accepted or not); candidates rejected before ICP only count
+  /// in the stats. Returns the number of factors added.
+  template <class OnAttempt>
+  Result<std::size_t> Close(std::uint32_t query, std::span<const SubmapCloud> clouds,
+                            slam::PoseGraph& graph, slam::PoseGraphSolver& solver,
+                            OnAttempt&& on_attempt);
+
+  [[nodiscard]] const LoopClosureStats& Stats() const noexcept { return stats_; }
+
+ private:
+  // One attempt at (query, candidate) after the gates: ICP and validation. Non-template part.
+  Result<LoopAttempt> Attempt(std::uint32_t query, std::uint32_t candidate,
+                              std::span<const SubmapCloud> clouds, slam::PoseGraph& graph,
+                              slam::PoseGraphSolver& solver, double overlap);
+  // Candidates of `query` that pass overlap and gate, best overlap first, into candidates_.
+  Status Select(std::uint32_t query, std::span<const SubmapCloud> clouds, slam::PoseGraph& graph,
+                slam::PoseGraphSolver& solver);
+
+  struct Scored {
+    std::uint32_t submap = 0;
+    double overlap = 0;
+  };
+  LoopClosureOptions options_;
+  LoopClosureStats stats_;
+  features::CloudBundle target_;       // the candidate's tree and normals
+  alloc::FixedVector<Scored> candidates_;
+  // Coarse occupancy per submap (implementation's choice of layout), from the arena.
+  std::span<std::uint32_t> cells_;     // sorted coarse cell keys, `cells_per_submap_` each
+  std::span<std::uint32_t> cell_count_;
+  std::size_t cells_per_submap_ = 0;
+  std::size_t max_submaps_ = 0;
+};
+
+template <class OnAttempt>
+Result<std::size_t> LoopCloser::Close(std::uint32_t query, std::span<const SubmapCloud> clouds,
+                                      slam::PoseGraph& graph, slam::PoseGraphSolver& solver,
+                                      OnAttempt&& on_attempt) {
+  GLOSSY_RETURN_IF_ERROR(Select(query, clouds, graph, solver));
+  std::size_t added = 0;
+  for (std::size_t i = 0; i < candidates_.size(); ++i) {
+    Result<LoopAttempt> a =
+        Attempt(query, candidates_[i].submap, clouds, graph, solver, candidates_[i].overlap);
+    if (!a.ok()) return a.status();
+    if (a->accepted) ++added;
+    on_attempt(*a);
+  }
+  return added;
+}
+
+}  // namespace glossy::mission

@@ -1,0 +1,134 @@
+// SPDX-License-Identifier: MIT
+// Algorithm 1 (ARCHITECTURE.md §4.9, docs/policy.md) and the paper's baselines, one switch
+// apart. After each closed submap: if U_r > 1 (and the method revisits), take the top-N GloSSy
+// candidates (not the newest submaps, not one revisited or failed within a configurable number
+// of submaps), build a revisit path for each along the cached RRT, U_k by virtual odometry
+// along it normalised by max U_k, Gain_k along it normalised by max Gain_k,
+// P_k = −(α·U_k − (1−α)·Gain_k), and fly the best; with no reachable candidate, or U_r ≤ 1,
+// next-best-view. `random_revisit` takes a uniformly random reachable past submap (seeded);
+// `no_revisit` and `dead_reckoning` only explore. Every decision carries all its terms.
+// All storage from an arena; nothing allocates after Init.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <random>
+#include <span>
+#include <string_view>
+
+#include "alloc/arena.hpp"
+#include "alloc/fixed_vector.hpp"
+#include "alloc/status.hpp"
+#include "config/config.hpp"
+#include "geometry/se3.hpp"
+#include "planning/collision.hpp"
+#include "planning/nbv.hpp"
+#include "saliency/glossy.hpp"
+#include "slam/uncertainty.hpp"
+
+namespace glossy::policy {
+
+/// The paper's methods (policy.method).
+using Method = config::PolicyMethod;
+
+/// Settings (policy.*, planner.virtual_velocity_mps, slam.* for virtual odometry, hal.seed).
+struct PolicyOptions {
+  Method method = Method::kOurs;
+  std::size_t revisit_candidates = 3;     ///< Table III N.
+  double allowed_d_opt = 0.1;             ///< D(Σ_allow) of Eq. 5.
+  double alpha = 0.6;                     ///< Eq. 6.
+  std::size_t exclude_recent = 2;         ///< The newest submaps are never candidates.
+  std::size_t cooldown_submaps = 5;       ///< Revisited or failed: skipped for so many submaps.
+  double reached_m = 0.75;                ///< A revisit ends this close to its target.
+  slam::VirtualOdometryModel virtual_odometry;
+  std::size_t max_submaps = 200;
+  std::size_t max_path = 64;              ///< Waypoints of a path (hal::kMaxWaypoints).
+  std::uint64_t seed = 1;                 ///< random_revisit's generator.
+};
+
+/// The options from the configuration.
+[[nodiscard]] PolicyOptions PolicyOptionsFromConfig(const config::Config& c);
+
+/// What the vehicle does next.
+enum class Action : std::uint8_t {
+  kExplore,   ///< Next-best-view: `path` is the best branch (root first).
+  kRevisit,   ///< `path` leads to the chosen candidate's base pose.
+  kComplete,  ///< Exploration is complete (no branch worth planner.nbv_min_gain).
+  kHold,      ///< No plan (the start pose is blocked in the map): hold position.
+};
+[[nodiscard]] std::string_view ActionName(Action a) noexcept;  ///< "explore", "revisit", …
+
+/// One candidate of a decision, with every term of Eq. 6 and 7.
+struct CandidateTerms {
+  std::uint32_t submap = 0;
+  double glossy_score = 0;  ///< S_s (random_revisit: 0).
+  bool reachable = false;   ///< A collision-free revisit path exists.
+  double path_length_m = 0;
+  std::size_t path_poses = 0;
+  double u_k_raw = 0;       ///< D(Σ_k) / D(Σ_allow) at the path's end.
+  double u_k = 0;           ///< Normalised by max U_k over the reachable candidates.
+  double gain_raw = 0;      ///< Unknown voxels swept along the path.
+  double gain_k = 0;        ///< Normalised by max Gain_k.
+  double p_k = 0;           ///< −(α·U_k − (1−α)·Gain_k).
+  bool chosen = false;
+};
+
+/// Everything that went into one decision.
+struct Decision {
+  static constexpr std::size_t kMaxCandidates = 16;
+  std::uint32_t at_submap = 0;   ///< Closed submaps when it was made.
+  double u_r = 0;                ///< U_r at the decision.
+  bool triggered = false;        ///< U_r > 1 and the method revisits.
+  bool continuing = false;       ///< An ongoing revisit was kept (same target, new path).
+  Action action = Action::kExplore;
+  std::size_t candidate_count = 0;
+  std::array<CandidateTerms, kMaxCandidates> candidates{};
+  std::int32_t chosen = -1;      ///< Index into candidates, -1 when none.
+  std::string_view reason;       ///< Why (static text): "u_r_below_threshold", "no_candidates", …
+  double nbv_value = 0;          ///< Best branch value of the next-best-view call (when made).
+  std::span<const planning::PlanPose> path;  ///< Valid until the next Decide.
+};
+
+/// What Decide needs from the rest of the pipeline.
+struct DecisionInputs {
+  std::uint32_t submaps = 0;        ///< Closed submaps so far (the newest is submaps − 1).
+  planning::PlanPose current;       ///< The vehicle now (estimated), for planning.
+  geometry::Pose3 x_r;              ///< The newest base pose (estimate) …
+  slam::Mat6 sigma_r = slam::Mat6::Zero();  ///< … and its 6 × 6 tangent marginal.
+  double u_r = 0;                   ///< U_r of Eq. 5.
+  std::span<const geometry::Pose3> bases;  ///< Base pose estimate of every closed submap.
+  const saliency::GlossyIndex* index = nullptr;
+};
+
+/// The policy.
+class Policy {
+ public:
+  static std::size_t RequiredBytes(const PolicyOptions& o) noexcept;
+  [[nodiscard]] Status Init(alloc::Arena& arena, const PolicyOptions& o);
+
+  /// Algorithm 1 for the submap just closed. Uses the planner's cached tree (RevisitPath,
+  /// PathGain) or grows it (Plan) with `cc`, which must be up to date with the global map.
+  [[nodiscard]] Result<const Decision*> Decide(const DecisionInputs& in,
+                                               planning::NbvPlanner& planner,
+                                               planning::CollisionChecker& cc);
+  /// Tells the policy that a loop closure with `submap` was accepted (ends a revisit of it).
+  void OnLoopClosure(std::uint32_t submap) noexcept;
+
+  [[nodiscard]] bool Revisiting() const noexcept { return target_ >= 0; }
+  [[nodiscard]] std::uint64_t Revisits() const noexcept { return revisits_; }  ///< Started.
+  [[nodiscard]] const Decision& Last() const noexcept { return decision_; }
+
+ private:
+  PolicyOptions options_;
+  Decision decision_;
+  alloc::FixedVector<planning::PlanPose> path_;
+  alloc::FixedVector<planning::PlanPose> scratch_;
+  alloc::FixedVector<geometry::Pose3> virtual_path_;
+  std::span<std::int64_t> blocked_until_;  // per submap: skipped while submaps < this
+  std::int32_t target_ = -1;               // the submap being revisited
+  std::uint64_t revisits_ = 0;
+  std::mt19937_64 rng_;
+};
+
+}  // namespace glossy::policy
