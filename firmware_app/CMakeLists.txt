@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
 # firmware_app: start-up shared by glossyd and the tools (config arguments, memory plan), and
 # the glossyd executable.
-add_library(glossy_firmware_app STATIC src/memory_layout.cpp src/startup.cpp src/evaluation.cpp)
+add_library(glossy_firmware_app STATIC src/memory_layout.cpp src/startup.cpp src/evaluation.cpp
+            src/mission_run.cpp)
 target_include_directories(glossy_firmware_app PUBLIC include)
 target_link_libraries(glossy_firmware_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap glossy_mapping
                       glossy_features glossy_saliency

@@ -458,3 +458,8 @@ glossy_add_gtest(NAME policy_tests LABEL functional TIMEOUT 300
 glossy_add_gtest(NAME evaluation_tests LABEL unit
   SOURCES firmware_app/evaluation_test.cpp support/gtest_main.cpp
   LIBS glossy_firmware_app)
+include(missions.cmake)
+glossy_add_gtest(NAME pipeline_tests LABEL functional TIMEOUT 300
+  SOURCES algorithms/mission/pipeline_test.cpp support/gtest_main.cpp
+  LIBS glossy_mission glossy_hal_sim glossy_hal_replay glossy_config)
+include(vocab_cli.cmake)

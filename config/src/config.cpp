@@ -80,7 +80,7 @@ void VisitFields(Config_& c, V& v) {
   v.Real("planner.depth_margin_m", c.planner.depth_margin_m, 0.0, 100.0);
 
   v.Choice("policy.method", c.policy.method, kPolicyNames);
-  v.Integer("policy.revisit_candidates", c.policy.revisit_candidates, 1, 64);
+  v.Integer("policy.revisit_candidates", c.policy.revisit_candidates, 1, 16);
   v.Real("policy.allowed_d_opt", c.policy.allowed_d_opt, 1e-12, 1e6);
   v.Real("policy.alpha", c.policy.alpha, 0.0, 1.0);
   v.Integer("policy.exclude_recent_submaps", c.policy.exclude_recent_submaps, 1, 1000);
@@ -105,6 +105,7 @@ void VisitFields(Config_& c, V& v) {
   v.Real("loop_closure.degeneracy_ratio", c.loop_closure.degeneracy_ratio, 0.0, 0.999);
   v.Real("loop_closure.consistency_gate", c.loop_closure.consistency_gate, 0.0, 1e6);
   v.Vector("loop_closure.covariance_floor_xyh", c.loop_closure.covariance_floor_xyh, 1e-12, 1.0);
+  v.Real("loop_closure.normal_radius_m", c.loop_closure.normal_radius_m, 0.01, 10.0);
 
   v.Integer("mission.submaps", c.mission.submaps, 1, 100000);
   v.Real("mission.max_duration_s", c.mission.max_duration_s, 1.0, 1e7);

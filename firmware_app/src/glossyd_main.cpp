@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // glossyd: the onboard active-SLAM module. It loads the configuration, reserves its memory
-// plan, and (until the mission pipeline lands) prints the plan and exits.
+// plan, and either flies a simulated mission in lockstep (--hal sim --out DIR) or prints the
+// plan and exits.
 #include <cinttypes>
+#include <csignal>
 #include <cstdio>
 #include <cstring>
 #include <string>
@@ -9,18 +11,35 @@
 #include "alloc/allocation_counter.hpp"
 #include "alloc/memory_plan.hpp"
 #include "config/config.hpp"
+#include "firmware_app/mission_run.hpp"
 #include "firmware_app/startup.hpp"
-#include "slam/pose_graph.hpp"
-#include "slam/solver.hpp"
 
 namespace {
 
 constexpr const char* kUsage =
-    "usage: glossyd [--config FILE] [--set path=value]... [--print-config] [--help]\n"
+    "usage: glossyd [--hal sim] [--world FILE] [--seed N] [--method M] [--submaps N] [--out DIR]\n"
+    "               [--config FILE] [--set path=value]... [--print-config] [--quiet] [--help]\n"
     "\n"
     "Starts Glossy on the embedded default configuration, overridden by FILE and by each\n"
-    "--set (for example --set memory.budget_bytes=1000000). Prints the memory plan.\n"
-    "  --print-config  print the effective configuration as JSON and exit\n";
+    "--set (for example --set memory.budget_bytes=1000000), and reserves its memory plan.\n"
+    "With --out DIR it flies a simulated mission in lockstep (the simulator steps only when the\n"
+    "pipeline asks for the next sample, so the mission is a function of configuration, world and\n"
+    "seed) and writes its outputs in DIR (docs/mission-outputs.md); without it, it prints the\n"
+    "memory plan and exits.\n"
+    "  --hal sim       the simulator backend (the only one that flies missions in this build)\n"
+    "  --world FILE    hal.world_file (default config/worlds/tank.json)\n"
+    "  --seed N        hal.seed\n"
+    "  --method M      policy.method: ours, no_revisit, random_revisit or dead_reckoning\n"
+    "  --submaps N     mission.submaps: end after N submaps (default 25)\n"
+    "  --quiet         no progress line per submap\n"
+    "  --print-config  print the effective configuration as JSON and exit\n"
+    "The mission ends after N submaps, when exploration is complete, or on SIGINT/SIGTERM, and\n"
+    "writes its outputs in every case. A progress line per submap goes to stderr, one JSON\n"
+    "summary line to stdout.\n";
+
+volatile std::sig_atomic_t g_stop = 0;
+
+extern "C" void OnSignal(int) { g_stop = 1; }
 
 }  // namespace
 
@@ -31,26 +50,61 @@ int main(int argc, char** argv) {
   // saw exactly that one allocation).
   static char stdout_buffer[BUFSIZ];
   std::setvbuf(stdout, stdout_buffer, _IOLBF, sizeof stdout_buffer);
+
   firmware_app::ConfigArgs config_args;
-  bool print_config = false;
+  bool print_config = false, quiet = false;
+  std::string out_dir, hal = "sim";
+  // Mission options are configuration values: they enter the configuration (and its hash) as
+  // --set overrides after every --config and --set of the command line.
+  std::vector<std::string> mission_sets;
   for (int i = 1; i < argc; ++i) {
     std::string error;
+    const std::string a = argv[i];
     if (config_args.Consume(argc, argv, i, error)) {
       if (!error.empty()) {
         std::fprintf(stderr, "glossyd: %s\n%s", error.c_str(), kUsage);
         return firmware_app::kExitUsage;
       }
-    } else if (std::strcmp(argv[i], "--print-config") == 0) {
+    } else if (a == "--print-config") {
       print_config = true;
-    } else if (std::strcmp(argv[i], "--help") == 0 || std::strcmp(argv[i], "-h") == 0) {
+    } else if (a == "--quiet") {
+      quiet = true;
+    } else if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
       return firmware_app::kExitOk;
+    } else if (a == "--hal" || a == "--world" || a == "--seed" || a == "--method" ||
+               a == "--submaps" || a == "--out") {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "glossyd: %s needs a value\n%s", a.c_str(), kUsage);
+        return firmware_app::kExitUsage;
+      }
+      const std::string v = argv[++i];
+      if (a == "--hal") {
+        hal = v;
+      } else if (a == "--out") {
+        out_dir = v;
+      } else if (a == "--world") {
+        mission_sets.push_back("hal.world_file=\"" + v + "\"");
+      } else if (a == "--seed") {
+        mission_sets.push_back("hal.seed=" + v);
+      } else if (a == "--method") {
+        mission_sets.push_back("policy.method=\"" + v + "\"");
+      } else {
+        mission_sets.push_back("mission.submaps=" + v);
+      }
     } else {
       std::fprintf(stderr, "glossyd: unknown argument '%s'\n%s", argv[i], kUsage);
       return firmware_app::kExitUsage;
     }
   }
-
+  if (hal != "sim") {
+    std::fprintf(stderr,
+                 "glossyd: --hal %s: only the simulator flies missions in this build (the "
+                 "threaded runtime for replay and DDS is issue 13)\n%s",
+                 hal.c_str(), kUsage);
+    return firmware_app::kExitUsage;
+  }
+  for (std::string& s : mission_sets) config_args.load.overrides.push_back(std::move(s));
   config::Config config;
   if (!firmware_app::LoadOrReport("glossyd", config_args, config))
     return firmware_app::kExitFailure;
@@ -58,30 +112,25 @@ int main(int argc, char** argv) {
     std::printf("%s\n", config::ToJsonString(config).c_str());
     return firmware_app::kExitOk;
   }
-
   alloc::MemoryPlan plan;
   if (!firmware_app::ReserveOrReport("glossyd", config, plan)) return firmware_app::kExitFailure;
-  // Components that exist take their storage from the plan now, so a plan that is too small
-  // for them fails here, at start, and the report shows what they use.
-  slam::PoseGraph graph;
-  slam::PoseGraphSolver solver;
-  Status s = graph.Init(*plan.Get("slam.graph"), config.capacities.max_submaps,
-                        config.capacities.max_factors);
-  if (s.ok()) {
-    s = solver.Init(*plan.Get("slam.solver"),
-                    {config.capacities.max_submaps, config.capacities.max_factors,
-                     config.capacities.max_factor_blocks});
-  }
-  if (!s.ok()) {
-    std::fprintf(stderr, "glossyd: refusing to start: pose graph: %s\n", s.c_str());
-    return firmware_app::kExitFailure;
+  const std::uint64_t hash = config::ConfigHash(config);
+  if (!out_dir.empty()) {
+    std::signal(SIGINT, OnSignal);
+    std::signal(SIGTERM, OnSignal);
+    std::fprintf(stderr, "glossyd: configuration %016" PRIx64 ", %s in %s, seed %llu, %s\n", hash,
+                 std::string(config::PolicyMethodName(config.policy.method)).c_str(),
+                 config.hal.world_file.c_str(), static_cast<unsigned long long>(config.hal.seed),
+                 plan.FormatTable().c_str());
+    firmware_app::MissionRunOptions options;
+    options.out_dir = out_dir;
+    options.progress = !quiet;
+    return firmware_app::RunSimMission(config, plan, options, g_stop);
   }
   // Start-up ends here: the report is composed first, since composing it allocates.
   const std::string report = plan.FormatTable();
   const std::string budget = alloc::FormatBytes(config.memory.budget_bytes);
-  const std::uint64_t hash = config::ConfigHash(config);
   plan.Seal();
-
   std::fprintf(stderr, "glossyd: configuration %016" PRIx64 ", memory plan reserved and sealed\n",
                hash);
   std::printf("memory plan (budget %llu bytes = %s):\n%s",
@@ -89,8 +138,8 @@ int main(int argc, char** argv) {
               report.c_str());
   std::fflush(stdout);
   std::fprintf(stderr,
-               "glossyd: the mission pipeline is not in this build; exiting "
-               "(heap allocations after seal: %" PRIu64 ")\n",
+               "glossyd: no --out DIR: not flying a mission; exiting (heap allocations after "
+               "seal: %" PRIu64 ")\n",
                alloc::PostSealAllocations());
   return firmware_app::kExitOk;
 }

@@ -43,8 +43,10 @@ TEST(MemoryLayout, DefaultPlanFitsItsBudgetAndReserves) {
   const mapping::GlobalMapOptions map = mapping::MapOptionsFromConfig(c, Eigen::Vector3d::Zero());
   EXPECT_EQ(Bytes(plan, "map.octree"), 2 * mapping::GlobalMap::OctreeBoundBytes(map));
   EXPECT_EQ(plan.Get("map.octree"), nullptr);
-  EXPECT_EQ(plan.HeapBoundBytes(),
-            Bytes(plan, "map.octree") + mapping::GlobalMap::FixedHeapBytes());
+  EXPECT_EQ(Bytes(plan, "saliency.vocabulary"), 50u * 352u * 4u);
+  EXPECT_EQ(plan.HeapBoundBytes(), Bytes(plan, "map.octree") +
+                                       mapping::GlobalMap::FixedHeapBytes() +
+                                       Bytes(plan, "saliency.vocabulary"));
   EXPECT_NE(plan.Get("queue.sonar"), nullptr);
   // The pose graph and its solver fit the lines sized by their RequiredBytes.
   slam::PoseGraph graph;
@@ -61,10 +63,13 @@ TEST(MemoryLayout, DefaultPlanFitsItsBudgetAndReserves) {
 
 TEST(MemoryLayout, SizesFollowTheCapacities) {
   alloc::MemoryPlan small, large;
-  ASSERT_TRUE(PlanMemory(Default({"capacities.max_submaps=10"}), small).ok());
-  ASSERT_TRUE(PlanMemory(Default({"capacities.max_submaps=20"}), large).ok());
-  EXPECT_EQ(Bytes(large, "submap.points"), 2 * Bytes(small, "submap.points"));
-  EXPECT_EQ(Bytes(small, "submap.points"), 10u * 100u * 96u * 12u);
+  ASSERT_TRUE(PlanMemory(Default({"capacities.max_submaps=10", "mission.submaps=5"}), small).ok());
+  ASSERT_TRUE(PlanMemory(Default({"capacities.max_submaps=20", "mission.submaps=5"}), large).ok());
+  // The mission's store holds every submap's returns (12 B a point) and a few records each.
+  const std::size_t grown = Bytes(large, "mission.store") - Bytes(small, "mission.store");
+  EXPECT_GE(grown, 10u * 100u * 96u * 12u);
+  EXPECT_LT(grown, 10u * (100u * 96u * 12u + 1024u));
+  EXPECT_GT(Bytes(large, "map.submaps"), Bytes(small, "map.submaps"));
   alloc::MemoryPlan deep;
   ASSERT_TRUE(PlanMemory(Default({"queues.sonar_depth=64"}), deep).ok());
   alloc::MemoryPlan shallow;

@@ -1,1 +1,15 @@
 // SPDX-License-Identifier: MIT
+#include "mission/from_config.hpp"
+
+namespace glossy::mission {
+
+features::DescribeOptions DescribeOptionsFromConfig(const config::Config& c) {
+  features::DescribeOptions o;
+  o.normal_radius_m = static_cast<float>(c.features.normal_radius_m);
+  o.harris.radius = static_cast<float>(c.features.harris_radius_m);
+  o.harris.threshold = static_cast<float>(c.features.harris_threshold);
+  o.shot_radius_m = static_cast<float>(c.features.shot_radius_m);
+  return o;
+}
+
+}  // namespace glossy::mission

@@ -1,1 +1,608 @@
 // SPDX-License-Identifier: MIT
+#include "mission/pipeline.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <new>
+
+#include "alloc/checked_size.hpp"
+#include "geometry/projections.hpp"
+#include "hal/sonar_geometry.hpp"
+#include "mapping/from_config.hpp"
+#include "mission/from_config.hpp"
+#include "planning/from_config.hpp"
+#include "slam/uncertainty.hpp"
+
+namespace glossy::mission {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double MsSince(Clock::time_point t0) noexcept {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// The planning pose of a rigid pose: position and heading (a hovering vehicle).
+planning::PlanPose ToPlan(const geometry::Pose3& x) noexcept {
+  return {x.t, geometry::WorldXYH(x)[2]};
+}
+
+geometry::Pose3 FromPlan(const planning::PlanPose& p) noexcept {
+  return {geometry::FromEulerZYX(0, 0, p.yaw_rad), p.position};
+}
+
+constexpr std::array<std::string_view, kStageCount> kStageNames = {
+    "features", "saliency", "pose_graph", "loop_closures", "map", "policy"};
+
+// The arena lines of the pipeline (AddToPlan and Init agree through these names).
+constexpr const char* kStore = "mission.store";
+constexpr const char* kBuilder = "submap.builder";
+constexpr const char* kSubmapMaps = "map.submaps";
+constexpr const char* kFeatures = "features.bundle";
+constexpr const char* kIndex = "saliency.index";
+constexpr const char* kLoops = "registration.loops";
+constexpr const char* kGraph = "slam.graph";
+constexpr const char* kSolver = "slam.solver";
+constexpr const char* kGlobal = "map.global";
+constexpr const char* kPlanner = "planner.rrt";
+constexpr const char* kPolicy = "policy";
+
+std::size_t PointsPerSubmap(const PipelineOptions& o) noexcept {
+  return (alloc::CheckedSize(o.scans_per_submap) * o.beams_per_scan).value();
+}
+
+mapping::SubmapMapCapacity SubmapCapacity(const PipelineOptions& o) noexcept {
+  return {(alloc::CheckedSize(2) * o.scans_per_submap).value(), PointsPerSubmap(o)};
+}
+
+// The per-submap records and views, the point pool, the fusion batch and the base poses.
+alloc::CheckedSize StoreBytes(const PipelineOptions& o) noexcept {
+  using C = alloc::CheckedSize;
+  const C n(o.max_submaps);
+  return n * PointsPerSubmap(o) * sizeof(Eigen::Vector3f) + n * sizeof(SubmapRecord) +
+         n * sizeof(SubmapCloud) + n * sizeof(mapping::SubmapAt) + n * sizeof(geometry::Pose3) +
+         C(5 * 64);
+}
+
+alloc::CheckedSize SubmapMapsBytes(const PipelineOptions& o) noexcept {
+  using C = alloc::CheckedSize;
+  return C(o.max_submaps) * (C(mapping::SubmapMap::RequiredBytes(SubmapCapacity(o))) +
+                             sizeof(mapping::SubmapMap)) +
+         C(64);
+}
+
+alloc::CheckedSize FeatureBytes(const PipelineOptions& o) noexcept {
+  using C = alloc::CheckedSize;
+  return C(features::CloudBundle::RequiredBytes(PointsPerSubmap(o), o.max_keypoints)) +
+         C((o.dictionary_size + 63) / 64) * 8 + C(o.dictionary_size) * 4 + C(2 * 64);
+}
+
+}  // namespace
+
+std::string_view StageName(Stage s) noexcept { return kStageNames[static_cast<std::size_t>(s)]; }
+
+void StageTime::Add(double ms) noexcept {
+  last_ms = ms;
+  total_ms += ms;
+  ++runs;
+  mean_ms = total_ms / static_cast<double>(runs);
+  max_ms = std::max(max_ms, ms);
+}
+
+PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::Vector3d& start_m) {
+  PipelineOptions o;
+  const auto& cap = c.capacities;
+  o.scans_per_submap = cap.scans_per_submap;
+  o.beams_per_scan = cap.beams_per_scan;
+  o.max_submaps = cap.max_submaps;
+  o.max_factors = cap.max_factors;
+  o.max_factor_blocks = cap.max_factor_blocks;
+  o.max_loop_closures = cap.max_loop_closures;
+  o.max_keypoints = cap.max_keypoints_per_submap;
+  o.dictionary_size = c.saliency.dictionary_size;
+  const auto v3 = [](const config::Vec3& v) { return slam::Vec3(v[0], v[1], v[2]); };
+  o.odometry_xyh_variance = v3(c.slam.odometry_xyh_variance);
+  o.absolute_zpr_variance = v3(c.slam.absolute_zpr_variance);
+  o.prior_variances << slam::Vec3::Constant(c.slam.prior_position_variance_m2),
+      slam::Vec3::Constant(c.slam.prior_rotation_variance_rad2);
+  o.vehicle_box_m = v3(c.planner.vehicle_box_m);
+  o.refusion_tolerance_m = c.map.refusion_tolerance_m;
+  o.refusion_tolerance_rad = c.map.refusion_tolerance_rad;
+  o.map = mapping::MapOptionsFromConfig(c, start_m);
+  o.nbv = planning::NbvOptionsFromConfig(c);
+  o.policy = policy::PolicyOptionsFromConfig(c);
+  o.loop_closure = LoopClosureOptionsFromConfig(c);
+  o.describe = DescribeOptionsFromConfig(c);
+  o.loop_closures = c.policy.method != config::PolicyMethod::kDeadReckoning;
+  o.start_m = start_m;
+  return o;
+}
+
+Pipeline::~Pipeline() {
+  for (std::size_t i = 0; i < maps_constructed_; ++i) maps_[i].~SubmapMap();
+}
+
+Status Pipeline::AddToPlan(const PipelineOptions& o, alloc::MemoryPlan& plan) {
+  using C = alloc::CheckedSize;
+  const slam::PoseGraphSolver::Capacities solver{o.max_submaps, o.max_factors, o.max_factor_blocks};
+  const std::size_t cells = mapping::GlobalMap::CellCount(o.map);
+  // The planner's size is linear in the voxels (4 B each) plus its node capacity (bounded by
+  // the schema): with fewer than 2^61 voxels it cannot wrap.
+  const C planner = cells > alloc::kSizeOverflow / 8
+                        ? C::Overflow()
+                        : C(planning::NbvPlanner::RequiredBytes(o.nbv, cells));
+  struct Line {
+    const char* name;
+    C bytes;
+    const char* basis;
+  };
+  const Line lines[] = {
+      {kBuilder, C(submap::SubmapBuilder::RequiredBytes(o.scans_per_submap, o.beams_per_scan)),
+       "SubmapBuilder::RequiredBytes(scans_per_submap, beams_per_scan)"},
+      {kStore, StoreBytes(o),
+       "max_submaps x (scans_per_submap x beams_per_scan x 12 B points + records)"},
+      {kSubmapMaps, SubmapMapsBytes(o),
+       "max_submaps x SubmapMap::RequiredBytes(2 x scans_per_submap observations, "
+       "scans_per_submap x beams_per_scan ranges)"},
+      {kFeatures, FeatureBytes(o),
+       "CloudBundle::RequiredBytes(scans_per_submap x beams_per_scan, "
+       "max_keypoints_per_submap) + word set"},
+      {kIndex, C(saliency::GlossyIndex::RequiredBytes(o.max_submaps, o.dictionary_size)),
+       "GlossyIndex::RequiredBytes(max_submaps, dictionary_size): W_s, counts, postings"},
+      {kLoops, C(LoopCloser::RequiredBytes(o.loop_closure, PointsPerSubmap(o), o.max_submaps)),
+       "LoopCloser::RequiredBytes: a candidate's tree and normals, coarse cells per submap"},
+      {kGraph, C(slam::PoseGraph::RequiredBytes(o.max_submaps, o.max_factors)),
+       "PoseGraph::RequiredBytes(max_submaps, max_factors)"},
+      {kSolver, C(slam::PoseGraphSolver::RequiredBytes(solver)),
+       "PoseGraphSolver::RequiredBytes(max_submaps, max_factors, max_factor_blocks)"},
+      {kGlobal, C(mapping::GlobalMap::RequiredBytes(o.map)),
+       "GlobalMap::RequiredBytes(map volume / voxel_resolution_m, max_submaps)"},
+      {kPlanner, planner, "NbvPlanner::RequiredBytes(rrt_max_nodes, map voxels)"},
+      {kPolicy, C(policy::Policy::RequiredBytes(o.policy)),
+       "Policy::RequiredBytes(max_submaps, rrt_max_nodes + 1 revisit poses)"},
+  };
+  for (const Line& line : lines) {
+    GLOSSY_RETURN_IF_ERROR(plan.Add(line.name, line.bytes.value(), line.basis));
+  }
+  // Heap that OctoMap allocates itself, bounded by the map volume: the global map's mirror (the
+  // previous one lives on in the collision checker while the next is built) and the key-space
+  // tree and key ray the global map holds from construction; the vocabulary, read at start.
+  GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound(
+      "map.octree", (C(2) * mapping::GlobalMap::OctreeBoundBytes(o.map)).value(),
+      "2 x GlobalMap::OctreeBoundBytes(map volume): OctoMap mirror, every voxel known, unpruned"));
+  GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound("map.octomap_keys", mapping::GlobalMap::FixedHeapBytes(),
+                                           "GlobalMap::FixedHeapBytes(): OctoMap key ray x 2"));
+  GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound(
+      "saliency.vocabulary", (C(o.dictionary_size) * features::kShotSize * sizeof(float)).value(),
+      "dictionary_size x 352 floats (read at start)"));
+  return Status::Ok();
+}
+
+Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
+                      const saliency::Vocabulary& vocabulary) {
+  if (initialized_) return Status::Error(ErrorCode::kFailedPrecondition, "pipeline: Init twice");
+  if (vocabulary.size() != o.dictionary_size || vocabulary.dimension() != features::kShotSize) {
+    return Status::Error(ErrorCode::kInvalidArgument,
+                         "pipeline: the vocabulary has %zu words of dimension %zu; the "
+                         "configuration asks for saliency.dictionary_size %zu SHOT352 words",
+                         vocabulary.size(), vocabulary.dimension(), o.dictionary_size);
+  }
+  options_ = o;
+  vocabulary_ = &vocabulary;
+  // Every line AddToPlan added, looked up once.
+  const char* const names[] = {kStore, kBuilder, kSubmapMaps, kFeatures, kIndex, kLoops,
+                               kGraph, kSolver,  kGlobal,     kPlanner,  kPolicy};
+  std::array<alloc::Arena*, std::size(names)> arenas{};
+  for (std::size_t i = 0; i < arenas.size(); ++i) {
+    arenas[i] = plan.Get(names[i]);
+    if (arenas[i] == nullptr) {
+      return Status::Error(ErrorCode::kFailedPrecondition,
+                           "pipeline: the memory plan has no line %s (Pipeline::AddToPlan)",
+                           names[i]);
+    }
+  }
+  alloc::Arena& store = *arenas[0];
+  alloc::Arena& builder = *arenas[1];
+  alloc::Arena& submap_maps = *arenas[2];
+  alloc::Arena& feature = *arenas[3];
+  alloc::Arena& index = *arenas[4];
+  alloc::Arena& loops = *arenas[5];
+  alloc::Arena& graph = *arenas[6];
+  alloc::Arena& solver = *arenas[7];
+  alloc::Arena& global = *arenas[8];
+  alloc::Arena& planner = *arenas[9];
+  alloc::Arena& policy = *arenas[10];
+
+  const std::size_t points = PointsPerSubmap(o);
+  dr_ = nav::DeadReckoning(o.start_m.x(), o.start_m.y());
+  GLOSSY_RETURN_IF_ERROR(builder_.Init(builder, o.scans_per_submap, o.beams_per_scan));
+  GLOSSY_RETURN_IF_ERROR(store.AllocateInto(point_pool_, o.max_submaps * points));
+  GLOSSY_RETURN_IF_ERROR(records_.Init(store, o.max_submaps));
+  GLOSSY_RETURN_IF_ERROR(clouds_.Init(store, o.max_submaps));
+  GLOSSY_RETURN_IF_ERROR(batch_.Init(store, o.max_submaps));
+  GLOSSY_RETURN_IF_ERROR(bases_.Init(store, o.max_submaps));
+  Result<std::span<mapping::SubmapMap>> raw = [&]() -> Result<std::span<mapping::SubmapMap>> {
+    Result<void*> p = submap_maps.Allocate(o.max_submaps * sizeof(mapping::SubmapMap),
+                                           alignof(mapping::SubmapMap));
+    if (!p.ok()) return p.status();
+    return std::span<mapping::SubmapMap>(static_cast<mapping::SubmapMap*>(*p), o.max_submaps);
+  }();
+  if (!raw.ok()) return raw.status();
+  maps_ = *raw;
+  for (std::size_t i = 0; i < o.max_submaps; ++i) {
+    new (&maps_[i]) mapping::SubmapMap(o.map.resolution_m);
+    ++maps_constructed_;
+    GLOSSY_RETURN_IF_ERROR(maps_[i].Init(submap_maps, SubmapCapacity(o)));
+  }
+  GLOSSY_RETURN_IF_ERROR(bundle_.Init(feature, points, o.max_keypoints));
+  GLOSSY_RETURN_IF_ERROR(feature.AllocateInto(word_bits_, (o.dictionary_size + 63) / 64));
+  GLOSSY_RETURN_IF_ERROR(feature.AllocateInto(words_, o.dictionary_size));
+  GLOSSY_RETURN_IF_ERROR(index_.Init(index, o.max_submaps, o.dictionary_size));
+  GLOSSY_RETURN_IF_ERROR(loops_.Init(loops, o.loop_closure, points, o.max_submaps));
+  GLOSSY_RETURN_IF_ERROR(graph_.Init(graph, o.max_submaps, o.max_factors));
+  GLOSSY_RETURN_IF_ERROR(solver_.Init(solver, {o.max_submaps, o.max_factors, o.max_factor_blocks}));
+  GLOSSY_RETURN_IF_ERROR(map_.Init(global, o.map));
+  cc_ = std::make_unique<planning::CollisionChecker>(o.vehicle_box_m);
+  cc_->Update(map_);
+  GLOSSY_RETURN_IF_ERROR(planner_.Init(planner, o.nbv, map_));
+  GLOSSY_RETURN_IF_ERROR(policy_.Init(policy, o.policy));
+  correction_ = geometry::Pose3{};
+  initialized_ = true;
+  return Status::Ok();
+}
+
+bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
+  dr_.OnSample(s);
+  const auto* scan = std::get_if<hal::SonarScan>(&s);
+  if (scan == nullptr || !initialized_) return false;
+  if (first_stamp_us_ < 0) first_stamp_us_ = scan->stamp_us;
+  last_stamp_us_ = scan->stamp_us;
+  if (!dr_.Ready()) {
+    ++scans_before_ready_;
+    return false;
+  }
+  const std::size_t k = records_.size();
+  if (k >= options_.max_submaps || closed_pending_) {
+    // capacities.max_submaps reached, or the back end has not taken the last submap yet.
+    if (scans_in_current_ == 0) ++submaps_refused_;
+    return false;
+  }
+  const geometry::Pose3 vehicle = dr_.Pose3At(scan->stamp_us);
+  if (scans_in_current_ == 0) {
+    base_inverse_ = vehicle.Inverse();
+    if (maps_[k].Scans() > 0) maps_[k].Clear();
+  }
+  const bool closed = builder_.AddScan(*scan, vehicle);
+  const geometry::Pose3 in_base = base_inverse_ * vehicle;
+  (void)maps_[k].InsertScan(*scan, in_base * hal::MountPose(scan->fan));
+  (void)maps_[k].InsertVehicle(in_base, options_.vehicle_box_m);
+  ++scans_in_current_;
+  ++scans_;
+  if (!closed) return false;
+  const submap::Submap& m = builder_.Current();
+  const std::size_t per = PointsPerSubmap(options_);
+  const std::span<Eigen::Vector3f> slot = point_pool_.subspan(k * per, per);
+  const std::size_t n = std::min(m.points.size(), per);
+  std::copy_n(m.points.begin(), n, slot.begin());
+  SubmapRecord r;
+  r.index = static_cast<std::uint32_t>(k);
+  r.base_stamp_us = m.base_stamp_us;
+  r.scans = m.scans;
+  r.dr_base = m.base_pose;
+  r.points = slot.first(n);
+  r.viewpoint = m.mean_origin;
+  (void)records_.PushBack(r);  // capacity checked above
+  (void)clouds_.PushBack(SubmapCloud{r.points, r.viewpoint});
+  scans_in_current_ = 0;
+  closed_pending_ = true;
+  return true;
+}
+
+void Pipeline::Describe(SubmapRecord& r, std::span<std::uint32_t> words_out, std::size_t& words) {
+  std::fill(word_bits_.begin(), word_bits_.end(), 0ULL);
+  words = 0;
+  std::uint32_t descriptors = 0;
+  const Result<std::size_t> n = features::Describe(
+      bundle_, r.points, r.viewpoint, options_.describe, [&](const features::ShotDescriptor& d) {
+        ++descriptors;
+        const std::uint32_t w = vocabulary_->Assign(d);
+        std::uint64_t& bits = word_bits_[w / 64];
+        const std::uint64_t bit = 1ULL << (w % 64);
+        if ((bits & bit) == 0) {
+          bits |= bit;
+          words_out[words++] = w;
+        }
+      });
+  // A cloud too small or too flat for features has no words; GloSSy still counts the submap.
+  r.keypoints = n.ok() ? static_cast<std::uint32_t>(bundle_.keypoints().size()) : 0;
+  r.descriptors = descriptors;
+  r.words = static_cast<std::uint32_t>(words);
+  std::sort(words_out.begin(), words_out.begin() + static_cast<std::ptrdiff_t>(words));
+}
+
+Status Pipeline::UpdateGraph(const SubmapRecord& r, SubmapEvent& e) {
+  const std::uint32_t k = r.index;
+  geometry::Pose3 initial = r.dr_base;
+  if (k > 0) {
+    const SubmapRecord& prev = records_[k - 1];
+    initial = graph_.value(k - 1) * (prev.dr_base.Inverse() * r.dr_base);
+  }
+  Result<std::uint32_t> v = graph_.AddVariable(initial);
+  if (!v.ok()) return v.status();
+  if (k == 0) {
+    Result<slam::Factor> prior = slam::MakePrior(0, r.dr_base, options_.prior_variances);
+    if (!prior.ok()) return prior.status();
+    GLOSSY_RETURN_IF_ERROR(graph_.AddFactor(*prior));
+  } else {
+    const SubmapRecord& prev = records_[k - 1];
+    Result<slam::Factor> odo = slam::MakeOdometryXYH(
+        k - 1, k, geometry::RelativeXYH(prev.dr_base, r.dr_base), options_.odometry_xyh_variance);
+    if (!odo.ok()) return odo.status();
+    GLOSSY_RETURN_IF_ERROR(graph_.AddFactor(*odo));
+    Result<slam::Factor> zpr =
+        slam::MakeAbsoluteZPR(k, geometry::AbsoluteZPR(r.dr_base), options_.absolute_zpr_variance);
+    if (!zpr.ok()) return zpr.status();
+    GLOSSY_RETURN_IF_ERROR(graph_.AddFactor(*zpr));
+  }
+  slam::IncrementalOptions inc;
+  inc.compute_chi2 = true;
+  Result<slam::UpdateSummary> u = solver_.Update(graph_, inc);
+  if (!u.ok()) return u.status();
+  e.chi2 = u->chi2;
+  return Status::Ok();
+}
+
+Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
+  GLOSSY_RETURN_IF_ERROR(loops_.AddSubmap(r.index, clouds_[r.index]));
+  if (!options_.loop_closures) return Status::Ok();
+  if (loop_accepted_ >= options_.max_loop_closures) return Status::Ok();
+  Result<std::size_t> added =
+      loops_.Close(r.index, clouds_.span(), graph_, solver_, [&](const LoopAttempt& a) {
+        ++e.loop_attempts;
+        ++loop_attempted_;
+        ++loop_by_reason_[static_cast<std::size_t>(a.reason)];
+        last_attempt_ = a;
+        has_last_attempt_ = true;
+        if (a.accepted) {
+          ++e.loop_accepted;
+          ++loop_accepted_;
+          policy_.OnLoopClosure(a.candidate);
+        }
+        if (sink_ != nullptr) sink_->OnLoopAttempt(a);
+      });
+  if (!added.ok()) return added.status();
+  if (*added > 0) {
+    slam::IncrementalOptions inc;
+    inc.compute_chi2 = true;
+    Result<slam::UpdateSummary> u = solver_.Update(graph_, inc);
+    if (!u.ok()) return u.status();
+    e.chi2 = u->chi2;
+  }
+  return Status::Ok();
+}
+
+void Pipeline::FuseMap(SubmapEvent& e) {
+  batch_.Clear();
+  for (std::uint32_t i = 0; i < records_.size(); ++i) {
+    (void)batch_.PushBack(mapping::SubmapAt{i, &maps_[i], graph_.value(i)});
+  }
+  e.refused_submaps =
+      map_.FuseAll(batch_.span(), options_.refusion_tolerance_m, options_.refusion_tolerance_rad);
+  cc_->Update(map_);
+  e.map = map_.Counts();
+}
+
+Result<BackEndResult> Pipeline::Start(std::int64_t stamp_us) {
+  if (!initialized_ || !dr_.Ready()) {
+    return Status::Error(ErrorCode::kFailedPrecondition,
+                         "pipeline: Start needs dead reckoning (attitude, depth and DVL)");
+  }
+  started_ = true;
+  const auto t0 = Clock::now();
+  Result<BackEndResult> r = Decide(stamp_us);
+  timing_[static_cast<std::size_t>(Stage::kPolicy)].Add(MsSince(t0));
+  return r;
+}
+
+Result<BackEndResult> Pipeline::RunBackEnd(std::int64_t stamp_us) {
+  if (!closed_pending_) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "pipeline: no closed submap to process");
+  }
+  closed_pending_ = false;
+  SubmapRecord& r = records_[records_.size() - 1];
+  SubmapEvent e;
+  e.index = r.index;
+  e.base_stamp_us = r.base_stamp_us;
+  e.points = static_cast<std::uint32_t>(r.points.size());
+
+  auto t = Clock::now();
+  std::size_t words = 0;
+  Describe(r, words_, words);
+  e.keypoints = r.keypoints;
+  e.descriptors = r.descriptors;
+  e.words = r.words;
+  timing_[static_cast<std::size_t>(Stage::kFeatures)].Add(MsSince(t));
+
+  t = Clock::now();
+  Result<std::uint32_t> added =
+      index_.AddSubmap(std::span<const std::uint32_t>(words_.data(), words));
+  if (!added.ok()) return added.status();
+  e.glossy_score = index_.Score(r.index);
+  e.s_g_min = 1.0;
+  e.s_g_max = 0.0;
+  for (std::uint32_t i = 0; i < index_.size(); ++i) {
+    const double sg = index_.Score(i);
+    e.s_g_min = std::min(e.s_g_min, sg);
+    e.s_g_max = std::max(e.s_g_max, sg);
+  }
+  timing_[static_cast<std::size_t>(Stage::kSaliency)].Add(MsSince(t));
+
+  t = Clock::now();
+  GLOSSY_RETURN_IF_ERROR(UpdateGraph(r, e));
+  double graph_ms = MsSince(t);
+
+  t = Clock::now();
+  GLOSSY_RETURN_IF_ERROR(CloseLoops(r, e));
+  timing_[static_cast<std::size_t>(Stage::kLoopClosures)].Add(MsSince(t));
+
+  // Σ_r of the newest pose (Eq. 4) and U_r (Eq. 5).
+  t = Clock::now();
+  Result<slam::Mat6> p = solver_.Marginal(r.index);
+  if (!p.ok()) return p.status();
+  sigma_r_ = slam::WorldXYHCovariance(graph_.value(r.index), *p);
+  d_opt_ = slam::DOptimality(sigma_r_);
+  u_r_ = slam::UncertaintyRatio(sigma_r_, options_.policy.allowed_d_opt);
+  bases_.Clear();
+  for (std::uint32_t i = 0; i < records_.size(); ++i) (void)bases_.PushBack(graph_.value(i));
+  correction_ = graph_.value(r.index) * r.dr_base.Inverse();
+  graph_ms += MsSince(t);
+  timing_[static_cast<std::size_t>(Stage::kPoseGraph)].Add(graph_ms);
+  e.d_opt = d_opt_;
+  e.u_r = u_r_;
+  e.sigma_r = sigma_r_;
+  e.estimate = graph_.value(r.index);
+
+  t = Clock::now();
+  FuseMap(e);
+  timing_[static_cast<std::size_t>(Stage::kMap)].Add(MsSince(t));
+  if (sink_ != nullptr) sink_->OnSubmap(e);
+
+  t = Clock::now();
+  Result<BackEndResult> out = Decide(stamp_us);
+  timing_[static_cast<std::size_t>(Stage::kPolicy)].Add(MsSince(t));
+  return out;
+}
+
+Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us) {
+  policy::DecisionInputs in;
+  in.submaps = static_cast<std::uint32_t>(records_.size());
+  const geometry::Pose3 now = correction_ * dr_.Pose3At(stamp_us);
+  in.current = ToPlan(now);
+  in.u_r = u_r_;
+  in.bases = bases_.span();
+  in.index = &index_;
+  if (!records_.empty()) {
+    const std::uint32_t k = static_cast<std::uint32_t>(records_.size() - 1);
+    in.x_r = graph_.value(k);
+    Result<slam::Mat6> p = solver_.Marginal(k);
+    if (!p.ok()) return p.status();
+    in.sigma_r = *p;
+  } else {
+    in.x_r = now;
+  }
+  Result<const policy::Decision*> d = policy_.Decide(in, planner_, *cc_);
+  if (!d.ok()) return d.status();
+  const policy::Decision& decision = **d;
+  if (sink_ != nullptr) sink_->OnDecision(decision);
+  last_action_ = decision.action;
+  BackEndResult out;
+  out.action = decision.action;
+  if ((decision.action == policy::Action::kExplore ||
+       decision.action == policy::Action::kRevisit) &&
+      decision.path.size() > 1) {
+    // Waypoints in the vehicle's navigation frame (the frame of its dead reckoning): the
+    // planned poses are in the estimated world frame.
+    const geometry::Pose3 to_nav = correction_.Inverse();
+    hal::Trajectory& t = out.command;
+    t.stamp_us = stamp_us;
+    t.id = ++trajectory_id_;
+    t.count = 0;
+    for (std::size_t i = 1; i < decision.path.size() && t.count < hal::kMaxWaypoints; ++i) {
+      const geometry::Pose3 x = to_nav * FromPlan(decision.path[i]);
+      hal::Waypoint& w = t.waypoints[t.count++];
+      w.x_m = x.t.x();
+      w.y_m = x.t.y();
+      w.z_m = x.t.z();
+      w.yaw_rad = geometry::WorldXYH(x)[2];
+      w.speed_mps = options_.nbv.speed_mps;
+    }
+    out.send = true;
+  }
+  return out;
+}
+
+void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
+  s.mission.method.Set(config::PolicyMethodName(options_.policy.method));
+  switch (last_action_) {
+    case policy::Action::kExplore:
+      s.mission.mode = status::Mode::kExplore;
+      break;
+    case policy::Action::kRevisit:
+      s.mission.mode = status::Mode::kRevisit;
+      break;
+    case policy::Action::kHold:
+      s.mission.mode = status::Mode::kHold;
+      break;
+    case policy::Action::kComplete:
+      s.mission.mode = status::Mode::kDone;
+      break;
+  }
+  if (!started_) s.mission.mode = status::Mode::kStarting;
+  s.mission.submaps = Submaps();
+  s.mission.scans = scans_;
+  s.mission.elapsed_s =
+      first_stamp_us_ < 0 ? 0.0 : static_cast<double>(last_stamp_us_ - first_stamp_us_) * 1e-6;
+  s.uncertainty.d_sigma_r = d_opt_;
+  s.uncertainty.d_sigma_allow = options_.policy.allowed_d_opt;
+  s.uncertainty.u_r = u_r_;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j)
+      s.uncertainty.sigma_r_xyh[static_cast<std::size_t>(3 * i + j)] = sigma_r_(i, j);
+  const policy::Decision& d = policy_.Last();
+  s.decision.made = started_;
+  s.decision.at_submap = d.at_submap;
+  s.decision.count = static_cast<std::uint32_t>(
+      std::min<std::size_t>(d.candidate_count, status::RevisitDecision::kMaxCandidates));
+  for (std::uint32_t i = 0; i < s.decision.count; ++i) {
+    const policy::CandidateTerms& c = d.candidates[i];
+    status::RevisitCandidate& o = s.decision.candidates[i];
+    o.submap_id = c.submap;
+    o.glossy_score = c.glossy_score;
+    o.u_k = c.u_k;
+    o.gain_k = c.gain_k;
+    o.p_k = c.p_k;
+    o.path_length_m = c.path_length_m;
+    o.chosen = c.chosen;
+  }
+  s.decision.none_reason.Set(d.chosen >= 0 ? std::string_view() : d.reason);
+  s.loop_closures.attempted = loop_attempted_;
+  s.loop_closures.accepted = loop_accepted_;
+  s.loop_closures.reason_count = 0;
+  for (int k = 1;
+       k < kLoopRejectionCount && s.loop_closures.reason_count < status::LoopClosures::kMaxReasons;
+       ++k) {
+    status::NamedCount& n = s.loop_closures.rejected[s.loop_closures.reason_count++];
+    n.name.Set(LoopRejectionName(static_cast<LoopRejection>(k)));
+    n.count = loop_by_reason_[static_cast<std::size_t>(k)];
+  }
+  s.loop_closures.has_last = has_last_attempt_;
+  if (has_last_attempt_) {
+    auto& l = s.loop_closures.last;
+    l.from_submap = last_attempt_.query;
+    l.to_submap = last_attempt_.candidate;
+    l.accepted = last_attempt_.accepted;
+    l.reason.Set(last_attempt_.accepted ? std::string_view()
+                                        : LoopRejectionName(last_attempt_.reason));
+    l.rmse_m = last_attempt_.rmse_m;
+    l.inlier_ratio = last_attempt_.inlier_ratio;
+    l.degeneracy = last_attempt_.degeneracy;
+    l.chi2 = last_attempt_.consistency_chi2;
+    l.iterations = static_cast<std::uint32_t>(last_attempt_.iterations);
+  }
+  const mapping::MapCounts& m = map_.Counts();
+  s.map.known_voxels = m.known;
+  s.map.occupied_voxels = m.occupied;
+  s.map.free_voxels = m.free;
+  s.map.observed_fraction = m.ObservedFraction();
+  s.stage_count = 0;
+  for (std::size_t i = 0; i < kStageCount && s.stage_count < status::Snapshot::kMaxStages; ++i) {
+    status::StageTiming& st = s.stages[s.stage_count++];
+    st.name.Set(kStageNames[i]);
+    st.last_ms = timing_[i].last_ms;
+    st.mean_ms = timing_[i].mean_ms;
+    st.max_ms = timing_[i].max_ms;
+    st.runs = timing_[i].runs;
+  }
+}
+
+}  // namespace glossy::mission

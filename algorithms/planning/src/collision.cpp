@@ -20,6 +20,10 @@ struct CollisionChecker::Fcl {
   std::unique_ptr<fcl::CollisionObject<double>> map_object;
   std::shared_ptr<fcl::Box<double>> box;
   std::unique_ptr<fcl::CollisionObject<double>> vehicle;
+  // Kept between queries and cleared: a fresh result would allocate its contact list at every
+  // colliding pose; clearing keeps the vector's capacity.
+  fcl::CollisionRequest<double> request;
+  fcl::CollisionResult<double> result;
 };
 
 PlanPose Interpolate(const PlanPose& a, const PlanPose& b, double s) noexcept {
@@ -51,11 +55,10 @@ Blocked CollisionChecker::CheckPose(const PlanPose& pose) noexcept {
   if (fcl_->map_object != nullptr) {
     fcl_->vehicle->setTransform(R, pose.position);
     fcl_->vehicle->computeAABB();
-    fcl::CollisionRequest<double> request;
-    fcl::CollisionResult<double> result;
+    fcl_->result.clear();
     ++stats_.fcl_queries;
-    fcl::collide(fcl_->vehicle.get(), fcl_->map_object.get(), request, result);
-    if (result.isCollision()) {
+    fcl::collide(fcl_->vehicle.get(), fcl_->map_object.get(), fcl_->request, fcl_->result);
+    if (fcl_->result.isCollision()) {
       ++stats_.occupied_hits;
       return Blocked::kOccupied;
     }

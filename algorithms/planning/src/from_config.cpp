@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: MIT
 #include "planning/from_config.hpp"
 
+#include <algorithm>
+
 #include "hal/from_config.hpp"
 
 namespace glossy::planning {
@@ -18,6 +20,11 @@ NbvOptions NbvOptionsFromConfig(const config::Config& c) {
   o.fan = hal::SonarFanFromConfig(c);
   o.max_nodes = static_cast<std::size_t>(c.capacities.rrt_max_nodes);
   o.seed = c.hal.seed;
+  // The vehicle's centre stays depth_margin_m + half the box's height inside both the allowed
+  // depths and the map volume (z down: the surface side is the minimum).
+  const double clearance = c.planner.depth_margin_m + 0.5 * c.planner.vehicle_box_m[2];
+  o.min_z_m = std::max(c.planner.min_depth_m, c.map.volume_min_m[2]) + clearance;
+  o.max_z_m = std::min(c.planner.max_depth_m, c.map.volume_max_m[2]) - clearance;
   return o;
 }
 

@@ -24,6 +24,17 @@ Status NbvPlanner::Init(alloc::Arena& arena, const NbvOptions& o, const mapping:
   if (o.max_nodes < 2 || o.extension_m <= 0 || o.iterations < 1 || o.beam_stride < 1) {
     return Status::Error(ErrorCode::kInvalidArgument, "planner: bad options");
   }
+  const mapping::GlobalMapOptions& m = map.Options();
+  const double lo = std::max(o.min_z_m, m.volume_min_m.z());
+  const double hi = std::min(o.max_z_m, m.volume_max_m.z());
+  if (!(lo <= hi)) {  // also NaN limits
+    return Status::Error(ErrorCode::kInvalidArgument,
+                         "planner: depth limits [%g, %g] m leave nothing of the map volume's "
+                         "z range [%g, %g] m",
+                         o.min_z_m, o.max_z_m, m.volume_min_m.z(), m.volume_max_m.z());
+  }
+  z_lo_ = lo;
+  z_hi_ = hi;
   options_ = o;
   map_ = &map;
   GLOSSY_RETURN_IF_ERROR(nodes_.Init(arena, o.max_nodes));
@@ -180,6 +191,13 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
   } else {
     Reroot(here);
     nodes_[static_cast<std::size_t>(here)].pose = current;
+    // A kept node outside the depth limits (the old root: where the vehicle started, above the
+    // shallowest allowed depth) is not a place to go back to: it dies with its subtree.
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+      const double z = nodes_[i].pose.position.z();
+      if (static_cast<std::int32_t>(i) != here && (z < z_lo_ - 1e-9 || z > z_hi_ + 1e-9))
+        nodes_[i].dead = true;
+    }
     if (nodes_.size() + static_cast<std::size_t>(options_.iterations) > nodes_.capacity()) {
       // Full: keep only the root (the tree regrows around the vehicle).
       ++stats_.capacity_resets;
@@ -215,9 +233,12 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
                    nodes_.size() < nodes_.capacity();
        ++it) {
     ++stats_.samples;
+    // x and y over the map volume, z within the depth limits (the water column the vehicle may
+    // use): varying the depth is how the vertical fan sweeps what lies above and below it.
     Eigen::Vector3d target;
-    for (int a = 0; a < 3; ++a)
+    for (int a = 0; a < 2; ++a)
       target[a] = m.volume_min_m[a] + Uniform(rng_) * (m.volume_max_m[a] - m.volume_min_m[a]);
+    target[2] = z_lo_ + Uniform(rng_) * (z_hi_ - z_lo_);
     const std::int32_t near = Nearest(target);
     const TreeNode& parent = nodes_[static_cast<std::size_t>(near)];
     Eigen::Vector3d dir = target - parent.pose.position;
@@ -229,8 +250,14 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
     pose.yaw_rad = -std::numbers::pi + 2 * std::numbers::pi * Uniform(rng_);
     double reach = std::min(dist, options_.extension_m);
     bool free = false;
+    // New nodes' depth is kept within the limits: a no-op from a parent inside them (the step
+    // is a convex combination), a move into them from a root outside (the start).
+    const auto within = [&](Eigen::Vector3d p) {
+      p.z() = std::clamp(p.z(), z_lo_, z_hi_);
+      return p;
+    };
     for (;;) {
-      pose.position = parent.pose.position + reach / dist * dir;
+      pose.position = within(parent.pose.position + reach / dist * dir);
       if (cc.CheckEdge(parent.pose, pose) == Blocked::kNo) {
         free = true;
         break;
@@ -239,7 +266,7 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
       reach *= 0.5;
     }
     if (!free) {
-      pose.position = parent.pose.position;
+      pose.position = within(parent.pose.position);
       free = cc.CheckEdge(parent.pose, pose) == Blocked::kNo;
     }
     if (!free) {
@@ -288,6 +315,22 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
     step.next = nodes_[static_cast<std::size_t>(cur)].pose;
   }
   return step;
+}
+
+Status ClampDepth(NbvOptions& o, double surface_z_m, double floor_z_m, double margin_m,
+                  double box_height_m) noexcept {
+  const double clearance = margin_m + 0.5 * box_height_m;
+  const double lo = std::max(o.min_z_m, surface_z_m + clearance);
+  const double hi = std::min(o.max_z_m, floor_z_m - clearance);
+  if (!(lo <= hi)) {
+    return Status::Error(ErrorCode::kInvalidArgument,
+                         "planner: depth limits [%g, %g] m and the water column [%g, %g] m less "
+                         "%g m clearance leave no depth to plan at",
+                         o.min_z_m, o.max_z_m, surface_z_m, floor_z_m, clearance);
+  }
+  o.min_z_m = lo;
+  o.max_z_m = hi;
+  return Status::Ok();
 }
 
 Status NbvPlanner::RevisitPath(const PlanPose& candidate, CollisionChecker& cc,

@@ -72,11 +72,11 @@ struct PlannerConfig {
   Vec3 vehicle_box_m{};              ///< Collision box of the HAUV.
   std::uint64_t nbv_iterations = 0;  ///< RRT samples per next-best-view call.
   std::uint64_t nbv_max_iterations =
-      0;                               ///< While no branch is worth nbv_min_gain, up to this many.
-  double nbv_lambda = 0;               ///< Gain discount per metre of path (Bircher's λ).
-  double nbv_min_gain = 0;             ///< Exploration is complete below this branch value.
-  double min_depth_m = 0;  ///< The planner keeps the vehicle's centre at least this deep …
-  double max_depth_m = 0;  ///< … and no deeper than this (also inside the world's water).
+      0;                      ///< While no branch is worth nbv_min_gain, up to this many.
+  double nbv_lambda = 0;      ///< Gain discount per metre of path (Bircher's λ).
+  double nbv_min_gain = 0;    ///< Exploration is complete below this branch value.
+  double min_depth_m = 0;     ///< The planner keeps the vehicle's centre at least this deep …
+  double max_depth_m = 0;     ///< … and no deeper than this (also inside the world's water).
   double depth_margin_m = 0;  ///< Clearance kept from the surface and the floor.
   std::uint64_t gain_beam_stride = 0;  ///< Every n-th sonar beam is cast for gains.
 };
@@ -90,7 +90,7 @@ struct PolicyConfig {
   std::uint64_t revisit_candidates = 0;  ///< Table III N (3).
   double allowed_d_opt = 0;  ///< D(Σ_allow) of Eq. 5 (docs/policy.md: how it was calibrated).
   double alpha = 0;          ///< Eq. 6 weighting α (0.6).
-  std::uint64_t exclude_recent_submaps = 0;  ///< The newest submaps are never candidates.
+  std::uint64_t exclude_recent_submaps = 0;    ///< The newest submaps are never candidates.
   std::uint64_t revisit_cooldown_submaps = 0;  ///< A submap revisited or failed is skipped so long.
   double revisit_reached_m = 0;  ///< A revisit ends when the vehicle is this close to its target.
 };
@@ -106,17 +106,18 @@ struct FeaturesConfig {
 
 /// loop_closure: candidates, ICP and validation (ARCHITECTURE.md §4.6, docs/loop-closures.md).
 struct LoopClosureConfig {
-  std::uint64_t max_candidates = 0;   ///< ICP attempts per closed submap at most.
-  double min_predicted_overlap = 0;   ///< Fraction of the new submap's cells seen by a candidate.
-  double mahalanobis_gate = 0;        ///< χ² (3 DoF) gate of the predicted relative pose.
+  std::uint64_t max_candidates = 0;  ///< ICP attempts per closed submap at most.
+  double min_predicted_overlap = 0;  ///< Fraction of the new submap's cells seen by a candidate.
+  double mahalanobis_gate = 0;       ///< χ² (3 DoF) gate of the predicted relative pose.
   double icp_max_correspondence_m = 0;
   std::uint64_t icp_max_iterations = 0;
   std::uint64_t min_inliers = 0;
   double min_inlier_ratio = 0;
   double max_rmse_m = 0;
-  double degeneracy_ratio = 0;        ///< λ_min / λ_max of the ICP Hessian below: degenerate.
-  double consistency_gate = 0;        ///< χ² (3 DoF) gate of ICP's result against the prediction.
-  Vec3 covariance_floor_xyh{};        ///< Γ is never tighter than this (m², m², rad²).
+  double degeneracy_ratio = 0;  ///< λ_min / λ_max of the ICP Hessian below: degenerate.
+  double consistency_gate = 0;  ///< χ² (3 DoF) gate of ICP's result against the prediction.
+  Vec3 covariance_floor_xyh{};  ///< Γ is never tighter than this (m², m², rad²).
+  double normal_radius_m = 0;   ///< Target normals for point-to-plane ICP and degeneracy.
 };
 
 /// mission: how glossyd flies (ends).

@@ -23,25 +23,32 @@ struct StampedPose {
   geometry::Pose3 pose;
 };
 
-/// Writes `content` to `path` through `path.tmp` and a rename (errors name the file).
+/// Writes `content` to `path` through `path.tmp` (written, fsynced, closed, then renamed over
+/// `path`); errors name the file and the errno text, and leave no `path.tmp` behind.
 [[nodiscard]] Status WriteFileAtomically(const std::string& path, std::string_view content);
-/// TUM trajectory format ("stamp_s tx ty tz qx qy qz qw" per line, readable by evo).
+/// TUM trajectory format ("stamp_s tx ty tz qx qy qz qw" per line, readable by evo): stamps
+/// with 6 decimals (exact microseconds), the rest %.9g, the quaternion with qw ≥ 0.
 [[nodiscard]] Status WriteTum(const std::string& path, std::span<const StampedPose> poses);
-/// Binary little-endian PLY point cloud (x, y, z float).
+/// Binary little-endian PLY point cloud (x, y, z float); non-finite points are refused.
 [[nodiscard]] Status WritePointsPly(const std::string& path,
                                     std::span<const Eigen::Vector3f> points);
 
 /// Cloud-to-cloud error: for every estimated point the distance to its nearest ground-truth
-/// point (brute-force-checked kd-tree search), summarised.
+/// point (brute-force-checked kd-tree search), summarised. Of the n distances sorted ascending
+/// (d_0 … d_{n−1}): median_m is d_{n/2} for odd n and (d_{n/2−1} + d_{n/2}) / 2 for even n;
+/// p95_m is the nearest-rank 95th percentile d_k with k = ceil(0.95 n) − 1.
 struct CloudError {
-  std::size_t points = 0;
+  std::size_t points = 0;  ///< Estimated points measured (0: nothing estimated, all zero).
   double mean_m = 0, median_m = 0, p95_m = 0, max_m = 0;
 };
+/// CloudError of `estimated` against `truth`; an empty `estimated` gives points = 0, an empty
+/// `truth` (with points to measure) is an error.
 [[nodiscard]] Result<CloudError> CloudToCloud(std::span<const Eigen::Vector3f> estimated,
                                               std::span<const Eigen::Vector3f> truth);
 
-/// Absolute trajectory error: RMSE of the position differences of poses matched by index (both
-/// in the world frame the mission started in: no alignment, the start is known).
+/// Absolute trajectory error: RMSE of the position differences of poses matched by index over
+/// the first min(sizes) poses (both in the world frame the mission started in: no alignment, the
+/// start is known); 0 when either is empty.
 [[nodiscard]] double AteRmse(std::span<const StampedPose> estimated,
                              std::span<const StampedPose> truth);
 
@@ -52,6 +59,8 @@ struct LoopCheck {
   double yaw_error_rad = 0;
   bool correct = false;
 };
+/// Compares `measured_xyh` with geometry::RelativeXYH(true_a, true_b), the yaw difference wrapped
+/// to (−π, π]; both errors must be strictly under their limits (defaults 0.1 m and 2°).
 [[nodiscard]] LoopCheck CheckLoopClosure(const Eigen::Vector3d& measured_xyh,
                                          const geometry::Pose3& true_a,
                                          const geometry::Pose3& true_b, double max_xy_m = 0.1,

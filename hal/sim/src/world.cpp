@@ -3,6 +3,7 @@
 #include "hal/sim/world.hpp"
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -280,6 +281,32 @@ Status ParseWorld(const std::string& text, const std::string& source, const std:
     }
   }
   return Status::Ok();
+}
+
+WaterColumnExtent WaterColumn(const World& world, int grid) noexcept {
+  WaterColumnExtent w;
+  w.surface_z_m = std::max(0.0, world.bounds_min.z());
+  w.floor_z_m = world.bounds_max.z();
+  if (grid < 1 || w.surface_z_m >= world.bounds_max.z()) return w;
+  const double range = world.bounds_max.z() - w.surface_z_m;
+  const Vec3 span = world.bounds_max - world.bounds_min;
+  bool any = false;
+  double deepest = w.surface_z_m;
+  for (int i = 0; i < grid; ++i) {
+    for (int j = 0; j < grid; ++j) {
+      const Vec3 origin(world.bounds_min.x() + (i + 0.5) / grid * span.x(),
+                        world.bounds_min.y() + (j + 0.5) / grid * span.y(), w.surface_z_m);
+      bool solid = false;
+      for (const WorldObject& o : world.objects) solid = solid || StartInside(o, origin) != nullptr;
+      if (solid) continue;
+      RayHit hit;
+      if (!world.Cast(origin, Vec3::UnitZ(), range, hit)) continue;
+      deepest = std::max(deepest, w.surface_z_m + hit.distance_m);
+      any = true;
+    }
+  }
+  if (any) w.floor_z_m = deepest;
+  return w;
 }
 
 Status LoadWorld(const std::string& path, World& world) {

@@ -2,14 +2,17 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <numbers>
 #include <vector>
 
+#include "config/config.hpp"
 #include "hal/sim/world.hpp"
 #include "hal/sonar_geometry.hpp"
 #include "mapping/global_map.hpp"
 #include "planning/collision.hpp"
+#include "planning/from_config.hpp"
 #include "planning/nbv.hpp"
 
 namespace glossy::planning {
@@ -326,6 +329,113 @@ TEST(Revisit, PathFromTheCachedTreeReachesTheCandidateCollisionFree) {
   for (std::size_t e = 0; e + 1 < path.size(); ++e) sum += planner.EdgeGain(path[e], path[e + 1]);
   EXPECT_GE(whole, planner.EdgeGain(path[path.size() - 2], path[path.size() - 1]));
   EXPECT_LE(whole, sum);
+}
+
+TEST(NbvDepth, LimitsFromTheConfigurationAndTheWorldsWaterColumn) {
+  // The defaults: depths 0 … 1000 m, margin 0.4 m, box 0.5 m tall, volume z −0.5 … 3.25 m.
+  config::LoadResult r = config::LoadConfig({});
+  ASSERT_TRUE(r.ok()) << r.Message();
+  NbvOptions o = NbvOptionsFromConfig(*r.config);
+  EXPECT_DOUBLE_EQ(o.min_z_m, 0.0 + 0.4 + 0.25);
+  EXPECT_DOUBLE_EQ(o.max_z_m, 3.25 - 0.4 - 0.25);
+  // The world's water column narrows them: the room's floor is at 3 m.
+  const hal::sim::WaterColumnExtent water = hal::sim::WaterColumn(Room());
+  EXPECT_EQ(water.surface_z_m, 0.0);
+  EXPECT_NEAR(water.floor_z_m, 3.0, 1e-12);
+  ASSERT_TRUE(ClampDepth(o, water.surface_z_m, water.floor_z_m, 0.4, 0.5).ok());
+  EXPECT_DOUBLE_EQ(o.min_z_m, 0.65);
+  EXPECT_DOUBLE_EQ(o.max_z_m, 3.0 - 0.65);
+  // Configured depths within the water are kept.
+  r = config::LoadConfig({"", {"planner.min_depth_m=1.0", "planner.max_depth_m=2.0"}});
+  ASSERT_TRUE(r.ok()) << r.Message();
+  o = NbvOptionsFromConfig(*r.config);
+  EXPECT_DOUBLE_EQ(o.min_z_m, 1.65);
+  EXPECT_DOUBLE_EQ(o.max_z_m, 1.35);  // empty: 1 m of allowed depth is less than the box + margins
+  NbvOptions wide;
+  wide.min_z_m = 1.0;
+  wide.max_z_m = 2.5;
+  ASSERT_TRUE(ClampDepth(wide, 0.0, 3.0, 0.4, 0.5).ok());
+  EXPECT_DOUBLE_EQ(wide.min_z_m, 1.0);
+  EXPECT_DOUBLE_EQ(wide.max_z_m, 2.35);
+  // A water column too shallow for the vehicle: an error, the options untouched.
+  NbvOptions shallow;
+  const Status s = ClampDepth(shallow, 0.0, 1.0, 0.4, 0.5);
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("leave no depth to plan at"), std::string_view::npos) << s.c_str();
+  EXPECT_TRUE(std::isinf(shallow.min_z_m) && std::isinf(shallow.max_z_m));
+  // Limits outside the map volume, or empty ones, are refused by the planner.
+  Scene scene;
+  NbvOptions outside;
+  outside.fan = Fan();
+  outside.max_nodes = 10;
+  outside.min_z_m = 3.5;  // the room's volume ends at 3.3 m
+  EXPECT_FALSE(TestPlanner(outside, scene.map).ok);
+  outside.min_z_m = o.min_z_m;
+  outside.max_z_m = o.max_z_m;  // 1.65 > 1.35
+  EXPECT_FALSE(TestPlanner(outside, scene.map).ok);
+  outside.max_z_m = 2.0;
+  EXPECT_TRUE(TestPlanner(outside, scene.map).ok);
+}
+
+TEST(NbvDepth, EveryNodeOfTheTreeStaysWithinTheDepthLimits) {
+  NbvOptions o;
+  o.fan = Fan();
+  o.max_nodes = 2000;
+  o.iterations = 60;
+  o.min_z_m = 0.9;  // configured: deeper than the surface side of the water column needs
+  const hal::sim::WaterColumnExtent water = hal::sim::WaterColumn(Room());
+  ASSERT_TRUE(ClampDepth(o, water.surface_z_m, water.floor_z_m, 0.4, 0.5).ok());
+  ASSERT_DOUBLE_EQ(o.min_z_m, 0.9);
+  ASSERT_DOUBLE_EQ(o.max_z_m, 2.35);
+  Scene s;
+  TestPlanner tp(o, s.map);
+  ASSERT_TRUE(tp.ok);
+  NbvPlanner& planner = tp.planner;
+  // The vehicle starts above the shallowest allowed depth (inside the initial free space): the
+  // first edge takes it into the limits, and the start is never gone back to.
+  const PlanPose start{{0, 0, 0.55}, 0};
+  PlanPose current = start;
+  double lowest = INFINITY, highest = -INFINITY;
+  int steps = 0;
+  bool start_killed = false;
+  for (; steps < 15; ++steps) {
+    const NbvStep step = planner.Plan(current, s.cc);
+    ASSERT_FALSE(step.start_blocked) << steps;
+    std::size_t outside = 0;
+    for (std::size_t i = 0; i < planner.Nodes().size(); ++i) {
+      if (static_cast<std::int32_t>(i) == planner.Root()) continue;
+      const TreeNode& n = planner.Nodes()[i];
+      const double z = n.pose.position.z();
+      if (z >= o.min_z_m && z <= o.max_z_m) {
+        lowest = std::min(lowest, z);
+        highest = std::max(highest, z);
+        continue;
+      }
+      // Only the start, once the vehicle has left it, and dead.
+      ++outside;
+      EXPECT_TRUE(n.dead) << steps << " node " << i << " z " << z;
+      EXPECT_LT((n.pose.position - start.position).norm(), 1e-12) << steps << " node " << i;
+    }
+    EXPECT_LE(outside, 1U) << steps;
+    start_killed = start_killed || outside == 1;
+    if (step.complete) break;
+    EXPECT_GE(step.next.position.z(), o.min_z_m) << steps;
+    EXPECT_LE(step.next.position.z(), o.max_z_m) << steps;
+    ASSERT_EQ(s.cc.CheckEdge(current, step.next), Blocked::kNo) << steps;
+    std::vector<PlanPose> poses;
+    const double length = (step.next.position - current.position).norm();
+    const int scans = std::max(1, static_cast<int>(std::ceil(length / 0.05)));
+    for (int k = 1; k <= scans; ++k)
+      poses.push_back(Interpolate(current, step.next, static_cast<double>(k) / scans));
+    s.Observe(poses, o.fan);
+    current = step.next;
+  }
+  std::printf("depth limits [%.2f, %.2f] m: %d steps, tree %zu nodes at z %.2f ... %.2f m\n",
+              o.min_z_m, o.max_z_m, steps, planner.Nodes().size(), lowest, highest);
+  EXPECT_GT(steps, 3);
+  EXPECT_TRUE(start_killed);  // the start was kept in the tree after the first step, and dead
+  // The tree uses the water column: its nodes spread over most of the allowed depths.
+  EXPECT_GT(highest - lowest, 0.6 * (o.max_z_m - o.min_z_m)) << lowest << " " << highest;
 }
 
 }  // namespace

@@ -212,5 +212,69 @@ TEST(World, TankWorldLoads) {
   EXPECT_NEAR(CastDistance(w, {0, 0, 0.8}, {0, -1, 0}), 3.5, 1e-9);
 }
 
+TEST(World, TankWaterColumnIsTheSurfaceToTheFloor) {
+  World w;
+  ASSERT_TRUE(LoadWorld(std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/tank.json", w).ok());
+  const WaterColumnExtent water = WaterColumn(w);
+  EXPECT_EQ(water.surface_z_m, 0.0);  // bounds start at −0.5 m: the surface is z = 0
+  EXPECT_NEAR(water.floor_z_m, 3.0, 1e-9);
+  // Without anything below, the floor is the bounds' bottom; a world below the surface starts
+  // its water at its bounds.
+  const World empty = Parse(R"({"bounds": {"min": [-1,-1,0.5], "max": [1,1,4]}, "start":
+      {"position": [0,0,1]}, "objects": []})");
+  EXPECT_EQ(WaterColumn(empty).surface_z_m, 0.5);
+  EXPECT_EQ(WaterColumn(empty).floor_z_m, 4.0);
+}
+
+// The harbour (config/worlds/harbour.json), x north, y east, z down: a basin 0 … 3 m deep closed
+// by a quay wall (x ≥ 3.5), sheet-pile walls (|y| ≥ 3.9) and a rubble breakwater sloping 2:1
+// (z = 2 (x + 4.4)); a floor sloping towards the quay (z = 2.8 + 0.06 x) with a 0.3 m rubble step
+// along the quay's foot; a pier deck above the water on two rows of three pilings (radius 0.15 m
+// at x = 1, 2, 3 and y = 2, 3), a ladder on the quay, a boulder, a crate and a fallen pipe.
+TEST(World, HarbourWorldGivesAnalyticDistances) {
+  World w;
+  ASSERT_TRUE(LoadWorld(std::string(GLOSSY_SOURCE_DIR) + "/config/worlds/harbour.json", w).ok());
+  EXPECT_EQ(w.name, "harbour");
+  EXPECT_EQ(w.TriangleCount(), 120U);  // the ladder
+  const Vec3 start = w.start_position;
+  ASSERT_EQ(start, Vec3(0, 0, 0.7));
+  // Down from the start: the sloping floor at z = 2.8 there.
+  EXPECT_NEAR(CastDistance(w, start, {0, 0, 1}), 2.8 - 0.7, 1e-9);
+  EXPECT_NEAR(CastDistance(w, {2.0, -3.0, 1.0}, {0, 0, 1}), 2.8 + 0.06 * 2.0 - 1.0, 1e-9);
+  EXPECT_NEAR(CastDistance(w, {-3.0, 0.5, 1.0}, {0, 0, 1}), 2.8 - 0.06 * 3.0 - 1.0, 1e-9);
+  // The rubble step at the quay's foot (top at 2.7 m).
+  EXPECT_NEAR(CastDistance(w, {3.1, -1.0, 1.0}, {0, 0, 1}), 1.7, 1e-9);
+  // The enclosure seen horizontally from the start: the quay face 3.5 m north, the sheet piles
+  // 3.9 m east and west, the breakwater's slope south at x = (z − 8.8) / 2.
+  EXPECT_NEAR(CastDistance(w, start, {1, 0, 0}), 3.5, 1e-9);
+  EXPECT_NEAR(CastDistance(w, start, {0, -1, 0}), 3.9, 1e-9);
+  EXPECT_NEAR(CastDistance(w, start, {0, 1, 0}), 3.9, 1e-9);
+  EXPECT_NEAR(CastDistance(w, start, {-1, 0, 0}), (8.8 - 0.7) / 2, 1e-9);
+  EXPECT_NEAR(CastDistance(w, {0, 0, 2.0}, {-1, 0, 0}), (8.8 - 2.0) / 2, 1e-9);
+  RayHit hit;
+  ASSERT_TRUE(w.Cast({0, 0, 2.0}, {-1, 0, 0}, 8.0, hit));
+  EXPECT_NEAR(hit.normal.dot(Vec3(2, 0, -1).normalized()), 1.0, 1e-12);
+  // Pilings: along a row from the west, and obliquely from the start past the first row.
+  EXPECT_NEAR(CastDistance(w, {-1.0, 2.0, 1.5}, {1, 0, 0}), 2.0 - 0.15, 1e-9);
+  EXPECT_NEAR(CastDistance(w, {1.0, 0.0, 1.5}, {0, 1, 0}), 2.0 - 0.15, 1e-9);
+  EXPECT_NEAR(CastDistance(w, start, {2, 3, 0}), std::sqrt(13.0) - 0.15, 1e-9);
+  // Between the rows, looking north: the quay face (or the ladder's rail where it stands).
+  EXPECT_NEAR(CastDistance(w, {-1.0, 2.5, 1.5}, {1, 0, 0}), 4.5, 1e-9);
+  EXPECT_NEAR(CastDistance(w, {0, 0.25, 1.5}, {1, 0, 0}), 3.39, 1e-9);
+  // Up under the pier: the deck's underside just above the water (z = −0.05).
+  EXPECT_NEAR(CastDistance(w, {1.5, 2.5, 1.0}, {0, 0, -1}), 1.05, 1e-9);
+  // The beams of the sonar (at most 8 m) find a wall wherever they look horizontally, so no
+  // beam clears water beyond the basin.
+  for (int k = 0; k < 72; ++k) {
+    const double a = k * 5.0 * std::acos(-1.0) / 180.0;
+    EXPECT_GT(CastDistance(w, {0.5, 0, 0.7}, {std::cos(a), std::sin(a), 0.01}, 8.0), 0) << k;
+  }
+  // The water column: the surface and the deepest floor, 3.0 m beside the quay under the pier.
+  const WaterColumnExtent water = WaterColumn(w);
+  EXPECT_EQ(water.surface_z_m, 0.0);
+  EXPECT_GT(water.floor_z_m, 2.98);
+  EXPECT_LE(water.floor_z_m, 2.8 + 0.06 * 3.5 + 1e-9);
+}
+
 }  // namespace
 }  // namespace glossy::hal::sim

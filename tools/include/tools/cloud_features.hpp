@@ -2,8 +2,10 @@
 #pragma once
 
 #include <span>
+#include <utility>
 
 #include "features/cloud_bundle.hpp"
+#include "features/describe.hpp"
 #include "features/harris.hpp"
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
@@ -20,6 +22,16 @@ class CloudFeatures {
 
   /// Builds the tree, the normals (facing the cloud's viewpoint) and the keypoints.
   [[nodiscard]] Status Compute(float normal_radius, const features::HarrisOptions& harris);
+
+  /// features::Describe of the cloud (facing its viewpoint): the tree, normals and keypoints,
+  /// and `on_descriptor(const ShotDescriptor&)` for each valid SHOT; returns how many.
+  template <class OnDescriptor>
+  [[nodiscard]] Result<std::size_t> Describe(const features::DescribeOptions& o,
+                                             OnDescriptor&& on_descriptor) {
+    GLOSSY_RETURN_IF_ERROR(bundle_.status());
+    return features::Describe(*bundle_, cloud_.points, cloud_.viewpoint, o,
+                              std::forward<OnDescriptor>(on_descriptor));
+  }
 
   /// SHOT352 at `centre` (frame and descriptor with the same radius); false when invalid.
   bool Shot(const Eigen::Vector3f& centre, float radius, features::ShotDescriptor& out) {

@@ -10,8 +10,10 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 #include <string_view>
 
@@ -30,33 +32,36 @@ namespace glossy::mission {
 
 /// Settings (loop_closure.* of the configuration).
 struct LoopClosureOptions {
-  std::size_t max_candidates = 3;        ///< ICP attempts per closed submap at most.
-  double min_predicted_overlap = 0.3;    ///< Fraction of the new submap's cells a candidate shares.
-  double mahalanobis_gate = 11.34;       ///< χ² (3 DoF, 99 %) of the predicted relative pose.
-  double overlap_cell_m = 0.5;           ///< Cell of the coarse occupancy used for overlap.
-  registration::IcpOptions icp;          ///< Point-to-plane, seeded by the prediction.
+  std::size_t max_candidates = 3;      ///< ICP attempts per closed submap at most.
+  double min_predicted_overlap = 0.3;  ///< Fraction of the new submap's cells a candidate shares.
+  double mahalanobis_gate = 11.34;     ///< χ² (3 DoF, 99 %) of the predicted relative pose.
+  double overlap_cell_m = 0.5;         ///< Cell of the coarse occupancy used for overlap.
+  registration::IcpOptions icp;        ///< Point-to-plane, seeded by the prediction.
   std::size_t min_inliers = 200;
   double min_inlier_ratio = 0.3;
   double max_rmse_m = 0.08;
-  double consistency_gate = 11.34;       ///< χ² (3 DoF) of ICP's XYH against the prediction.
+  double consistency_gate = 11.34;  ///< χ² (3 DoF) of ICP's XYH against the prediction.
   slam::Vec3 covariance_floor_xyh{1e-4, 1e-4, 3e-6};  ///< Γ ≥ diag(floor).
-  float normal_radius_m = 0.3f;          ///< Target normals for point-to-plane.
+  float normal_radius_m = 0.3f;                       ///< Target normals for point-to-plane.
+  /// Loop-closure factors this closer may add in all (capacities.max_loop_closures), so that
+  /// closures never take the factor capacity the odometry of later submaps needs.
+  std::size_t max_loop_closures = std::numeric_limits<std::size_t>::max();
 };
 
-/// The options from the configuration (loop_closure.*, features.normal_radius_m).
+/// The options from the configuration (loop_closure.*).
 [[nodiscard]] LoopClosureOptions LoopClosureOptionsFromConfig(const config::Config& c);
 
 /// Why an attempt was not accepted.
 enum class LoopRejection : std::uint8_t {
-  kNone = 0,         ///< Accepted.
-  kOverlap,          ///< Predicted overlap below min_predicted_overlap (not attempted).
-  kMahalanobis,      ///< Relative pose outside the gate (not attempted).
-  kNotConverged,     ///< ICP did not converge.
-  kDegenerate,       ///< ICP's Hessian leaves a direction unconstrained.
-  kFewInliers,       ///< Fewer inliers than min_inliers or min_inlier_ratio.
-  kRmse,             ///< RMSE above max_rmse_m.
-  kInconsistent,     ///< ICP's result disagrees with the prediction (χ² gate).
-  kCapacity,         ///< No room for the factor (capacities.max_loop_closures or max_factors).
+  kNone = 0,      ///< Accepted.
+  kOverlap,       ///< Predicted overlap below min_predicted_overlap (not attempted).
+  kMahalanobis,   ///< Relative pose outside the gate (not attempted).
+  kNotConverged,  ///< ICP did not converge.
+  kDegenerate,    ///< ICP's Hessian leaves a direction unconstrained.
+  kFewInliers,    ///< Fewer inliers than min_inliers or min_inlier_ratio.
+  kRmse,          ///< RMSE above max_rmse_m.
+  kInconsistent,  ///< ICP's result disagrees with the prediction (χ² gate).
+  kCapacity,      ///< No room for the factor (capacities.max_loop_closures or max_factors).
 };
 inline constexpr int kLoopRejectionCount = 9;
 /// "accepted", "overlap", "mahalanobis", "not_converged", "degenerate", "few_inliers", "rmse",
@@ -68,10 +73,14 @@ struct LoopAttempt {
   std::uint32_t query = 0;      ///< The new submap (variable index = submap index).
   std::uint32_t candidate = 0;  ///< The past submap.
   double predicted_overlap = 0;
-  double mahalanobis = 0;            ///< χ² of the prediction against the gate.
+  /// The gate's χ²: squared Mahalanobis distance, under Σ_pred, of the smallest relative-pose
+  /// error that moves the query by its own horizontal radius (docs/loop-closures.md §2).
+  double mahalanobis = 0;
   slam::Vec3 predicted_xyh = slam::Vec3::Zero();  ///< L(x_candidate, x_query) predicted.
   slam::Vec3 measured_xyh = slam::Vec3::Zero();   ///< From ICP.
   slam::Mat3 covariance = slam::Mat3::Zero();     ///< Γ (after the floor).
+  /// rmse_m, inlier_ratio and inliers of ICP's first stage (the configured reach); degeneracy
+  /// λ_min / λ_max, the smaller of both stages; consistency_chi2 of measured − predicted.
   double rmse_m = 0, inlier_ratio = 0, degeneracy = 0, consistency_chi2 = 0;
   std::size_t inliers = 0;
   int iterations = 0;
@@ -82,7 +91,7 @@ struct LoopAttempt {
 
 /// A past or new submap as the loop closer sees it.
 struct SubmapCloud {
-  std::span<const Eigen::Vector3f> points;  ///< Returns in the submap's base frame.
+  std::span<const Eigen::Vector3f> points;              ///< Returns in the submap's base frame.
   Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();  ///< Mean sonar origin, base frame.
 };
 
@@ -123,27 +132,59 @@ class LoopCloser {
   [[nodiscard]] const LoopClosureStats& Stats() const noexcept { return stats_; }
 
  private:
-  // One attempt at (query, candidate) after the gates: ICP and validation. Non-template part.
-  Result<LoopAttempt> Attempt(std::uint32_t query, std::uint32_t candidate,
-                              std::span<const SubmapCloud> clouds, slam::PoseGraph& graph,
-                              slam::PoseGraphSolver& solver, double overlap);
-  // Candidates of `query` that pass overlap and gate, best overlap first, into candidates_.
-  Status Select(std::uint32_t query, std::span<const SubmapCloud> clouds, slam::PoseGraph& graph,
-                slam::PoseGraphSolver& solver);
-
   struct Scored {
     std::uint32_t submap = 0;
     double overlap = 0;
+    double mahalanobis = 0;                      // the gate's statistic
+    slam::Vec3 predicted = slam::Vec3::Zero();   // L(x_c, x_q) at the graph's values
+    slam::Mat3 covariance = slam::Mat3::Zero();  // Σ_pred = J Σ_joint Jᵀ
   };
+  // One occupied coarse cell of the query: its key and the mean of its points (query frame).
+  struct QueryCell {
+    std::uint32_t key = 0;
+    std::uint32_t count = 0;
+    double x = 0, y = 0, z = 0;
+  };
+  // One attempt at (query, candidate) after the gates: ICP and validation. Non-template part.
+  Result<LoopAttempt> Attempt(std::uint32_t query, const Scored& candidate,
+                              std::span<const SubmapCloud> clouds, slam::PoseGraph& graph);
+  // Candidates of `query` that pass overlap and gate, best overlap first, into candidates_.
+  Status Select(std::uint32_t query, std::span<const SubmapCloud> clouds,
+                const slam::PoseGraph& graph, slam::PoseGraphSolver& solver);
+  // The query's occupied cells with the centroids of their points, into query_cells_.
+  Status BuildQueryCells(std::span<const Eigen::Vector3f> points);
+  // Fraction of query_cells_ whose centroid, moved by T_cq into c's frame, lies in a cell of c.
+  [[nodiscard]] double Overlap(std::uint32_t c, const geometry::Pose3& T_cq) const;
+  // Σ_pred of L(x_c, x_q) from the solver's joint marginal (zero blocks for fixed variables).
+  Status PredictedCovariance(std::uint32_t c, std::uint32_t q, const slam::PoseGraph& graph,
+                             slam::PoseGraphSolver& solver, slam::Vec3* predicted,
+                             slam::Mat3* covariance);
+  // The query's horizontal point moments for the gate (world axes), once per Close.
+  void PrepareGate(std::span<const Eigen::Vector3f> points, const geometry::Pose3& x_q);
+  // The gate's statistic for candidate pose x_c and Σ_pred (docs/loop-closures.md).
+  [[nodiscard]] double GateStatistic(const geometry::Pose3& x_c,
+                                     const slam::Mat3& covariance) const;
+  static constexpr double kUnboundedGate = 1e12;  // the statistic of a certain prediction
+
   LoopClosureOptions options_;
   LoopClosureStats stats_;
-  features::CloudBundle target_;       // the candidate's tree and normals
+  features::CloudBundle target_;  // the candidate's tree and normals
   alloc::FixedVector<Scored> candidates_;
-  // Coarse occupancy per submap (implementation's choice of layout), from the arena.
-  std::span<std::uint32_t> cells_;     // sorted coarse cell keys, `cells_per_submap_` each
+  // Coarse occupancy per submap from the arena: sorted unique cell keys, cells_per_submap_
+  // slots each (a submap cannot occupy more cells than it has points).
+  std::span<std::uint32_t> cells_;
   std::span<std::uint32_t> cell_count_;
+  std::span<std::uint64_t> sort_scratch_;  // (key << 32 | point) of the query, sorted
+  std::span<QueryCell> query_cells_;
+  std::size_t num_query_cells_ = 0;
+  double gate_mean_x_ = 0, gate_mean_y_ = 0;  // mean horizontal offset ō of the query's points
+  double gate_mean_sq_ = 0;                   // mean |o|²
+  double gate_radius_sq_ = 0;                 // ρ²: mean |o − ō|²
   std::size_t cells_per_submap_ = 0;
   std::size_t max_submaps_ = 0;
+  std::size_t max_points_ = 0;
+  std::uint32_t num_added_ = 0;
+  bool initialized_ = false;
 };
 
 template <class OnAttempt>
@@ -153,8 +194,7 @@ Result<std::size_t> LoopCloser::Close(std::uint32_t query, std::span<const Subma
   GLOSSY_RETURN_IF_ERROR(Select(query, clouds, graph, solver));
   std::size_t added = 0;
   for (std::size_t i = 0; i < candidates_.size(); ++i) {
-    Result<LoopAttempt> a =
-        Attempt(query, candidates_[i].submap, clouds, graph, solver, candidates_[i].overlap);
+    Result<LoopAttempt> a = Attempt(query, candidates_[i], clouds, graph);
     if (!a.ok()) return a.status();
     if (a->accepted) ++added;
     on_attempt(*a);

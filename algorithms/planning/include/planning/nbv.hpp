@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <random>
 #include <span>
 
@@ -32,7 +33,19 @@ struct NbvOptions {
   hal::SonarFan fan;
   std::size_t max_nodes = 2000;  ///< capacities.rrt_max_nodes.
   std::uint64_t seed = 1;
+  /// Depth limits of the vehicle's centre (world z, down): RRT targets are sampled in
+  /// [min_z_m, max_z_m] ∩ the map volume, and every node the tree grows lies in it. The
+  /// defaults (±∞) leave the map volume's z range; NbvOptionsFromConfig and ClampDepth set them.
+  double min_z_m = -std::numeric_limits<double>::infinity();
+  double max_z_m = std::numeric_limits<double>::infinity();
 };
+
+/// Intersects the depth limits of `o` with a water column (a world's surface and floor, e.g.
+/// hal::sim::WaterColumn): the vehicle's centre stays `margin_m` + `box_height_m` / 2 below the
+/// surface and above the floor. When nothing of the limits would remain, `o` is left unchanged
+/// and the error names both ranges.
+[[nodiscard]] Status ClampDepth(NbvOptions& o, double surface_z_m, double floor_z_m,
+                                double margin_m, double box_height_m) noexcept;
 
 /// One tree node: a vehicle pose reached from its parent by a straight, collision-free edge.
 struct TreeNode {
@@ -111,6 +124,7 @@ class NbvPlanner {
   std::span<std::int32_t> order_, depth_;
   std::span<std::uint32_t> stamp_;
   std::uint32_t epoch_ = 0;
+  double z_lo_ = 0, z_hi_ = 0;  // the depth limits within the map volume
   std::int32_t root_ = -1;
   std::int32_t best_ = -1;
   std::mt19937_64 rng_;

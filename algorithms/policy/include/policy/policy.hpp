@@ -2,12 +2,13 @@
 // Algorithm 1 (ARCHITECTURE.md §4.9, docs/policy.md) and the paper's baselines, one switch
 // apart. After each closed submap: if U_r > 1 (and the method revisits), take the top-N GloSSy
 // candidates (not the newest submaps, not one revisited or failed within a configurable number
-// of submaps), build a revisit path for each along the cached RRT, U_k by virtual odometry
-// along it normalised by max U_k, Gain_k along it normalised by max Gain_k,
-// P_k = −(α·U_k − (1−α)·Gain_k), and fly the best; with no reachable candidate, or U_r ≤ 1,
-// next-best-view. `random_revisit` takes a uniformly random reachable past submap (seeded);
-// `no_revisit` and `dead_reckoning` only explore. Every decision carries all its terms.
-// All storage from an arena; nothing allocates after Init.
+// of submaps, not one the vehicle is already within reach of), build a revisit path for each
+// along the cached RRT, U_k by virtual odometry along it normalised by max U_k, Gain_k along it
+// normalised by max Gain_k, P_k = −(α·U_k − (1−α)·Gain_k), and fly the best; with no reachable
+// candidate, or U_r ≤ 1, next-best-view. `random_revisit` takes a uniformly random reachable
+// past submap (seeded); `no_revisit` and `dead_reckoning` only explore. Every decision carries
+// all its terms. All storage from an arena; Decide allocates nothing of its own after Init (the
+// planner's Plan, which it may call, allocates in FCL when a sample is blocked).
 #pragma once
 
 #include <array>
@@ -35,16 +36,19 @@ using Method = config::PolicyMethod;
 /// Settings (policy.*, planner.virtual_velocity_mps, slam.* for virtual odometry, hal.seed).
 struct PolicyOptions {
   Method method = Method::kOurs;
-  std::size_t revisit_candidates = 3;     ///< Table III N.
-  double allowed_d_opt = 0.1;             ///< D(Σ_allow) of Eq. 5.
-  double alpha = 0.6;                     ///< Eq. 6.
-  std::size_t exclude_recent = 2;         ///< The newest submaps are never candidates.
-  std::size_t cooldown_submaps = 5;       ///< Revisited or failed: skipped for so many submaps.
-  double reached_m = 0.75;                ///< A revisit ends this close to its target.
+  std::size_t revisit_candidates = 3;  ///< Table III N.
+  double allowed_d_opt = 0.1;          ///< D(Σ_allow) of Eq. 5.
+  double alpha = 0.6;                  ///< Eq. 6.
+  std::size_t exclude_recent = 2;      ///< The newest submaps are never candidates.
+  std::size_t cooldown_submaps = 5;    ///< Revisited or failed: skipped for so many submaps.
+  double reached_m = 0.75;             ///< A revisit ends this close to its target.
   slam::VirtualOdometryModel virtual_odometry;
-  std::size_t max_submaps = 200;
-  std::size_t max_path = 64;              ///< Waypoints of a path (hal::kMaxWaypoints).
-  std::uint64_t seed = 1;                 ///< random_revisit's generator.
+  std::size_t max_submaps = 200;  ///< capacities.max_submaps.
+  std::size_t max_path = 64;      ///< Waypoints of a path (hal::kMaxWaypoints).
+  /// Poses of a whole revisit path before it is cut to max_path (capacities.rrt_max_nodes + 1:
+  /// a path along the cached tree has at most one pose per node and the candidate).
+  std::size_t max_revisit_path = 2001;
+  std::uint64_t seed = 1;  ///< random_revisit's generator.
 };
 
 /// The options from the configuration.
@@ -62,71 +66,107 @@ enum class Action : std::uint8_t {
 /// One candidate of a decision, with every term of Eq. 6 and 7.
 struct CandidateTerms {
   std::uint32_t submap = 0;
-  double glossy_score = 0;  ///< S_s (random_revisit: 0).
+  double glossy_score = 0;  ///< S_s (random_revisit and a continued revisit: 0).
   bool reachable = false;   ///< A collision-free revisit path exists.
   double path_length_m = 0;
   std::size_t path_poses = 0;
-  double u_k_raw = 0;       ///< D(Σ_k) / D(Σ_allow) at the path's end.
-  double u_k = 0;           ///< Normalised by max U_k over the reachable candidates.
-  double gain_raw = 0;      ///< Unknown voxels swept along the path.
-  double gain_k = 0;        ///< Normalised by max Gain_k.
-  double p_k = 0;           ///< −(α·U_k − (1−α)·Gain_k).
+  double u_k_raw = 0;   ///< D(Σ_k) / D(Σ_allow) at the path's end.
+  double u_k = 0;       ///< Normalised by max U_k over the reachable candidates.
+  double gain_raw = 0;  ///< Unknown voxels swept along the path.
+  double gain_k = 0;    ///< Normalised by max Gain_k.
+  double p_k = 0;       ///< −(α·U_k − (1−α)·Gain_k).
   bool chosen = false;
 };
 
 /// Everything that went into one decision.
 struct Decision {
   static constexpr std::size_t kMaxCandidates = 16;
-  std::uint32_t at_submap = 0;   ///< Closed submaps when it was made.
-  double u_r = 0;                ///< U_r at the decision.
-  bool triggered = false;        ///< U_r > 1 and the method revisits.
-  bool continuing = false;       ///< An ongoing revisit was kept (same target, new path).
+  std::uint32_t at_submap = 0;  ///< Closed submaps when it was made.
+  double u_r = 0;               ///< U_r at the decision.
+  bool triggered = false;       ///< U_r > 1 and the method revisits.
+  bool continuing = false;      ///< An ongoing revisit was kept (same target, new path).
+  std::int32_t ended = -1;      ///< The revisit that ended at this decision (its submap), or -1 …
+  std::string_view ended_reason;  ///< … and why: "target_reached", "loop_closure", …
   Action action = Action::kExplore;
   std::size_t candidate_count = 0;
   std::array<CandidateTerms, kMaxCandidates> candidates{};
-  std::int32_t chosen = -1;      ///< Index into candidates, -1 when none.
-  std::string_view reason;       ///< Why (static text): "u_r_below_threshold", "no_candidates", …
-  double nbv_value = 0;          ///< Best branch value of the next-best-view call (when made).
+  std::int32_t chosen = -1;  ///< Index into candidates, -1 when none.
+  std::string_view reason;   ///< Why (static text): "u_r_below_threshold", "no_candidates", …
+  double nbv_value = 0;      ///< Best branch value of the next-best-view call (when made).
   std::span<const planning::PlanPose> path;  ///< Valid until the next Decide.
 };
 
 /// What Decide needs from the rest of the pipeline.
 struct DecisionInputs {
-  std::uint32_t submaps = 0;        ///< Closed submaps so far (the newest is submaps − 1).
-  planning::PlanPose current;       ///< The vehicle now (estimated), for planning.
-  geometry::Pose3 x_r;              ///< The newest base pose (estimate) …
+  std::uint32_t submaps = 0;   ///< Closed submaps so far (the newest is submaps − 1).
+  planning::PlanPose current;  ///< The vehicle now (estimated), for planning.
+  geometry::Pose3 x_r;         ///< The newest base pose (estimate) …
   slam::Mat6 sigma_r = slam::Mat6::Zero();  ///< … and its 6 × 6 tangent marginal.
-  double u_r = 0;                   ///< U_r of Eq. 5.
-  std::span<const geometry::Pose3> bases;  ///< Base pose estimate of every closed submap.
+  double u_r = 0;                           ///< U_r of Eq. 5.
+  std::span<const geometry::Pose3> bases;   ///< Base pose estimate of every closed submap.
   const saliency::GlossyIndex* index = nullptr;
 };
 
 /// The policy.
 class Policy {
  public:
+  /// Arena bytes Init takes.
   static std::size_t RequiredBytes(const PolicyOptions& o) noexcept;
+  /// Takes storage from `arena`; refuses options out of range (revisit_candidates in
+  /// [1, Decision::kMaxCandidates], α in [0, 1], a positive virtual odometry model, …).
   [[nodiscard]] Status Init(alloc::Arena& arena, const PolicyOptions& o);
 
   /// Algorithm 1 for the submap just closed. Uses the planner's cached tree (RevisitPath,
   /// PathGain) or grows it (Plan) with `cc`, which must be up to date with the global map.
+  /// Revisit paths start at the tree's root: when the root is not `in.current`, Plan is called
+  /// first to re-root the tree there. Errors only on bad inputs (no index for `ours`, fewer
+  /// base poses than submaps) or a failing virtual odometry.
   [[nodiscard]] Result<const Decision*> Decide(const DecisionInputs& in,
                                                planning::NbvPlanner& planner,
                                                planning::CollisionChecker& cc);
   /// Tells the policy that a loop closure with `submap` was accepted (ends a revisit of it).
   void OnLoopClosure(std::uint32_t submap) noexcept;
 
+  /// Whether a revisit is under way (it ends at a later Decide).
   [[nodiscard]] bool Revisiting() const noexcept { return target_ >= 0; }
-  [[nodiscard]] std::uint64_t Revisits() const noexcept { return revisits_; }  ///< Started.
+  /// Revisits started so far (a continued one counts once).
+  [[nodiscard]] std::uint64_t Revisits() const noexcept { return revisits_; }
+  /// The last decision (what Decide returned).
   [[nodiscard]] const Decision& Last() const noexcept { return decision_; }
 
  private:
+  struct Context;  // one Decide call's inputs and its next-best-view call, if made
+
+  // Makes the planner's tree root the current pose (a Plan call) unless it already is.
+  void EnsureRooted(Context& ctx);
+  // GETREVISITTRAJECTORY, PROPAGATEVIRTUALODOM and GETSENSORINFOGAIN for `submap` into
+  // decision_.candidates[slot]; an unreachable one enters the cool-down.
+  [[nodiscard]] Status Evaluate(Context& ctx, std::uint32_t submap, std::size_t slot);
+  // Eq. 6 and 7 over the reachable candidates; returns the index of the best, or -1.
+  std::int32_t Score() noexcept;
+  // Copies candidate `slot`'s stored path prefix into path_ and starts or keeps the revisit.
+  void Revisit(std::size_t slot) noexcept;
+  void EndRevisit(std::uint32_t submaps, std::string_view why) noexcept;
+  void CoolDown(std::uint32_t submap, std::uint32_t submaps) noexcept;
+  [[nodiscard]] bool CoolingDown(std::uint32_t submap, std::uint32_t submaps) const noexcept;
+  // Not cooling down, and not already within reached_m of the vehicle.
+  [[nodiscard]] bool Eligible(const DecisionInputs& in, std::uint32_t submap) const noexcept;
+  [[nodiscard]] Status Candidates(Context& ctx);       // method kOurs
+  [[nodiscard]] Status RandomCandidate(Context& ctx);  // method kRandomRevisit
+  void NextBestView(Context& ctx);
+
   PolicyOptions options_;
   Decision decision_;
-  alloc::FixedVector<planning::PlanPose> path_;
-  alloc::FixedVector<planning::PlanPose> scratch_;
+  bool ready_ = false;
+  alloc::FixedVector<planning::PlanPose> path_;     // the decision's path (max_path)
+  alloc::FixedVector<planning::PlanPose> scratch_;  // one whole revisit path (max_revisit_path)
   alloc::FixedVector<geometry::Pose3> virtual_path_;
-  std::span<std::int64_t> blocked_until_;  // per submap: skipped while submaps < this
-  std::int32_t target_ = -1;               // the submap being revisited
+  std::span<planning::PlanPose> candidate_paths_;  // each candidate's first max_path poses
+  std::span<saliency::Candidate> ranked_;          // TopCandidates, every past submap
+  std::span<std::uint32_t> eligible_;              // random_revisit's draw
+  std::span<std::int64_t> blocked_until_;          // per submap: skipped while submaps < this
+  std::int32_t target_ = -1;                       // the submap being revisited
+  bool target_closed_ = false;                     // OnLoopClosure(target_) since the last Decide
   std::uint64_t revisits_ = 0;
   std::mt19937_64 rng_;
 };

@@ -76,6 +76,17 @@ struct World {
   [[nodiscard]] std::size_t TriangleCount() const noexcept;
 };
 
+/// The vertical extent of a world's water, for the planner's depth limits.
+struct WaterColumnExtent {
+  double surface_z_m = 0;  ///< The water surface: max(0, bounds.min z).
+  double floor_z_m = 0;    ///< The deepest floor: the deepest downward hit, else bounds.max z.
+};
+
+/// The water column of `world`: rays cast straight down from the surface at the centres of a
+/// `grid` × `grid` lattice over the bounds' x–y extent (points inside a box, sphere or cylinder
+/// skipped: those are solid, not water), the floor being the deepest hit within the bounds.
+[[nodiscard]] WaterColumnExtent WaterColumn(const World& world, int grid = 64) noexcept;
+
 /// Loads a world JSON file; mesh paths are relative to the file. Errors name the file and the
 /// JSON path ("tank.json: objects[3].radius: must be positive").
 [[nodiscard]] Status LoadWorld(const std::string& path, World& world);

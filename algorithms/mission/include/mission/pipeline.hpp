@@ -1,0 +1,258 @@
+// SPDX-License-Identifier: MIT
+// The mission pipeline (ARCHITECTURE.md §1, Fig. 1 and Algorithm 1 of the paper) as one
+// deterministic object with no threads inside. The front end takes every sensor sample (dead
+// reckoning; each sonar scan into the current submap: its points in the base frame and its
+// observations for the submap's map); after scans_per_submap scans the submap closes. The back
+// end then runs once per closed submap, each stage timed: features and words, GloSSy, pose-graph
+// update (XYH odometry Ψ, ZPR absolute Φ) and Σ_r, loop closures (and the update they need),
+// global-map fusion, policy (Algorithm 1) and planner. Its result is a trajectory command for the
+// vehicle, in the vehicle's own navigation frame (dead reckoning), and events that say what
+// happened and why. Everything lives in the memory plan's arenas (AddToPlan names and sizes
+// them); after start-up the per-scan path allocates nothing and does not depend on how many
+// submaps exist.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <span>
+#include <string_view>
+
+#include "alloc/fixed_vector.hpp"
+#include "alloc/memory_plan.hpp"
+#include "alloc/status.hpp"
+#include "config/config.hpp"
+#include "features/cloud_bundle.hpp"
+#include "features/describe.hpp"
+#include "geometry/se3.hpp"
+#include "hal/messages.hpp"
+#include "mapping/global_map.hpp"
+#include "mapping/submap_map.hpp"
+#include "mission/loop_closure.hpp"
+#include "nav/dead_reckoning.hpp"
+#include "planning/collision.hpp"
+#include "planning/nbv.hpp"
+#include "policy/policy.hpp"
+#include "saliency/glossy.hpp"
+#include "saliency/vocabulary.hpp"
+#include "slam/pose_graph.hpp"
+#include "slam/solver.hpp"
+#include "status/snapshot.hpp"
+#include "submap/submap_builder.hpp"
+
+namespace glossy::mission {
+
+/// Everything the pipeline is built from (PipelineOptionsFromConfig).
+struct PipelineOptions {
+  std::size_t scans_per_submap = 100;
+  std::size_t beams_per_scan = 96;
+  std::size_t max_submaps = 200;
+  std::size_t max_factors = 1200;
+  std::size_t max_factor_blocks = 12000;
+  std::size_t max_loop_closures = 400;
+  std::size_t max_keypoints = 512;
+  std::size_t dictionary_size = 50;
+  slam::Vec3 odometry_xyh_variance = slam::Vec3::Zero();  ///< Ψ.
+  slam::Vec3 absolute_zpr_variance = slam::Vec3::Zero();  ///< Φ.
+  slam::Vec6 prior_variances = slam::Vec6::Zero();        ///< Σ_0 (translation, rotation).
+  Eigen::Vector3d vehicle_box_m = Eigen::Vector3d::Zero();
+  double refusion_tolerance_m = 0.05, refusion_tolerance_rad = 0.01;
+  mapping::GlobalMapOptions map;  ///< initial_free_center_m is set from `start_m`.
+  planning::NbvOptions nbv;
+  policy::PolicyOptions policy;
+  LoopClosureOptions loop_closure;
+  features::DescribeOptions describe;
+  bool loop_closures = true;                          ///< False for dead_reckoning.
+  Eigen::Vector3d start_m = Eigen::Vector3d::Zero();  ///< Where dead reckoning starts (x, y).
+};
+
+/// The options from the configuration; `start_m` is the vehicle's start in the world frame
+/// (the simulator's world start, or the mission origin).
+[[nodiscard]] PipelineOptions PipelineOptionsFromConfig(const config::Config& c,
+                                                        const Eigen::Vector3d& start_m);
+
+/// A stage of the back end, in order.
+enum class Stage : std::uint8_t {
+  kFeatures = 0,
+  kSaliency,
+  kPoseGraph,
+  kLoopClosures,
+  kMap,
+  kPolicy,
+};
+inline constexpr std::size_t kStageCount = 6;
+/// "features", "saliency", "pose_graph", "loop_closures", "map", "policy".
+[[nodiscard]] std::string_view StageName(Stage s) noexcept;
+
+/// Wall-clock time of a stage over the closed submaps (not part of any deterministic output).
+struct StageTime {
+  double last_ms = 0, mean_ms = 0, max_ms = 0, total_ms = 0;
+  std::uint64_t runs = 0;
+  void Add(double ms) noexcept;
+};
+
+/// A closed submap as the back end left it.
+struct SubmapRecord {
+  std::uint32_t index = 0;
+  std::int64_t base_stamp_us = 0;
+  std::uint32_t scans = 0;
+  geometry::Pose3 dr_base;  ///< Dead-reckoning pose at the first scan (the odometry's input).
+  std::span<const Eigen::Vector3f> points;  ///< Returns in the base frame.
+  Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
+  std::uint32_t keypoints = 0, descriptors = 0, words = 0;
+};
+
+/// What the back end did for one closed submap.
+struct SubmapEvent {
+  std::uint32_t index = 0;
+  std::int64_t base_stamp_us = 0;
+  std::uint32_t points = 0, keypoints = 0, descriptors = 0, words = 0;
+  double glossy_score = 0;          ///< S_G of this submap right after it was added.
+  double s_g_min = 0, s_g_max = 0;  ///< Over all submaps then.
+  std::size_t loop_attempts = 0, loop_accepted = 0;
+  double chi2 = 0;  ///< Of the whole graph after the update(s).
+  double d_opt = 0, u_r = 0;
+  slam::Mat3 sigma_r = slam::Mat3::Zero();
+  geometry::Pose3 estimate;         ///< Base pose after the update(s).
+  std::size_t refused_submaps = 0;  ///< FuseAll batch: submaps moved or new.
+  mapping::MapCounts map;
+};
+
+/// Receives the back end's events (glossyd writes them as JSON lines; tests check them).
+class EventSink {
+ public:
+  virtual ~EventSink() = default;
+  virtual void OnSubmap(const SubmapEvent& e) = 0;
+  virtual void OnLoopAttempt(const LoopAttempt& a) = 0;
+  virtual void OnDecision(const policy::Decision& d) = 0;
+};
+
+/// The result of one back-end run.
+struct BackEndResult {
+  policy::Action action = policy::Action::kExplore;
+  bool send = false;          ///< `command` holds a new trajectory for the vehicle.
+  hal::Trajectory command{};  ///< In the vehicle's navigation frame (dead reckoning).
+};
+
+/// The pipeline.
+class Pipeline {
+ public:
+  Pipeline() = default;
+  ~Pipeline();
+  Pipeline(const Pipeline&) = delete;
+  Pipeline& operator=(const Pipeline&) = delete;
+
+  /// Adds the pipeline's lines to `plan` (each component by its own RequiredBytes) and its
+  /// heap bounds (the OctoMap mirror and key space, the vocabulary).
+  [[nodiscard]] static Status AddToPlan(const PipelineOptions& o, alloc::MemoryPlan& plan);
+  /// Takes every component's storage from the plan's lines (reserved, not yet sealed) and the
+  /// vocabulary (kept by reference: it must outlive the pipeline).
+  [[nodiscard]] Status Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
+                            const saliency::Vocabulary& vocabulary);
+  /// Events go to `sink` (nullptr: none).
+  void SetEventSink(EventSink* sink) noexcept { sink_ = sink; }
+
+  /// Front end: one sensor sample. Returns true when this sample closed a submap: call
+  /// RunBackEnd before the next sample (lockstep) or hand the submap to the back end.
+  bool OnSample(const hal::SensorSample& s) noexcept;
+  /// True once dead reckoning has attitude, depth and DVL.
+  [[nodiscard]] bool Ready() const noexcept { return dr_.Ready(); }
+  /// The first plan, before any submap (from the initial free space): call once Ready().
+  [[nodiscard]] Result<BackEndResult> Start(std::int64_t stamp_us);
+  /// Back end for the submap just closed.
+  [[nodiscard]] Result<BackEndResult> RunBackEnd(std::int64_t stamp_us);
+
+  /// Closed submaps.
+  [[nodiscard]] std::uint32_t Submaps() const noexcept {
+    return static_cast<std::uint32_t>(records_.size());
+  }
+  [[nodiscard]] std::span<const SubmapRecord> Records() const noexcept { return records_.span(); }
+  /// The submap the current scans go into (scans so far; its index is Submaps()).
+  [[nodiscard]] std::uint32_t ScansInCurrent() const noexcept { return scans_in_current_; }
+  /// Base-pose estimate of closed submap i.
+  [[nodiscard]] const geometry::Pose3& Estimate(std::uint32_t i) const noexcept {
+    return graph_.value(i);
+  }
+  /// Correction from the dead-reckoning frame to the estimated world frame (latest submap).
+  [[nodiscard]] const geometry::Pose3& Correction() const noexcept { return correction_; }
+  /// Dead reckoning now.
+  [[nodiscard]] geometry::Pose3 DeadReckoningAt(std::int64_t stamp_us) const noexcept {
+    return dr_.Pose3At(stamp_us);
+  }
+  [[nodiscard]] const slam::PoseGraph& Graph() const noexcept { return graph_; }
+  [[nodiscard]] const mapping::GlobalMap& Map() const noexcept { return map_; }
+  [[nodiscard]] mapping::GlobalMap& Map() noexcept { return map_; }
+  [[nodiscard]] const saliency::GlossyIndex& Index() const noexcept { return index_; }
+  [[nodiscard]] const LoopCloser& Loops() const noexcept { return loops_; }
+  [[nodiscard]] const policy::Policy& Policy() const noexcept { return policy_; }
+  [[nodiscard]] const planning::NbvPlanner& Planner() const noexcept { return planner_; }
+  [[nodiscard]] double LastUr() const noexcept { return u_r_; }
+  [[nodiscard]] const StageTime& Timing(Stage s) const noexcept {
+    return timing_[static_cast<std::size_t>(s)];
+  }
+  /// Scans whose returns did not fit (counted; never silent).
+  [[nodiscard]] std::uint64_t DroppedReturns() const noexcept { return builder_.DroppedReturns(); }
+  /// Scans before dead reckoning was ready (not mapped).
+  [[nodiscard]] std::uint64_t ScansBeforeReady() const noexcept { return scans_before_ready_; }
+  /// Submaps the pipeline could not take (capacities.max_submaps reached).
+  [[nodiscard]] std::uint64_t SubmapsRefused() const noexcept { return submaps_refused_; }
+
+  /// Fills the back end's part of the status snapshot.
+  void FillSnapshot(status::Snapshot& s) const noexcept;
+
+ private:
+  Status UpdateGraph(const SubmapRecord& r, SubmapEvent& e);
+  Status CloseLoops(const SubmapRecord& r, SubmapEvent& e);
+  void FuseMap(SubmapEvent& e);
+  Result<BackEndResult> Decide(std::int64_t stamp_us);
+  void Describe(SubmapRecord& r, std::span<std::uint32_t> words_out, std::size_t& words);
+
+  PipelineOptions options_;
+  const saliency::Vocabulary* vocabulary_ = nullptr;
+  EventSink* sink_ = nullptr;
+  bool initialized_ = false;
+  // Front end.
+  nav::DeadReckoning dr_;
+  submap::SubmapBuilder builder_;
+  std::span<mapping::SubmapMap> maps_;  // constructed in the arena, destroyed by ~Pipeline
+  std::size_t maps_constructed_ = 0;
+  std::span<Eigen::Vector3f> point_pool_;
+  alloc::FixedVector<SubmapRecord> records_;
+  alloc::FixedVector<SubmapCloud> clouds_;
+  geometry::Pose3 base_inverse_;  // of the current submap (dead reckoning)
+  std::uint32_t scans_in_current_ = 0;
+  bool closed_pending_ = false;
+  std::uint64_t scans_before_ready_ = 0;
+  std::uint64_t submaps_refused_ = 0;
+  // Back end.
+  features::CloudBundle bundle_;
+  std::span<std::uint64_t> word_bits_;
+  std::span<std::uint32_t> words_;
+  saliency::GlossyIndex index_;
+  slam::PoseGraph graph_;
+  slam::PoseGraphSolver solver_;
+  LoopCloser loops_;
+  mapping::GlobalMap map_;
+  alloc::FixedVector<mapping::SubmapAt> batch_;
+  std::unique_ptr<planning::CollisionChecker> cc_;  // made once by Init (FCL's objects)
+  planning::NbvPlanner planner_;
+  policy::Policy policy_;
+  alloc::FixedVector<geometry::Pose3> bases_;
+  geometry::Pose3 correction_;  // estimated world ← dead-reckoning frame
+  double u_r_ = 0, d_opt_ = 0;
+  slam::Mat3 sigma_r_ = slam::Mat3::Zero();
+  std::uint32_t trajectory_id_ = 0;
+  std::uint64_t loop_accepted_ = 0, loop_attempted_ = 0;
+  std::array<std::uint64_t, kLoopRejectionCount> loop_by_reason_{};
+  LoopAttempt last_attempt_{};
+  bool has_last_attempt_ = false;
+  std::array<StageTime, kStageCount> timing_{};
+  std::int64_t first_stamp_us_ = -1, last_stamp_us_ = 0;
+  std::uint64_t scans_ = 0;
+  policy::Action last_action_ = policy::Action::kExplore;
+  bool started_ = false;
+};
+
+}  // namespace glossy::mission

@@ -1,0 +1,508 @@
+// SPDX-License-Identifier: MIT
+#include "firmware_app/mission_run.hpp"
+
+#include <chrono>
+#include <cinttypes>
+#include <cmath>
+#include <cstdarg>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "alloc/allocation_counter.hpp"
+#include "firmware_app/evaluation.hpp"
+#include "firmware_app/startup.hpp"
+#include "geometry/projections.hpp"
+#include "hal/sim/sim_hal.hpp"
+#include "hal/sim/world.hpp"
+#include "hal/sonar_geometry.hpp"
+#include "hal/truth.hpp"
+#include "mission/pipeline.hpp"
+#include "planning/nbv.hpp"
+#include "saliency/vocabulary.hpp"
+
+namespace glossy::firmware_app {
+namespace {
+
+using WallClock = std::chrono::steady_clock;
+
+// printf into a std::string (the event and metrics writers; back end and end of mission only).
+__attribute__((format(printf, 2, 3))) void Append(std::string& out, const char* format, ...) {
+  char buffer[1024];
+  std::va_list args;
+  va_start(args, format);
+  const int n = std::vsnprintf(buffer, sizeof buffer, format, args);
+  va_end(args);
+  if (n > 0) {
+    out.append(buffer, std::min<std::size_t>(static_cast<std::size_t>(n), sizeof buffer - 1));
+  }
+}
+
+// A JSON number: finite values as %.9g, anything else as null.
+std::string Num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char b[40];
+  std::snprintf(b, sizeof b, "%.9g", v);
+  return b;
+}
+
+std::string Xyh(const Eigen::Vector3d& v) {
+  std::string out(1, '[');  // not "[" + …: GCC 12 warns -Wrestrict falsely on it
+  out += Num(v.x());
+  out += ',';
+  out += Num(v.y());
+  out += ',';
+  out += Num(v.z());
+  out += ']';
+  return out;
+}
+
+// The per-scan record of the evaluation (preallocated: the per-scan path allocates nothing).
+struct ScanRecord {
+  std::int64_t stamp_us = 0;
+  std::uint32_t submap = 0;  // the submap the scan went into
+  geometry::Pose3 dead_reckoning;
+  geometry::Pose3 truth;
+  bool has_truth = false;
+};
+
+// Writes every event as one JSON line (events.jsonl): deterministic content only.
+class EventWriter final : public mission::EventSink {
+ public:
+  explicit EventWriter(std::string& out) : out_(out) {}
+  void OnSubmap(const mission::SubmapEvent& e) override {
+    const Eigen::Vector3d xyh = geometry::WorldXYH(e.estimate);
+    Append(out_,
+           "{\"event\":\"submap\",\"submap\":%u,\"stamp_us\":%" PRId64
+           ",\"points\":%u,\"keypoints\":%u,\"descriptors\":%u,\"words\":%u,",
+           e.index, e.base_stamp_us, e.points, e.keypoints, e.descriptors, e.words);
+    out_ += "\"s_g\":" + Num(e.glossy_score) + ",\"s_g_min\":" + Num(e.s_g_min) +
+            ",\"s_g_max\":" + Num(e.s_g_max) + ",\"chi2\":" + Num(e.chi2) +
+            ",\"d_opt\":" + Num(e.d_opt) + ",\"u_r\":" + Num(e.u_r) +
+            ",\"estimate_xyh\":" + Xyh(xyh) + ",\"z\":" + Num(e.estimate.t.z());
+    Append(out_,
+           ",\"loop_attempts\":%zu,\"loop_accepted\":%zu,\"refused\":%zu,\"known_voxels\":%" PRIu64
+           ",\"occupied_voxels\":%" PRIu64 "}\n",
+           e.loop_attempts, e.loop_accepted, e.refused_submaps, e.map.known, e.map.occupied);
+  }
+  void OnLoopAttempt(const mission::LoopAttempt& a) override {
+    Append(out_, "{\"event\":\"loop_closure\",\"query\":%u,\"candidate\":%u,\"accepted\":%s,",
+           a.query, a.candidate, a.accepted ? "true" : "false");
+    out_ += "\"reason\":\"" + std::string(mission::LoopRejectionName(a.reason)) + "\"";
+    out_ +=
+        ",\"predicted_overlap\":" + Num(a.predicted_overlap) +
+        ",\"mahalanobis\":" + Num(a.mahalanobis) + ",\"predicted_xyh\":" + Xyh(a.predicted_xyh) +
+        ",\"measured_xyh\":" + Xyh(a.measured_xyh) + ",\"gamma_diag\":" +
+        Xyh(Eigen::Vector3d(a.covariance(0, 0), a.covariance(1, 1), a.covariance(2, 2))) +
+        ",\"rmse_m\":" + Num(a.rmse_m) + ",\"inlier_ratio\":" + Num(a.inlier_ratio) +
+        ",\"degeneracy\":" + Num(a.degeneracy) + ",\"consistency_chi2\":" + Num(a.consistency_chi2);
+    Append(out_, ",\"inliers\":%zu,\"iterations\":%d,\"converged\":%s}\n", a.inliers, a.iterations,
+           a.converged ? "true" : "false");
+    if (a.accepted) accepted_.push_back(a);
+  }
+  void OnDecision(const policy::Decision& d) override {
+    Append(out_, "{\"event\":\"decision\",\"at_submap\":%u,\"action\":\"%s\",\"reason\":\"%.*s\",",
+           d.at_submap, std::string(policy::ActionName(d.action)).c_str(),
+           static_cast<int>(d.reason.size()), d.reason.data());
+    out_ += "\"u_r\":" + Num(d.u_r) + ",\"triggered\":" + (d.triggered ? "true" : "false") +
+            ",\"continuing\":" + (d.continuing ? "true" : "false") +
+            ",\"nbv_value\":" + Num(d.nbv_value);
+    Append(out_, ",\"chosen\":%d,\"path_poses\":%zu,\"candidates\":[", d.chosen, d.path.size());
+    for (std::size_t i = 0; i < d.candidate_count; ++i) {
+      const policy::CandidateTerms& c = d.candidates[i];
+      if (i > 0) out_ += ',';
+      Append(out_, "{\"submap\":%u,\"reachable\":%s,", c.submap, c.reachable ? "true" : "false");
+      out_ += "\"s_g\":" + Num(c.glossy_score) + ",\"path_length_m\":" + Num(c.path_length_m) +
+              ",\"u_k_raw\":" + Num(c.u_k_raw) + ",\"u_k\":" + Num(c.u_k) +
+              ",\"gain_raw\":" + Num(c.gain_raw) + ",\"gain_k\":" + Num(c.gain_k) +
+              ",\"p_k\":" + Num(c.p_k) + ",\"chosen\":" + (c.chosen ? "true" : "false") + "}";
+    }
+    out_ += "]}\n";
+    if (d.action == policy::Action::kRevisit && !d.continuing) ++revisits_;
+  }
+  [[nodiscard]] const std::vector<mission::LoopAttempt>& Accepted() const { return accepted_; }
+  [[nodiscard]] std::uint64_t Revisits() const { return revisits_; }
+
+ private:
+  std::string& out_;
+  std::vector<mission::LoopAttempt> accepted_;
+  std::uint64_t revisits_ = 0;
+};
+
+// graph.g2o: the submap base poses as VERTEX_SE3:QUAT and the factors of Eq. 3 with the tags of
+// docs/mission-outputs.md (XYH and ZPR factors are not g2o's own edge types).
+std::string FormatGraph(const slam::PoseGraph& g) {
+  std::string out;
+  for (std::uint32_t v = 0; v < g.num_variables(); ++v) {
+    const geometry::Pose3& x = g.value(v);
+    const Eigen::Quaterniond q(x.R);
+    out += "VERTEX_SE3:QUAT " + std::to_string(v) + ' ' + Num(x.t.x()) + ' ' + Num(x.t.y()) + ' ' +
+           Num(x.t.z()) + ' ' + Num(q.x()) + ' ' + Num(q.y()) + ' ' + Num(q.z()) + ' ' +
+           Num(q.w()) + '\n';
+  }
+  for (const slam::Factor& f : g.factors()) {
+    const int dim = f.dim();
+    const slam::Mat6 info = f.sqrt_information.transpose() * f.sqrt_information;
+    std::string tag;
+    switch (f.type) {
+      case slam::FactorType::kPrior:
+        tag = "PRIOR_SE3 " + std::to_string(f.a);
+        break;
+      case slam::FactorType::kBetween:
+        tag = "EDGE_SE3:QUAT " + std::to_string(f.a) + ' ' + std::to_string(f.b);
+        break;
+      case slam::FactorType::kOdometryXYH:
+        tag = "EDGE_XYH_ODOMETRY " + std::to_string(f.a) + ' ' + std::to_string(f.b);
+        break;
+      case slam::FactorType::kAbsoluteZPR:
+        tag = "EDGE_ZPR " + std::to_string(f.a);
+        break;
+      case slam::FactorType::kLoopXYH:
+        tag = "EDGE_XYH_LOOP " + std::to_string(f.a) + ' ' + std::to_string(f.b);
+        break;
+    }
+    out += tag;
+    if (dim == 6) {
+      const Eigen::Quaterniond q(f.measured_pose.R);
+      const Eigen::Vector3d& t = f.measured_pose.t;
+      for (double v : {t.x(), t.y(), t.z(), q.x(), q.y(), q.z(), q.w()}) out += ' ' + Num(v);
+    } else {
+      for (int i = 0; i < 3; ++i) out += ' ' + Num(f.measured[i]);
+    }
+    for (int i = 0; i < dim; ++i)
+      for (int j = i; j < dim; ++j) out += ' ' + Num(info(i, j));
+    out += '\n';
+  }
+  return out;
+}
+
+std::string Path(const std::string& dir, const char* name) {
+  return (std::filesystem::path(dir) / name).string();
+}
+
+}  // namespace
+
+int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
+                  const MissionRunOptions& options, const volatile std::sig_atomic_t& stop) {
+  const auto wall0 = WallClock::now();
+  auto fail = [](const std::string& what) {
+    std::fprintf(stderr, "glossyd: %s\n", what.c_str());
+    return kExitFailure;
+  };
+  std::error_code ec;
+  std::filesystem::create_directories(options.out_dir, ec);
+  if (ec) return fail("cannot create --out " + options.out_dir + ": " + ec.message());
+
+  hal::sim::World world;
+  if (Status s = hal::sim::LoadWorld(c.hal.world_file, world); !s.ok()) return fail(s.c_str());
+  Result<saliency::Vocabulary> vocabulary = saliency::Vocabulary::Load(c.features.vocabulary_file);
+  if (!vocabulary.ok()) {
+    return fail("features.vocabulary_file: " + std::string(vocabulary.status().c_str()));
+  }
+  mission::PipelineOptions po = mission::PipelineOptionsFromConfig(c, world.start_position);
+  // The planner keeps the vehicle in the world's water column (and the configuration's limits).
+  const hal::sim::WaterColumnExtent water = hal::sim::WaterColumn(world);
+  if (Status s = planning::ClampDepth(po.nbv, water.surface_z_m, water.floor_z_m,
+                                      c.planner.depth_margin_m, c.planner.vehicle_box_m[2]);
+      !s.ok()) {
+    return fail(c.hal.world_file + ": " + s.c_str());
+  }
+  mission::Pipeline pipeline;
+  if (Status s = pipeline.Init(po, plan, *vocabulary); !s.ok()) {
+    return fail("refusing to start: " + std::string(s.c_str()));
+  }
+  hal::sim::SimOptions so = hal::sim::SimOptionsFromConfig(c);
+  hal::sim::SimHal sim(world, so);
+  hal::LatestTruth truth;
+  sim.SetTruthSink(&truth);
+  hal::SensorSource& sensors = sim;
+  hal::CommandSink& commands = sim;
+
+  // Evaluation storage, reserved now: a mission takes at most mission.submaps submaps of
+  // scans_per_submap scans (plus the one being filled when it ends).
+  const std::size_t max_scans = (c.mission.submaps + 1) * c.capacities.scans_per_submap;
+  std::vector<ScanRecord> scans;
+  scans.reserve(max_scans);
+  std::vector<Eigen::Vector3f> truth_cloud;
+  truth_cloud.reserve(max_scans * hal::kMaxBeams);
+  std::vector<double> scan_ms_by_submap(c.mission.submaps + 1, 0.0);
+  std::vector<std::uint32_t> scans_by_submap(c.mission.submaps + 1, 0);
+  std::string events;
+  events.reserve(1 << 20);
+  EventWriter writer(events);
+  pipeline.SetEventSink(&writer);
+  struct Collision {
+    std::int64_t stamp_us;
+    hal::PoseXyzRpy where;
+  };
+  std::vector<Collision> collision_list;
+  collision_list.reserve(64);
+  std::vector<double> u_r_history;
+  u_r_history.reserve(c.mission.submaps + 1);
+
+  plan.Seal();
+  std::uint64_t per_scan_allocations = 0, truth_mismatches = 0;
+  const std::int64_t max_sim_us = static_cast<std::int64_t>(c.mission.max_duration_s * 1e6);
+  std::string end_reason = "submaps";
+  bool started = false;
+  hal::SensorSample sample;
+  for (;;) {
+    if (stop != 0) {
+      end_reason = "signal";
+      break;
+    }
+    if (sim.SimTimeUs() > max_sim_us) {
+      end_reason = "max_duration";
+      break;
+    }
+    bool closed = false;
+    bool is_scan = false;
+    std::int64_t stamp = 0;
+    {
+      // The per-scan path: the simulator's step, the front end and the evaluation record.
+      const alloc::ScopedAllocationCounter count;
+      const hal::NextResult r = sensors.Next(sample, 0);
+      if (r.outcome != hal::NextOutcome::kSample) {
+        end_reason = "end_of_stream";
+        break;
+      }
+      const auto* scan = std::get_if<hal::SonarScan>(&sample);
+      is_scan = scan != nullptr;
+      stamp = std::visit([](const auto& x) { return x.stamp_us; }, sample);
+      const std::uint32_t submap = pipeline.Submaps();
+      const auto t0 = WallClock::now();
+      closed = pipeline.OnSample(sample);
+      if (is_scan && pipeline.Ready() && submap < scan_ms_by_submap.size()) {
+        scan_ms_by_submap[submap] +=
+            std::chrono::duration<double, std::milli>(WallClock::now() - t0).count();
+        ++scans_by_submap[submap];
+      }
+      if (is_scan && pipeline.Ready() && scans.size() < scans.capacity()) {
+        ScanRecord rec;
+        rec.stamp_us = scan->stamp_us;
+        rec.submap = submap;
+        rec.dead_reckoning = pipeline.DeadReckoningAt(scan->stamp_us);
+        if (truth.Matches(*scan)) {
+          const hal::TrueScan& ts = truth.Scan();
+          rec.truth = hal::ToPose3(ts.vehicle);
+          rec.has_truth = true;
+          for (std::size_t b = 0; b < ts.beam_count && truth_cloud.size() < truth_cloud.capacity();
+               ++b) {
+            if (ts.hit[b] == 0) continue;
+            truth_cloud.emplace_back(ts.point_m[3 * b], ts.point_m[3 * b + 1],
+                                     ts.point_m[3 * b + 2]);
+          }
+        } else {
+          ++truth_mismatches;
+        }
+        scans.push_back(rec);
+      }
+      per_scan_allocations += count.allocations();
+    }
+    if (sim.CurrentStatus().collisions > collision_list.size() &&
+        collision_list.size() < collision_list.capacity()) {
+      collision_list.push_back({stamp, truth.Pose().pose});  // evaluation only: the sim's truth
+    }
+    if (!started && pipeline.Ready()) {
+      started = true;
+      Result<mission::BackEndResult> b = pipeline.Start(stamp);
+      if (!b.ok()) return fail(b.status().c_str());
+      if (b->send) (void)commands.Send(b->command);
+    }
+    if (!closed) continue;
+    Result<mission::BackEndResult> b = pipeline.RunBackEnd(stamp);
+    if (!b.ok()) {
+      std::fprintf(stderr, "glossyd: back end failed at submap %u: %s (ending the mission)\n",
+                   pipeline.Submaps(), b.status().c_str());
+      end_reason = "back_end_error";
+      break;
+    }
+    u_r_history.push_back(pipeline.LastUr());
+    if (b->send) (void)commands.Send(b->command);
+    if (options.progress) {
+      const double wall = std::chrono::duration<double>(WallClock::now() - wall0).count();
+      std::fprintf(stderr,
+                   "glossyd: submap %u/%llu U_r %.3f mode %s loop closures %llu/%llu elapsed "
+                   "%.1f s (sim %.0f s)\n",
+                   pipeline.Submaps(), static_cast<unsigned long long>(c.mission.submaps),
+                   pipeline.LastUr(), std::string(policy::ActionName(b->action)).c_str(),
+                   static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
+                   static_cast<unsigned long long>(pipeline.Loops().Stats().attempted), wall,
+                   static_cast<double>(sim.SimTimeUs()) * 1e-6);
+    }
+    if (b->action == policy::Action::kComplete) {
+      end_reason = "exploration_complete";
+      break;
+    }
+    if (pipeline.Submaps() >= c.mission.submaps) break;
+  }
+  const std::uint64_t post_seal = alloc::PostSealAllocations();
+
+  // Evaluation and outputs (after the mission: these allocate).
+  const std::span<const mission::SubmapRecord> records = pipeline.Records();
+  std::vector<Eigen::Vector3f> estimated_cloud;
+  for (const mission::SubmapRecord& r : records) {
+    const geometry::Pose3& x = pipeline.Estimate(r.index);
+    for (const Eigen::Vector3f& p : r.points)
+      estimated_cloud.push_back(x.Transform(p.cast<double>()).cast<float>());
+  }
+  std::vector<StampedPose> est, dr, tru, est_bases, true_bases;
+  double distance_m = 0;
+  for (std::size_t i = 0; i < scans.size(); ++i) {
+    const ScanRecord& s = scans[i];
+    const geometry::Pose3 correction =
+        s.submap < records.size()
+            ? pipeline.Estimate(s.submap) * records[s.submap].dr_base.Inverse()
+            : pipeline.Correction();
+    est.push_back({s.stamp_us, correction * s.dead_reckoning});
+    dr.push_back({s.stamp_us, s.dead_reckoning});
+    tru.push_back({s.stamp_us, s.truth});
+    if (i > 0) distance_m += (s.truth.t - scans[i - 1].truth.t).norm();
+  }
+  // True base pose of each submap: the truth at its first scan.
+  std::vector<geometry::Pose3> truth_base(records.size());
+  std::vector<bool> has_truth_base(records.size(), false);
+  for (const ScanRecord& s : scans) {
+    if (s.submap < records.size() && !has_truth_base[s.submap] && s.has_truth &&
+        s.stamp_us == records[s.submap].base_stamp_us) {
+      truth_base[s.submap] = s.truth;
+      has_truth_base[s.submap] = true;
+    }
+  }
+  for (const mission::SubmapRecord& r : records) {
+    if (!has_truth_base[r.index]) continue;
+    est_bases.push_back({r.base_stamp_us, pipeline.Estimate(r.index)});
+    true_bases.push_back({r.base_stamp_us, truth_base[r.index]});
+  }
+  std::uint64_t correct = 0, wrong = 0;
+  std::string closures = "[";
+  for (const mission::LoopAttempt& a : writer.Accepted()) {
+    if (a.candidate >= records.size() || a.query >= records.size()) continue;
+    const LoopCheck check =
+        CheckLoopClosure(a.measured_xyh, truth_base[a.candidate], truth_base[a.query]);
+    (check.correct ? correct : wrong) += 1;
+    if (closures.size() > 1) closures += ',';
+    Append(closures, "{\"query\":%u,\"candidate\":%u,\"correct\":%s,", a.query, a.candidate,
+           check.correct ? "true" : "false");
+    closures += "\"xy_error_m\":" + Num(check.xy_error_m) +
+                ",\"yaw_error_deg\":" + Num(check.yaw_error_rad * 180.0 / M_PI) + "}";
+  }
+  closures += "]";
+  Result<CloudError> c2c = CloudToCloud(estimated_cloud, truth_cloud);
+  double u_r_mean = 0;
+  for (double u : u_r_history) u_r_mean += u;
+  if (!u_r_history.empty()) u_r_mean /= static_cast<double>(u_r_history.size());
+  const mapping::MapCounts& counts = pipeline.Map().Counts();
+  const hal::VehicleStatus& vs = sim.CurrentStatus();
+
+  std::string metrics = "{";
+  Append(metrics, "\"method\":\"%s\",\"world\":\"%s\",\"seed\":%llu,\"submaps\":%u,",
+         std::string(config::PolicyMethodName(c.policy.method)).c_str(), world.name.c_str(),
+         static_cast<unsigned long long>(c.hal.seed), pipeline.Submaps());
+  Append(metrics, "\"end\":\"%s\",\"scans\":%zu,", end_reason.c_str(), scans.size());
+  if (c2c.ok()) {
+    Append(metrics, "\"cloud_to_cloud\":{\"points\":%zu,", c2c->points);
+    metrics += "\"mean_m\":" + Num(c2c->mean_m) + ",\"median_m\":" + Num(c2c->median_m) +
+               ",\"p95_m\":" + Num(c2c->p95_m) + ",\"max_m\":" + Num(c2c->max_m) + "},";
+  } else {
+    metrics += "\"cloud_to_cloud\":null,";
+  }
+  Append(metrics,
+         "\"loop_closures\":{\"attempted\":%llu,\"accepted\":%llu,\"correct\":%llu,\"wrong\":%llu,"
+         "\"accepted_list\":",
+         static_cast<unsigned long long>(pipeline.Loops().Stats().attempted),
+         static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
+         static_cast<unsigned long long>(correct), static_cast<unsigned long long>(wrong));
+  metrics += closures + "},";
+  metrics += "\"u_r\":{\"final\":" + Num(pipeline.LastUr()) + ",\"mean\":" + Num(u_r_mean) +
+             ",\"history\":[";
+  for (std::size_t i = 0; i < u_r_history.size(); ++i)
+    metrics += (i > 0 ? "," : "") + Num(u_r_history[i]);
+  metrics += "]},";
+  Append(metrics, "\"map\":{\"voxels\":%" PRIu64 ",\"known\":%" PRIu64 ",\"occupied\":%" PRIu64 ",",
+         counts.voxels, counts.known, counts.occupied);
+  metrics += "\"observed_fraction\":" + Num(counts.ObservedFraction()) + "},";
+  metrics += "\"ate_rmse_m\":" + Num(AteRmse(est_bases, true_bases)) +
+             ",\"ate_rmse_deadreckoning_m\":" + Num(AteRmse(dr, tru)) +
+             ",\"distance_m\":" + Num(distance_m);
+  Append(metrics,
+         ",\"revisits\":%llu,\"collisions\":%u,\"waypoints_abandoned\":%u,"
+         "\"per_scan_heap_allocations\":%llu,\"truth_mismatches\":%llu,\"dropped_returns\":%llu}\n",
+         static_cast<unsigned long long>(writer.Revisits()), vs.collisions, vs.waypoints_abandoned,
+         static_cast<unsigned long long>(per_scan_allocations),
+         static_cast<unsigned long long>(truth_mismatches),
+         static_cast<unsigned long long>(pipeline.DroppedReturns()));
+
+  metrics.pop_back();  // "}\n"
+  metrics.pop_back();
+  metrics += ",\"collision_list\":[";
+  for (std::size_t i = 0; i < collision_list.size(); ++i) {
+    const Collision& k = collision_list[i];
+    Append(metrics, "%s{\"stamp_us\":%" PRId64 ",\"true_position\":", i > 0 ? "," : "", k.stamp_us);
+    metrics += Xyh(Eigen::Vector3d(k.where.x_m, k.where.y_m, k.where.z_m)) + "}";
+  }
+  metrics += "]}\n";
+
+  // Wall-clock figures: not reproducible, so not in metrics.json.
+  std::string timings = "{\"stages\":{";
+  for (std::size_t i = 0; i < mission::kStageCount; ++i) {
+    const mission::StageTime& t = pipeline.Timing(static_cast<mission::Stage>(i));
+    if (i > 0) timings += ',';
+    timings += "\"" + std::string(mission::StageName(static_cast<mission::Stage>(i))) +
+               "\":{\"mean_ms\":" + Num(t.mean_ms) + ",\"max_ms\":" + Num(t.max_ms) +
+               ",\"total_ms\":" + Num(t.total_ms) + ",\"runs\":" + std::to_string(t.runs) + "}";
+  }
+  timings += "},\"per_scan_ms_by_submap\":[";
+  for (std::size_t i = 0; i < scan_ms_by_submap.size(); ++i) {
+    if (i > 0) timings += ',';
+    timings += Num(scans_by_submap[i] == 0 ? 0.0 : scan_ms_by_submap[i] / scans_by_submap[i]);
+  }
+  const double wall_s = std::chrono::duration<double>(WallClock::now() - wall0).count();
+  timings += "],\"wall_s\":" + Num(wall_s) +
+             ",\"post_seal_heap_allocations\":" + std::to_string(post_seal) + "}\n";
+
+  const std::string& dir = options.out_dir;
+  std::vector<Status> written;
+  written.push_back(WritePointsPly(Path(dir, "map.ply"), estimated_cloud));
+  written.push_back(WritePointsPly(Path(dir, "map_truth.ply"), truth_cloud));
+  written.push_back(WriteTum(Path(dir, "trajectory_estimated.tum"), est));
+  written.push_back(WriteTum(Path(dir, "trajectory_deadreckoning.tum"), dr));
+  written.push_back(WriteTum(Path(dir, "trajectory_truth.tum"), tru));
+  written.push_back(WriteFileAtomically(Path(dir, "graph.g2o"), FormatGraph(pipeline.Graph())));
+  written.push_back(WriteFileAtomically(Path(dir, "events.jsonl"), events));
+  written.push_back(WriteFileAtomically(Path(dir, "metrics.json"), metrics));
+  written.push_back(WriteFileAtomically(Path(dir, "timings.json"), timings));
+  {
+    const std::string bt = Path(dir, "map.bt");
+    Status s = pipeline.Map().WriteBt(bt + ".tmp");
+    if (s.ok()) {
+      std::filesystem::rename(bt + ".tmp", bt, ec);
+      if (ec) s = Status::Error(ErrorCode::kIoError, "%s: %s", bt.c_str(), ec.message().c_str());
+    }
+    written.push_back(s);
+  }
+  int code = kExitOk;
+  for (const Status& s : written) {
+    if (!s.ok()) {
+      std::fprintf(stderr, "glossyd: %s\n", s.c_str());
+      code = kExitFailure;
+    }
+  }
+  std::printf(
+      "{\"method\":\"%s\",\"world\":\"%s\",\"seed\":%llu,\"submaps\":%u,\"end\":\"%s\","
+      "\"cloud_to_cloud_mean_m\":%s,\"loop_closures\":%llu,\"wrong_loop_closures\":%llu,"
+      "\"revisits\":%llu,\"final_u_r\":%s,\"collisions\":%u,\"per_scan_heap_allocations\":%llu,"
+      "\"out\":\"%s\",\"wall_s\":%.2f}\n",
+      std::string(config::PolicyMethodName(c.policy.method)).c_str(), world.name.c_str(),
+      static_cast<unsigned long long>(c.hal.seed), pipeline.Submaps(), end_reason.c_str(),
+      c2c.ok() ? Num(c2c->mean_m).c_str() : "null",
+      static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
+      static_cast<unsigned long long>(wrong), static_cast<unsigned long long>(writer.Revisits()),
+      Num(pipeline.LastUr()).c_str(), vs.collisions,
+      static_cast<unsigned long long>(per_scan_allocations), dir.c_str(), wall_s);
+  std::fflush(stdout);
+  return code;
+}
+
+}  // namespace glossy::firmware_app

@@ -1,0 +1,163 @@
+// SPDX-License-Identifier: MIT
+// The mission pipeline on the simulator: it fits the memory plan it declares, the front end
+// closes a submap every scans_per_submap scans without allocating, and the back end builds the
+// pose graph of Eq. 3 (a prior, then per submap an XYH odometry and a ZPR factor) and plans.
+#include "mission/pipeline.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "geometry/projections.hpp"
+#include "hal/sonar_geometry.hpp"
+#include "hal/truth.hpp"
+#include "no_allocation.hpp"
+#include "sim_support.hpp"
+
+namespace glossy {
+namespace {
+
+// A vocabulary of `words` words over random SHOT-sized descriptors (the pipeline needs one of
+// the configured size; which words a submap gets does not matter here).
+saliency::Vocabulary RandomVocabulary(std::size_t words) {
+  std::mt19937_64 rng(7);
+  std::uniform_real_distribution<float> u(0.0F, 1.0F);
+  std::vector<float> d(4 * words * features::kShotSize);
+  for (float& v : d) v = u(rng);
+  Result<saliency::Vocabulary> v = saliency::Vocabulary::Build(d, features::kShotSize, words, 1);
+  EXPECT_TRUE(v.ok()) << v.status().c_str();
+  return std::move(v).value();
+}
+
+struct Fixture {
+  explicit Fixture(std::vector<std::string> sets)
+      : config(testing::DefaultConfig(std::move(sets))),
+        options(mission::PipelineOptionsFromConfig(config, testing::TankWorld().start_position)),
+        vocabulary(RandomVocabulary(config.saliency.dictionary_size)),
+        sim(testing::TankWorld(), hal::sim::SimOptionsFromConfig(config)) {
+    EXPECT_TRUE(mission::Pipeline::AddToPlan(options, plan).ok());
+    const Status r = plan.Reserve(config.memory.budget_bytes, false);
+    EXPECT_TRUE(r.ok()) << r.c_str();
+    const Status s = pipeline.Init(options, plan, vocabulary);
+    EXPECT_TRUE(s.ok()) << s.c_str();
+    sim.SetTruthSink(&truth);
+  }
+  config::Config config;
+  mission::PipelineOptions options;
+  saliency::Vocabulary vocabulary;
+  alloc::MemoryPlan plan;
+  mission::Pipeline pipeline;
+  hal::sim::SimHal sim;
+  hal::LatestTruth truth;
+};
+
+class CountingSink final : public mission::EventSink {
+ public:
+  void OnSubmap(const mission::SubmapEvent& e) override { submaps.push_back(e); }
+  void OnLoopAttempt(const mission::LoopAttempt&) override { ++attempts; }
+  void OnDecision(const policy::Decision& d) override { actions.push_back(d.action); }
+  std::vector<mission::SubmapEvent> submaps;
+  int attempts = 0;
+  std::vector<policy::Action> actions;
+};
+
+TEST(Pipeline, FitsTheLinesItDeclares) {
+  Fixture f({});
+  for (const alloc::MemoryPlanLine& line : f.plan.Report()) {
+    if (line.heap) continue;
+    EXPECT_LE(line.high_water, line.bytes) << line.name;
+  }
+}
+
+TEST(Pipeline, FrontEndClosesSubmapsWithoutAllocatingAndTheBackEndBuildsEq3) {
+  Fixture f({"capacities.scans_per_submap=20"});
+  CountingSink sink;
+  f.pipeline.SetEventSink(&sink);
+  hal::SensorSample s;
+  hal::SensorSource& sensors = f.sim;
+  hal::CommandSink& commands = f.sim;
+  bool started = false;
+  std::uint32_t closed = 0;
+  std::uint64_t scans = 0;
+  std::vector<geometry::Pose3> true_bases;
+  while (closed < 4) {
+    ASSERT_EQ(sensors.Next(s, 0).outcome, hal::NextOutcome::kSample);
+    bool submap_closed = false;
+    const bool was_first_scan = std::holds_alternative<hal::SonarScan>(s) && f.pipeline.Ready() &&
+                                f.pipeline.ScansInCurrent() == 0;
+    {
+      testing::ScopedNoAllocation guard("front end");
+      submap_closed = f.pipeline.OnSample(s);
+    }
+    if (was_first_scan) {
+      ASSERT_TRUE(f.truth.Matches(std::get<hal::SonarScan>(s)));
+      true_bases.push_back(hal::ToPose3(f.truth.Scan().vehicle));
+    }
+    if (std::holds_alternative<hal::SonarScan>(s) && f.pipeline.Ready()) ++scans;
+    const std::int64_t stamp = hal::StampOf(s);
+    if (!started && f.pipeline.Ready()) {
+      started = true;
+      Result<mission::BackEndResult> b = f.pipeline.Start(stamp);
+      ASSERT_TRUE(b.ok()) << b.status().c_str();
+      ASSERT_TRUE(b->send);
+      ASSERT_TRUE(commands.Send(b->command).ok());
+    }
+    if (!submap_closed) continue;
+    ++closed;
+    EXPECT_EQ(scans, 20u * closed);
+    Result<mission::BackEndResult> b = f.pipeline.RunBackEnd(stamp);
+    ASSERT_TRUE(b.ok()) << b.status().c_str();
+    if (b->send) {
+      EXPECT_GT(b->command.count, 0);
+      ASSERT_TRUE(commands.Send(b->command).ok());
+    }
+  }
+  // Eq. 3: a prior on x_0, then an XYH odometry and a ZPR factor per submap.
+  const slam::PoseGraph& g = f.pipeline.Graph();
+  ASSERT_EQ(g.num_variables(), 4u);
+  ASSERT_EQ(g.num_factors(), 7u);
+  EXPECT_EQ(g.factor(0).type, slam::FactorType::kPrior);
+  for (std::size_t i = 1; i < 7; i += 2) {
+    EXPECT_EQ(g.factor(i).type, slam::FactorType::kOdometryXYH);
+    EXPECT_EQ(g.factor(i + 1).type, slam::FactorType::kAbsoluteZPR);
+  }
+  ASSERT_EQ(sink.submaps.size(), 4u);
+  ASSERT_EQ(true_bases.size(), 4u);
+  for (std::uint32_t i = 0; i < 4; ++i) {
+    const mission::SubmapRecord& r = f.pipeline.Records()[i];
+    EXPECT_EQ(r.scans, 20u);
+    EXPECT_GT(r.points.size(), 100u);
+    // The simulator's noise is calibrated so that each submap's XYH odometry errs by Ψ (σ_xy
+    // 6.4 cm per submap, however short): after i submaps the estimate lies within 5 σ √i of
+    // the truth horizontally, and U_r grows submap after submap.
+    const double sigma = std::sqrt(f.config.slam.odometry_xyh_variance[0]);
+    EXPECT_LT((f.pipeline.Estimate(i).t - true_bases[i].t).head<2>().norm(),
+              0.01 + 5 * sigma * std::sqrt(static_cast<double>(i)))
+        << "submap " << i << ": estimate " << f.pipeline.Estimate(i).t.transpose() << ", dr "
+        << r.dr_base.t.transpose() << ", truth " << true_bases[i].t.transpose();
+    if (i > 0) {
+      EXPECT_GT(sink.submaps[i].u_r, sink.submaps[i - 1].u_r);
+    }
+  }
+  // The first plan and one decision per submap.
+  EXPECT_EQ(sink.actions.size(), 5u);
+}
+
+TEST(Pipeline, RefusesAVocabularyOfTheWrongSize) {
+  const config::Config c = testing::DefaultConfig();
+  const mission::PipelineOptions o = mission::PipelineOptionsFromConfig(c, {0, 0, 1});
+  alloc::MemoryPlan plan;
+  ASSERT_TRUE(mission::Pipeline::AddToPlan(o, plan).ok());
+  ASSERT_TRUE(plan.Reserve(c.memory.budget_bytes, false).ok());
+  const saliency::Vocabulary v = RandomVocabulary(10);
+  mission::Pipeline p;
+  const Status s = p.Init(o, plan, v);
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(std::string(s.message()).find("saliency.dictionary_size"), std::string::npos)
+      << s.c_str();
+}
+
+}  // namespace
+}  // namespace glossy
