@@ -24,23 +24,25 @@ work="$(mktemp -d)"
 trap 'rm -rf "$work"' EXIT
 cd "$root"
 
-# The tank's depth sweep: 16 waypoints on a circle of 2.4 m, alternating between 0.5 m and 1.8 m
-# deep (clear of the objects, whose tops are at 1.0 m and below), heading outwards, along,
-# inwards and back in turn, so the vertical fan sweeps the walls, the floor's edge and the
-# objects from several depths and sides as the mission's next-best-view paths do; the perimeter
-# and lawnmower surveys stay at the start depth.
-cat > "$work/tank_sweep.json" <<'EOF'
+# The tank's depth sweep: 16 waypoints on a circle of 0.4 m about the tank's centre, alternating
+# between 0.5 m and 1.8 m deep, the heading turning three times as fast as the position, so the
+# vertical fan sweeps the walls, the floor's edge and the objects from several depths and
+# headings, as the mission's next-best-view paths do (the perimeter and lawnmower surveys stay at
+# the start depth and mostly see walls). The centre column is the tank's open water: every object
+# stands 1.4 m or more from the centre. If the sweep collides, the world has changed and the
+# sweep must be revised, so a collision stops the script.
+cat >"$work/tank_sweep.json" <<'EOF'
 {"speed_mps": 0.3, "waypoints": [
-  [2.4, 0.0, 0.5, 0.0], [2.217, 0.918, 1.8, 112.5], [1.697, 1.697, 0.5, -135.0],
-  [0.918, 2.217, 1.8, -22.5], [0.0, 2.4, 0.5, 90.0], [-0.918, 2.217, 1.8, -157.5],
-  [-1.697, 1.697, 0.5, -45.0], [-2.217, 0.918, 1.8, 67.5], [-2.4, 0.0, 0.5, -180.0],
-  [-2.217, -0.918, 1.8, -67.5], [-1.697, -1.697, 0.5, 45.0], [-0.918, -2.217, 1.8, 157.5],
-  [0.0, -2.4, 0.5, -90.0], [0.918, -2.217, 1.8, 22.5], [1.697, -1.697, 0.5, 135.0],
-  [2.217, -0.918, 1.8, -112.5], [2.4, 0.0, 0.5, 0.0]]}
+  [0.4, 0.0, 0.5, 0.0], [0.37, 0.153, 1.8, 67.5], [0.283, 0.283, 0.5, 135.0],
+  [0.153, 0.37, 1.8, -157.5], [0.0, 0.4, 0.5, -90.0], [-0.153, 0.37, 1.8, -22.5],
+  [-0.283, 0.283, 0.5, 45.0], [-0.37, 0.153, 1.8, 112.5], [-0.4, 0.0, 0.5, -180.0],
+  [-0.37, -0.153, 1.8, -112.5], [-0.283, -0.283, 0.5, -45.0], [-0.153, -0.37, 1.8, 22.5],
+  [0.0, -0.4, 0.5, 90.0], [0.153, -0.37, 1.8, 157.5], [0.283, -0.283, 0.5, -135.0],
+  [0.37, -0.153, 1.8, -67.5], [0.4, 0.0, 0.5, 0.0]]}
 EOF
 
-# survey speed_mps duration_s seed, per world (each world's seeds are the same: its logs do not
-# change when another world is added).
+# survey speed_mps duration_s seed, per world. Every world gets the same seeds, so one world's
+# logs do not change when another world is added.
 surveys=(
   "perimeter 0.25 150 1001"
   "perimeter 0.5 150 1002"
@@ -57,8 +59,13 @@ for world in config/worlds/*.json; do
     log="$work/${name}_${seed}.log"
     "$glossy" sim --config "$config" --world "$world" --survey "$survey" --speed "$speed" \
       --duration "$duration" --seed "$seed" --record "$log" >"$work/sim.json"
+    collisions="$(grep -o '"collisions":[0-9]*' "$work/sim.json" | cut -d: -f2)"
     echo "make_vocabulary: $name $(basename "$survey" .json) at $speed m/s, ${duration} s," \
-      "seed $seed: $(grep -o '"collisions":[0-9]*' "$work/sim.json")" >&2
+      "seed $seed: $collisions collisions" >&2
+    if [[ "$survey" == "$work/tank_sweep.json" && "$collisions" != 0 ]]; then
+      echo "make_vocabulary: the tank sweep collides: $world has changed; revise the sweep" >&2
+      exit 1
+    fi
     logs+=("$log")
   done
 done

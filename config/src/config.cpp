@@ -57,6 +57,7 @@ void VisitFields(Config_& c, V& v) {
   v.Vector("map.volume_max_m", c.map.volume_max_m, -1.0e4, 1.0e4);
   v.Vector("map.initial_free_space_m", c.map.initial_free_space_m, 0.0, 1.0e3);
   v.Real("map.voxel_resolution_m", c.map.voxel_resolution_m, 0.01, 5.0);
+  v.Integer("map.initial_free_space_submaps", c.map.initial_free_space_submaps, 0, 100000);
   v.Real("map.refusion_tolerance_m", c.map.refusion_tolerance_m, 0.0, 10.0);
   v.Real("map.refusion_tolerance_rad", c.map.refusion_tolerance_rad, 0.0, 3.2);
 

@@ -368,9 +368,9 @@ void GlobalMap::Remove(std::uint32_t id, const SubmapMap& map) {
 }
 
 bool GlobalMap::InInitialFreeSpace(const Eigen::Vector3d& p) const noexcept {
-  return ((p - options_.initial_free_center_m).cwiseAbs().array() <=
-          0.5 * options_.initial_free_size_m.array())
-      .all();
+  return !initial_free_released_ && ((p - options_.initial_free_center_m).cwiseAbs().array() <=
+                                     0.5 * options_.initial_free_size_m.array())
+                                        .all();
 }
 
 Occupancy GlobalMap::Observed(std::size_t index) const noexcept {

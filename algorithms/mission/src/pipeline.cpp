@@ -107,6 +107,7 @@ PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::
       slam::Vec3::Constant(c.slam.prior_rotation_variance_rad2);
   o.vehicle_box_m = v3(c.planner.vehicle_box_m);
   o.refusion_tolerance_m = c.map.refusion_tolerance_m;
+  o.initial_free_space_submaps = c.map.initial_free_space_submaps;
   o.refusion_tolerance_rad = c.map.refusion_tolerance_rad;
   o.map = mapping::MapOptionsFromConfig(c, start_m);
   o.nbv = planning::NbvOptionsFromConfig(c);
@@ -388,6 +389,10 @@ void Pipeline::FuseMap(SubmapEvent& e) {
   }
   e.refused_submaps =
       map_.FuseAll(batch_.span(), options_.refusion_tolerance_m, options_.refusion_tolerance_rad);
+  if (options_.initial_free_space_submaps > 0 &&
+      records_.size() >= options_.initial_free_space_submaps) {
+    map_.ReleaseInitialFreeSpace();
+  }
   cc_->Update(map_);
   e.map = map_.Counts();
 }

@@ -48,6 +48,7 @@ struct MapConfig {
   Vec3 volume_max_m{};
   Vec3 initial_free_space_m{};  ///< Box (3 × 3 × 4 m) around the start taken as free.
   double voxel_resolution_m = 0;
+  std::uint64_t initial_free_space_submaps = 0;  ///< Trusted until so many submaps (0: always).
   double refusion_tolerance_m = 0;    ///< A submap re-fuses when its pose moved more than this,
   double refusion_tolerance_rad = 0;  ///< or turned more than this.
 };

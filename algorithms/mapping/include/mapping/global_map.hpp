@@ -116,8 +116,13 @@ class GlobalMap {
   [[nodiscard]] std::int32_t Observations(std::size_t index) const noexcept {
     return cells_[index].observations;
   }
-  /// True when `p` lies in the initial free space.
+  /// True when `p` lies in the initial free space (and it has not been released).
   [[nodiscard]] bool InInitialFreeSpace(const Eigen::Vector3d& p) const noexcept;
+  /// From now on unobserved voxels of the initial free space are unknown like any other: the
+  /// assumption that the water around the start is free only gets the mission going, and
+  /// anything in it is observed (or not) like everywhere else.
+  void ReleaseInitialFreeSpace() noexcept { initial_free_released_ = true; }
+  [[nodiscard]] bool InitialFreeSpaceReleased() const noexcept { return initial_free_released_; }
   /// Casts a ray through the grid: the first occupied voxel within `max_range_m`, if any.
   bool CastRay(const Eigen::Vector3d& origin, const Eigen::Vector3d& dir, double max_range_m,
                Eigen::Vector3d* hit) const noexcept;
@@ -214,6 +219,7 @@ class GlobalMap {
   std::unique_ptr<internal::OctomapSpace> octomap_;
   Eigen::Vector3i grid_offset_ = Eigen::Vector3i::Zero();  // OctoMap's key of cell (0,0,0)
   bool dirty_ = true;
+  bool initial_free_released_ = false;
   std::shared_ptr<octomap::OcTree> octree_;
   std::size_t octree_bytes_ = 0;
   std::size_t octree_high_water_ = 0;

@@ -59,7 +59,8 @@ struct PipelineOptions {
   slam::Vec6 prior_variances = slam::Vec6::Zero();        ///< Σ_0 (translation, rotation).
   Eigen::Vector3d vehicle_box_m = Eigen::Vector3d::Zero();
   double refusion_tolerance_m = 0.05, refusion_tolerance_rad = 0.01;
-  mapping::GlobalMapOptions map;  ///< initial_free_center_m is set from `start_m`.
+  std::size_t initial_free_space_submaps = 0;  ///< Then GlobalMap::ReleaseInitialFreeSpace.
+  mapping::GlobalMapOptions map;               ///< initial_free_center_m is set from `start_m`.
   planning::NbvOptions nbv;
   policy::PolicyOptions policy;
   LoopClosureOptions loop_closure;
