@@ -5,11 +5,13 @@
 # many checks read it.
 set(glossy_mission_dir ${CMAKE_BINARY_DIR}/missions)
 
-# glossy_add_mission(NAME WORLD METHOD SEED SUBMAPS): mission.run.NAME writes missions/NAME.
+# glossy_add_mission(NAME WORLD METHOD SEED SUBMAPS [glossyd options...]): mission.run.NAME
+# writes missions/NAME.
 function(glossy_add_mission name world method seed submaps)
   add_test(NAME mission.run.${name}
            COMMAND $<TARGET_FILE:glossyd> --hal sim --world ${world} --method ${method}
                    --seed ${seed} --submaps ${submaps} --quiet --out ${glossy_mission_dir}/${name}
+                   ${ARGN}
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(mission.run.${name} PROPERTIES LABELS system TIMEOUT 900
                        FIXTURES_SETUP mission_${name})
@@ -47,8 +49,10 @@ glossy_add_mission(tank_ours_1 ${tank} ours 1 25)
 glossy_add_mission(tank_dead_reckoning_1 ${tank} dead_reckoning 1 25)
 glossy_add_mission_check(ours_beats_dead_reckoning compare
   MISSIONS tank_ours_1 tank_dead_reckoning_1 VARS MIN_LOOPS=1)
-# The front end's cost per scan does not grow with the mission.
-glossy_add_mission_check(per_scan_time_flat scaling MISSIONS tank_ours_1)
+# The front end's cost per scan does not grow with the mission: 25 submaps for certain (the
+# planner never declares exploration complete with a minimum gain of 0).
+glossy_add_mission(tank_ours_2_long ${tank} ours 2 25 --set planner.nbv_min_gain=0)
+glossy_add_mission_check(per_scan_time_flat scaling MISSIONS tank_ours_2_long)
 
 # Reproducible: the same (configuration, world, seed) twice.
 glossy_add_mission(tank_ours_7_a ${tank} ours 7 6)

@@ -5,8 +5,8 @@
 #include <cinttypes>
 #include <csignal>
 #include <cstdio>
-#include <cstring>
 #include <string>
+#include <vector>
 
 #include "alloc/allocation_counter.hpp"
 #include "alloc/memory_plan.hpp"
@@ -116,8 +116,14 @@ int main(int argc, char** argv) {
   if (!firmware_app::ReserveOrReport("glossyd", config, plan)) return firmware_app::kExitFailure;
   const std::uint64_t hash = config::ConfigHash(config);
   if (!out_dir.empty()) {
-    std::signal(SIGINT, OnSignal);
-    std::signal(SIGTERM, OnSignal);
+    // The first SIGINT or SIGTERM ends the mission (outputs are written); the handler then
+    // resets, so a second one ends the process at once.
+    struct sigaction action {};
+    action.sa_handler = OnSignal;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESETHAND;
+    sigaction(SIGINT, &action, nullptr);
+    sigaction(SIGTERM, &action, nullptr);
     std::fprintf(stderr, "glossyd: configuration %016" PRIx64 ", %s in %s, seed %llu, %s\n", hash,
                  std::string(config::PolicyMethodName(config.policy.method)).c_str(),
                  config.hal.world_file.c_str(), static_cast<unsigned long long>(config.hal.seed),

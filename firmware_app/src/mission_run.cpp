@@ -47,6 +47,25 @@ std::string Num(double v) {
   return b;
 }
 
+// `s` as the inside of a JSON string (quotes, backslashes and control characters escaped).
+std::string Escaped(std::string_view s) {
+  std::string out;
+  for (const char ch : s) {
+    const auto u = static_cast<unsigned char>(ch);
+    if (ch == '"' || ch == '\\') {
+      out += '\\';
+      out += ch;
+    } else if (u < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", u);
+      out += b;
+    } else {
+      out += ch;
+    }
+  }
+  return out;
+}
+
 std::string Xyh(const Eigen::Vector3d& v) {
   std::string out(1, '[');  // not "[" + …: GCC 12 warns -Wrestrict falsely on it
   out += Num(v.x());
@@ -82,9 +101,9 @@ class EventWriter final : public mission::EventSink {
             ",\"d_opt\":" + Num(e.d_opt) + ",\"u_r\":" + Num(e.u_r) +
             ",\"estimate_xyh\":" + Xyh(xyh) + ",\"z\":" + Num(e.estimate.t.z());
     Append(out_,
-           ",\"loop_attempts\":%zu,\"loop_accepted\":%zu,\"refused\":%zu,\"known_voxels\":%" PRIu64
-           ",\"occupied_voxels\":%" PRIu64 "}\n",
-           e.loop_attempts, e.loop_accepted, e.refused_submaps, e.map.known, e.map.occupied);
+           ",\"loop_attempts\":%zu,\"loop_accepted\":%zu,\"fused_moved_or_new\":%zu,\"known_"
+           "voxels\":%" PRIu64 ",\"occupied_voxels\":%" PRIu64 "}\n",
+           e.loop_attempts, e.loop_accepted, e.moved_or_new, e.map.known, e.map.occupied);
   }
   void OnLoopAttempt(const mission::LoopAttempt& a) override {
     Append(out_, "{\"event\":\"loop_closure\",\"query\":%u,\"candidate\":%u,\"accepted\":%s,",
@@ -220,8 +239,18 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   hal::CommandSink& commands = sim;
 
   // Evaluation storage, reserved now: a mission takes at most mission.submaps submaps of
-  // scans_per_submap scans (plus the one being filled when it ends).
+  // scans_per_submap scans (plus the one being filled when it ends). It is not part of the
+  // onboard plan, but it may not exceed the budget either.
   const std::size_t max_scans = (c.mission.submaps + 1) * c.capacities.scans_per_submap;
+  const double evaluation_bytes =
+      static_cast<double>(max_scans) *
+      (sizeof(ScanRecord) + hal::kMaxBeams * sizeof(Eigen::Vector3f) + 2 * sizeof(StampedPose));
+  if (evaluation_bytes > static_cast<double>(c.memory.budget_bytes)) {
+    return fail("refusing to start: the evaluation of " + std::to_string(max_scans) +
+                " scans (mission.submaps x capacities.scans_per_submap) needs " +
+                std::to_string(static_cast<std::uint64_t>(evaluation_bytes)) +
+                " bytes, more than memory.budget_bytes");
+  }
   std::vector<ScanRecord> scans;
   scans.reserve(max_scans);
   std::vector<Eigen::Vector3f> truth_cloud;
@@ -242,7 +271,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   u_r_history.reserve(c.mission.submaps + 1);
 
   plan.Seal();
-  std::uint64_t per_scan_allocations = 0, truth_mismatches = 0;
+  std::uint64_t per_scan_allocations = 0, truth_mismatches = 0, commands_refused = 0;
   const std::int64_t max_sim_us = static_cast<std::int64_t>(c.mission.max_duration_s * 1e6);
   std::string end_reason = "submaps";
   bool started = false;
@@ -307,8 +336,13 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
     if (!started && pipeline.Ready()) {
       started = true;
       Result<mission::BackEndResult> b = pipeline.Start(stamp);
-      if (!b.ok()) return fail(b.status().c_str());
-      if (b->send) (void)commands.Send(b->command);
+      if (!b.ok()) {
+        std::fprintf(stderr, "glossyd: the first plan failed: %s (ending the mission)\n",
+                     b.status().c_str());
+        end_reason = "back_end_error";
+        break;
+      }
+      if (b->send && !commands.Send(b->command).ok()) ++commands_refused;
     }
     if (!closed) continue;
     Result<mission::BackEndResult> b = pipeline.RunBackEnd(stamp);
@@ -319,7 +353,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       break;
     }
     u_r_history.push_back(pipeline.LastUr());
-    if (b->send) (void)commands.Send(b->command);
+    if (b->send && !commands.Send(b->command).ok()) ++commands_refused;
     if (options.progress) {
       const double wall = std::chrono::duration<double>(WallClock::now() - wall0).count();
       std::fprintf(stderr,
@@ -340,7 +374,9 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   const std::uint64_t post_seal = alloc::PostSealAllocations();
 
   // Evaluation and outputs (after the mission: these allocate).
-  const std::span<const mission::SubmapRecord> records = pipeline.Records();
+  // Only submaps with a pose estimate (all of them unless the back end failed on the last).
+  const std::span<const mission::SubmapRecord> records =
+      pipeline.Records().first(pipeline.Estimated());
   std::vector<Eigen::Vector3f> estimated_cloud;
   for (const mission::SubmapRecord& r : records) {
     const geometry::Pose3& x = pipeline.Estimate(r.index);
@@ -398,8 +434,9 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
 
   std::string metrics = "{";
   Append(metrics, "\"method\":\"%s\",\"world\":\"%s\",\"seed\":%llu,\"submaps\":%u,",
-         std::string(config::PolicyMethodName(c.policy.method)).c_str(), world.name.c_str(),
-         static_cast<unsigned long long>(c.hal.seed), pipeline.Submaps());
+         std::string(config::PolicyMethodName(c.policy.method)).c_str(),
+         Escaped(world.name).c_str(), static_cast<unsigned long long>(c.hal.seed),
+         pipeline.Submaps());
   Append(metrics, "\"end\":\"%s\",\"scans\":%zu,", end_reason.c_str(), scans.size());
   if (c2c.ok()) {
     Append(metrics, "\"cloud_to_cloud\":{\"points\":%zu,", c2c->points);
@@ -428,9 +465,12 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
              ",\"distance_m\":" + Num(distance_m);
   Append(metrics,
          ",\"revisits\":%llu,\"collisions\":%u,\"waypoints_abandoned\":%u,"
-         "\"per_scan_heap_allocations\":%llu,\"truth_mismatches\":%llu,\"dropped_returns\":%llu}\n",
+         "\"per_scan_heap_allocations\":%llu,\"allocation_hook\":%s,\"commands_refused\":%llu,"
+         "\"truth_mismatches\":%llu,\"dropped_returns\":%llu}\n",
          static_cast<unsigned long long>(writer.Revisits()), vs.collisions, vs.waypoints_abandoned,
          static_cast<unsigned long long>(per_scan_allocations),
+         alloc::AllocationHookInstalled() ? "true" : "false",
+         static_cast<unsigned long long>(commands_refused),
          static_cast<unsigned long long>(truth_mismatches),
          static_cast<unsigned long long>(pipeline.DroppedReturns()));
 
@@ -454,7 +494,8 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
                ",\"total_ms\":" + Num(t.total_ms) + ",\"runs\":" + std::to_string(t.runs) + "}";
   }
   timings += "},\"per_scan_ms_by_submap\":[";
-  for (std::size_t i = 0; i < scan_ms_by_submap.size(); ++i) {
+  for (std::size_t i = 0; i < std::min<std::size_t>(pipeline.Submaps(), scan_ms_by_submap.size());
+       ++i) {
     if (i > 0) timings += ',';
     timings += Num(scans_by_submap[i] == 0 ? 0.0 : scan_ms_by_submap[i] / scans_by_submap[i]);
   }
@@ -494,13 +535,13 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       "\"cloud_to_cloud_mean_m\":%s,\"loop_closures\":%llu,\"wrong_loop_closures\":%llu,"
       "\"revisits\":%llu,\"final_u_r\":%s,\"collisions\":%u,\"per_scan_heap_allocations\":%llu,"
       "\"out\":\"%s\",\"wall_s\":%.2f}\n",
-      std::string(config::PolicyMethodName(c.policy.method)).c_str(), world.name.c_str(),
+      std::string(config::PolicyMethodName(c.policy.method)).c_str(), Escaped(world.name).c_str(),
       static_cast<unsigned long long>(c.hal.seed), pipeline.Submaps(), end_reason.c_str(),
       c2c.ok() ? Num(c2c->mean_m).c_str() : "null",
       static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
       static_cast<unsigned long long>(wrong), static_cast<unsigned long long>(writer.Revisits()),
       Num(pipeline.LastUr()).c_str(), vs.collisions,
-      static_cast<unsigned long long>(per_scan_allocations), dir.c_str(), wall_s);
+      static_cast<unsigned long long>(per_scan_allocations), Escaped(dir).c_str(), wall_s);
   std::fflush(stdout);
   return code;
 }

@@ -255,7 +255,7 @@ Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
 bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   dr_.OnSample(s);
   const auto* scan = std::get_if<hal::SonarScan>(&s);
-  if (scan == nullptr || !initialized_) return false;
+  if (scan == nullptr || !initialized_ || failed_) return false;
   if (first_stamp_us_ < 0) first_stamp_us_ = scan->stamp_us;
   last_stamp_us_ = scan->stamp_us;
   if (!dr_.Ready()) {
@@ -265,9 +265,11 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   const std::size_t k = records_.size();
   if (k >= options_.max_submaps || closed_pending_) {
     // capacities.max_submaps reached, or the back end has not taken the last submap yet.
-    if (scans_in_current_ == 0) ++submaps_refused_;
+    if (scans_in_current_ == 0 && !refusing_) ++submaps_refused_;
+    refusing_ = true;
     return false;
   }
+  refusing_ = false;
   const geometry::Pose3 vehicle = dr_.Pose3At(scan->stamp_us);
   if (scans_in_current_ == 0) {
     base_inverse_ = vehicle.Inverse();
@@ -387,7 +389,7 @@ void Pipeline::FuseMap(SubmapEvent& e) {
   for (std::uint32_t i = 0; i < records_.size(); ++i) {
     (void)batch_.PushBack(mapping::SubmapAt{i, &maps_[i], graph_.value(i)});
   }
-  e.refused_submaps =
+  e.moved_or_new =
       map_.FuseAll(batch_.span(), options_.refusion_tolerance_m, options_.refusion_tolerance_rad);
   if (options_.initial_free_space_submaps > 0 &&
       records_.size() >= options_.initial_free_space_submaps) {
@@ -410,6 +412,18 @@ Result<BackEndResult> Pipeline::Start(std::int64_t stamp_us) {
 }
 
 Result<BackEndResult> Pipeline::RunBackEnd(std::int64_t stamp_us) {
+  if (failed_) {
+    return Status::Error(ErrorCode::kFailedPrecondition,
+                         "pipeline: the back end failed before; no further submap is processed");
+  }
+  Result<BackEndResult> r = RunStages(stamp_us);
+  // A stage that failed leaves the submap half processed (its record without a pose, or a
+  // pose without its map): the pipeline stops taking submaps rather than mis-index them.
+  if (!r.ok()) failed_ = true;
+  return r;
+}
+
+Result<BackEndResult> Pipeline::RunStages(std::int64_t stamp_us) {
   if (!closed_pending_) {
     return Status::Error(ErrorCode::kFailedPrecondition, "pipeline: no closed submap to process");
   }
@@ -505,15 +519,16 @@ Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us) {
   if ((decision.action == policy::Action::kExplore ||
        decision.action == policy::Action::kRevisit) &&
       decision.path.size() > 1) {
-    // Waypoints in the vehicle's navigation frame (the frame of its dead reckoning): the
-    // planned poses are in the estimated world frame.
-    const geometry::Pose3 to_nav = correction_.Inverse();
+    // Waypoints are world positions (hal::Waypoint): the estimated world frame the planner
+    // planned in. A vehicle whose own controller steers by its navigation (dead reckoning)
+    // needs them in that frame instead: correction_.Inverse() maps them there (issue 13's
+    // DDS vehicle adapter); the simulator steers its true position, so it takes them as they are.
     hal::Trajectory& t = out.command;
     t.stamp_us = stamp_us;
     t.id = ++trajectory_id_;
     t.count = 0;
     for (std::size_t i = 1; i < decision.path.size() && t.count < hal::kMaxWaypoints; ++i) {
-      const geometry::Pose3 x = to_nav * FromPlan(decision.path[i]);
+      const geometry::Pose3 x = FromPlan(decision.path[i]);
       hal::Waypoint& w = t.waypoints[t.count++];
       w.x_m = x.t.x();
       w.y_m = x.t.y();

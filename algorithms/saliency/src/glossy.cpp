@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "saliency/glossy.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace glossy::saliency {
@@ -78,7 +79,9 @@ double GlossyIndex::MaxRarity() const {
 
 double GlossyIndex::Score(std::uint32_t s) const {
   const double max = MaxRarity();
-  return max > 0 ? Rarity(s) / max : 0.0;
+  // G_s is a sum of non-negative terms computed as |W_s|·log2 N − Σ log2 n_j: rounding can
+  // leave −1e-15 where the true value is 0.
+  return max > 0 ? std::clamp(Rarity(s) / max, 0.0, 1.0) : 0.0;
 }
 
 std::size_t GlossyIndex::TopCandidates(std::size_t exclude_recent, std::span<Candidate> out) const {

@@ -14,53 +14,16 @@
 #include "planning/collision.hpp"
 #include "planning/from_config.hpp"
 #include "planning/nbv.hpp"
+#include "room.hpp"
 
 namespace glossy::planning {
 namespace {
 
 constexpr double kDeg = std::numbers::pi / 180.0;
 
-// A closed 6 × 6 × 3 m room (surface at z = 0, floor at z = 3) and the map volume around it.
-const hal::sim::World& Room() {
-  static const hal::sim::World w = [] {
-    hal::sim::World world;
-    const Status s = hal::sim::ParseWorld(R"({"bounds": {"min": [-4, -4, -0.5], "max": [4, 4, 3.5]},
-        "start": {"position": [0, 0, 1.5]},
-        "objects": [
-          {"type": "plane", "point": [3, 0, 0], "normal": [-1, 0, 0]},
-          {"type": "plane", "point": [-3, 0, 0], "normal": [1, 0, 0]},
-          {"type": "plane", "point": [0, 3, 0], "normal": [0, -1, 0]},
-          {"type": "plane", "point": [0, -3, 0], "normal": [0, 1, 0]},
-          {"type": "plane", "point": [0, 0, 0], "normal": [0, 0, 1]},
-          {"type": "plane", "point": [0, 0, 3], "normal": [0, 0, -1]}]})",
-                                          "room", ".", world);
-    EXPECT_TRUE(s.ok()) << s.c_str();
-    return world;
-  }();
-  return w;
-}
-
-hal::SonarFan Fan(double pitch_deg = -10) {
-  hal::SonarFan f;
-  f.beam_count = 96;
-  f.fov_rad = 29 * kDeg;
-  f.beam_width_rad = 1 * kDeg;
-  f.min_range_m = 0.3;
-  f.max_range_m = 8.0;
-  f.mount = {0.5, 0, 0.2, 0, pitch_deg * kDeg, 0};
-  return f;
-}
-
-mapping::GlobalMapOptions RoomMap() {
-  mapping::GlobalMapOptions o;
-  o.volume_min_m = Eigen::Vector3d(-3.3, -3.3, -0.3);
-  o.volume_max_m = Eigen::Vector3d(3.3, 3.3, 3.3);
-  o.resolution_m = 0.15;
-  o.initial_free_center_m = Eigen::Vector3d(0, 0, 1.5);
-  o.initial_free_size_m = Eigen::Vector3d(3, 3, 2.5);
-  o.max_submaps = 400;
-  return o;
-}
+using testing::Room;
+using testing::RoomMap;
+hal::SonarFan Fan(double pitch_deg = -10) { return testing::RoomFan(pitch_deg); }
 
 // The map, the checker and a line scanner that observes the room from given poses.
 struct Scene {

@@ -6,13 +6,14 @@
 // end then runs once per closed submap, each stage timed: features and words, GloSSy, pose-graph
 // update (XYH odometry Ψ, ZPR absolute Φ) and Σ_r, loop closures (and the update they need),
 // global-map fusion, policy (Algorithm 1) and planner. Its result is a trajectory command for the
-// vehicle, in the vehicle's own navigation frame (dead reckoning), and events that say what
+// vehicle (world positions, in the estimated world frame), and events that say what
 // happened and why. Everything lives in the memory plan's arenas (AddToPlan names and sizes
 // them); after start-up the per-scan path allocates nothing and does not depend on how many
 // submaps exist.
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cstddef>
 #include <cstdint>
@@ -116,8 +117,8 @@ struct SubmapEvent {
   double chi2 = 0;  ///< Of the whole graph after the update(s).
   double d_opt = 0, u_r = 0;
   slam::Mat3 sigma_r = slam::Mat3::Zero();
-  geometry::Pose3 estimate;         ///< Base pose after the update(s).
-  std::size_t refused_submaps = 0;  ///< FuseAll batch: submaps moved or new.
+  geometry::Pose3 estimate;      ///< Base pose after the update(s).
+  std::size_t moved_or_new = 0;  ///< FuseAll batch: submaps moved or new.
   mapping::MapCounts map;
 };
 
@@ -134,7 +135,7 @@ class EventSink {
 struct BackEndResult {
   policy::Action action = policy::Action::kExplore;
   bool send = false;          ///< `command` holds a new trajectory for the vehicle.
-  hal::Trajectory command{};  ///< In the vehicle's navigation frame (dead reckoning).
+  hal::Trajectory command{};  ///< World positions (the estimated world frame).
 };
 
 /// The pipeline.
@@ -169,6 +170,12 @@ class Pipeline {
   [[nodiscard]] std::uint32_t Submaps() const noexcept {
     return static_cast<std::uint32_t>(records_.size());
   }
+  /// Closed submaps that have a pose estimate (all of them unless the back end failed).
+  [[nodiscard]] std::uint32_t Estimated() const noexcept {
+    return static_cast<std::uint32_t>(std::min(records_.size(), graph_.num_variables()));
+  }
+  /// True once a back-end stage failed: no further sample or submap is taken.
+  [[nodiscard]] bool Failed() const noexcept { return failed_; }
   [[nodiscard]] std::span<const SubmapRecord> Records() const noexcept { return records_.span(); }
   /// The submap the current scans go into (scans so far; its index is Submaps()).
   [[nodiscard]] std::uint32_t ScansInCurrent() const noexcept { return scans_in_current_; }
@@ -197,7 +204,8 @@ class Pipeline {
   [[nodiscard]] std::uint64_t DroppedReturns() const noexcept { return builder_.DroppedReturns(); }
   /// Scans before dead reckoning was ready (not mapped).
   [[nodiscard]] std::uint64_t ScansBeforeReady() const noexcept { return scans_before_ready_; }
-  /// Submaps the pipeline could not take (capacities.max_submaps reached).
+  /// Submaps the pipeline could not take (capacities.max_submaps reached, or the back end had
+  /// not taken the last one yet), counted once per run of refused scans.
   [[nodiscard]] std::uint64_t SubmapsRefused() const noexcept { return submaps_refused_; }
 
   /// Fills the back end's part of the status snapshot.
@@ -208,6 +216,7 @@ class Pipeline {
   Status CloseLoops(const SubmapRecord& r, SubmapEvent& e);
   void FuseMap(SubmapEvent& e);
   Result<BackEndResult> Decide(std::int64_t stamp_us);
+  Result<BackEndResult> RunStages(std::int64_t stamp_us);
   void Describe(SubmapRecord& r, std::span<std::uint32_t> words_out, std::size_t& words);
 
   PipelineOptions options_;
@@ -225,6 +234,8 @@ class Pipeline {
   geometry::Pose3 base_inverse_;  // of the current submap (dead reckoning)
   std::uint32_t scans_in_current_ = 0;
   bool closed_pending_ = false;
+  bool failed_ = false;
+  bool refusing_ = false;  // scans are being refused (a refused submap is counted once)
   std::uint64_t scans_before_ready_ = 0;
   std::uint64_t submaps_refused_ = 0;
   // Back end.
