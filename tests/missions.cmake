@@ -71,3 +71,18 @@ foreach(method ours no_revisit random_revisit dead_reckoning)
   list(APPEND safe_missions harbour_${method}_1)
 endforeach()
 glossy_add_mission_check(no_collisions safe MISSIONS ${safe_missions} VARS MIN_SUBMAPS=5)
+
+# glossyd's mission options as an operator mistypes them.
+glossy_add_cli_test(glossyd.mission_bad_method functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --method best --out ${glossy_mission_dir}/bad_method
+  REGEX "policy.method: expected one of ours, no_revisit, random_revisit, dead_reckoning")
+glossy_add_cli_test(glossyd.mission_missing_world functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --world nowhere.json --out ${glossy_mission_dir}/missing_world
+  REGEX "nowhere.json")
+glossy_add_cli_test(glossyd.mission_other_hal functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --hal dds --out ${glossy_mission_dir}/dds REGEX "--hal dds: only the simulator")
+glossy_add_cli_test(glossyd.mission_missing_value functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --submaps REGEX "--submaps needs a value")
+glossy_add_cli_test(glossyd.mission_too_many_submaps functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --submaps 500 --out ${glossy_mission_dir}/too_many
+  REGEX "mission.submaps: exceeds capacities.max_submaps")
