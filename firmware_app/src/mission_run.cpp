@@ -138,15 +138,12 @@ class EventWriter final : public mission::EventSink {
               ",\"p_k\":" + Num(c.p_k) + ",\"chosen\":" + (c.chosen ? "true" : "false") + "}";
     }
     out_ += "]}\n";
-    if (d.action == policy::Action::kRevisit && !d.continuing) ++revisits_;
   }
   [[nodiscard]] const std::vector<mission::LoopAttempt>& Accepted() const { return accepted_; }
-  [[nodiscard]] std::uint64_t Revisits() const { return revisits_; }
 
  private:
   std::string& out_;
   std::vector<mission::LoopAttempt> accepted_;
-  std::uint64_t revisits_ = 0;
 };
 
 // graph.g2o: the submap base poses as VERTEX_SE3:QUAT and the factors of Eq. 3 with the tags of
@@ -467,8 +464,8 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
          ",\"revisits\":%llu,\"collisions\":%u,\"waypoints_abandoned\":%u,"
          "\"per_scan_heap_allocations\":%llu,\"allocation_hook\":%s,\"commands_refused\":%llu,"
          "\"truth_mismatches\":%llu,\"dropped_returns\":%llu}\n",
-         static_cast<unsigned long long>(writer.Revisits()), vs.collisions, vs.waypoints_abandoned,
-         static_cast<unsigned long long>(per_scan_allocations),
+         static_cast<unsigned long long>(pipeline.Policy().Revisits()), vs.collisions,
+         vs.waypoints_abandoned, static_cast<unsigned long long>(per_scan_allocations),
          alloc::AllocationHookInstalled() ? "true" : "false",
          static_cast<unsigned long long>(commands_refused),
          static_cast<unsigned long long>(truth_mismatches),
@@ -539,9 +536,10 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       static_cast<unsigned long long>(c.hal.seed), pipeline.Submaps(), end_reason.c_str(),
       c2c.ok() ? Num(c2c->mean_m).c_str() : "null",
       static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
-      static_cast<unsigned long long>(wrong), static_cast<unsigned long long>(writer.Revisits()),
-      Num(pipeline.LastUr()).c_str(), vs.collisions,
-      static_cast<unsigned long long>(per_scan_allocations), Escaped(dir).c_str(), wall_s);
+      static_cast<unsigned long long>(wrong),
+      static_cast<unsigned long long>(pipeline.Policy().Revisits()), Num(pipeline.LastUr()).c_str(),
+      vs.collisions, static_cast<unsigned long long>(per_scan_allocations), Escaped(dir).c_str(),
+      wall_s);
   std::fflush(stdout);
   return code;
 }

@@ -5,11 +5,16 @@
 
 #include <gtest/gtest.h>
 
+#include <memory>
 #include <numbers>
+#include <vector>
 
 #include "hal/messages.hpp"
 #include "hal/sim/world.hpp"
+#include "hal/sonar_geometry.hpp"
 #include "mapping/global_map.hpp"
+#include "mapping/submap_map.hpp"
+#include "planning/collision.hpp"
 
 namespace glossy::testing {
 
@@ -56,6 +61,30 @@ inline mapping::GlobalMapOptions RoomMap() {
   o.initial_free_size_m = Eigen::Vector3d(3, 3, 2.5);
   o.max_submaps = 400;
   return o;
+}
+
+/// A submap map (base frame = world) of `world` ray-cast with `fan` from each vehicle pose, with
+/// the vehicle's box (0.9 × 0.6 × 0.5 m) observed free at each pose: the vehicle was there.
+inline std::unique_ptr<mapping::OwnedSubmapMap> CastSubmap(
+    const hal::sim::World& world, const std::vector<planning::PlanPose>& poses,
+    const hal::SonarFan& fan) {
+  auto m = std::make_unique<mapping::OwnedSubmapMap>(
+      0.15, mapping::SubmapMapCapacity{2 * poses.size(), poses.size() * hal::kMaxBeams});
+  for (const planning::PlanPose& p : poses) {
+    hal::SonarScan scan;
+    scan.fan = fan;
+    const geometry::Pose3 vehicle{geometry::FromEulerZYX(0, 0, p.yaw_rad), p.position};
+    const geometry::Pose3 sonar = vehicle * hal::MountPose(fan);
+    for (int i = 0; i < fan.beam_count; ++i) {
+      hal::sim::RayHit hit;
+      const Eigen::Vector3d d = sonar.R * hal::BeamDirection(fan, i);
+      scan.range_m[static_cast<std::size_t>(i)] =
+          world.Cast(sonar.t, d, fan.max_range_m, hit) ? static_cast<float>(hit.distance_m) : 0.0F;
+    }
+    m->InsertScan(scan, sonar);
+    m->InsertVehicle(vehicle, Eigen::Vector3d(0.9, 0.6, 0.5));
+  }
+  return m;
 }
 
 }  // namespace glossy::testing

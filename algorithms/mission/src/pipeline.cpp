@@ -97,7 +97,6 @@ PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::
   o.max_submaps = cap.max_submaps;
   o.max_factors = cap.max_factors;
   o.max_factor_blocks = cap.max_factor_blocks;
-  o.max_loop_closures = cap.max_loop_closures;
   o.max_keypoints = cap.max_keypoints_per_submap;
   o.dictionary_size = c.saliency.dictionary_size;
   const auto v3 = [](const config::Vec3& v) { return slam::Vec3(v[0], v[1], v[2]); };
@@ -273,7 +272,6 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   const geometry::Pose3 vehicle = dr_.Pose3At(scan->stamp_us);
   if (scans_in_current_ == 0) {
     base_inverse_ = vehicle.Inverse();
-    if (maps_[k].Scans() > 0) maps_[k].Clear();
   }
   const bool closed = builder_.AddScan(*scan, vehicle);
   const geometry::Pose3 in_base = base_inverse_ * vehicle;
@@ -358,17 +356,13 @@ Status Pipeline::UpdateGraph(const SubmapRecord& r, SubmapEvent& e) {
 Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
   GLOSSY_RETURN_IF_ERROR(loops_.AddSubmap(r.index, clouds_[r.index]));
   if (!options_.loop_closures) return Status::Ok();
-  if (loop_accepted_ >= options_.max_loop_closures) return Status::Ok();
   Result<std::size_t> added =
       loops_.Close(r.index, clouds_.span(), graph_, solver_, [&](const LoopAttempt& a) {
         ++e.loop_attempts;
-        ++loop_attempted_;
-        ++loop_by_reason_[static_cast<std::size_t>(a.reason)];
         last_attempt_ = a;
         has_last_attempt_ = true;
         if (a.accepted) {
           ++e.loop_accepted;
-          ++loop_accepted_;
           policy_.OnLoopClosure(a.candidate);
         }
         if (sink_ != nullptr) sink_->OnLoopAttempt(a);
@@ -468,6 +462,7 @@ Result<BackEndResult> Pipeline::RunStages(std::int64_t stamp_us) {
   t = Clock::now();
   Result<slam::Mat6> p = solver_.Marginal(r.index);
   if (!p.ok()) return p.status();
+  sigma_r_tangent_ = *p;
   sigma_r_ = slam::WorldXYHCovariance(graph_.value(r.index), *p);
   d_opt_ = slam::DOptimality(sigma_r_);
   u_r_ = slam::UncertaintyRatio(sigma_r_, options_.policy.allowed_d_opt);
@@ -503,9 +498,7 @@ Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us) {
   if (!records_.empty()) {
     const std::uint32_t k = static_cast<std::uint32_t>(records_.size() - 1);
     in.x_r = graph_.value(k);
-    Result<slam::Mat6> p = solver_.Marginal(k);
-    if (!p.ok()) return p.status();
-    in.sigma_r = *p;
+    in.sigma_r = sigma_r_tangent_;  // the marginal RunStages computed after the last update
   } else {
     in.x_r = now;
   }
@@ -585,15 +578,16 @@ void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
     o.chosen = c.chosen;
   }
   s.decision.none_reason.Set(d.chosen >= 0 ? std::string_view() : d.reason);
-  s.loop_closures.attempted = loop_attempted_;
-  s.loop_closures.accepted = loop_accepted_;
+  const LoopClosureStats& loops = loops_.Stats();
+  s.loop_closures.attempted = loops.attempted;
+  s.loop_closures.accepted = loops.accepted;
   s.loop_closures.reason_count = 0;
   for (int k = 1;
        k < kLoopRejectionCount && s.loop_closures.reason_count < status::LoopClosures::kMaxReasons;
        ++k) {
     status::NamedCount& n = s.loop_closures.rejected[s.loop_closures.reason_count++];
     n.name.Set(LoopRejectionName(static_cast<LoopRejection>(k)));
-    n.count = loop_by_reason_[static_cast<std::size_t>(k)];
+    n.count = loops.by_reason[static_cast<std::size_t>(k)];
   }
   s.loop_closures.has_last = has_last_attempt_;
   if (has_last_attempt_) {

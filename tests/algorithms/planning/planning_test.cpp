@@ -38,23 +38,7 @@ struct Scene {
   }
   // Ray-casts the room with `fan` from each pose into one new submap (base = world) and fuses it.
   void Observe(const std::vector<PlanPose>& poses, const hal::SonarFan& fan) {
-    auto m = std::make_unique<mapping::OwnedSubmapMap>(
-        0.15, mapping::SubmapMapCapacity{2 * poses.size(), poses.size() * hal::kMaxBeams});
-    for (const PlanPose& p : poses) {
-      hal::SonarScan scan;
-      scan.fan = fan;
-      const geometry::Pose3 vehicle{geometry::FromEulerZYX(0, 0, p.yaw_rad), p.position};
-      const geometry::Pose3 sonar = vehicle * hal::MountPose(fan);
-      for (int i = 0; i < fan.beam_count; ++i) {
-        hal::sim::RayHit hit;
-        const Eigen::Vector3d d = sonar.R * hal::BeamDirection(fan, i);
-        scan.range_m[static_cast<std::size_t>(i)] = Room().Cast(sonar.t, d, fan.max_range_m, hit)
-                                                        ? static_cast<float>(hit.distance_m)
-                                                        : 0.0F;
-      }
-      m->InsertScan(scan, sonar);
-      m->InsertVehicle(vehicle, Eigen::Vector3d(0.9, 0.6, 0.5));  // the vehicle was there
-    }
+    auto m = testing::CastSubmap(Room(), poses, fan);
     map.Fuse(static_cast<std::uint32_t>(submaps.size()), *m, geometry::Pose3::Identity());
     submaps.push_back(std::move(m));
     cc.Update(map);

@@ -52,7 +52,6 @@ struct PipelineOptions {
   std::size_t max_submaps = 200;
   std::size_t max_factors = 1200;
   std::size_t max_factor_blocks = 12000;
-  std::size_t max_loop_closures = 400;
   std::size_t max_keypoints = 512;
   std::size_t dictionary_size = 50;
   slam::Vec3 odometry_xyh_variance = slam::Vec3::Zero();  ///< Ψ.
@@ -255,9 +254,8 @@ class Pipeline {
   geometry::Pose3 correction_;  // estimated world ← dead-reckoning frame
   double u_r_ = 0, d_opt_ = 0;
   slam::Mat3 sigma_r_ = slam::Mat3::Zero();
+  slam::Mat6 sigma_r_tangent_ = slam::Mat6::Zero();  // the newest pose's 6 × 6 marginal
   std::uint32_t trajectory_id_ = 0;
-  std::uint64_t loop_accepted_ = 0, loop_attempted_ = 0;
-  std::array<std::uint64_t, kLoopRejectionCount> loop_by_reason_{};
   LoopAttempt last_attempt_{};
   bool has_last_attempt_ = false;
   std::array<StageTime, kStageCount> timing_{};
