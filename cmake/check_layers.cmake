@@ -28,6 +28,7 @@ set(rules
   "algorithms/mapping|alloc,geometry,hal,config"
   "algorithms/planning|alloc,geometry,hal,mapping,slam,config"
   "algorithms/policy|alloc,geometry,hal,config,mapping,planning,saliency,slam"
+  "web|alloc,status,config"
   "algorithms/mission|alloc,geometry,hal,config,io,status,nav,submap,features,saliency,registration,slam,mapping,planning,policy"
 )
 

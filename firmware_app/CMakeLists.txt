@@ -2,11 +2,12 @@
 # firmware_app: start-up shared by glossyd and the tools (config arguments, memory plan), and
 # the glossyd executable.
 add_library(glossy_firmware_app STATIC src/memory_layout.cpp src/startup.cpp src/evaluation.cpp
-            src/mission_run.cpp)
+            src/mission_run.cpp src/status_board.cpp
+            src/number_option.cpp)
 target_include_directories(glossy_firmware_app PUBLIC include)
 target_link_libraries(glossy_firmware_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap glossy_mapping
                       glossy_features glossy_saliency
-                      glossy_planning glossy_hal_sim glossy_hal_dds glossy_mission)
+                      glossy_planning glossy_hal_sim glossy_hal_dds glossy_mission glossy_web glossy_io)
 glossy_target_warnings(glossy_firmware_app)
 
 add_executable(glossyd src/glossyd_main.cpp)

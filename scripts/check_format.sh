@@ -11,7 +11,7 @@ fi
 if [ -d .git ] || git rev-parse --git-dir >/dev/null 2>&1; then
   mapfile -t files < <(git ls-files '*.cpp' '*.hpp' '*.h')
 else
-  mapfile -t files < <(find alloc io status config hal algorithms firmware_app tools tests \
+  mapfile -t files < <(find alloc io status config hal algorithms firmware_app web tools tests \
     \( -name '*.cpp' -o -name '*.hpp' -o -name '*.h' \) -type f)
 fi
 bad=()

@@ -13,7 +13,16 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   clang libclang-rt-14-dev clang-format
   iproute2 util-linux
+  # The status page and its tests: Chart.js (embedded into glossyd), Debian's Chromium for the
+  # browser test, Python with a JSON-schema validator and the Prometheus text parser for the
+  # API test.
+  libjs-chart.js chromium python3 python3-jsonschema python3-prometheus-client
 )
+# Node.js and npm for the browser test's puppeteer-core (tests/web/package-lock.json): Debian's,
+# unless the machine already has a node and npm of its own.
+if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
+  packages+=(nodejs npm)
+fi
 
 missing=()
 for p in "${packages[@]}"; do
@@ -22,8 +31,23 @@ for p in "${packages[@]}"; do
   fi
 done
 
+install_web_test_packages() {
+  # puppeteer-core as pinned in the lockfile, installed again only when the lockfile changed.
+  local dir stamp want
+  dir="$(cd "$(dirname "$0")/.." && pwd)/tests/web"
+  stamp="$dir/node_modules/.glossy-lock-sha256"
+  want="$(sha256sum "$dir/package-lock.json" | cut -d' ' -f1)"
+  if [ -f "$stamp" ] && [ "$(cat "$stamp")" = "$want" ]; then
+    return 0
+  fi
+  echo "setup: npm ci in tests/web (puppeteer-core, no browser download)" >&2
+  (cd "$dir" && PUPPETEER_SKIP_DOWNLOAD=1 npm ci --no-audit --no-fund --loglevel=error >&2)
+  echo "$want" >"$stamp"
+}
+
 if [ ${#missing[@]} -eq 0 ]; then
   echo "setup: all ${#packages[@]} packages present" >&2
+  install_web_test_packages
   exit 0
 fi
 
@@ -40,3 +64,4 @@ fi
 export DEBIAN_FRONTEND=noninteractive
 "${sudo_cmd[@]}" apt-get update -q
 "${sudo_cmd[@]}" apt-get install -y -q --no-install-recommends "${missing[@]}"
+install_web_test_packages

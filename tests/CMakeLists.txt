@@ -20,6 +20,10 @@ glossy_add_gtest(NAME status_tests LABEL unit
   SOURCES status/publisher_test.cpp support/gtest_main.cpp
   LIBS glossy_status)
 
+glossy_add_gtest(NAME web_render_tests LABEL unit
+  SOURCES web/render_test.cpp support/gtest_main.cpp
+  LIBS glossy_web nlohmann_json::nlohmann_json)
+
 glossy_add_gtest(NAME config_tests LABEL unit
   SOURCES config/config_test.cpp firmware_app/memory_layout_test.cpp support/gtest_main.cpp
   LIBS glossy_config glossy_firmware_app nlohmann_json::nlohmann_json)
@@ -459,6 +463,7 @@ glossy_add_gtest(NAME evaluation_tests LABEL unit
   SOURCES firmware_app/evaluation_test.cpp support/gtest_main.cpp
   LIBS glossy_firmware_app)
 include(missions.cmake)
+include(web.cmake)
 glossy_add_gtest(NAME pipeline_tests LABEL functional TIMEOUT 300
   SOURCES algorithms/mission/pipeline_test.cpp support/gtest_main.cpp
   LIBS glossy_mission glossy_hal_sim glossy_hal_replay glossy_config)

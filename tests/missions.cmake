@@ -6,12 +6,13 @@
 set(glossy_mission_dir ${CMAKE_BINARY_DIR}/missions)
 
 # glossy_add_mission(NAME WORLD METHOD SEED SUBMAPS [glossyd options...]): mission.run.NAME
-# writes missions/NAME.
+# writes missions/NAME. The status server runs as in flight, on a free port (missions run side by
+# side).
 function(glossy_add_mission name world method seed submaps)
   add_test(NAME mission.run.${name}
            COMMAND $<TARGET_FILE:glossyd> --hal sim --world ${world} --method ${method}
                    --seed ${seed} --submaps ${submaps} --quiet --out ${glossy_mission_dir}/${name}
-                   ${ARGN}
+                   --set web.port=0 ${ARGN}
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(mission.run.${name} PROPERTIES LABELS system TIMEOUT 900
                        FIXTURES_SETUP mission_${name})
@@ -86,3 +87,15 @@ glossy_add_cli_test(glossyd.mission_missing_value functional EXIT 2
 glossy_add_cli_test(glossyd.mission_too_many_submaps functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --submaps 500 --out ${glossy_mission_dir}/too_many
   REGEX "mission.submaps: exceeds capacities.max_submaps")
+
+# The pacing and status options as an operator mistypes them, and a status server that cannot
+# bind (an address this machine does not have: refused before the mission, nothing sent).
+glossy_add_cli_test(glossyd.time_scale_zero functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --time-scale 0 --out ${glossy_mission_dir}/scale_zero
+  REGEX "--time-scale needs a number in \\(0, 1000\\]")
+glossy_add_cli_test(glossyd.linger_negative functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --linger -1 --out ${glossy_mission_dir}/linger REGEX "--linger")
+glossy_add_cli_test(glossyd.web_cannot_bind functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --submaps 1 --out ${glossy_mission_dir}/cannot_bind
+          --set web.bind_address=192.0.2.1 --set web.port=0
+  REGEX "status server: cannot listen on 192.0.2.1:0")

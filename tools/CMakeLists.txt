@@ -3,7 +3,7 @@
 add_executable(glossy src/glossy_main.cpp src/config_verb.cpp src/bench_verb.cpp
   src/posegraph_verb.cpp src/icp_verb.cpp src/features_verb.cpp
   src/vocab_verb.cpp src/cloud_features.cpp src/sim_verb.cpp src/sim_dds.cpp src/log_verb.cpp src/map_verb.cpp
-  src/number_option.cpp)
+)
 target_include_directories(glossy PRIVATE include)
 target_link_libraries(glossy PRIVATE glossy_firmware_app glossy_slam glossy_registration glossy_saliency
                       glossy_hal_sim glossy_hal_replay glossy_hal_dds glossy_nav glossy_submap glossy_mapping

@@ -165,6 +165,17 @@ std::vector<MemoryPlanLine> MemoryPlan::Report() const {
   return lines;
 }
 
+void MemoryPlan::Line(std::size_t i, std::string_view& name, bool& heap,
+                      ResourceStats& stats) const noexcept {
+  const Entry& e = entries_[i];
+  name = e.name;
+  heap = e.heap;
+  stats.capacity = e.bytes;
+  stats.used = e.heap ? e.heap_used : e.arena.used();
+  stats.high_water = e.heap ? e.heap_high_water : e.arena.high_water();
+  stats.overflows = e.heap ? e.heap_over : e.arena.failures();
+}
+
 std::string MemoryPlan::FormatTable() const {
   std::size_t name_width = 5;
   for (const Entry& e : entries_) name_width = std::max(name_width, e.name.size());

@@ -147,6 +147,8 @@ void VisitFields(Config_& c, V& v) {
   v.Text("web.bind_address", c.web.bind_address);
   v.Integer("web.port", c.web.port, 0, 65535);
   v.Integer("web.threads", c.web.threads, 1, 16);
+  v.Integer("web.max_request_bytes", c.web.max_request_bytes, 1024, 65536);
+  v.Integer("web.request_timeout_ms", c.web.request_timeout_ms, 100, 60000);
 }
 
 std::vector<std::string> Split(std::string_view path) {

@@ -12,13 +12,15 @@
 #include "alloc/memory_plan.hpp"
 #include "config/config.hpp"
 #include "firmware_app/mission_run.hpp"
+#include "firmware_app/number_option.hpp"
 #include "firmware_app/startup.hpp"
 
 namespace {
 
 constexpr const char* kUsage =
     "usage: glossyd [--hal sim] [--world FILE] [--seed N] [--method M] [--submaps N] [--out DIR]\n"
-    "               [--config FILE] [--set path=value]... [--print-config] [--quiet] [--help]\n"
+    "               [--realtime | --time-scale F] [--linger S] [--config FILE]\n"
+    "               [--set path=value]... [--print-config] [--quiet] [--help]\n"
     "\n"
     "Starts Glossy on the embedded default configuration, overridden by FILE and by each\n"
     "--set (for example --set memory.budget_bytes=1000000), and reserves its memory plan.\n"
@@ -31,8 +33,14 @@ constexpr const char* kUsage =
     "  --seed N        hal.seed\n"
     "  --method M      policy.method: ours, no_revisit, random_revisit or dead_reckoning\n"
     "  --submaps N     mission.submaps: end after N submaps (default 25)\n"
+    "  --realtime      pace the simulator at wall-clock speed, as a vehicle delivers data\n"
+    "  --time-scale F  pace it at F times wall-clock speed (0 < F <= 1000)\n"
+    "  --linger S      keep the status server up S seconds after the mission (0 <= S <= 86400)\n"
     "  --quiet         no progress line per submap\n"
     "  --print-config  print the effective configuration as JSON and exit\n"
+    "While a mission flies, the status server (web.*, default http://127.0.0.1:8080/) shows it\n"
+    "(docs/status-api.md); --set web.enabled=false turns it off, --set web.port=0 picks a\n"
+    "free port (printed).\n"
     "The mission ends after N submaps, when exploration is complete, or on SIGINT/SIGTERM, and\n"
     "writes its outputs in every case. A progress line per submap goes to stderr, one JSON\n"
     "summary line to stdout.\n";
@@ -54,6 +62,7 @@ int main(int argc, char** argv) {
   firmware_app::ConfigArgs config_args;
   bool print_config = false, quiet = false;
   std::string out_dir, hal = "sim";
+  double time_scale = 0, linger_s = 0;
   // Mission options are configuration values: they enter the configuration (and its hash) as
   // --set overrides after every --config and --set of the command line.
   std::vector<std::string> mission_sets;
@@ -69,6 +78,24 @@ int main(int argc, char** argv) {
       print_config = true;
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--realtime") {
+      time_scale = 1.0;
+    } else if (a == "--time-scale" || a == "--linger") {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "glossyd: %s needs a value\n%s", a.c_str(), kUsage);
+        return firmware_app::kExitUsage;
+      }
+      const bool scale = a == "--time-scale";
+      const Result<double> v =
+          scale ? firmware_app::ParseOption(a, argv[++i],
+                                            firmware_app::OptionRange<double>{0, 1000, true})
+                : firmware_app::ParseOption(a, argv[++i],
+                                            firmware_app::OptionRange<double>{0, 86400}, "seconds");
+      if (!v.ok()) {
+        std::fprintf(stderr, "glossyd: %s\n%s", v.status().c_str(), kUsage);
+        return firmware_app::kExitUsage;
+      }
+      (scale ? time_scale : linger_s) = *v;
     } else if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
       return firmware_app::kExitOk;
@@ -131,6 +158,8 @@ int main(int argc, char** argv) {
     firmware_app::MissionRunOptions options;
     options.out_dir = out_dir;
     options.progress = !quiet;
+    options.time_scale = time_scale;
+    options.linger_s = linger_s;
     return firmware_app::RunSimMission(config, plan, options, g_stop);
   }
   // Start-up ends here: the report is composed first, since composing it allocates.

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "alloc/spsc_queue.hpp"
+#include "firmware_app/status_board.hpp"
 #include "hal/dds/dds_hal.hpp"
 #include "hal/messages.hpp"
 #include "mission/pipeline.hpp"
@@ -47,6 +48,8 @@ Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
   // where the mission starts).
   GLOSSY_RETURN_IF_ERROR(mission::Pipeline::AddToPlan(
       mission::PipelineOptionsFromConfig(c, Eigen::Vector3d::Zero()), plan));
+  // What the status server shows, and the server itself when web.enabled.
+  GLOSSY_RETURN_IF_ERROR(PlanStatus(c, plan));
   // The DDS link's per-stream buffers (DdsHal::Open takes them from this line), when the HAL is
   // DDS. Its depth is 32 bits, so the size cannot overflow.
   if (c.hal.backend == config::HalBackend::kDds) {

@@ -8,11 +8,13 @@
 #include <cstdio>
 #include <filesystem>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "alloc/allocation_counter.hpp"
 #include "firmware_app/evaluation.hpp"
 #include "firmware_app/startup.hpp"
+#include "firmware_app/status_board.hpp"
 #include "geometry/projections.hpp"
 #include "hal/sim/sim_hal.hpp"
 #include "hal/sim/world.hpp"
@@ -21,6 +23,7 @@
 #include "mission/pipeline.hpp"
 #include "planning/nbv.hpp"
 #include "saliency/vocabulary.hpp"
+#include "web/status_server.hpp"
 
 namespace glossy::firmware_app {
 namespace {
@@ -267,11 +270,70 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   std::vector<double> u_r_history;
   u_r_history.reserve(c.mission.submaps + 1);
 
+  // The status the server shows (published after each back end and every few scans).
+  Result<StatusBoard*> made_board = MakeStatusBoard(plan);
+  if (!made_board.ok())
+    return fail("refusing to start: " + std::string(made_board.status().c_str()));
+  StatusBoard& board = *made_board.value();
+  web::StatusServer server;
+  if (c.web.enabled) {
+    const web::ServerOptions wo = web::ServerOptionsFromConfig(c);
+    if (Status s = server.Start(wo, plan, board.Sources()); !s.ok()) {
+      return fail("refusing to start: " + std::string(s.c_str()) + " (web.bind_address, web.port)");
+    }
+    const bool v6 = wo.bind_address.find(':') != std::string::npos;
+    std::fprintf(stderr, "glossyd: status at http://%s%s%s:%u/\n", v6 ? "[" : "",
+                 wo.bind_address.c_str(), v6 ? "]" : "", unsigned{server.Port()});
+  }
+  // The back end's deadline: a submap's duration at the sonar rate (paced: in wall-clock time).
+  const double time_scale = options.time_scale > 0 ? options.time_scale : 1.0;
+  const double deadline_s =
+      static_cast<double>(c.capacities.scans_per_submap) / c.hal.sonar.rate_hz / time_scale;
+  double back_end_last_s = 0, back_end_max_s = 0;
+  std::uint64_t deadline_overruns = 0, status_version = 0;
+  std::string end_reason = "submaps";
+  bool ended = false;
+  std::int64_t last_stamp = 0;
+  // Fills and publishes the snapshot; after a back end also the history and the top view.
+  // Allocates nothing (it runs on the per-scan path every few scans).
+  auto publish = [&](bool after_back_end) noexcept {
+    status::Snapshot& st = board.snapshot_draft;
+    if (after_back_end) pipeline.RecordHeapUse(plan);
+    pipeline.FillSnapshot(st);
+    st.version = ++status_version;
+    st.mission.hal_backend.Set("sim");
+    st.mission.target_submaps = static_cast<std::uint32_t>(c.mission.submaps);
+    st.mission.deadline_s = deadline_s;
+    st.mission.back_end_last_s = back_end_last_s;
+    st.mission.back_end_max_s = back_end_max_s;
+    st.mission.deadline_overruns = deadline_overruns;
+    if (ended) {
+      st.mission.mode = status::Mode::kDone;
+      st.mission.end_reason.Set(end_reason);
+    }
+    FillMemory(plan, st);
+    st.queue_count = 1;
+    st.queues[0].name.Set("sim.pending");
+    st.queues[0].stats = sim.PendingStats();
+    FillStreams(sensors, last_stamp, st);
+    board.snapshot.Publish(st);
+    if (!after_back_end) return;
+    pipeline.FillHistory(board.history_draft);
+    board.history_draft.version = status_version;
+    board.history.Publish(board.history_draft);
+    pipeline.FillTopView(board.top_view_draft);
+    board.top_view_draft.version = status_version;
+    board.top_view.Publish(board.top_view_draft);
+  };
+  publish(true);
+
   plan.Seal();
   std::uint64_t per_scan_allocations = 0, truth_mismatches = 0, commands_refused = 0;
   const std::int64_t max_sim_us = static_cast<std::int64_t>(c.mission.max_duration_s * 1e6);
-  std::string end_reason = "submaps";
   bool started = false;
+  std::uint64_t samples = 0;
+  WallClock::time_point pace_wall0{};
+  std::int64_t pace_stamp0 = 0;
   hal::SensorSample sample;
   for (;;) {
     if (stop != 0) {
@@ -296,6 +358,18 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       const auto* scan = std::get_if<hal::SonarScan>(&sample);
       is_scan = scan != nullptr;
       stamp = std::visit([](const auto& x) { return x.stamp_us; }, sample);
+      last_stamp = stamp;
+      if (options.time_scale > 0) {
+        // Paced: this sample is due (stamp - first stamp) / time_scale after the first.
+        if (samples == 0) {
+          pace_wall0 = WallClock::now();
+          pace_stamp0 = stamp;
+        }
+        std::this_thread::sleep_until(
+            pace_wall0 + std::chrono::microseconds(static_cast<std::int64_t>(
+                             static_cast<double>(stamp - pace_stamp0) / options.time_scale)));
+      }
+      ++samples;
       const std::uint32_t submap = pipeline.Submaps();
       const auto t0 = WallClock::now();
       closed = pipeline.OnSample(sample);
@@ -324,6 +398,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
         }
         scans.push_back(rec);
       }
+      if (is_scan && pipeline.Ready() && scans.size() % 10 == 0) publish(false);
       per_scan_allocations += count.allocations();
     }
     if (sim.CurrentStatus().collisions > collision_list.size() &&
@@ -342,7 +417,12 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       if (b->send && !commands.Send(b->command).ok()) ++commands_refused;
     }
     if (!closed) continue;
+    const auto back_end0 = WallClock::now();
     Result<mission::BackEndResult> b = pipeline.RunBackEnd(stamp);
+    back_end_last_s = std::chrono::duration<double>(WallClock::now() - back_end0).count();
+    back_end_max_s = std::max(back_end_max_s, back_end_last_s);
+    if (back_end_last_s > deadline_s) ++deadline_overruns;
+    publish(true);
     if (!b.ok()) {
       std::fprintf(stderr, "glossyd: back end failed at submap %u: %s (ending the mission)\n",
                    pipeline.Submaps(), b.status().c_str());
@@ -541,6 +621,16 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       vs.collisions, static_cast<unsigned long long>(per_scan_allocations), Escaped(dir).c_str(),
       wall_s);
   std::fflush(stdout);
+  ended = true;  // the outputs are written
+  publish(true);
+  if (server.running() && options.linger_s > 0 && end_reason != "signal") {
+    // The outputs are written; the status stays up for the operator (SIGINT/SIGTERM ends it).
+    const auto until = WallClock::now() + std::chrono::duration_cast<WallClock::duration>(
+                                              std::chrono::duration<double>(options.linger_s));
+    while (stop == 0 && WallClock::now() < until)
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  }
+  server.Stop();
   return code;
 }
 

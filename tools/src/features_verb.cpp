@@ -10,8 +10,8 @@
 #include "features/harris.hpp"
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
+#include "firmware_app/number_option.hpp"
 #include "tools/cloud_features.hpp"
-#include "tools/number_option.hpp"
 #include "tools/verbs.hpp"
 
 namespace glossy::tools {
@@ -63,13 +63,13 @@ int RunFeatures(int argc, char** argv) {
   float normal_radius = 0, shot_radius = 0, harris_radius = 0, threshold = 0;
   bool have_threshold = false;
   features::HarrisOptions harris;
-  const OptionRange<float> radius{0, features::kMaxRadius_m, true};
+  const firmware_app::OptionRange<float> radius{0, features::kMaxRadius_m, true};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     auto value = [&]() -> const char* { return i + 1 < argc ? argv[++i] : nullptr; };
     // Parses the option's value into *out in the float the computation uses.
-    auto number = [&](float* out, OptionRange<float> range) -> Status {
-      const Result<float> v = ParseOption(a, value(), range);
+    auto number = [&](float* out, firmware_app::OptionRange<float> range) -> Status {
+      const Result<float> v = firmware_app::ParseOption(a, value(), range);
       if (!v.ok()) return v.status();
       *out = *v;
       return Status::Ok();

@@ -9,8 +9,8 @@
 
 #include "features/cloud_bundle.hpp"
 #include "features/point_cloud_io.hpp"
+#include "firmware_app/number_option.hpp"
 #include "registration/icp.hpp"
-#include "tools/number_option.hpp"
 #include "tools/verbs.hpp"
 
 namespace glossy::tools {
@@ -37,14 +37,14 @@ int RunIcp(int argc, char** argv) {
   std::vector<std::string> files;
   registration::IcpOptions o;
   float normal_radius = 0;  // 0: from the target's point spacing
-  const OptionRange<float> radius{0, features::kMaxRadius_m, true};
+  const firmware_app::OptionRange<float> radius{0, features::kMaxRadius_m, true};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     const char* value = i + 1 < argc ? argv[i + 1] : nullptr;
     Status parsed;
     // Stores the parsed value of the option in the type Align uses.
     auto take = [&](auto* out, auto range) {
-      const auto v = ParseOption(a, value, range);
+      const auto v = firmware_app::ParseOption(a, value, range);
       ++i;
       if (v.ok()) *out = *v;
       parsed = v.status();
@@ -57,11 +57,11 @@ int RunIcp(int argc, char** argv) {
     } else if (a == "--max-corr") {
       take(&o.max_correspondence_m, radius);
     } else if (a == "--max-iter") {
-      take(&o.max_iterations, OptionRange<int>{1, 1000000});
+      take(&o.max_iterations, firmware_app::OptionRange<int>{1, 1000000});
     } else if (a == "--normal-radius") {
       take(&normal_radius, radius);
     } else if (a == "--trim") {
-      take(&o.trim_fraction, OptionRange<double>{0, 1, true});
+      take(&o.trim_fraction, firmware_app::OptionRange<double>{0, 1, true});
     } else if (!a.empty() && a[0] == '-') {
       return Usage("unknown option '" + a + "'");
     } else {

@@ -6,10 +6,10 @@
 #include <cstring>
 #include <string>
 
+#include "firmware_app/number_option.hpp"
 #include "hal/replay/recorder.hpp"
 #include "hal/sim/sim_hal.hpp"
 #include "hal/sim/surveys.hpp"
-#include "tools/number_option.hpp"
 #include "tools/sim_dds.hpp"
 #include "tools/verbs.hpp"
 
@@ -93,7 +93,7 @@ int RunSim(int argc, char** argv) {
     // Stores the parsed value of the option (in the type it is used in) or the error.
     Status parsed;
     auto take = [&](auto* out, auto range, const char* noun) {
-      const auto r = ParseOption(a, v, range, noun);
+      const auto r = firmware_app::ParseOption(a, v, range, noun);
       if (r.ok()) *out = *r;
       parsed = r.status();
     };
@@ -104,15 +104,15 @@ int RunSim(int argc, char** argv) {
     else if (a == "--record")
       record = v;
     else if (a == "--duration") {
-      take(&duration_s, OptionRange<double>{0.001, 1e7}, "seconds");
+      take(&duration_s, firmware_app::OptionRange<double>{0.001, 1e7}, "seconds");
     } else if (a == "--speed") {
-      take(&speed, OptionRange<double>{0.01, 5}, "m/s");
+      take(&speed, firmware_app::OptionRange<double>{0.01, 5}, "m/s");
     } else if (a == "--time-scale") {
-      take(&dds_options.time_scale, OptionRange<double>{0.01, 1000}, "a factor");
+      take(&dds_options.time_scale, firmware_app::OptionRange<double>{0.01, 1000}, "a factor");
     } else if (a == "--wait-subscriber") {
-      take(&dds_options.wait_subscriber_s, OptionRange<double>{0, 3600}, "seconds");
+      take(&dds_options.wait_subscriber_s, firmware_app::OptionRange<double>{0, 3600}, "seconds");
     } else if (a == "--seed") {
-      take(&seed, OptionRange<std::uint64_t>{}, "a non-negative integer");
+      take(&seed, firmware_app::OptionRange<std::uint64_t>{}, "a non-negative integer");
       have_seed = parsed.ok();
     } else {
       return Usage("unknown option '" + a + "'");

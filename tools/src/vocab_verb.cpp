@@ -16,6 +16,7 @@
 #include "features/describe.hpp"
 #include "features/point_cloud_io.hpp"
 #include "features/shot.hpp"
+#include "firmware_app/number_option.hpp"
 #include "hal/from_config.hpp"
 #include "hal/replay/log_format.hpp"
 #include "hal/replay/replay_hal.hpp"
@@ -27,7 +28,6 @@
 #include "saliency/vocabulary.hpp"
 #include "submap/submap_builder.hpp"
 #include "tools/cloud_features.hpp"
-#include "tools/number_option.hpp"
 #include "tools/verbs.hpp"
 
 namespace glossy::tools {
@@ -158,18 +158,18 @@ struct Args {
 
 // Parses argv[2…]; returns an empty string or the usage error.
 std::string Parse(int argc, char** argv, Args& out) {
-  const OptionRange<float> radius{0, features::kMaxRadius_m, true};
+  const firmware_app::OptionRange<float> radius{0, features::kMaxRadius_m, true};
   for (int i = 2; i < argc; ++i) {
     const std::string a = argv[i];
     Status parsed;
     // Stores the parsed value of the option in the type the computation uses.
     auto take = [&](auto* dst, auto range) {
-      const auto v = ParseOption(a, i + 1 < argc ? argv[i + 1] : nullptr, range);
+      const auto v = firmware_app::ParseOption(a, i + 1 < argc ? argv[i + 1] : nullptr, range);
       ++i;
       if (v.ok()) *dst = *v;
       parsed = v.status();
     };
-    auto take_float = [&](std::optional<float>* dst, OptionRange<float> range) {
+    auto take_float = [&](std::optional<float>* dst, firmware_app::OptionRange<float> range) {
       float v = 0;
       take(&v, range);
       if (parsed.ok()) *dst = v;
@@ -178,10 +178,10 @@ std::string Parse(int argc, char** argv, Args& out) {
     if (out.cargs.Consume(argc, argv, i, cerr)) continue;
     if (!cerr.empty()) return cerr;
     if (a == "--words") {
-      take(&out.words, OptionRange<std::uint64_t>{2, 100000});
+      take(&out.words, firmware_app::OptionRange<std::uint64_t>{2, 100000});
       out.have_words = true;
     } else if (a == "--seed") {
-      take(&out.seed, OptionRange<std::uint64_t>{});
+      take(&out.seed, firmware_app::OptionRange<std::uint64_t>{});
       out.have_seed = true;
     } else if (a == "--normal-radius") {
       take_float(&out.normal_r, radius);
@@ -190,7 +190,7 @@ std::string Parse(int argc, char** argv, Args& out) {
     } else if (a == "--harris-radius") {
       take_float(&out.harris_r, radius);
     } else if (a == "--harris-threshold") {
-      take_float(&out.harris_threshold, OptionRange<float>{-INFINITY, INFINITY});
+      take_float(&out.harris_threshold, firmware_app::OptionRange<float>{-INFINITY, INFINITY});
     } else if (a == "-o") {
       if (i + 1 >= argc) return "-o needs a file";
       out.output = argv[++i];

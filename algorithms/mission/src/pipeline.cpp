@@ -534,22 +534,104 @@ Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us) {
   return out;
 }
 
+namespace {
+
+status::BasePose ToBasePose(const geometry::Pose3& x) {
+  const geometry::Vec3 xyh = geometry::WorldXYH(x);
+  return {xyh[0], xyh[1], x.t.z(), xyh[2]};
+}
+
+status::Mode ModeOf(policy::Action a) {
+  switch (a) {
+    case policy::Action::kExplore:
+      return status::Mode::kExplore;
+    case policy::Action::kRevisit:
+      return status::Mode::kRevisit;
+    case policy::Action::kHold:
+      return status::Mode::kHold;
+    case policy::Action::kComplete:
+      return status::Mode::kDone;
+  }
+  return status::Mode::kExplore;
+}
+
+}  // namespace
+
+void Pipeline::FillHistory(status::History& h) const noexcept {
+  h.d_sigma_allow = options_.policy.allowed_d_opt;
+  h.stage_count = static_cast<std::uint32_t>(std::min(kStageCount, h.stage_names.size()));
+  for (std::size_t i = 0; i < h.stage_count; ++i)
+    h.stage_names[i].Set(StageName(static_cast<Stage>(i)));
+  const policy::Decision& d = policy_.Last();
+  const std::uint64_t accepted = loops_.Stats().accepted;
+  while (h.count + h.not_kept < Estimated()) {
+    if (h.count >= h.submaps.size()) {
+      ++h.not_kept;
+      continue;
+    }
+    status::SubmapPoint& p = h.submaps[h.count];
+    p = status::SubmapPoint{};
+    p.submap = static_cast<std::uint32_t>(h.count + h.not_kept);
+    p.elapsed_s =
+        first_stamp_us_ < 0 ? 0.0 : static_cast<double>(last_stamp_us_ - first_stamp_us_) * 1e-6;
+    p.u_r = u_r_;
+    p.d_sigma_r = d_opt_;
+    const std::uint64_t before = h.count > 0 ? h.submaps[h.count - 1].loop_closures_total : 0;
+    p.loop_closures_total = accepted;
+    p.loop_closures = static_cast<std::uint32_t>(accepted - std::min(before, accepted));
+    p.mode = ModeOf(last_action_);
+    if (d.action == policy::Action::kRevisit && d.chosen >= 0)
+      p.revisit_target =
+          static_cast<std::int32_t>(d.candidates[static_cast<std::size_t>(d.chosen)].submap);
+    p.observed_fraction = map_.Counts().ObservedFraction();
+    for (std::size_t i = 0; i < h.stage_count; ++i) {
+      p.stage_ms[i] = timing_[i].last_ms;
+      p.back_end_ms += timing_[i].last_ms;
+    }
+    p.dead_reckoned = ToBasePose(records_[p.submap].dr_base);
+    ++h.count;
+  }
+  const std::uint32_t kept = std::min<std::uint32_t>(h.count, Estimated());
+  for (std::uint32_t i = 0; i < kept; ++i) h.submaps[i].estimated = ToBasePose(graph_.value(i));
+}
+
+void Pipeline::RecordHeapUse(alloc::MemoryPlan& plan) const noexcept {
+  plan.RecordHeapUse("map.octree", map_.OctreeBytes());
+  plan.RecordHeapUse("map.octomap_keys", mapping::GlobalMap::FixedHeapBytes());
+  if (vocabulary_ != nullptr) {
+    plan.RecordHeapUse("saliency.vocabulary",
+                       vocabulary_->size() * features::kShotSize * sizeof(float));
+  }
+}
+
+void Pipeline::FillTopView(status::TopView& v) const noexcept {
+  const mapping::GlobalMapOptions& o = map_.Options();
+  const double extent_x = o.volume_max_m.x() - o.volume_min_m.x();
+  const double extent_y = o.volume_max_m.y() - o.volume_min_m.y();
+  const double max_cells = static_cast<double>(status::TopView::kMaxCells);
+  v.cell_m = std::max({o.resolution_m, extent_x / max_cells, extent_y / max_cells});
+  v.min_x_m = o.volume_min_m.x();
+  v.min_y_m = o.volume_min_m.y();
+  v.nx = static_cast<std::uint32_t>(std::clamp(std::ceil(extent_x / v.cell_m), 0.0, max_cells));
+  v.ny = static_cast<std::uint32_t>(std::clamp(std::ceil(extent_y / v.cell_m), 0.0, max_cells));
+  v.submaps = Submaps();
+  std::fill(v.occupied.begin(), v.occupied.end(), std::uint8_t{0});
+  if (v.nx == 0 || v.ny == 0) return;
+  for (std::size_t i = 0; i < map_.Size(); ++i) {
+    if (map_.Observed(i) != mapping::Occupancy::kOccupied) continue;
+    const Eigen::Vector3d c = map_.Center(i);
+    const auto ix = static_cast<std::int64_t>(std::floor((c.x() - v.min_x_m) / v.cell_m));
+    const auto iy = static_cast<std::int64_t>(std::floor((c.y() - v.min_y_m) / v.cell_m));
+    if (ix < 0 || iy < 0 || ix >= v.nx || iy >= v.ny) continue;
+    std::uint8_t& cell =
+        v.occupied[static_cast<std::size_t>(iy) * v.nx + static_cast<std::size_t>(ix)];
+    if (cell < 255) ++cell;
+  }
+}
+
 void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
   s.mission.method.Set(config::PolicyMethodName(options_.policy.method));
-  switch (last_action_) {
-    case policy::Action::kExplore:
-      s.mission.mode = status::Mode::kExplore;
-      break;
-    case policy::Action::kRevisit:
-      s.mission.mode = status::Mode::kRevisit;
-      break;
-    case policy::Action::kHold:
-      s.mission.mode = status::Mode::kHold;
-      break;
-    case policy::Action::kComplete:
-      s.mission.mode = status::Mode::kDone;
-      break;
-  }
+  s.mission.mode = ModeOf(last_action_);
   if (!started_) s.mission.mode = status::Mode::kStarting;
   s.mission.submaps = Submaps();
   s.mission.scans = scans_;

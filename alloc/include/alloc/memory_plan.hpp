@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "alloc/arena.hpp"
+#include "alloc/resource_stats.hpp"
 #include "alloc/status.hpp"
 
 namespace glossy::alloc {
@@ -78,6 +79,11 @@ class MemoryPlan {
 
   /// One line per sub-arena, in the order added.
   [[nodiscard]] std::vector<MemoryPlanLine> Report() const;
+  /// Lines planned (sub-arenas and heap bounds).
+  [[nodiscard]] std::size_t LineCount() const noexcept { return entries_.size(); }
+  /// Line `i` (< LineCount()) as Report gives it, without allocating: its name (valid while the
+  /// plan lives), whether it is a heap bound, and its bytes (capacity, used, high-water, refused).
+  void Line(std::size_t i, std::string_view& name, bool& heap, ResourceStats& stats) const noexcept;
 
   /// The report as an aligned text table with a total line.
   [[nodiscard]] std::string FormatTable() const;

@@ -186,6 +186,8 @@ struct WebConfig {
   std::string bind_address;  ///< An IP literal; 127.0.0.1 by default.
   std::uint64_t port = 0;    ///< 0 lets the system pick a free port.
   std::uint64_t threads = 0;
+  std::uint64_t max_request_bytes = 0;   ///< Request line and headers; larger is refused (413).
+  std::uint64_t request_timeout_ms = 0;  ///< A request must arrive within this.
 };
 
 /// The whole configuration of glossyd and the tools.

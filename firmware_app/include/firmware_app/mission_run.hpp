@@ -21,6 +21,11 @@ namespace glossy::firmware_app {
 struct MissionRunOptions {
   std::string out_dir;   ///< Created if missing.
   bool progress = true;  ///< A line per submap on stderr.
+  /// Paces the simulator at this many times wall-clock speed (1: real time, as a vehicle
+  /// delivers data); 0: as fast as the pipeline goes (lockstep, the default).
+  double time_scale = 0;
+  /// After the mission, keep the status server up this long (SIGINT/SIGTERM ends it sooner).
+  double linger_s = 0;
 };
 
 /// Runs the mission of `config` (hal.world_file, hal.seed, policy.method, mission.submaps) with

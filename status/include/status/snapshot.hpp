@@ -43,7 +43,11 @@ struct Mission {
   std::uint32_t submaps = 0;            ///< Closed submaps.
   std::uint64_t scans = 0;              ///< Sonar scans taken into submaps.
   double elapsed_s = 0;                 ///< Mission time (sensor clock).
-  std::uint64_t deadline_overruns = 0;  ///< Back-end stages that missed their submap deadline.
+  std::uint64_t deadline_overruns = 0;  ///< Back ends that took longer than their deadline.
+  std::uint32_t target_submaps = 0;     ///< The mission ends after this many (mission.submaps).
+  double deadline_s = 0;  ///< Per submap: its duration at the sonar rate (wall clock).
+  double back_end_last_s = 0, back_end_max_s = 0;  ///< Wall-clock time of whole back ends.
+  Name end_reason;  ///< Why it ended ("submaps", "signal", ...); empty while running.
 };
 
 /// The current pose uncertainty (Eq. 4, 5).

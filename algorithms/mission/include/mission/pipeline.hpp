@@ -40,6 +40,7 @@
 #include "saliency/vocabulary.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
+#include "status/history.hpp"
 #include "status/snapshot.hpp"
 #include "submap/submap_builder.hpp"
 
@@ -209,6 +210,15 @@ class Pipeline {
 
   /// Fills the back end's part of the status snapshot.
   void FillSnapshot(status::Snapshot& s) const noexcept;
+  /// Brings the per-submap history up to date: call after each back end. Appends the submaps
+  /// closed since the last call (with the figures as they are now) and refreshes every kept
+  /// submap's estimated base pose (loop closures move them).
+  void FillHistory(status::History& h) const noexcept;
+  /// Reports the heap its libraries hold now against the plan's heap bounds (map.octree,
+  /// map.octomap_keys, saliency.vocabulary): call after each back end.
+  void RecordHeapUse(alloc::MemoryPlan& plan) const noexcept;
+  /// Draws the global map's occupied voxels from above.
+  void FillTopView(status::TopView& v) const noexcept;
 
  private:
   Status UpdateGraph(const SubmapRecord& r, SubmapEvent& e);

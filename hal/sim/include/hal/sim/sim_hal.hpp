@@ -85,6 +85,8 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   [[nodiscard]] std::uint64_t RaysCast() const noexcept { return rays_; }
   /// Returns the sonar dropped at random (noise.dropout_probability): reported as no return.
   [[nodiscard]] std::uint64_t Dropouts() const noexcept { return dropouts_; }
+  /// The samples due but not yet delivered (items: capacity, depth, high-water, dropped).
+  [[nodiscard]] alloc::ResourceStats PendingStats() const noexcept { return pending_.Stats(); }
   /// Advances the simulation by one physics step and queues the samples that fall due.
   void Step() noexcept;
   /// Casts one sonar scan at the vehicle's true pose now (benchmarks call it directly).

@@ -1,5 +1,5 @@
 // SPDX-License-Identifier: MIT
-#include "tools/number_option.hpp"
+#include "firmware_app/number_option.hpp"
 
 #include <charconv>
 #include <cmath>
@@ -12,7 +12,7 @@
 
 #include "io/file.hpp"
 
-namespace glossy::tools {
+namespace glossy::firmware_app {
 namespace {
 
 template <class T>
@@ -86,4 +86,4 @@ template Result<int> ParseOption<int>(std::string_view, const char*, OptionRange
 template Result<std::uint64_t> ParseOption<std::uint64_t>(std::string_view, const char*,
                                                           OptionRange<std::uint64_t>, const char*);
 
-}  // namespace glossy::tools
+}  // namespace glossy::firmware_app

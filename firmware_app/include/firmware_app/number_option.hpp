@@ -8,7 +8,7 @@
 
 #include "alloc/status.hpp"
 
-namespace glossy::tools {
+namespace glossy::firmware_app {
 
 /// The accepted values of a numeric option: [min, max], or (min, max] when min_open. For float
 /// and double, infinite ends mean only "finite".
@@ -30,4 +30,4 @@ template <class T>
 [[nodiscard]] Result<T> ParseOption(std::string_view option, const char* text, OptionRange<T> range,
                                     const char* noun = nullptr);
 
-}  // namespace glossy::tools
+}  // namespace glossy::firmware_app

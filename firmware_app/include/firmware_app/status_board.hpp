@@ -1,0 +1,46 @@
+// SPDX-License-Identifier: MIT
+// What glossyd publishes for the status server: the snapshot, the per-submap history and the
+// map's top view, each behind a status::Publisher (the mission never waits for a reader), with
+// the writer's working copies beside them. It lives in the memory plan (line status.board).
+#pragma once
+
+#include <cstdint>
+
+#include "alloc/memory_plan.hpp"
+#include "alloc/status.hpp"
+#include "config/config.hpp"
+#include "hal/interfaces.hpp"
+#include "status/history.hpp"
+#include "status/publisher.hpp"
+#include "status/snapshot.hpp"
+#include "web/status_server.hpp"
+
+namespace glossy::firmware_app {
+
+struct StatusBoard {
+  static constexpr const char* kLine = "status.board";
+  status::Publisher<status::Snapshot> snapshot;
+  status::Publisher<status::History> history;
+  status::Publisher<status::TopView> top_view;
+  // The writer's copies, filled and then published.
+  status::Snapshot snapshot_draft;
+  status::History history_draft;
+  status::TopView top_view_draft;
+
+  [[nodiscard]] web::Sources Sources() const noexcept { return {&snapshot, &history, &top_view}; }
+};
+
+/// Plans status.board and, when web.enabled, the status server's lines.
+[[nodiscard]] Status PlanStatus(const config::Config& c, alloc::MemoryPlan& plan);
+
+/// Constructs the board in its line (the plan reserved, not sealed).
+[[nodiscard]] Result<StatusBoard*> MakeStatusBoard(alloc::MemoryPlan& plan);
+
+/// The memory part of a snapshot: every plan line and the heap allocations after seal.
+void FillMemory(const alloc::MemoryPlan& plan, status::Snapshot& s) noexcept;
+
+/// Sensor health from the source's counters, ages relative to `now_us` (sensor clock).
+void FillStreams(const hal::SensorSource& source, std::int64_t now_us,
+                 status::Snapshot& s) noexcept;
+
+}  // namespace glossy::firmware_app

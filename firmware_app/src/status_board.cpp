@@ -1,0 +1,67 @@
+// SPDX-License-Identifier: MIT
+#include "firmware_app/status_board.hpp"
+
+#include <algorithm>
+#include <new>
+
+#include "alloc/allocation_counter.hpp"
+
+namespace glossy::firmware_app {
+
+Status PlanStatus(const config::Config& c, alloc::MemoryPlan& plan) {
+  GLOSSY_RETURN_IF_ERROR(plan.Add(StatusBoard::kLine, sizeof(StatusBoard) + alignof(StatusBoard),
+                                  "the published snapshot, history and top view, each with "
+                                  "the writer's copy"));
+  if (c.web.enabled) {
+    GLOSSY_RETURN_IF_ERROR(web::StatusServer::AddToPlan(web::ServerOptionsFromConfig(c), plan));
+  }
+  return Status::Ok();
+}
+
+Result<StatusBoard*> MakeStatusBoard(alloc::MemoryPlan& plan) {
+  alloc::Arena* arena = plan.Get(StatusBoard::kLine);
+  if (arena == nullptr) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "no memory-plan line %s",
+                         StatusBoard::kLine);
+  }
+  Result<void*> raw = arena->Allocate(sizeof(StatusBoard), alignof(StatusBoard));
+  if (!raw.ok()) return raw.status();
+  return new (raw.value()) StatusBoard();
+}
+
+void FillMemory(const alloc::MemoryPlan& plan, status::Snapshot& s) noexcept {
+  s.memory_count = static_cast<std::uint32_t>(std::min(plan.LineCount(), s.memory.size()));
+  for (std::size_t i = 0; i < s.memory_count; ++i) {
+    std::string_view name;
+    status::MemoryLine& line = s.memory[i];
+    plan.Line(i, name, line.heap, line.stats);
+    line.name.Set(name);
+  }
+  s.heap_allocations_after_seal = alloc::PostSealAllocations();
+}
+
+void FillStreams(const hal::SensorSource& source, std::int64_t now_us,
+                 status::Snapshot& s) noexcept {
+  s.stream_count =
+      static_cast<std::uint32_t>(std::min<std::size_t>(hal::kStreamCount, s.streams.size()));
+  for (std::uint32_t i = 0; i < s.stream_count; ++i) {
+    const auto stream = static_cast<hal::Stream>(i);
+    const hal::StreamStats& st = source.Stats(stream);
+    status::StreamHealth& h = s.streams[i];
+    h.name.Set(hal::StreamName(stream));
+    h.accepted = st.delivered;
+    h.missed = st.missed;
+    h.age_s =
+        st.delivered == 0
+            ? -1.0
+            : static_cast<double>(std::max<std::int64_t>(now_us - st.last_stamp_us, 0)) * 1e-6;
+    h.reason_count = static_cast<std::uint32_t>(
+        std::min<std::size_t>(hal::kRejectReasonCount, h.rejected.size()));
+    for (std::uint32_t r = 0; r < h.reason_count; ++r) {
+      h.rejected[r].name.Set(hal::RejectReasonName(static_cast<hal::RejectReason>(r)));
+      h.rejected[r].count = st.rejected[r];
+    }
+  }
+}
+
+}  // namespace glossy::firmware_app
