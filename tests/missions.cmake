@@ -92,7 +92,7 @@ glossy_add_cli_test(glossyd.mission_too_many_submaps functional EXIT 1
 # bind (an address this machine does not have: refused before the mission, nothing sent).
 glossy_add_cli_test(glossyd.time_scale_zero functional EXIT 2
   COMMAND $<TARGET_FILE:glossyd> --time-scale 0 --out ${glossy_mission_dir}/scale_zero
-  REGEX "--time-scale needs a number in \\(0, 1000\\]")
+  REGEX "--time-scale needs a number in \\[0.001, 1000\\]")
 glossy_add_cli_test(glossyd.linger_negative functional EXIT 2
   COMMAND $<TARGET_FILE:glossyd> --linger -1 --out ${glossy_mission_dir}/linger REGEX "--linger")
 glossy_add_cli_test(glossyd.web_cannot_bind functional EXIT 1

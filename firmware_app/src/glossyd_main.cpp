@@ -34,7 +34,7 @@ constexpr const char* kUsage =
     "  --method M      policy.method: ours, no_revisit, random_revisit or dead_reckoning\n"
     "  --submaps N     mission.submaps: end after N submaps (default 25)\n"
     "  --realtime      pace the simulator at wall-clock speed, as a vehicle delivers data\n"
-    "  --time-scale F  pace it at F times wall-clock speed (0 < F <= 1000)\n"
+    "  --time-scale F  pace it at F times wall-clock speed (0.001 <= F <= 1000)\n"
     "  --linger S      keep the status server up S seconds after the mission (0 <= S <= 86400)\n"
     "  --quiet         no progress line per submap\n"
     "  --print-config  print the effective configuration as JSON and exit\n"
@@ -88,7 +88,7 @@ int main(int argc, char** argv) {
       const bool scale = a == "--time-scale";
       const Result<double> v =
           scale ? firmware_app::ParseOption(a, argv[++i],
-                                            firmware_app::OptionRange<double>{0, 1000, true})
+                                            firmware_app::OptionRange<double>{0.001, 1000})
                 : firmware_app::ParseOption(a, argv[++i],
                                             firmware_app::OptionRange<double>{0, 86400}, "seconds");
       if (!v.ok()) {

@@ -294,11 +294,17 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   std::string end_reason = "submaps";
   bool ended = false;
   std::int64_t last_stamp = 0;
-  // Fills and publishes the snapshot; after a back end also the history and the top view.
-  // Allocates nothing (it runs on the per-scan path every few scans).
-  auto publish = [&](bool after_back_end) noexcept {
+  // After a back end: the heap bounds' use, the history and the top view (part of the back
+  // end's time: it runs on the mission thread).
+  auto fill_back_end_status = [&]() noexcept {
+    pipeline.RecordHeapUse(plan);
+    pipeline.FillHistory(board.history_draft);
+    pipeline.FillTopView(board.top_view_draft);
+  };
+  // Fills and publishes the snapshot; with `all` also the history and the top view. Allocates
+  // nothing (it runs on the per-scan path every few scans).
+  auto publish = [&](bool all) noexcept {
     status::Snapshot& st = board.snapshot_draft;
-    if (after_back_end) pipeline.RecordHeapUse(plan);
     pipeline.FillSnapshot(st);
     st.version = ++status_version;
     st.mission.hal_backend.Set("sim");
@@ -317,21 +323,20 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
     st.queues[0].stats = sim.PendingStats();
     FillStreams(sensors, last_stamp, st);
     board.snapshot.Publish(st);
-    if (!after_back_end) return;
-    pipeline.FillHistory(board.history_draft);
+    if (!all) return;
     board.history_draft.version = status_version;
     board.history.Publish(board.history_draft);
-    pipeline.FillTopView(board.top_view_draft);
     board.top_view_draft.version = status_version;
     board.top_view.Publish(board.top_view_draft);
   };
+  fill_back_end_status();
   publish(true);
 
   plan.Seal();
   std::uint64_t per_scan_allocations = 0, truth_mismatches = 0, commands_refused = 0;
   const std::int64_t max_sim_us = static_cast<std::int64_t>(c.mission.max_duration_s * 1e6);
   bool started = false;
-  std::uint64_t samples = 0;
+  std::uint64_t samples = 0, scans_seen = 0;
   WallClock::time_point pace_wall0{};
   std::int64_t pace_stamp0 = 0;
   hal::SensorSample sample;
@@ -398,7 +403,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
         }
         scans.push_back(rec);
       }
-      if (is_scan && pipeline.Ready() && scans.size() % 10 == 0) publish(false);
+      if (is_scan && ++scans_seen % 10 == 0) publish(false);
       per_scan_allocations += count.allocations();
     }
     if (sim.CurrentStatus().collisions > collision_list.size() &&
@@ -419,6 +424,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
     if (!closed) continue;
     const auto back_end0 = WallClock::now();
     Result<mission::BackEndResult> b = pipeline.RunBackEnd(stamp);
+    fill_back_end_status();
     back_end_last_s = std::chrono::duration<double>(WallClock::now() - back_end0).count();
     back_end_max_s = std::max(back_end_max_s, back_end_last_s);
     if (back_end_last_s > deadline_s) ++deadline_overruns;
@@ -622,6 +628,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       wall_s);
   std::fflush(stdout);
   ended = true;  // the outputs are written
+  fill_back_end_status();
   publish(true);
   if (server.running() && options.linger_s > 0 && end_reason != "signal") {
     // The outputs are written; the status stays up for the operator (SIGINT/SIGTERM ends it).

@@ -14,6 +14,7 @@
 #include "planning/from_config.hpp"
 #include "slam/pose_graph.hpp"
 #include "slam/solver.hpp"
+#include "web/status_server.hpp"
 
 namespace glossy::firmware_app {
 namespace {
@@ -44,9 +45,12 @@ TEST(MemoryLayout, DefaultPlanFitsItsBudgetAndReserves) {
   EXPECT_EQ(Bytes(plan, "map.octree"), 2 * mapping::GlobalMap::OctreeBoundBytes(map));
   EXPECT_EQ(plan.Get("map.octree"), nullptr);
   EXPECT_EQ(Bytes(plan, "saliency.vocabulary"), 50u * 352u * 4u);
-  EXPECT_EQ(plan.HeapBoundBytes(), Bytes(plan, "map.octree") +
-                                       mapping::GlobalMap::FixedHeapBytes() +
-                                       Bytes(plan, "saliency.vocabulary"));
+  // Civetweb's own heap, when the status server is on (web.enabled, the default).
+  EXPECT_EQ(Bytes(plan, "web.civetweb"),
+            web::StatusServer::HeapBoundBytes(web::ServerOptionsFromConfig(c)));
+  EXPECT_EQ(plan.HeapBoundBytes(),
+            Bytes(plan, "map.octree") + mapping::GlobalMap::FixedHeapBytes() +
+                Bytes(plan, "saliency.vocabulary") + Bytes(plan, "web.civetweb"));
   EXPECT_NE(plan.Get("queue.sonar"), nullptr);
   // The pose graph and its solver fit the lines sized by their RequiredBytes.
   slam::PoseGraph graph;

@@ -6,11 +6,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
-#include <regex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -271,36 +272,79 @@ TEST(RenderHistory, OneEntryPerKeptSubmapWithItsStages) {
   EXPECT_EQ(j.at("submaps")[1].at("estimated").at("y_m"), 2);
 }
 
-// The Prometheus text format, version 0.0.4: comment lines, then samples
-// `name{label="value",...} value`; every family announced by # HELP and # TYPE before its
-// samples; counters named *_total.
+// One sample line of the Prometheus text format 0.0.4: `name{label="value",...} value`, label
+// values escaping only backslash, quote and newline; the value a float, NaN or ±Inf. Returns
+// the metric name, or "" when the line is not one.
+std::string SampleName(const std::string& line) {
+  auto name_char = [](char c, bool first) {
+    return std::isalpha(static_cast<unsigned char>(c)) || c == '_' || c == ':' ||
+           (!first && std::isdigit(static_cast<unsigned char>(c)));
+  };
+  std::size_t i = 0;
+  while (i < line.size() && name_char(line[i], i == 0)) ++i;
+  const std::string name = line.substr(0, i);
+  if (name.empty()) return "";
+  if (i < line.size() && line[i] == '{') {
+    ++i;
+    while (i < line.size() && line[i] != '}') {
+      const std::size_t key = i;
+      while (i < line.size() && name_char(line[i], i == key) && line[i] != ':') ++i;
+      if (i == key || line.compare(i, 2, "=\"") != 0) return "";
+      i += 2;
+      while (i < line.size() && line[i] != '"') {
+        if (line[i] == '\\') {
+          if (i + 1 >= line.size() || std::string("\\\"n").find(line[i + 1]) == std::string::npos)
+            return "";
+          ++i;
+        }
+        ++i;
+      }
+      if (i >= line.size()) return "";
+      ++i;  // the closing quote
+      if (i < line.size() && line[i] == ',') ++i;
+    }
+    if (i >= line.size()) return "";
+    ++i;  // '}'
+  }
+  if (i >= line.size() || line[i] != ' ') return "";
+  const std::string value = line.substr(i + 1);
+  if (value == "NaN" || value == "+Inf" || value == "-Inf") return name;
+  char* end = nullptr;
+  std::strtod(value.c_str(), &end);
+  return !value.empty() && end == value.c_str() + value.size() ? name : "";
+}
+
+// Every family announced by # HELP and # TYPE before its samples; counters named *_total.
 TEST(RenderMetrics, FollowsTheExpositionFormat) {
   status::Snapshot s = FilledSnapshot();
   s.memory[0].name.Set("odd\"name\\x");
   const std::string text = Render([&](TextBuffer& out) { RenderMetrics(s, {}, out); });
-  const std::regex sample(
-      R"re(^([a-zA-Z_:][a-zA-Z0-9_:]*)(\{([a-zA-Z_][a-zA-Z0-9_]*="([^"\\\n]|\\["\\n])*",?)*\})? (NaN|[+-]Inf|-?[0-9.]+(e[+-]?[0-9]+)?)$)re");
-  const std::regex help(R"(^# HELP ([a-zA-Z_:][a-zA-Z0-9_:]*) .+$)");
-  const std::regex type(R"(^# TYPE ([a-zA-Z_:][a-zA-Z0-9_:]*) (counter|gauge)$)");
   std::map<std::string, std::string> types;
   std::set<std::string> helped, sampled;
   std::istringstream lines(text);
   std::string line;
-  std::smatch m;
   while (std::getline(lines, line)) {
-    if (std::regex_match(line, m, help)) {
-      EXPECT_FALSE(helped.count(m[1])) << "HELP twice: " << line;
-      helped.insert(m[1]);
-    } else if (std::regex_match(line, m, type)) {
-      EXPECT_TRUE(helped.count(m[1])) << "TYPE before HELP: " << line;
-      types[m[1]] = m[2];
-      if (m[2] == "counter") {
-        EXPECT_TRUE(std::string(m[1]).ends_with("_total")) << line;
+    std::istringstream words(line);
+    std::string hash, kind, name, rest;
+    words >> hash >> kind >> name;
+    if (hash == "#" && kind == "HELP") {
+      std::getline(words, rest);
+      EXPECT_FALSE(rest.empty()) << "HELP without text: " << line;
+      EXPECT_FALSE(helped.count(name)) << "HELP twice: " << line;
+      helped.insert(name);
+    } else if (hash == "#" && kind == "TYPE") {
+      words >> rest;
+      EXPECT_TRUE(helped.count(name)) << "TYPE before HELP: " << line;
+      EXPECT_TRUE(rest == "counter" || rest == "gauge") << line;
+      types[name] = rest;
+      if (rest == "counter") {
+        EXPECT_TRUE(name.ends_with("_total")) << line;
       }
     } else {
-      ASSERT_TRUE(std::regex_match(line, m, sample)) << "not a sample line: " << line;
-      EXPECT_TRUE(types.count(m[1])) << "sample before its TYPE: " << line;
-      sampled.insert(m[1]);
+      const std::string sample = SampleName(line);
+      ASSERT_FALSE(sample.empty()) << "not a sample line: " << line;
+      EXPECT_TRUE(types.count(sample)) << "sample before its TYPE: " << line;
+      sampled.insert(sample);
     }
   }
   EXPECT_NE(text.find("line=\"odd\\\"name\\\\x\""), std::string::npos);
@@ -313,6 +357,15 @@ TEST(RenderMetrics, FollowsTheExpositionFormat) {
        {"glossy_mission_submaps_total", "glossy_uncertainty_ratio", "glossy_memory_used_bytes",
         "glossy_queue_dropped_total", "glossy_sensor_rejected_total", "glossy_web_requests_total"})
     EXPECT_TRUE(sampled.count(family)) << family;
+}
+
+TEST(RenderMetrics, SampleParserRefusesMalformedLines) {
+  EXPECT_EQ(SampleName("a_b{x=\"1\",y=\"q\\\"\"} 2"), "a_b");
+  EXPECT_EQ(SampleName("a 1e-3"), "a");
+  EXPECT_EQ(SampleName("a{x=\"1} 2"), "");
+  EXPECT_EQ(SampleName("a{x=1} 2"), "");
+  EXPECT_EQ(SampleName("a 2 3"), "");
+  EXPECT_EQ(SampleName("1a 2"), "");
 }
 
 }  // namespace

@@ -335,6 +335,9 @@ void RenderStatus(const status::Snapshot& s, const ServerCounters& server, JsonW
   w.Uint("errors", server.errors);
   w.Uint("not_ready", server.not_ready);
   w.Uint("too_large", server.too_large);
+  w.Uint("log_messages", server.log_messages);
+  w.Uint("heap_allocations", server.heap_allocations);
+  w.Bool("low_priority", server.low_priority);
   w.EndObject();
   w.EndObject();
 }
@@ -422,6 +425,8 @@ void Value(TextBuffer& out, double v) {
     out.Append(" NaN\n");
   } else if (std::isinf(v)) {
     out.Append(v > 0 ? " +Inf\n" : " -Inf\n");
+  } else if (v == std::floor(v) && std::fabs(v) < 1e15) {
+    out.Appendf(" %.0f\n", v);  // counts and bytes exactly
   } else {
     out.Appendf(" %.9g\n", v);
   }
@@ -599,6 +604,15 @@ void RenderMetrics(const status::Snapshot& s, const ServerCounters& server,
       D(server.requests));
   One(out, "glossy_web_errors_total", "counter", "Status-server answers with 4xx or 5xx.",
       D(server.errors));
+  One(out, "glossy_web_not_ready_total", "counter", "Status-server answers 503.",
+      D(server.not_ready));
+  One(out, "glossy_web_too_large_total", "counter", "Status-server answers 413.",
+      D(server.too_large));
+  One(out, "glossy_web_log_messages_total", "counter", "Civetweb error-log lines.",
+      D(server.log_messages));
+  One(out, "glossy_web_heap_allocations_total", "counter",
+      "Heap allocations by the status server's worker threads.", D(server.heap_allocations));
+  One(out, "glossy_web_threads", "gauge", "Status-server worker threads.", server.threads);
 }
 
 std::size_t MaxResponseBytes() noexcept {

@@ -14,6 +14,7 @@
 #include <new>
 #include <string_view>
 
+#include "alloc/allocation_counter.hpp"
 #include "alloc/checked_size.hpp"
 
 extern "C" {
@@ -110,6 +111,7 @@ struct StatusServer::Worker {
   status::History history;
   status::TopView top_view;
   std::span<char> out;
+  std::atomic<std::uint64_t> allocations{0};  // by this worker's thread since it started
 };
 
 ServerOptions ServerOptionsFromConfig(const config::Config& c) {
@@ -215,15 +217,24 @@ Status StatusServer::Start(const ServerOptions& o, alloc::MemoryPlan& plan,
   };
   callbacks.http_error = [](mg_connection* conn, int code, const char* message) -> int {
     // Civetweb's own refusals (a malformed or oversized request): our headers, a JSON body.
-    char body[160];
-    std::snprintf(
-        body, sizeof body, R"({"error":"%s"})",
-        message != nullptr && std::strchr(message, '"') == nullptr ? message : "bad request");
-    ServerOf(mg_get_context(conn))->Answer(conn, code, kJson, body, false, true);
+    char storage[256];
+    TextBuffer body(storage);
+    JsonWriter w(body);
+    w.BeginObject();
+    w.String("error", message != nullptr ? std::string_view(message).substr(0, 160) : "");
+    w.EndObject();
+    const mg_request_info* ri = mg_get_request_info(conn);
+    const bool head = ri != nullptr && ri->request_method != nullptr &&
+                      std::string_view(ri->request_method) == "HEAD";
+    ServerOf(mg_get_context(conn))
+        ->Answer(conn, code, kJson, body.ok() ? body.view() : R"({"error":""})", head, true);
     return 0;
   };
-  callbacks.log_message = [](const mg_connection*, const char*) -> int {
-    return 1;  // Civetweb's own error pages are counted, not printed per request
+  callbacks.log_message = [](const mg_connection* conn, const char*) -> int {
+    // Civetweb's error log (a client gone mid-answer, accept failures): counted and shown in
+    // the server's figures, not printed per request.
+    ServerOf(mg_get_context(conn))->CountLogMessage();
+    return 1;
   };
   mg_init_library(0);
   char error[256] = "";
@@ -236,6 +247,9 @@ Status StatusServer::Start(const ServerOptions& o, alloc::MemoryPlan& plan,
   error_data.text_buffer_size = sizeof error;
   context_ = mg_start2(&init, &error_data);
   if (context_ == nullptr) {
+    mg_exit_library();
+    for (Worker& w : workers_) w.~Worker();
+    workers_ = {};
     return Status::Error(ErrorCode::kUnavailable, "status server: cannot listen on %s: %s", ports,
                          error[0] != '\0' ? error : "Civetweb refused to start");
   }
@@ -248,6 +262,7 @@ Status StatusServer::Start(const ServerOptions& o, alloc::MemoryPlan& plan,
 void StatusServer::Stop() noexcept {
   if (context_ == nullptr) return;
   mg_stop(context_);
+  mg_exit_library();  // Civetweb's global state (balanced with Start's mg_init_library)
   context_ = nullptr;
   for (Worker& w : workers_) w.~Worker();
   workers_ = {};
@@ -265,6 +280,10 @@ ServerCounters StatusServer::Counters() const noexcept {
   c.errors = errors_.load(std::memory_order_relaxed);
   c.not_ready = not_ready_.load(std::memory_order_relaxed);
   c.too_large = too_large_.load(std::memory_order_relaxed);
+  c.log_messages = log_messages_.load(std::memory_order_relaxed);
+  c.low_priority = !low_priority_failed_.load(std::memory_order_relaxed);
+  for (const Worker& w : workers_)
+    c.heap_allocations += w.allocations.load(std::memory_order_relaxed);
   return c;
 }
 
@@ -295,6 +314,15 @@ int StatusServer::Answer(mg_connection* conn, int code, std::string_view type,
 }
 
 int StatusServer::Handle(mg_connection* conn) noexcept {
+  const int code = Serve(conn);
+  // Civetweb allocates per request on this thread (a copy of the Host header, freed after);
+  // the count is shown as the server's own, apart from the mission's.
+  if (auto* w = static_cast<Worker*>(mg_get_thread_pointer(conn)); w != nullptr)
+    w->allocations.store(alloc::ThreadAllocationCounts().allocations, std::memory_order_relaxed);
+  return code;
+}
+
+int StatusServer::Serve(mg_connection* conn) noexcept {
   const mg_request_info* ri = mg_get_request_info(conn);
   const std::string_view method = ri->request_method != nullptr ? ri->request_method : "";
   const std::string_view path = ri->local_uri != nullptr ? ri->local_uri : "";

@@ -26,33 +26,39 @@ class Publisher {
 
   /// Makes `value` the published value. Wait-free for the writer.
   void Publish(const T& value) noexcept {
-    Words w{};
-    std::memcpy(w.data(), &value, sizeof(T));
+    // Word by word straight from `value` (no copy on the stack: values are up to tens of KiB
+    // and readers run on threads with small stacks).
+    const auto* bytes = reinterpret_cast<const unsigned char*>(&value);
     const std::uint64_t s = sequence_.load(std::memory_order_relaxed);
     sequence_.store(s + 1, std::memory_order_relaxed);  // odd: a publish is under way
     // Release stores of the words (no standalone fence: GCC's ThreadSanitizer has none): a reader
     // whose acquire load sees a new word also sees the odd sequence stored before it.
-    for (std::size_t i = 0; i < kWords; ++i) words_[i].store(w[i], std::memory_order_release);
+    for (std::size_t i = 0; i < kWords; ++i) {
+      std::uint64_t w = 0;
+      std::memcpy(&w, bytes + i * sizeof w, WordBytes(i));
+      words_[i].store(w, std::memory_order_release);
+    }
     sequence_.store(s + 2, std::memory_order_release);
     publishes_.fetch_add(1, std::memory_order_relaxed);
   }
 
   /// Copies the published value into `out` when one consistent copy is had within
-  /// `max_attempts` tries (a try fails only when a publish overlapped it); returns false, with
-  /// `out` unchanged, otherwise or when nothing was published yet.
+  /// `max_attempts` tries (a try fails only when a publish overlapped it); returns false
+  /// otherwise, with `out` holding a partial copy (do not use it), or when nothing was
+  /// published yet (then `out` is unchanged).
   [[nodiscard]] bool TryRead(T& out, int max_attempts = 1000) const noexcept {
-    Words w{};
+    auto* bytes = reinterpret_cast<unsigned char*>(&out);
     for (int attempt = 0; attempt < max_attempts; ++attempt) {
       const std::uint64_t before = sequence_.load(std::memory_order_acquire);
       if (before == 0) return false;
       if ((before & 1) == 0) {
         // Acquire loads: the second sequence load cannot move before them, and one that reads a
         // newer publish's word makes that publish's odd sequence visible to it.
-        for (std::size_t i = 0; i < kWords; ++i) w[i] = words_[i].load(std::memory_order_acquire);
-        if (sequence_.load(std::memory_order_relaxed) == before) {
-          std::memcpy(static_cast<void*>(&out), w.data(), sizeof(T));
-          return true;
+        for (std::size_t i = 0; i < kWords; ++i) {
+          const std::uint64_t w = words_[i].load(std::memory_order_acquire);
+          std::memcpy(bytes + i * sizeof w, &w, WordBytes(i));
         }
+        if (sequence_.load(std::memory_order_relaxed) == before) return true;
       }
       retries_.fetch_add(1, std::memory_order_relaxed);
     }
@@ -71,7 +77,10 @@ class Publisher {
  private:
   static constexpr std::size_t kWords =
       (sizeof(T) + sizeof(std::uint64_t) - 1) / sizeof(std::uint64_t);
-  using Words = std::array<std::uint64_t, kWords>;
+  // Bytes of T in word i (the last word may be partial).
+  static constexpr std::size_t WordBytes(std::size_t i) noexcept {
+    return i + 1 < kWords ? sizeof(std::uint64_t) : sizeof(T) - i * sizeof(std::uint64_t);
+  }
 
   std::atomic<std::uint64_t> sequence_{0};
   std::array<std::atomic<std::uint64_t>, kWords> words_{};

@@ -71,10 +71,10 @@ struct RevisitCandidate {
 
 /// The last revisit decision: every candidate, which was chosen, or why none was.
 struct RevisitDecision {
-  static constexpr std::size_t kMaxCandidates = 8;
-  bool made = false;            ///< False until the first decision.
-  std::uint32_t at_submap = 0;  ///< Submap count when it was made.
-  std::uint32_t count = 0;      ///< Candidates used of `candidates`.
+  static constexpr std::size_t kMaxCandidates = 16;  ///< policy.revisit_candidates is at most 16.
+  bool made = false;                                 ///< False until the first decision.
+  std::uint32_t at_submap = 0;                       ///< Submap count when it was made.
+  std::uint32_t count = 0;                           ///< Candidates used of `candidates`.
   std::array<RevisitCandidate, kMaxCandidates> candidates{};
   Name none_reason;  ///< Empty when a candidate was chosen.
 };

@@ -94,10 +94,13 @@ class JsonWriter {
 /// The status server's own counters, shown beside the mission's.
 struct ServerCounters {
   std::uint32_t threads = 0;
-  std::uint64_t requests = 0;   ///< Requests answered (any status).
-  std::uint64_t errors = 0;     ///< Answered with 4xx or 5xx.
-  std::uint64_t not_ready = 0;  ///< 503: nothing published yet, or no worker buffer.
-  std::uint64_t too_large = 0;  ///< 413 (a body, or a response larger than its buffer).
+  std::uint64_t requests = 0;          ///< Requests answered (any status).
+  std::uint64_t errors = 0;            ///< Answered with 4xx or 5xx.
+  std::uint64_t not_ready = 0;         ///< 503: nothing published yet, or no worker buffer.
+  std::uint64_t too_large = 0;         ///< 413: a body, or request headers over the limit.
+  std::uint64_t log_messages = 0;      ///< Civetweb's error-log lines (counted, not printed).
+  std::uint64_t heap_allocations = 0;  ///< By the worker threads (Civetweb's per request).
+  bool low_priority = true;            ///< Its threads run at the lowest priority.
 };
 
 /// /api/status ($defs/status).
@@ -106,8 +109,8 @@ void RenderStatus(const status::Snapshot& s, const ServerCounters& server, JsonW
 void RenderHistory(const status::History& h, JsonWriter& w) noexcept;
 /// /api/map ($defs/map).
 void RenderTopView(const status::TopView& v, JsonWriter& w) noexcept;
-/// /metrics: every figure of /api/status with # HELP and # TYPE, units in the names, counters
-/// ending in _total.
+/// /metrics: the numeric figures of /api/status (not the decision's candidates, the last loop
+/// closure or Σ_r's elements) with # HELP and # TYPE, units in the names, counters in _total.
 void RenderMetrics(const status::Snapshot& s, const ServerCounters& server,
                    TextBuffer& out) noexcept;
 

@@ -66,7 +66,7 @@ class StatusServer {
   [[nodiscard]] static Status AddToPlan(const ServerOptions& o, alloc::MemoryPlan& plan);
 
   /// Takes the buffers from the plan (reserved, not sealed) and starts listening. Fails, naming
-  /// the address, when the port cannot be bound.
+  /// the address, when the port cannot be bound. Once per server (its buffers are taken once).
   [[nodiscard]] Status Start(const ServerOptions& o, alloc::MemoryPlan& plan,
                              const Sources& sources);
   /// Stops the workers (waits for requests in progress, bounded by the request timeout).
@@ -79,6 +79,8 @@ class StatusServer {
   [[nodiscard]] bool LowPriorityFailed() const noexcept {
     return low_priority_failed_.load(std::memory_order_relaxed);
   }
+  /// Called from Civetweb's log callback.
+  void CountLogMessage() noexcept { log_messages_.fetch_add(1, std::memory_order_relaxed); }
   /// Called from Civetweb's thread-start callback.
   void MarkLowPriorityFailed() noexcept {
     low_priority_failed_.store(true, std::memory_order_relaxed);
@@ -93,6 +95,7 @@ class StatusServer {
  private:
   struct Worker;
   Worker* TakeWorker() noexcept;
+  int Serve(mg_connection* conn) noexcept;
   void Count(int code) noexcept;
 
   ServerOptions options_;
@@ -101,7 +104,8 @@ class StatusServer {
   std::span<Worker> workers_;
   std::atomic<std::uint32_t> workers_taken_{0};
   std::uint16_t port_ = 0;
-  std::atomic<std::uint64_t> requests_{0}, errors_{0}, not_ready_{0}, too_large_{0};
+  std::atomic<std::uint64_t> requests_{0}, errors_{0}, not_ready_{0}, too_large_{0},
+      log_messages_{0};
   std::atomic<bool> low_priority_failed_{false};
 };
 
