@@ -28,9 +28,14 @@ if(GLOSSY_NODE AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/web/node_modules/puppeteer
   add_test(NAME web.browser
            COMMAND ${GLOSSY_NODE} ${CMAKE_CURRENT_SOURCE_DIR}/web/browser_test.mjs
                    --glossyd $<TARGET_FILE:glossyd> --out ${glossy_web_dir}/browser
-                   --cwd ${PROJECT_SOURCE_DIR}
+                   --cwd ${PROJECT_SOURCE_DIR} --min-candidates 1
+                   # A tighter D(Σ_allow): U_r passes 1 within the 5 submaps, so the last
+                   # decision has candidates and the table comparison checks real rows.
+                   --config-args --set policy.allowed_d_opt=0.0003
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(web.browser PROPERTIES LABELS functional TIMEOUT 180)
+  # End to end through a real browser (label system: not repeated under the sanitizers, where
+  # web.status_api already drives the ASan glossyd with every kind of request).
+  set_tests_properties(web.browser PROPERTIES LABELS system TIMEOUT 180)
 else()
   # Registered anyway, so that a missing set-up fails loudly instead of vanishing.
   add_test(NAME web.browser COMMAND ${CMAKE_COMMAND} -E echo

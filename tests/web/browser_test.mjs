@@ -4,7 +4,7 @@
 // network beyond glossyd) and checks it while the mission runs and after it ended.
 //
 //   node tests/web/browser_test.mjs --glossyd PATH --out DIR [--chromium PATH] [--cwd DIR]
-//       [--timeout S] [--config-args ARG...]
+//       [--timeout S] [--min-candidates N] [--config-args ARG...]
 //
 // glossyd runs in --cwd (default: the repository root, where the default configuration's relative
 // paths such as config/worlds/tank.json resolve).
@@ -24,7 +24,7 @@ import {fileURLToPath} from 'node:url';
 import puppeteer from 'puppeteer-core';
 
 const USAGE = 'usage: node browser_test.mjs --glossyd PATH --out DIR [--chromium PATH] [--cwd DIR] ' +
-    '[--timeout S] [--config-args ARG...]';
+    '[--timeout S] [--min-candidates N] [--config-args ARG...]';
 const REPO_ROOT = path.resolve(path.dirname(fileURLToPath(import.meta.url)), '..', '..');
 
 const SUBMAPS = 5;
@@ -35,7 +35,7 @@ const REFRESH_TIMEOUT_MS = 10000;
 
 function parseArgs(argv) {
   const o = {glossyd: '', out: '', chromium: process.env.CHROMIUM || '/usr/bin/chromium', timeoutS: 120,
-             cwd: REPO_ROOT, extra: []};
+             cwd: REPO_ROOT, extra: [], minCandidates: 0};
   for (let i = 0; i < argv.length; ++i) {
     const a = argv[i];
     const value = () => {
@@ -53,6 +53,9 @@ function parseArgs(argv) {
       o.cwd = path.resolve(value());
     } else if (a === '--chromium') {
       o.chromium = value();
+    } else if (a === '--min-candidates') {
+      o.minCandidates = Number(value());
+      if (!(Number.isInteger(o.minCandidates) && o.minCandidates >= 0)) usage('--min-candidates needs a count');
     } else if (a === '--timeout') {
       o.timeoutS = Number(value());
       if (!(o.timeoutS > 0)) usage('--timeout needs a positive number of seconds');
@@ -490,6 +493,11 @@ async function run(opts, ctx) {
     ctx.problems.push('mode is "done" but ' + path.join(missionDir, 'metrics.json') + ' was not written');
   }
 
+  const candidateCount = (status.decision.candidates || []).length;
+  if (candidateCount < ctx.opts.minCandidates) {
+    ctx.problems.push('the last decision has ' + candidateCount + ' candidates, fewer than --min-candidates ' +
+                      ctx.opts.minCandidates + ' (the table comparison would check no row)');
+  }
   ctx.seen.cspViolations.push(...(await page.evaluate(() => window.__cspViolations || [])));
   await page.screenshot({path: shot, fullPage: true});
   ctx.screenshot = shot;
@@ -540,6 +548,7 @@ async function main() {
     seen: {consoleErrors: [], consoleWarnings: [], pageErrors: [], failedRequests: [], httpErrors: [],
            blockedRequests: [], cspViolations: []},
     glossyd: null, browser: null, profileDir: null, origin: null, screenshot: null, summary: null,
+    opts,
   };
   let fatal = null;
   let timer;
