@@ -537,6 +537,7 @@ def poll_while_running(port, validators):
     prev = None  # (status after, metrics samples) of the previous poll
     polls = 0
     max_running_submaps = 0
+    running_polls = advanced_polls = elapsed_advanced = 0
     modes_seen = []
     exact_history = 0
     history_checks = 0
@@ -587,11 +588,14 @@ def poll_while_running(port, validators):
             # mission time stops while glossyd writes its outputs, until mode "done").
             running = (pm["mode"] not in ("starting", "done") and m1["mode"] != "done" and
                        pm["submaps"] < pm["target_submaps"])
+            # The snapshot is published every 10 scans and after each back end; during a back
+            # end (seconds under the sanitizers) nothing is published, so a poll may see the
+            # same version: it never goes back, and it advances in most polls (checked below).
+            check(s1["version"] >= p["version"], "status version never decreases",
+                  f"{what}: {p['version']} then {s1['version']}")
             if running:
-                check(s1["version"] > p["version"],
-                      "status version strictly increases across polls",
-                      f"{what}: {p['version']} then {s1['version']} ({POLL_INTERVAL_S} s apart, "
-                      f"mode {pm['mode']})")
+                running_polls += 1
+                advanced_polls += s1["version"] > p["version"]
             for k in ("submaps", "scans"):
                 check(pm[k] <= m1[k], f"mission.{k} never decreases",
                       f"{what}: {pm[k]} then {m1[k]}")
@@ -599,9 +603,7 @@ def poll_while_running(port, validators):
                   pm["elapsed_s"] <= m1["elapsed_s"], "mission.elapsed_s never decreases",
                   f"{what}: {pm['elapsed_s']} then {m1['elapsed_s']}")
             if running:
-                check(m1["elapsed_s"] > pm["elapsed_s"],
-                      "mission.elapsed_s increases while running",
-                      f"{what}: {pm['elapsed_s']} then {m1['elapsed_s']}")
+                elapsed_advanced += m1["elapsed_s"] > pm["elapsed_s"]
             wr, pwr = (one(samples, "glossy_web_requests_total"),
                        one(psamples, "glossy_web_requests_total"))
             check(wr > pwr, "glossy_web_requests_total increases",
@@ -633,6 +635,12 @@ def poll_while_running(port, validators):
         if m2["mode"] == "done":
             break
         time.sleep(max(0.0, POLL_INTERVAL_S - (time.monotonic() - t0)))
+    check(advanced_polls >= 3 and 2 * advanced_polls >= running_polls,
+          "status version advances in most polls while the mission runs",
+          f"{advanced_polls} of {running_polls} polls")
+    check(elapsed_advanced >= 3 and 2 * elapsed_advanced >= running_polls,
+          "mission.elapsed_s advances in most polls while the mission runs",
+          f"{elapsed_advanced} of {running_polls} polls")
     check(max_running_submaps >= 2, "submaps reaches 2 while the mission runs",
           f"highest submaps seen before mode done: {max_running_submaps} in {polls} polls")
     check(polls >= 3, "at least 3 polls while the mission runs", f"{polls}")
