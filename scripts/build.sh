@@ -9,7 +9,10 @@ build_dir=build
 extra=()
 if [ "${1:-}" = "--sanitize" ]; then
   build_dir=build-asan
-  extra+=(-DGLOSSY_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo)
+  # The benchmark suites are timing code, measured in the normal build: left out here. Line
+  # tables only (-g1): the sanitizers' reports keep file:line, the build is much lighter.
+  extra+=(-DGLOSSY_SANITIZE=ON -DCMAKE_BUILD_TYPE=RelWithDebInfo -DGLOSSY_BENCH=OFF
+    "-DCMAKE_CXX_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG" "-DCMAKE_C_FLAGS_RELWITHDEBINFO=-O2 -g1 -DNDEBUG")
 fi
 werror=OFF
 if [ -n "${CI:-}" ]; then werror=ON; fi

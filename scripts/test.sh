@@ -12,8 +12,9 @@ if [ "${1:-}" = "--sanitize" ]; then
   bash scripts/build.sh --sanitize
   shift
   # The slow end-to-end tests (label system) already ran in the normal build; under the
-  # sanitizers they would take ten times as long and check nothing new.
-  set -- -LE system "$@"
+  # sanitizers they would take ten times as long and check nothing new. Nor do the checks of
+  # the sources themselves (format, layers), which do not depend on the build.
+  set -- -LE system -E '^(format|layers)\.check$' "$@"
 else
   bash scripts/build.sh
 fi

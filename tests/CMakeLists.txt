@@ -137,10 +137,12 @@ glossy_add_cli_test(glossy.posegraph_disconnected functional EXIT 1
   COMMAND $<TARGET_FILE:glossy> posegraph optimize ${GLOSSY_SLAM_TEST_DATA}/disconnected.g2o
   REGEX "vertex 20 is not connected through factors to a fixed vertex or a prior")
 glossy_add_cli_test(glossy.unknown_verb functional EXIT 2 COMMAND $<TARGET_FILE:glossy> frobnicate)
-glossy_add_cli_test(glossy.bench_alloc_runs functional
-  COMMAND $<TARGET_FILE:glossy> bench alloc --benchmark_filter=alloc/arena_allocate
-          --benchmark_min_time=0.01
-  REGEX "alloc/arena_allocate/16")
+if(GLOSSY_BENCH)  # the sanitizer build leaves the benchmark suites out
+  glossy_add_cli_test(glossy.bench_alloc_runs functional
+    COMMAND $<TARGET_FILE:glossy> bench alloc --benchmark_filter=alloc/arena_allocate
+            --benchmark_min_time=0.01
+    REGEX "alloc/arena_allocate/16")
+endif()
 
 glossy_add_gtest(NAME nav_tests LABEL unit
   SOURCES algorithms/nav/dead_reckoning_test.cpp support/gtest_main.cpp
@@ -193,7 +195,9 @@ glossy_add_gtest(NAME sim_tests LABEL functional
   SOURCES hal/sim/sim_test.cpp support/gtest_main.cpp
   LIBS glossy_hal_sim glossy_hal_replay glossy_config)
 
-glossy_add_gtest(NAME sim_calibration_tests LABEL functional TIMEOUT 300
+# A statistical check over a long simulated run (slow: system, not repeated under the sanitizers;
+# sim_tests and hal_tests run the same simulator code there).
+glossy_add_gtest(NAME sim_calibration_tests LABEL system TIMEOUT 300
   SOURCES hal/sim/sim_calibration_test.cpp support/gtest_main.cpp
   LIBS glossy_hal_sim glossy_nav glossy_submap glossy_hal_replay glossy_config)
 
