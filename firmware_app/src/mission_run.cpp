@@ -301,25 +301,32 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
     pipeline.FillHistory(board.history_draft);
     pipeline.FillTopView(board.top_view_draft);
   };
-  // Fills and publishes the snapshot; with `all` also the history and the top view. Allocates
-  // nothing (it runs on the per-scan path every few scans).
+  // Publishes the snapshot; with `all` (after a back end) it is filled whole and the history
+  // and the top view go out too, otherwise only what moves with every scan (progress, sensor
+  // health, the pending ring) is refreshed. Allocates nothing (it runs on the per-scan path
+  // every few scans).
   auto publish = [&](bool all) noexcept {
     status::Snapshot& st = board.snapshot_draft;
-    pipeline.FillSnapshot(st);
-    st.version = ++status_version;
-    st.mission.hal_backend.Set("sim");
-    st.mission.target_submaps = static_cast<std::uint32_t>(c.mission.submaps);
-    st.mission.deadline_s = deadline_s;
-    st.mission.back_end_last_s = back_end_last_s;
-    st.mission.back_end_max_s = back_end_max_s;
-    st.mission.deadline_overruns = deadline_overruns;
-    if (ended) {
-      st.mission.mode = status::Mode::kDone;
-      st.mission.end_reason.Set(end_reason);
+    if (all) {
+      pipeline.FillSnapshot(st);
+      st.mission.hal_backend.Set("sim");
+      st.mission.target_submaps = static_cast<std::uint32_t>(c.mission.submaps);
+      st.mission.deadline_s = deadline_s;
+      st.mission.back_end_last_s = back_end_last_s;
+      st.mission.back_end_max_s = back_end_max_s;
+      st.mission.deadline_overruns = deadline_overruns;
+      if (ended) {
+        st.mission.mode = status::Mode::kDone;
+        st.mission.end_reason.Set(end_reason);
+      }
+      FillMemory(plan, st);
+      st.queue_count = 1;
+      st.queues[0].name.Set("sim.pending");
+    } else {
+      pipeline.FillProgress(st);
+      st.heap_allocations_after_seal = alloc::PostSealAllocations();
     }
-    FillMemory(plan, st);
-    st.queue_count = 1;
-    st.queues[0].name.Set("sim.pending");
+    st.version = ++status_version;
     st.queues[0].stats = sim.PendingStats();
     FillStreams(sensors, last_stamp, st);
     board.snapshot.Publish(st);

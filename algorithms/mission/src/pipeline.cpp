@@ -22,6 +22,11 @@ double MsSince(Clock::time_point t0) noexcept {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
+// A vocabulary of `words` SHOT352 words: the heap it holds (planned, then reported).
+alloc::CheckedSize VocabularyBytes(std::size_t words) noexcept {
+  return alloc::CheckedSize(words) * features::kShotSize * sizeof(float);
+}
+
 // The planning pose of a rigid pose: position and heading (a hovering vehicle).
 planning::PlanPose ToPlan(const geometry::Pose3& x) noexcept {
   return {x.t, geometry::WorldXYH(x)[2]};
@@ -172,9 +177,9 @@ Status Pipeline::AddToPlan(const PipelineOptions& o, alloc::MemoryPlan& plan) {
       "2 x GlobalMap::OctreeBoundBytes(map volume): OctoMap mirror, every voxel known, unpruned"));
   GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound("map.octomap_keys", mapping::GlobalMap::FixedHeapBytes(),
                                            "GlobalMap::FixedHeapBytes(): OctoMap key ray x 2"));
-  GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound(
-      "saliency.vocabulary", (C(o.dictionary_size) * features::kShotSize * sizeof(float)).value(),
-      "dictionary_size x 352 floats (read at start)"));
+  GLOSSY_RETURN_IF_ERROR(plan.AddHeapBound("saliency.vocabulary",
+                                           VocabularyBytes(o.dictionary_size).value(),
+                                           "dictionary_size x 352 floats (read at start)"));
   return Status::Ok();
 }
 
@@ -599,8 +604,7 @@ void Pipeline::RecordHeapUse(alloc::MemoryPlan& plan) const noexcept {
   plan.RecordHeapUse("map.octree", map_.OctreeBytes());
   plan.RecordHeapUse("map.octomap_keys", mapping::GlobalMap::FixedHeapBytes());
   if (vocabulary_ != nullptr) {
-    plan.RecordHeapUse("saliency.vocabulary",
-                       vocabulary_->size() * features::kShotSize * sizeof(float));
+    plan.RecordHeapUse("saliency.vocabulary", VocabularyBytes(vocabulary_->size()).value());
   }
 }
 
@@ -629,14 +633,18 @@ void Pipeline::FillTopView(status::TopView& v) const noexcept {
   }
 }
 
-void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
-  s.mission.method.Set(config::PolicyMethodName(options_.policy.method));
-  s.mission.mode = ModeOf(last_action_);
-  if (!started_) s.mission.mode = status::Mode::kStarting;
+void Pipeline::FillProgress(status::Snapshot& s) const noexcept {
   s.mission.submaps = Submaps();
   s.mission.scans = scans_;
   s.mission.elapsed_s =
       first_stamp_us_ < 0 ? 0.0 : static_cast<double>(last_stamp_us_ - first_stamp_us_) * 1e-6;
+}
+
+void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
+  s.mission.method.Set(config::PolicyMethodName(options_.policy.method));
+  s.mission.mode = ModeOf(last_action_);
+  if (!started_) s.mission.mode = status::Mode::kStarting;
+  FillProgress(s);
   s.uncertainty.d_sigma_r = d_opt_;
   s.uncertainty.d_sigma_allow = options_.policy.allowed_d_opt;
   s.uncertainty.u_r = u_r_;

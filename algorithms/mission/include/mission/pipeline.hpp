@@ -208,8 +208,10 @@ class Pipeline {
   /// not taken the last one yet), counted once per run of refused scans.
   [[nodiscard]] std::uint64_t SubmapsRefused() const noexcept { return submaps_refused_; }
 
-  /// Fills the back end's part of the status snapshot.
+  /// Fills the back end's part of the status snapshot (and the progress).
   void FillSnapshot(status::Snapshot& s) const noexcept;
+  /// Fills only what changes with every scan: submaps, scans, mission time.
+  void FillProgress(status::Snapshot& s) const noexcept;
   /// Brings the per-submap history up to date: call after each back end. Appends the submaps
   /// closed since the last call (with the figures as they are now) and refreshes every kept
   /// submap's estimated base pose (loop closures move them).
