@@ -47,7 +47,10 @@ MISSION_TIMEOUT_S = 40  # from the port line to mode "done"
 SOCKET_TIMEOUT_S = 5
 POLL_INTERVAL_S = 0.25
 SUBMAPS = 4
-TIME_SCALE = 10.0
+# A submap every 2 s of wall clock: the snapshot is published every 10 scans but not during a
+# back end (over a second under ASan), so the scans must take most of the time for the version
+# to advance in most polls.
+TIME_SCALE = 5.0
 LINGER_S = 20
 SUBMAP_MISSION_S = 10.0  # 100 sonar scans at 10 Hz
 
