@@ -28,6 +28,7 @@ constexpr std::array<std::string_view, 4> kPolicyNames = {"ours", "no_revisit", 
                                                           "dead_reckoning"};
 constexpr std::array<std::string_view, 3> kBackendNames = {"sim", "replay", "dds"};
 constexpr std::array<std::string_view, 2> kReplaySpeedNames = {"fast", "recorded"};
+constexpr std::array<std::string_view, 2> kAnchorNames = {"middle", "first"};
 
 // Visits every field with its path and admissible range. One list drives reading, writing,
 // the set of known keys and the documentation of ranges, so they cannot drift apart.
@@ -65,6 +66,7 @@ void VisitFields(Config_& c, V& v) {
   v.Vector("slam.absolute_zpr_variance", c.slam.absolute_zpr_variance, 1e-15, 1e3);
   v.Real("slam.prior_position_variance_m2", c.slam.prior_position_variance_m2, 1e-15, 1e3);
   v.Real("slam.prior_rotation_variance_rad2", c.slam.prior_rotation_variance_rad2, 1e-15, 1e3);
+  v.Choice("slam.submap_anchor", c.slam.submap_anchor, kAnchorNames);
 
   v.Integer("saliency.dictionary_size", c.saliency.dictionary_size, 2, 4096);
 
@@ -106,6 +108,7 @@ void VisitFields(Config_& c, V& v) {
   v.Real("loop_closure.degeneracy_ratio", c.loop_closure.degeneracy_ratio, 0.0, 0.999);
   v.Real("loop_closure.consistency_gate", c.loop_closure.consistency_gate, 0.0, 1e6);
   v.Vector("loop_closure.covariance_floor_xyh", c.loop_closure.covariance_floor_xyh, 1e-12, 1.0);
+  v.Real("loop_closure.drift_scale", c.loop_closure.drift_scale, 0.0, 100.0);
   v.Real("loop_closure.normal_radius_m", c.loop_closure.normal_radius_m, 0.01, 10.0);
 
   v.Integer("mission.submaps", c.mission.submaps, 1, 100000);

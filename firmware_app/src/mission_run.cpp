@@ -112,13 +112,15 @@ class EventWriter final : public mission::EventSink {
     Append(out_, "{\"event\":\"loop_closure\",\"query\":%u,\"candidate\":%u,\"accepted\":%s,",
            a.query, a.candidate, a.accepted ? "true" : "false");
     out_ += "\"reason\":\"" + std::string(mission::LoopRejectionName(a.reason)) + "\"";
-    out_ +=
-        ",\"predicted_overlap\":" + Num(a.predicted_overlap) +
-        ",\"mahalanobis\":" + Num(a.mahalanobis) + ",\"predicted_xyh\":" + Xyh(a.predicted_xyh) +
-        ",\"measured_xyh\":" + Xyh(a.measured_xyh) + ",\"gamma_diag\":" +
-        Xyh(Eigen::Vector3d(a.covariance(0, 0), a.covariance(1, 1), a.covariance(2, 2))) +
-        ",\"rmse_m\":" + Num(a.rmse_m) + ",\"inlier_ratio\":" + Num(a.inlier_ratio) +
-        ",\"degeneracy\":" + Num(a.degeneracy) + ",\"consistency_chi2\":" + Num(a.consistency_chi2);
+    out_ += ",\"predicted_overlap\":" + Num(a.predicted_overlap) +
+            ",\"mahalanobis\":" + Num(a.mahalanobis) +
+            ",\"predicted_xyh\":" + Xyh(a.predicted_xyh) +
+            ",\"measured_xyh\":" + Xyh(a.measured_xyh) + ",\"gamma_diag\":" +
+            Xyh(Eigen::Vector3d(a.covariance(0, 0), a.covariance(1, 1), a.covariance(2, 2))) +
+            ",\"rmse_m\":" + Num(a.rmse_m) + ",\"inlier_ratio\":" + Num(a.inlier_ratio) +
+            ",\"degeneracy\":" + Num(a.degeneracy) +
+            ",\"consistency_chi2\":" + Num(a.consistency_chi2) + ",\"drift_u\":[" +
+            Num(a.drift_u_candidate) + "," + Num(a.drift_u_query) + "]";
     Append(out_, ",\"inliers\":%zu,\"iterations\":%d,\"converged\":%s}\n", a.inliers, a.iterations,
            a.converged ? "true" : "false");
     if (a.accepted) accepted_.push_back(a);
@@ -486,7 +488,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
     tru.push_back({s.stamp_us, s.truth});
     if (i > 0) distance_m += (s.truth.t - scans[i - 1].truth.t).norm();
   }
-  // True base pose of each submap: the truth at its first scan.
+  // True base pose of each submap: the truth at its base scan (found by its stamp).
   std::vector<geometry::Pose3> truth_base(records.size());
   std::vector<bool> has_truth_base(records.size(), false);
   for (const ScanRecord& s : scans) {

@@ -115,6 +115,8 @@ LoopClosureOptions LoopClosureOptionsFromConfig(const config::Config& c) {
   o.covariance_floor_xyh =
       Vec3(l.covariance_floor_xyh[0], l.covariance_floor_xyh[1], l.covariance_floor_xyh[2]);
   o.normal_radius_m = static_cast<float>(c.loop_closure.normal_radius_m);
+  const config::Vec3& psi = c.slam.odometry_xyh_variance;
+  o.drift_xyh = l.drift_scale * Vec3(psi[0], psi[1], psi[2]);
   o.max_loop_closures = static_cast<std::size_t>(c.capacities.max_loop_closures);
   return o;
 }
@@ -168,6 +170,11 @@ Status LoopCloser::Init(alloc::Arena& arena, const LoopClosureOptions& o, std::s
                          o.mahalanobis_gate, o.consistency_gate, o.max_rmse_m);
   }
   for (int i = 0; i < 3; ++i) {
+    if (!(o.drift_xyh[i] >= 0) || !std::isfinite(o.drift_xyh[i])) {
+      return Status::Error(ErrorCode::kInvalidArgument,
+                           "loop closure: drift_xyh[%d] must be finite and not negative, not %g", i,
+                           o.drift_xyh[i]);
+    }
     if (!(o.covariance_floor_xyh[i] > 0) || !std::isfinite(o.covariance_floor_xyh[i])) {
       return Status::Error(ErrorCode::kInvalidArgument,
                            "loop closure: covariance_floor_xyh[%d] must be positive, not %g", i,
@@ -399,6 +406,35 @@ Status LoopCloser::Select(std::uint32_t query, std::span<const SubmapCloud> clou
   return Status::Ok();
 }
 
+void LoopCloser::OverlapTimes(const SubmapCloud& candidate, const SubmapCloud& query,
+                              const Pose3& T_cq, float reach, LoopAttempt& a) const {
+  a.drift_u_candidate = a.drift_u_query = 0;
+  if (candidate.scan_ends.empty() || query.scan_ends.empty()) return;
+  // |scan − anchor| / scans of the scan that holds point `i` (scan_ends ascending).
+  const auto when = [](const SubmapCloud& s, std::uint32_t i) {
+    const auto it = std::upper_bound(s.scan_ends.begin(), s.scan_ends.end(), i);
+    const double scan = static_cast<double>(it - s.scan_ends.begin());
+    return std::abs(scan - static_cast<double>(s.anchor_scan)) /
+           static_cast<double>(s.scan_ends.size());
+  };
+  const Eigen::Matrix3f R = T_cq.R.cast<float>();
+  const Eigen::Vector3f t = T_cq.t.cast<float>();
+  const float reach_sq = reach * reach;
+  double sum_c = 0, sum_q = 0;
+  std::size_t n = 0;
+  for (std::uint32_t i = 0; i < query.points.size(); ++i) {
+    std::uint32_t j = 0;
+    float d2 = 0;
+    if (!target_.tree().Nearest1(R * query.points[i] + t, &j, &d2) || d2 > reach_sq) continue;
+    sum_q += when(query, i);
+    sum_c += when(candidate, j);
+    ++n;
+  }
+  if (n == 0) return;
+  a.drift_u_candidate = sum_c / static_cast<double>(n);
+  a.drift_u_query = sum_q / static_cast<double>(n);
+}
+
 Result<LoopAttempt> LoopCloser::Attempt(std::uint32_t query, const Scored& candidate,
                                         std::span<const SubmapCloud> clouds,
                                         slam::PoseGraph& graph) {
@@ -474,6 +510,8 @@ Result<LoopAttempt> LoopCloser::Attempt(std::uint32_t query, const Scored& candi
       if (gamma.allFinite()) {
         a.covariance =
             FloorCovariance(0.5 * (gamma + gamma.transpose()), options_.covariance_floor_xyh);
+        OverlapTimes(clouds[c], clouds[query], T, options_.icp.max_correspondence_m, a);
+        a.covariance.diagonal() += (a.drift_u_candidate + a.drift_u_query) * options_.drift_xyh;
         have_gamma = true;
         Vec3 d = a.measured_xyh - a.predicted_xyh;
         d[2] = geometry::WrapAngle(d[2]);

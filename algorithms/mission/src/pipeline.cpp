@@ -64,9 +64,10 @@ mapping::SubmapMapCapacity SubmapCapacity(const PipelineOptions& o) noexcept {
 alloc::CheckedSize StoreBytes(const PipelineOptions& o) noexcept {
   using C = alloc::CheckedSize;
   const C n(o.max_submaps);
-  return n * PointsPerSubmap(o) * sizeof(Eigen::Vector3f) + n * sizeof(SubmapRecord) +
+  return n * PointsPerSubmap(o) * sizeof(Eigen::Vector3f) +
+         n * C(o.scans_per_submap) * sizeof(std::uint32_t) + n * sizeof(SubmapRecord) +
          n * sizeof(SubmapCloud) + n * sizeof(mapping::SubmapAt) + n * sizeof(geometry::Pose3) +
-         C(5 * 64);
+         C(6 * 64);
 }
 
 alloc::CheckedSize SubmapMapsBytes(const PipelineOptions& o) noexcept {
@@ -98,6 +99,8 @@ PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::
   PipelineOptions o;
   const auto& cap = c.capacities;
   o.scans_per_submap = cap.scans_per_submap;
+  o.anchor = c.slam.submap_anchor == config::SubmapAnchor::kFirst ? submap::Anchor::kFirst
+                                                                  : submap::Anchor::kMiddle;
   o.beams_per_scan = cap.beams_per_scan;
   o.max_submaps = cap.max_submaps;
   o.max_factors = cap.max_factors;
@@ -145,7 +148,8 @@ Status Pipeline::AddToPlan(const PipelineOptions& o, alloc::MemoryPlan& plan) {
       {kBuilder, C(submap::SubmapBuilder::RequiredBytes(o.scans_per_submap, o.beams_per_scan)),
        "SubmapBuilder::RequiredBytes(scans_per_submap, beams_per_scan)"},
       {kStore, StoreBytes(o),
-       "max_submaps x (scans_per_submap x beams_per_scan x 12 B points + records)"},
+       "max_submaps x (scans_per_submap x (beams_per_scan x 12 B points + 4 B scan end) + "
+       "records)"},
       {kSubmapMaps, SubmapMapsBytes(o),
        "max_submaps x SubmapMap::RequiredBytes(2 x scans_per_submap observations, "
        "scans_per_submap x beams_per_scan ranges)"},
@@ -220,8 +224,9 @@ Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
 
   const std::size_t points = PointsPerSubmap(o);
   dr_ = nav::DeadReckoning(o.start_m.x(), o.start_m.y());
-  GLOSSY_RETURN_IF_ERROR(builder_.Init(builder, o.scans_per_submap, o.beams_per_scan));
+  GLOSSY_RETURN_IF_ERROR(builder_.Init(builder, o.scans_per_submap, o.beams_per_scan, o.anchor));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(point_pool_, o.max_submaps * points));
+  GLOSSY_RETURN_IF_ERROR(store.AllocateInto(scan_end_pool_, o.max_submaps * o.scans_per_submap));
   GLOSSY_RETURN_IF_ERROR(records_.Init(store, o.max_submaps));
   GLOSSY_RETURN_IF_ERROR(clouds_.Init(store, o.max_submaps));
   GLOSSY_RETURN_IF_ERROR(batch_.Init(store, o.max_submaps));
@@ -290,15 +295,24 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   const std::span<Eigen::Vector3f> slot = point_pool_.subspan(k * per, per);
   const std::size_t n = std::min(m.points.size(), per);
   std::copy_n(m.points.begin(), n, slot.begin());
+  const std::span<std::uint32_t> ends =
+      scan_end_pool_.subspan(k * options_.scans_per_submap, options_.scans_per_submap);
+  const std::size_t scans = std::min(m.scan_ends.size(), ends.size());
+  // A point past the pool slot (never: the slot holds scans_per_submap full scans) is cut.
+  for (std::size_t i = 0; i < scans; ++i)
+    ends[i] = std::min(m.scan_ends[i], static_cast<std::uint32_t>(n));
   SubmapRecord r;
   r.index = static_cast<std::uint32_t>(k);
   r.base_stamp_us = m.base_stamp_us;
   r.scans = m.scans;
   r.dr_base = m.base_pose;
+  r.map_in_base = m.first_in_base;
   r.points = slot.first(n);
+  r.scan_ends = ends.first(scans);
   r.viewpoint = m.mean_origin;
   (void)records_.PushBack(r);  // capacity checked above
-  (void)clouds_.PushBack(SubmapCloud{r.points, r.viewpoint});
+  (void)clouds_.PushBack(SubmapCloud{r.points, r.viewpoint, r.scan_ends,
+                                     static_cast<std::uint32_t>(builder_.AnchorScan())});
   scans_in_current_ = 0;
   closed_pending_ = true;
   return true;
@@ -386,7 +400,8 @@ Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
 void Pipeline::FuseMap(SubmapEvent& e) {
   batch_.Clear();
   for (std::uint32_t i = 0; i < records_.size(); ++i) {
-    (void)batch_.PushBack(mapping::SubmapAt{i, &maps_[i], graph_.value(i)});
+    (void)batch_.PushBack(
+        mapping::SubmapAt{i, &maps_[i], graph_.value(i) * records_[i].map_in_base});
   }
   e.moved_or_new =
       map_.FuseAll(batch_.span(), options_.refusion_tolerance_m, options_.refusion_tolerance_rad);

@@ -53,12 +53,17 @@ struct MapConfig {
   double refusion_tolerance_rad = 0;  ///< or turned more than this.
 };
 
-/// slam: noise of the pose-graph factors (Table III).
+/// Which scan's pose is a submap's base (its pose-graph node).
+enum class SubmapAnchor : std::uint8_t { kMiddle, kFirst };
+
+/// slam: noise of the pose-graph factors (Table III) and where submaps are anchored.
 struct SlamConfig {
   Vec3 odometry_xyh_variance{};             ///< Ψ diagonal: m², m², rad² per submap.
   Vec3 absolute_zpr_variance{};             ///< Φ diagonal: m², rad², rad².
   double prior_position_variance_m2 = 0;    ///< Σ_0 translation block.
   double prior_rotation_variance_rad2 = 0;  ///< Σ_0 rotation block.
+  /// "middle" (default) or "first": the scan whose vehicle pose is a closed submap's base.
+  SubmapAnchor submap_anchor = SubmapAnchor::kMiddle;
 };
 
 /// saliency: the bag of 3D words.
@@ -118,7 +123,11 @@ struct LoopClosureConfig {
   double degeneracy_ratio = 0;  ///< λ_min / λ_max of the ICP Hessian below: degenerate.
   double consistency_gate = 0;  ///< χ² (3 DoF) gate of ICP's result against the prediction.
   Vec3 covariance_floor_xyh{};  ///< Γ is never tighter than this (m², m², rad²).
-  double normal_radius_m = 0;   ///< Target normals for point-to-plane ICP and degeneracy.
+  /// Γ gains drift_scale × Ψ × (ū_c + ū_q), ū where in its submap (in submap durations from
+  /// the base scan) a cloud's overlap was seen: dead reckoning drifts inside a submap and no
+  /// rigid fit removes that distortion (docs/loop-closures.md §10). 0: no drift term.
+  double drift_scale = 0;
+  double normal_radius_m = 0;  ///< Target normals for point-to-plane ICP and degeneracy.
 };
 
 /// mission: how glossyd flies (ends).

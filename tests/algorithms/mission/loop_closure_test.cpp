@@ -86,7 +86,7 @@ TestSubmap TankSubmap(const Pose3& base, double sweep_deg, int scans, unsigned s
   return s;
 }
 
-SubmapCloud CloudOf(const TestSubmap& s) { return {s.points, s.viewpoint}; }
+SubmapCloud CloudOf(const TestSubmap& s) { return {s.points, s.viewpoint, {}, 0}; }
 
 // A pose graph and solver sized for a test, with its own arena.
 struct Graph {
@@ -279,11 +279,11 @@ TEST(LoopClosure, InitAndAddSubmapRefuseBadArguments) {
   {
     Closer c(o, 100, 4);
     const Eigen::Vector3f p[3] = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
-    EXPECT_EQ(c.closer.AddSubmap(1, {p, {}}).code(), ErrorCode::kInvalidArgument);  // order
+    EXPECT_EQ(c.closer.AddSubmap(1, {p, {}, {}, 0}).code(), ErrorCode::kInvalidArgument);  // order
     std::vector<Eigen::Vector3f> many(101, Eigen::Vector3f::Zero());
-    EXPECT_EQ(c.closer.AddSubmap(0, {many, {}}).code(), ErrorCode::kCapacityExceeded);
-    for (std::uint32_t i = 0; i < 4; ++i) EXPECT_TRUE(c.closer.AddSubmap(i, {p, {}}).ok());
-    EXPECT_EQ(c.closer.AddSubmap(4, {p, {}}).code(), ErrorCode::kCapacityExceeded);
+    EXPECT_EQ(c.closer.AddSubmap(0, {many, {}, {}, 0}).code(), ErrorCode::kCapacityExceeded);
+    for (std::uint32_t i = 0; i < 4; ++i) EXPECT_TRUE(c.closer.AddSubmap(i, {p, {}, {}, 0}).ok());
+    EXPECT_EQ(c.closer.AddSubmap(4, {p, {}, {}, 0}).code(), ErrorCode::kCapacityExceeded);
   }
   std::vector<std::byte> memory(LoopCloser::RequiredBytes(o, 100, 4));
   alloc::Arena arena(memory);

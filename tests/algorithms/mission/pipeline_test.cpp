@@ -7,6 +7,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
 #include <random>
 #include <vector>
 
@@ -82,18 +83,19 @@ TEST(Pipeline, FrontEndClosesSubmapsWithoutAllocatingAndTheBackEndBuildsEq3) {
   std::uint32_t closed = 0;
   std::uint64_t scans = 0;
   std::vector<geometry::Pose3> true_bases;
+  std::map<std::int64_t, geometry::Pose3> true_at;
   while (closed < 4) {
     ASSERT_EQ(sensors.Next(s, 0).outcome, hal::NextOutcome::kSample);
     bool submap_closed = false;
-    const bool was_first_scan = std::holds_alternative<hal::SonarScan>(s) && f.pipeline.Ready() &&
-                                f.pipeline.ScansInCurrent() == 0;
+    const bool in_submap = std::holds_alternative<hal::SonarScan>(s) && f.pipeline.Ready();
     {
       testing::ScopedNoAllocation guard("front end");
       submap_closed = f.pipeline.OnSample(s);
     }
-    if (was_first_scan) {
+    if (in_submap) {
+      // The truth at every scan; a submap's true base is the one at its base scan's stamp.
       ASSERT_TRUE(f.truth.Matches(std::get<hal::SonarScan>(s)));
-      true_bases.push_back(hal::ToPose3(f.truth.Scan().vehicle));
+      true_at[hal::StampOf(s)] = hal::ToPose3(f.truth.Scan().vehicle);
     }
     if (std::holds_alternative<hal::SonarScan>(s) && f.pipeline.Ready()) ++scans;
     const std::int64_t stamp = hal::StampOf(s);
@@ -114,6 +116,11 @@ TEST(Pipeline, FrontEndClosesSubmapsWithoutAllocatingAndTheBackEndBuildsEq3) {
       ASSERT_TRUE(commands.Send(b->command).ok());
     }
   }
+  for (const mission::SubmapRecord& r : f.pipeline.Records()) {
+    const auto it = true_at.find(r.base_stamp_us);
+    ASSERT_NE(it, true_at.end()) << "submap " << r.index << ": no scan at its base stamp";
+    true_bases.push_back(it->second);
+  }
   // Eq. 3: a prior on x_0, then an XYH odometry and a ZPR factor per submap.
   const slam::PoseGraph& g = f.pipeline.Graph();
   ASSERT_EQ(g.num_variables(), 4u);
@@ -130,11 +137,12 @@ TEST(Pipeline, FrontEndClosesSubmapsWithoutAllocatingAndTheBackEndBuildsEq3) {
     EXPECT_EQ(r.scans, 20u);
     EXPECT_GT(r.points.size(), 100u);
     // The simulator's noise is calibrated so that each submap's XYH odometry errs by Ψ (σ_xy
-    // 6.4 cm per submap, however short): after i submaps the estimate lies within 5 σ √i of
-    // the truth horizontally, and U_r grows submap after submap.
+    // 6.4 cm per submap, however short): base i, the middle scan of submap i, lies i + ½
+    // submaps from the start, so its estimate lies within 5 σ √(i + ½) of the truth
+    // horizontally, and U_r grows submap after submap.
     const double sigma = std::sqrt(f.config.slam.odometry_xyh_variance[0]);
     EXPECT_LT((f.pipeline.Estimate(i).t - true_bases[i].t).head<2>().norm(),
-              0.01 + 5 * sigma * std::sqrt(static_cast<double>(i)))
+              0.01 + 5 * sigma * std::sqrt(static_cast<double>(i) + 0.5))
         << "submap " << i << ": estimate " << f.pipeline.Estimate(i).t.transpose() << ", dr "
         << r.dr_base.t.transpose() << ", truth " << true_bases[i].t.transpose();
     if (i > 0) {

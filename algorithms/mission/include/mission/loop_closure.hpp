@@ -43,6 +43,11 @@ struct LoopClosureOptions {
   double consistency_gate = 11.34;  ///< χ² (3 DoF) of ICP's XYH against the prediction.
   slam::Vec3 covariance_floor_xyh{1e-4, 1e-4, 3e-6};  ///< Γ ≥ diag(floor).
   float normal_radius_m = 0.3f;                       ///< Target normals for point-to-plane.
+  /// Γ gains drift_xyh × (ū_c + ū_q) after the floor, ū the mean |time from the base scan| of
+  /// a cloud's overlapping points in submap durations: dead reckoning drifts inside a submap
+  /// like a random walk of variance Ψ per submap, and no rigid fit removes that distortion
+  /// (loop_closure.drift_scale × Ψ; docs/loop-closures.md §9–10).
+  slam::Vec3 drift_xyh = slam::Vec3::Zero();
   /// Loop-closure factors this closer may add in all (capacities.max_loop_closures), so that
   /// closures never take the factor capacity the odometry of later submaps needs.
   std::size_t max_loop_closures = std::numeric_limits<std::size_t>::max();
@@ -82,6 +87,8 @@ struct LoopAttempt {
   /// rmse_m, inlier_ratio and inliers of ICP's first stage (the configured reach); degeneracy
   /// λ_min / λ_max, the smaller of both stages; consistency_chi2 of measured − predicted.
   double rmse_m = 0, inlier_ratio = 0, degeneracy = 0, consistency_chi2 = 0;
+  /// ū of the overlap in each cloud: mean |scan − base scan| / scans of the matched points.
+  double drift_u_candidate = 0, drift_u_query = 0;
   std::size_t inliers = 0;
   int iterations = 0;
   bool converged = false;
@@ -93,6 +100,10 @@ struct LoopAttempt {
 struct SubmapCloud {
   std::span<const Eigen::Vector3f> points;              ///< Returns in the submap's base frame.
   Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();  ///< Mean sonar origin, base frame.
+  /// points.size() after each scan (submap::Submap::scan_ends) and the base scan: where in
+  /// time each point was seen relative to the base, for the drift term of Γ. Empty: no term.
+  std::span<const std::uint32_t> scan_ends;
+  std::uint32_t anchor_scan = 0;
 };
 
 /// Counters by reason, all time.
@@ -148,6 +159,9 @@ class LoopCloser {
   // One attempt at (query, candidate) after the gates: ICP and validation. Non-template part.
   Result<LoopAttempt> Attempt(std::uint32_t query, const Scored& candidate,
                               std::span<const SubmapCloud> clouds, slam::PoseGraph& graph);
+  // ū of both clouds over the query points within `reach` of the candidate after `T_cq`.
+  void OverlapTimes(const SubmapCloud& candidate, const SubmapCloud& query,
+                    const geometry::Pose3& T_cq, float reach, LoopAttempt& a) const;
   // Candidates of `query` that pass overlap and gate, best overlap first, into candidates_.
   Status Select(std::uint32_t query, std::span<const SubmapCloud> clouds,
                 const slam::PoseGraph& graph, slam::PoseGraphSolver& solver);

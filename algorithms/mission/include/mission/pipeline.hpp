@@ -49,6 +49,7 @@ namespace glossy::mission {
 /// Everything the pipeline is built from (PipelineOptionsFromConfig).
 struct PipelineOptions {
   std::size_t scans_per_submap = 100;
+  submap::Anchor anchor = submap::Anchor::kMiddle;  ///< slam.submap_anchor.
   std::size_t beams_per_scan = 96;
   std::size_t max_submaps = 200;
   std::size_t max_factors = 1200;
@@ -100,8 +101,11 @@ struct SubmapRecord {
   std::uint32_t index = 0;
   std::int64_t base_stamp_us = 0;
   std::uint32_t scans = 0;
-  geometry::Pose3 dr_base;  ///< Dead-reckoning pose at the first scan (the odometry's input).
-  std::span<const Eigen::Vector3f> points;  ///< Returns in the base frame.
+  geometry::Pose3 dr_base;  ///< Dead-reckoning pose at the base scan (the odometry's input).
+  /// The submap map's frame (its first scan, where its scans were inserted) in the base frame.
+  geometry::Pose3 map_in_base;
+  std::span<const Eigen::Vector3f> points;   ///< Returns in the base frame.
+  std::span<const std::uint32_t> scan_ends;  ///< points.size() after each scan.
   Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
   std::uint32_t keypoints = 0, descriptors = 0, words = 0;
 };
@@ -240,9 +244,10 @@ class Pipeline {
   std::span<mapping::SubmapMap> maps_;  // constructed in the arena, destroyed by ~Pipeline
   std::size_t maps_constructed_ = 0;
   std::span<Eigen::Vector3f> point_pool_;
+  std::span<std::uint32_t> scan_end_pool_;  // scans_per_submap per submap
   alloc::FixedVector<SubmapRecord> records_;
   alloc::FixedVector<SubmapCloud> clouds_;
-  geometry::Pose3 base_inverse_;  // of the current submap (dead reckoning)
+  geometry::Pose3 base_inverse_;  // of the current submap's first scan (its map's frame)
   std::uint32_t scans_in_current_ = 0;
   bool closed_pending_ = false;
   bool failed_ = false;
