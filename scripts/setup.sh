@@ -17,6 +17,8 @@ packages=(
   # browser test, Python with a JSON-schema validator and the Prometheus text parser for the
   # API test.
   libjs-chart.js chromium python3 python3-jsonschema python3-prometheus-client
+  # glossy eval's plots (Figs. 7, 9 and 10).
+  gnuplot-nox
 )
 # Node.js and npm for the browser test's puppeteer-core (tests/web/package-lock.json): Debian's,
 # unless the machine already has a node and npm of its own.

@@ -472,3 +472,10 @@ glossy_add_gtest(NAME pipeline_tests LABEL functional TIMEOUT 300
   SOURCES algorithms/mission/pipeline_test.cpp support/gtest_main.cpp
   LIBS glossy_mission glossy_hal_sim glossy_hal_replay glossy_config)
 include(vocab_cli.cmake)
+
+# glossy eval (issue 15): its statistics, metrics and results.csv as pure functions, and a small
+# evaluation end to end.
+glossy_add_gtest(NAME eval_tests LABEL unit
+  SOURCES tools/eval_test.cpp support/gtest_main.cpp
+  LIBS glossy_tools_eval)
+include(eval_cli.cmake)

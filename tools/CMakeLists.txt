@@ -1,11 +1,19 @@
 # SPDX-License-Identifier: MIT
 # tools: the `glossy` command-line program and its verbs; benchmark suites behind GLOSSY_BENCH.
+# glossy eval's pure part (statistics, metrics, results.csv, tables): a library, unit-tested.
+add_library(glossy_tools_eval STATIC src/eval.cpp)
+target_include_directories(glossy_tools_eval PUBLIC include)
+target_link_libraries(glossy_tools_eval PUBLIC glossy_alloc PRIVATE glossy_firmware_app glossy_io
+                      nlohmann_json::nlohmann_json)
+glossy_target_warnings(glossy_tools_eval)
+
 add_executable(glossy src/glossy_main.cpp src/config_verb.cpp src/bench_verb.cpp
   src/posegraph_verb.cpp src/icp_verb.cpp src/features_verb.cpp
   src/vocab_verb.cpp src/cloud_features.cpp src/sim_verb.cpp src/sim_dds.cpp src/log_verb.cpp src/map_verb.cpp
+  src/eval_verb.cpp
 )
 target_include_directories(glossy PRIVATE include)
-target_link_libraries(glossy PRIVATE glossy_firmware_app glossy_slam glossy_registration glossy_saliency
+target_link_libraries(glossy PRIVATE glossy_tools_eval glossy_firmware_app glossy_slam glossy_registration glossy_saliency
                       glossy_hal_sim glossy_hal_replay glossy_hal_dds glossy_nav glossy_submap glossy_mapping
                       glossy_io benchmark::benchmark
                       glossy_alloc_hook)

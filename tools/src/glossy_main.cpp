@@ -26,6 +26,8 @@ constexpr Verb kVerbs[] = {
      "simulate the HAUV along a survey (record a log, or run on DDS)"},
     {"log", glossy::tools::RunLog, "summarise a recorded log or export it as CSV"},
     {"map", glossy::tools::RunMap, "build submap maps and the global map from a log (.bt, .ply)"},
+    {"eval", glossy::tools::RunEval,
+     "fly every (world, method, seed) mission; Table I, results.csv and figures"},
     {"bench", glossy::tools::RunBench, "run the Google Benchmark suites"},
 };
 

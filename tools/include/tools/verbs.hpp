@@ -34,6 +34,11 @@ int RunLog(int argc, char** argv);
 /// `glossy map LOG --poses deadreckoning|true --out DIR`
 int RunMap(int argc, char** argv);
 
+/// `glossy eval --world FILE[,FILE...] --methods M[,M...] --seeds A-B --out DIR ...`: every
+/// (world, method, seed) mission as a glossyd process, then Table I, results.csv and the figures;
+/// `glossy eval --compare DIR_A DIR_B`: the change between two evaluations.
+int RunEval(int argc, char** argv);
+
 /// `glossy bench [SUITE] [Google Benchmark options]`: runs the suites whose name starts with
 /// SUITE ("alloc"), or all of them.
 int RunBench(int argc, char** argv);
