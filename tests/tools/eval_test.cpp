@@ -142,6 +142,37 @@ TEST(EvalMetrics, ParsesMetricsJson) {
   EXPECT_EQ(m->map_voxels, 120224u);
 }
 
+TEST(EvalMetrics, ChecksWhichRunItIs) {
+  const Result<RunMetrics> m = ParseMetrics(kMetricsJson, "runs/tank-ours-1/metrics.json");
+  ASSERT_TRUE(m.ok()) << m.status().c_str();
+  EXPECT_EQ(m->method, "ours");
+  EXPECT_EQ(m->world, "tank");
+  EXPECT_EQ(m->seed, 1u);
+  const std::string f = "runs/tank-ours-1/metrics.json";
+  EXPECT_TRUE(CheckRunIdentity(*m, f, "tank", "ours", 1).ok());
+  Status s = CheckRunIdentity(*m, f, "tank", "no_revisit", 1);
+  EXPECT_STREQ(s.c_str(),
+               "runs/tank-ours-1/metrics.json: /method is 'ours', not the run's "
+               "'no_revisit'");
+  s = CheckRunIdentity(*m, f, "harbour", "ours", 1);
+  EXPECT_STREQ(s.c_str(),
+               "runs/tank-ours-1/metrics.json: /world is 'tank', not the run's "
+               "'harbour' (the world file's name)");
+  s = CheckRunIdentity(*m, f, "tank", "ours", 2);
+  EXPECT_STREQ(s.c_str(), "runs/tank-ours-1/metrics.json: /seed is 1, not the run's 2");
+  // The fields are required like the metrics.
+  std::string text = kMetricsJson;
+  text.replace(text.find("\"seed\":1,"), 9, "\"seed\":-1,");
+  Result<RunMetrics> bad = ParseMetrics(text, "m.json");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_STREQ(bad.status().c_str(), "m.json: /seed is missing or not a non-negative integer");
+  text = kMetricsJson;
+  text.replace(text.find("\"world\":\"tank\","), 15, "");
+  bad = ParseMetrics(text, "m.json");
+  ASSERT_FALSE(bad.ok());
+  EXPECT_STREQ(bad.status().c_str(), "m.json: /world is missing or not a string");
+}
+
 TEST(EvalMetrics, NamesWhatIsWrong) {
   std::string text = kMetricsJson;
   text.replace(text.find("\"ate_rmse_m\":0.108892908"), 24, "\"ate_rmse_m\":null");

@@ -380,6 +380,20 @@ Result<RunMetrics> ParseMetrics(std::string_view text, const std::string& source
     return Status::Error(ErrorCode::kParseError, "%s: not a JSON object", source.c_str());
   }
   RunMetrics m;
+  for (const char* key : {"/method", "/world"}) {
+    const json* v = Lookup(j, key);
+    if (v == nullptr || !v->is_string()) {
+      return Status::Error(ErrorCode::kParseError, "%s: %s is missing or not a string",
+                           source.c_str(), key);
+    }
+    (key[1] == 'm' ? m.method : m.world) = v->get<std::string>();
+  }
+  const json* seed = Lookup(j, "/seed");
+  if (seed == nullptr || !seed->is_number_unsigned()) {
+    return Status::Error(ErrorCode::kParseError,
+                         "%s: /seed is missing or not a non-negative integer", source.c_str());
+  }
+  m.seed = seed->get<std::uint64_t>();
   for (std::size_t k = 0; k < kMetricCount; ++k) {
     Result<double> v = Number(j, kInfo[k].pointer, source);
     if (!v.ok()) return v.status();
@@ -415,6 +429,25 @@ Result<RunMetrics> ParseMetrics(std::string_view text, const std::string& source
   }
   m.map_voxels = voxels->get<std::uint64_t>();
   return m;
+}
+
+Status CheckRunIdentity(const RunMetrics& m, const std::string& source, std::string_view world,
+                        std::string_view method, std::uint64_t seed) {
+  if (m.method != method) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "%s: /method is %s, not the run's %s",
+                         source.c_str(), Quoted(m.method).c_str(), Quoted(method).c_str());
+  }
+  if (m.world != world) {
+    return Status::Error(ErrorCode::kFailedPrecondition,
+                         "%s: /world is %s, not the run's %s (the world file's name)",
+                         source.c_str(), Quoted(m.world).c_str(), Quoted(world).c_str());
+  }
+  if (m.seed != seed) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "%s: /seed is %llu, not the run's %llu",
+                         source.c_str(), static_cast<unsigned long long>(m.seed),
+                         static_cast<unsigned long long>(seed));
+  }
+  return Status::Ok();
 }
 
 Result<std::vector<SubmapPoint>> ParseSubmapEvents(std::string_view text,

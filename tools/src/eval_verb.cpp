@@ -17,6 +17,7 @@
 #include <ctime>
 #include <exception>
 #include <filesystem>
+#include <iterator>
 #include <limits>
 #include <new>
 #include <nlohmann/json.hpp>
@@ -30,6 +31,7 @@
 #include "features/kdtree.hpp"
 #include "firmware_app/evaluation.hpp"
 #include "firmware_app/number_option.hpp"
+#include "hal/sim/world.hpp"
 #include "io/file.hpp"
 #include "io/ply.hpp"
 #include "tools/eval.hpp"
@@ -57,8 +59,10 @@ constexpr const char* kUsage =
     "DIR/table.md (Table I: mean ± sample sd per method over the seeds, and the paired difference\n"
     "of ours against each other method with a 95 % interval), DIR/summary.json, and with gnuplot\n"
     "DIR/plots/fig7_u_r.png, fig10_closures_observed.png and fig9_error_topview.png. A failed run\n"
-    "(non-zero exit, missing or invalid metrics.json) is shown with the tail of its log, enters\n"
-    "no mean and makes the exit code 1. SIGINT/SIGTERM stops the running missions (exit 1).\n"
+    "(non-zero exit, missing, invalid or another run's metrics.json) is shown with the tail of "
+    "its\n"
+    "log, enters no mean and makes the exit code 1. SIGINT/SIGTERM stops the running missions and\n"
+    "gnuplot (exit 1).\n"
     "  --world FILE     world files; W is the file name without its extension\n"
     "  --methods M      ours, no_revisit, random_revisit, dead_reckoning (the table's row order)\n"
     "  --seeds S        1-10, 1,3,5 or both (1-3,7); at most 10000\n"
@@ -83,7 +87,8 @@ constexpr std::uint64_t kMaxCsvBytes = 64ull << 20;
 
 struct World {
   std::string path;
-  std::string name;  // the file's stem: the world column and the run directories
+  std::string name;      // the file's stem: the world column and the run directories
+  std::string declared;  // the file's "name": what glossyd writes into metrics.json's world
 };
 
 struct Run {
@@ -148,6 +153,7 @@ std::string Tail(const std::string& path, int lines) {
   }
   std::fclose(f);
   while (!text.empty() && text.back() == '\n') text.pop_back();
+  if (text.empty()) return text;
   std::size_t at = text.size();
   for (int k = 0; k < lines && at != std::string::npos && at > 0; ++k) {
     at = text.rfind('\n', at - 1);
@@ -202,8 +208,9 @@ std::string DescribeExit(int status) {
   return b;
 }
 
-// Reads a finished run's metrics.json and events.jsonl; a failure is the run's failure.
-void Collect(Run& run, int status) {
+// Reads a finished run's metrics.json (which must name the run: its method, seed and `world`,
+// the world file's name) and events.jsonl; a failure is the run's failure.
+void Collect(Run& run, int status, std::string_view world) {
   run.seconds = std::chrono::duration<double>(Clock::now() - run.start).count();
   run.finished = true;
   run.pid = -1;
@@ -220,6 +227,10 @@ void Collect(Run& run, int status) {
   Result<eval::RunMetrics> m = eval::ParseMetrics(*text, metrics_path);
   if (!m.ok()) {
     run.reason = m.status().c_str();
+    return;
+  }
+  if (Status s = eval::CheckRunIdentity(*m, metrics_path, world, run.method, run.seed); !s.ok()) {
+    run.reason = s.c_str();
     return;
   }
   if (m->end == "back_end_error" || m->end == "signal") {
@@ -312,8 +323,10 @@ class Children {
   std::vector<Run>& runs_;
 };
 
-// Blocks SIGINT, SIGTERM and SIGCHLD while the missions fly (they are taken with
-// sigtimedwait, so none is lost between a check and a wait); restores the mask after.
+// Blocks SIGINT, SIGTERM and SIGCHLD for the whole evaluation: they are taken with sigtimedwait
+// while it waits for children and between its steps (Pending), so a signal never kills it
+// halfway and none is lost between a check and a wait. Restores the mask after (stdout and stderr
+// flushed first: a signal still pending then ends the process with its default action).
 class BlockedSignals {
  public:
   BlockedSignals() {
@@ -323,16 +336,31 @@ class BlockedSignals {
     sigaction(SIGCHLD, &dfl, nullptr);  // not SIG_IGN: children must stay waitable
     sigemptyset(&set_);
     for (int s : {SIGINT, SIGTERM, SIGCHLD}) sigaddset(&set_, s);
+    sigemptyset(&stop_);
+    for (int s : {SIGINT, SIGTERM}) sigaddset(&stop_, s);
     sigprocmask(SIG_BLOCK, &set_, &old_);
   }
-  ~BlockedSignals() { sigprocmask(SIG_SETMASK, &old_, nullptr); }
+  ~BlockedSignals() {
+    std::fflush(stdout);
+    std::fflush(stderr);
+    sigprocmask(SIG_SETMASK, &old_, nullptr);
+  }
   BlockedSignals(const BlockedSignals&) = delete;
   BlockedSignals& operator=(const BlockedSignals&) = delete;
+  // SIGINT, SIGTERM and SIGCHLD: what the waits take.
   [[nodiscard]] const sigset_t& Set() const { return set_; }
+  // A pending SIGINT or SIGTERM, taken (0: none): the check between two steps.
+  [[nodiscard]] int Pending() const {
+    const timespec now{0, 0};
+    const int s = sigtimedwait(&stop_, nullptr, &now);
+    return s == SIGINT || s == SIGTERM ? s : 0;
+  }
 
  private:
-  sigset_t set_, old_;
+  sigset_t set_, stop_, old_;
 };
+
+const char* SignalName(int s) { return s == SIGINT ? "SIGINT" : "SIGTERM"; }
 
 struct Options {
   std::vector<World> worlds;
@@ -389,6 +417,10 @@ void ReportFinished(const Options& o, const Run& r, std::size_t k, std::size_t n
                r.method.c_str(), static_cast<unsigned long long>(r.seed), r.seconds,
                r.reason.c_str(), eta.c_str());
   const std::string tail = Tail(r.log, kTailLines);
+  if (tail.empty()) {
+    std::fprintf(stderr, "  %s is empty\n", r.log.c_str());
+    return;
+  }
   std::fprintf(stderr, "  last %d lines of %s:\n", kTailLines, r.log.c_str());
   std::size_t at = 0;
   while (at <= tail.size() && !tail.empty()) {
@@ -399,8 +431,11 @@ void ReportFinished(const Options& o, const Run& r, std::size_t k, std::size_t n
 }
 
 // Flies every run; returns the signal that stopped them (0: all finished).
-int FlyAll(const Options& o, std::vector<Run>& runs) {
-  BlockedSignals blocked;
+int FlyAll(const Options& o, std::vector<Run>& runs, const BlockedSignals& blocked) {
+  if (const int s = blocked.Pending(); s != 0) {
+    std::fprintf(stderr, "glossy eval: %s: no mission started\n", SignalName(s));
+    return s;
+  }
   Children children(runs);
   const std::size_t n = runs.size();
   std::size_t next = 0, running = 0, finished = 0;
@@ -442,8 +477,7 @@ int FlyAll(const Options& o, std::vector<Run>& runs) {
     if (s == SIGINT || s == SIGTERM) {
       const std::size_t stopped = children.StopAll(&blocked.Set());
       std::fprintf(stderr, "glossy eval: %s: stopped %zu running mission%s; %zu of %zu finished\n",
-                   s == SIGINT ? "SIGINT" : "SIGTERM", stopped, stopped == 1 ? "" : "s", finished,
-                   n);
+                   SignalName(s), stopped, stopped == 1 ? "" : "s", finished, n);
       return s;
     }
     for (Run& r : runs) {
@@ -459,7 +493,7 @@ int FlyAll(const Options& o, std::vector<Run>& runs) {
             "glossyd (PID " + std::to_string(r.pid) + ") cannot be waited for: " + std::strerror(e);
         r.pid = -1;
       } else {
-        Collect(r, status);
+        Collect(r, status, o.worlds[r.world].declared);
       }
       --running;
       done(r);
@@ -468,26 +502,33 @@ int FlyAll(const Options& o, std::vector<Run>& runs) {
   return 0;
 }
 
-// Waits for one child with SIGINT and SIGTERM blocked; on one of them, stops the child (SIGTERM)
-// and returns the signal after reaping it, else 0 with the child's wait status in `status`.
-int WaitOrStop(pid_t pid, int& status) {
-  BlockedSignals blocked;
+// Waits for the child `name` (`pid`). On SIGINT or SIGTERM stops it as the missions are stopped
+// (SIGTERM, SIGKILL after the grace time or on a second signal), reaps it and returns the signal;
+// else 0 with its wait status in `status`. A child that cannot be waited for is an error.
+Result<int> WaitOrStop(const char* name, pid_t pid, const BlockedSignals& blocked, int& status) {
   for (;;) {
     const pid_t w = ::waitpid(pid, &status, WNOHANG);
-    if (w == pid || (w < 0 && errno != EINTR)) return 0;
+    if (w == pid) return 0;
+    if (w < 0 && errno != EINTR) {
+      const int e = errno;
+      return Status::Error(ErrorCode::kUnavailable, "%s (PID %d) cannot be waited for: %s", name,
+                           static_cast<int>(pid), std::strerror(e));
+    }
     const timespec wait{0, 250000000};
     const int s = sigtimedwait(&blocked.Set(), nullptr, &wait);
     if (s == SIGINT || s == SIGTERM) {
-      ::kill(pid, SIGTERM);
-      while (::waitpid(pid, &status, 0) < 0 && errno == EINTR) {
-      }
+      std::vector<Run> child(1);
+      child[0].pid = pid;
+      Children(child).StopAll(&blocked.Set());
       return s;
     }
   }
 }
 
-// The mean over `series` at each index (NaN where none has a finite value).
-std::vector<double> MeanSeries(const std::vector<std::vector<double>>& series) {
+// The mean over `series` at each index (NaN where none has a finite value). With `hold`, a
+// series that ended (a mission that stopped early) counts with its last value after its end:
+// for totals so far (loop closures, observed fraction), which a stopped mission keeps.
+std::vector<double> MeanSeries(const std::vector<std::vector<double>>& series, bool hold) {
   std::size_t length = 0;
   for (const auto& s : series) length = std::max(length, s.size());
   std::vector<double> mean(length, std::numeric_limits<double>::quiet_NaN());
@@ -495,8 +536,11 @@ std::vector<double> MeanSeries(const std::vector<std::vector<double>>& series) {
     double sum = 0;
     std::size_t count = 0;
     for (const auto& s : series) {
-      if (i < s.size() && std::isfinite(s[i])) {
-        sum += s[i];
+      const double v =
+          i < s.size() ? s[i]
+                       : (hold && !s.empty() ? s.back() : std::numeric_limits<double>::quiet_NaN());
+      if (std::isfinite(v)) {
+        sum += v;
         ++count;
       }
     }
@@ -604,10 +648,36 @@ Status TopView(const Run& run, std::string& data, double& p95, std::size_t& show
   return Status::Ok();
 }
 
+// True when some value of `series` is finite: a line gnuplot can draw.
+bool AnyFinite(const std::vector<std::vector<double>>& series) {
+  for (const auto& s : series) {
+    if (std::any_of(s.begin(), s.end(), [](double v) { return std::isfinite(v); })) return true;
+  }
+  return false;
+}
+
+constexpr const char* kPngs[] = {"fig7_u_r.png", "fig10_closures_observed.png",
+                                 "fig9_error_topview.png"};
+constexpr const char* kNotMade = "not made: the evaluation was interrupted";
+
 // Writes the data files and plots.gp into DIR/plots and runs gnuplot on it. Returns what became
-// of the plots: "written", "skipped: …" (no gnuplot), or "failed: …".
-std::string Plot(const Options& o, const std::vector<Run>& runs, int& interrupted) {
+// of the plots: "written", "written without fig9", "skipped: …" (no gnuplot, no successful run),
+// "not made: …" (a SIGINT or SIGTERM, then in `interrupted`; no PNG is left) or "failed: …".
+std::string Plot(const Options& o, const std::vector<Run>& runs, const BlockedSignals& blocked,
+                 int& interrupted) {
   const std::string dir = Path(o.out, "plots");
+  // Figs. 7 and 10 have a panel per world with a successful run: gnuplot refuses to scale a
+  // panel without a point ("all points y value undefined").
+  std::vector<std::size_t> shown_worlds;
+  for (std::size_t w = 0; w < o.worlds.size(); ++w) {
+    if (std::any_of(runs.begin(), runs.end(), [w](const Run& r) { return r.world == w && r.ok; })) {
+      shown_worlds.push_back(w);
+    } else {
+      std::fprintf(stderr, "glossy eval: no run of %s succeeded: it is in no plot\n",
+                   o.worlds[w].name.c_str());
+    }
+  }
+  if (shown_worlds.empty()) return "skipped: no run succeeded";
   std::error_code ec;
   fs::create_directories(dir, ec);
   if (ec) return "failed: " + dir + ": cannot create: " + ec.message();
@@ -616,7 +686,7 @@ std::string Plot(const Options& o, const std::vector<Run>& runs, int& interrupte
                    GpQuoted(fs::absolute(dir).string()) +
                    "\n"
                    "png = (strstrt(GPVAL_TERMINALS, 'pngcairo') > 0) ? 'pngcairo' : 'png'\n";
-  const std::size_t nw = o.worlds.size();
+  const std::size_t nw = shown_worlds.size();
   // Fig. 7: U_r over submaps per method (mean over the seeds).
   gp += "reset\nset datafile missing '?'\nset terminal @png noenhanced size " +
         std::to_string(560 * nw) + ",420\nset output 'fig7_u_r.png'\n" + "set multiplot layout 1," +
@@ -630,7 +700,7 @@ std::string Plot(const Options& o, const std::vector<Run>& runs, int& interrupte
                       std::to_string(nw) +
                       ",2 title 'Loop closures and observed fraction over submaps (mean over "
                       "seeds)'\nset xlabel 'submap'\nset key left top\nset grid\n";
-  for (std::size_t w = 0; w < nw; ++w) {
+  for (const std::size_t w : shown_worlds) {
     const std::string& world = o.worlds[w].name;
     std::vector<std::vector<double>> ur, closures, observed;
     for (const std::string& method : o.methods) {
@@ -656,9 +726,9 @@ std::string Plot(const Options& o, const std::vector<Run>& runs, int& interrupte
         closure_runs.push_back(std::move(c));
         observed_runs.push_back(std::move(f));
       }
-      ur.push_back(MeanSeries(ur_runs));
-      closures.push_back(MeanSeries(closure_runs));
-      observed.push_back(MeanSeries(observed_runs));
+      ur.push_back(MeanSeries(ur_runs, false));  // over the missions still flying
+      closures.push_back(MeanSeries(closure_runs, true));
+      observed.push_back(MeanSeries(observed_runs, true));
     }
     const std::string ur_file = "u_r_" + world + ".dat";
     const std::string closures_file = "closures_" + world + ".dat";
@@ -683,13 +753,18 @@ std::string Plot(const Options& o, const std::vector<Run>& runs, int& interrupte
     char closure_range[64];
     std::snprintf(closure_range, sizeof closure_range, "set yrange [0:%.0f]\n",
                   std::max(1.0, std::ceil(most_closures * 1.1)));
-    gp += "set title " + GpQuoted(world) + "\n" + axes + "set yrange [0:*]\n" +
+    // A panel without a finite value (every U_r or voxel count of the world's runs unknown) gets
+    // a fixed range: an empty panel, not a gnuplot error.
+    const auto from_zero = [](const std::vector<std::vector<double>>& series) {
+      return AnyFinite(series) ? "set yrange [0:*]\n" : "set yrange [0:1]\n";
+    };
+    gp += "set title " + GpQuoted(world) + "\n" + axes + from_zero(ur) +
           PlotLines(ur_file, o.methods);
     fig10 += "set title " + GpQuoted(world + ": accepted loop closures (cumulative)") + "\n" +
              axes + closure_range + "set ylabel 'loop closures'\n" +
              PlotLines(closures_file, o.methods) + "set title " +
-             GpQuoted(world + ": observed fraction of the volume") +
-             "\nset yrange [0:*]\nset key right bottom\nset ylabel 'observed fraction'\n" +
+             GpQuoted(world + ": observed fraction of the volume") + "\n" + from_zero(observed) +
+             "set key right bottom\nset ylabel 'observed fraction'\n" +
              PlotLines(observed_file, o.methods) + "set key left top\n";
   }
   gp += "unset multiplot\n" + fig10 + "unset multiplot\n";
@@ -702,6 +777,10 @@ std::string Plot(const Options& o, const std::vector<Run>& runs, int& interrupte
     if (r.world == 0 && r.method == top_method && r.seed == o.seeds.front()) top = &r;
   }
   std::string fig9_note;
+  if (const int s = blocked.Pending(); s != 0) {  // before the kd-tree of the top view
+    interrupted = s;
+    return kNotMade;
+  }
   if (top == nullptr || !top->ok) {
     fig9_note = "the run " + eval::RunName(o.worlds[0].name, top_method, o.seeds.front()) +
                 " failed: no fig9_error_topview.png";
@@ -746,15 +825,23 @@ std::string Plot(const Options& o, const std::vector<Run>& runs, int& interrupte
                  Path(dir, "plots.gp").c_str());
     return "skipped: gnuplot is not on PATH";
   }
+  if (const int s = blocked.Pending(); s != 0) {
+    interrupted = s;
+    return kNotMade;
+  }
   const std::string log = Path(dir, "gnuplot.log");
   pid_t pid = -1;
   if (Status s = Spawn({gnuplot, Path(dir, "plots.gp")}, log, false, pid); !s.ok()) {
     return std::string("failed: ") + s.c_str();
   }
   int status = 0;
-  if (const int s = WaitOrStop(pid, status); s != 0) {
-    interrupted = s;
-    return std::string("failed: gnuplot stopped by ") + (s == SIGINT ? "SIGINT" : "SIGTERM");
+  const Result<int> waited = WaitOrStop("gnuplot", pid, blocked, status);
+  if (!waited.ok()) return std::string("failed: ") + waited.status().c_str();
+  if (*waited != 0) {
+    interrupted = *waited;
+    for (const char* f : kPngs) fs::remove(Path(dir, f), ec);  // no partial set of figures
+    std::fprintf(stderr, "glossy eval: %s: stopped gnuplot; no plots\n", SignalName(*waited));
+    return kNotMade;
   }
   if (!WIFEXITED(status) || WEXITSTATUS(status) != 0) {
     std::fprintf(stderr, "glossy eval: gnuplot %s; last lines of %s:\n%s\n",
@@ -799,6 +886,8 @@ bool GoodName(const std::string& name) {
 }
 
 int Eval(int argc, char** argv) {
+  // SIGINT and SIGTERM are taken at the waits and between the steps, never in the middle of one.
+  const BlockedSignals blocked;
   Options o;
   std::string worlds_text, methods_text, seeds_text;
   std::vector<std::string> compare;
@@ -876,7 +965,7 @@ int Eval(int argc, char** argv) {
     if (!names.insert(name).second) {
       return Usage("--world: two world files are named '" + name + "'");
     }
-    o.worlds.push_back({f, name});
+    o.worlds.push_back({f, name, ""});
   }
   for (const World& w : o.worlds) {
     std::error_code ec;
@@ -888,6 +977,16 @@ int Eval(int argc, char** argv) {
       std::fprintf(stderr, "glossy eval: --world %s: not a regular file\n", w.path.c_str());
       return firmware_app::kExitFailure;
     }
+  }
+  // Loaded as glossyd loads them: an invalid world fails here, not in every run, and its name is
+  // the world metrics.json must name.
+  for (World& w : o.worlds) {
+    hal::sim::World loaded;
+    if (Status s = hal::sim::LoadWorld(w.path, loaded); !s.ok()) {
+      std::fprintf(stderr, "glossy eval: --world %s\n", s.c_str());
+      return firmware_app::kExitFailure;
+    }
+    w.declared = loaded.name;
   }
   // The configuration every run gets, checked once here rather than failing every run.
   {
@@ -911,10 +1010,21 @@ int Eval(int argc, char** argv) {
                  Path(o.out, "runs").c_str(), ec.message().c_str());
     return firmware_app::kExitFailure;
   }
-  // The previous evaluation's summary files go first: an interrupted evaluation leaves none.
+  // The previous evaluation's results and plots go first: an interrupted evaluation leaves none.
   for (const char* f : {"results.csv", "table.md", "summary.json"}) fs::remove(Path(o.out, f), ec);
-  for (const char* f : {"fig7_u_r.png", "fig10_closures_observed.png", "fig9_error_topview.png"})
-    fs::remove(Path(Path(o.out, "plots"), f), ec);
+  {
+    const std::string plots_dir = Path(o.out, "plots");
+    std::vector<fs::path> old;
+    for (fs::directory_iterator it(plots_dir, ec), end; !ec && it != end; it.increment(ec)) {
+      const fs::path& p = it->path();
+      const std::string file = p.filename().string();
+      if (p.extension() == ".dat" || file == "plots.gp" || file == "gnuplot.log" ||
+          std::find(std::begin(kPngs), std::end(kPngs), file) != std::end(kPngs)) {
+        old.push_back(p);
+      }
+    }
+    for (const fs::path& p : old) fs::remove(p, ec);
+  }
 
   std::vector<Run> runs;
   for (std::size_t w = 0; w < o.worlds.size(); ++w) {
@@ -937,8 +1047,7 @@ int Eval(int argc, char** argv) {
                o.worlds.size() == 1 ? "" : "s", o.methods.size(), o.methods.size() == 1 ? "" : "s",
                o.seeds.size(), o.seeds.size() == 1 ? "" : "s", o.jobs, o.glossyd.c_str());
   const Clock::time_point t0 = Clock::now();
-  const int stopped_by = FlyAll(o, runs);
-  int interrupted = stopped_by;  // or by a signal while gnuplot draws
+  int interrupted = FlyAll(o, runs, blocked);  // or a signal between the later steps
   std::vector<eval::RunRow> rows;
   std::vector<std::string> failed;
   double max_s = 0, sum_s = 0;
@@ -961,14 +1070,24 @@ int Eval(int argc, char** argv) {
   std::vector<std::string> world_names;
   for (const World& w : o.worlds) world_names.push_back(w.name);
   std::vector<Status> written;
-  std::string plots = "not made: the evaluation was interrupted";
-  if (stopped_by == 0) {
-    written.push_back(firmware_app::WriteFileAtomically(Path(o.out, "results.csv"),
-                                                        eval::FormatResultsCsv(rows)));
-    written.push_back(firmware_app::WriteFileAtomically(
-        Path(o.out, "table.md"), eval::FormatTable(rows, world_names, o.methods)));
-    plots = Plot(o, runs, interrupted);
+  std::string plots = kNotMade;
+  // results.csv and table.md only when every run finished and no signal came before they are
+  // written: a partial table would look like a whole one. The checks come between the steps.
+  bool tables = false;
+  if (interrupted == 0) interrupted = blocked.Pending();
+  if (interrupted == 0) {
+    const std::string csv = eval::FormatResultsCsv(rows);
+    const std::string table = eval::FormatTable(rows, world_names, o.methods);
+    interrupted = blocked.Pending();
+    if (interrupted == 0) {
+      tables = true;
+      written.push_back(firmware_app::WriteFileAtomically(Path(o.out, "results.csv"), csv));
+      written.push_back(firmware_app::WriteFileAtomically(Path(o.out, "table.md"), table));
+      interrupted = blocked.Pending();
+      if (interrupted == 0) plots = Plot(o, runs, blocked, interrupted);
+    }
   }
+  if (interrupted == 0) interrupted = blocked.Pending();  // the last check, before summary.json
   const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
   ojson summary = ojson::object();
   summary["runs"] = runs.size();
@@ -976,8 +1095,7 @@ int Eval(int argc, char** argv) {
       std::count_if(runs.begin(), runs.end(), [](const Run& r) { return r.ok; }));
   summary["failed"] = failed.size();
   summary["failed_runs"] = failed;
-  summary["interrupted"] =
-      interrupted == 0 ? ojson(nullptr) : ojson(interrupted == SIGINT ? "SIGINT" : "SIGTERM");
+  summary["interrupted"] = interrupted == 0 ? ojson(nullptr) : ojson(SignalName(interrupted));
   summary["worlds"] = world_names;
   summary["methods"] = o.methods;
   summary["seeds"] = o.seeds;
@@ -1000,7 +1118,7 @@ int Eval(int argc, char** argv) {
       write_failed = true;
     }
   }
-  if (stopped_by == 0) {
+  if (tables) {
     std::fprintf(stderr, "glossy eval: %zu of %zu runs ok in %.1f s; %s, %s, plots %s\n",
                  runs.size() - failed.size(), runs.size(), wall_s,
                  Path(o.out, "results.csv").c_str(), Path(o.out, "table.md").c_str(),
@@ -1010,6 +1128,11 @@ int Eval(int argc, char** argv) {
       for (const std::string& f : failed) std::fprintf(stderr, " %s", f.c_str());
       std::fprintf(stderr, "\n");
     }
+  }
+  if (interrupted != 0) {
+    std::fprintf(stderr, "glossy eval: interrupted by %s: %s\n", SignalName(interrupted),
+                 tables ? "results.csv and table.md are written (every run finished)"
+                        : "no results.csv, table.md or plots (summary.json is written)");
   }
   std::printf("%s\n", line.c_str());
   const bool plots_failed = plots.rfind("failed", 0) == 0;

@@ -54,6 +54,9 @@ struct MetricInfo {
 
 /// What glossy eval keeps of one run's metrics.json.
 struct RunMetrics {
+  std::string method;                    ///< The run as metrics.json names it: policy.method,
+  std::string world;                     ///< the world file's "name" (as glossyd writes it)
+  std::uint64_t seed = 0;                ///< and hal.seed.
   std::string end;                       ///< Why the mission ended ("submaps", …).
   std::array<double, kMetricCount> v{};  ///< Indexed by Metric.
   std::vector<double> u_r_history;       ///< U_r after each submap's back end (Fig. 7).
@@ -114,9 +117,16 @@ struct PairedCi {
 /// The paired difference of `a` and `b` (same length: pair i is a[i], b[i]).
 [[nodiscard]] PairedCi PairedDifference(std::span<const double> a, std::span<const double> b);
 
-/// Reads the metrics of a run from its metrics.json text; `source` (the file) starts every error,
-/// which names the JSON pointer that is missing, null or of the wrong type.
+/// Reads the metrics of a run from its metrics.json text (with the method, world and seed it
+/// names); `source` (the file) starts every error, which names the JSON pointer that is missing,
+/// null or of the wrong type.
 [[nodiscard]] Result<RunMetrics> ParseMetrics(std::string_view text, const std::string& source);
+
+/// Checks that `m`, read from `source`, is the run's: its method, world (the world file's "name",
+/// which glossyd writes) and seed. The error names the file, the field, its value and the run's.
+[[nodiscard]] Status CheckRunIdentity(const RunMetrics& m, const std::string& source,
+                                      std::string_view world, std::string_view method,
+                                      std::uint64_t seed);
 
 /// The submap events of an events.jsonl text, in file order; errors name source:line.
 [[nodiscard]] Result<std::vector<SubmapPoint>> ParseSubmapEvents(std::string_view text,
