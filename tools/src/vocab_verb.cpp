@@ -126,7 +126,8 @@ Result<std::size_t> ForEachSubmap(const std::string& path, const config::Config&
   std::vector<std::byte> memory(submap::SubmapBuilder::RequiredBytes(scans, hal::kMaxBeams));
   alloc::Arena arena(memory);
   submap::SubmapBuilder builder;
-  GLOSSY_RETURN_IF_ERROR(builder.Init(arena, scans, hal::kMaxBeams));
+  GLOSSY_RETURN_IF_ERROR(
+      builder.Init(arena, scans, hal::kMaxBeams, mission::SubmapAnchorFromConfig(c)));
   nav::DeadReckoning dr;
   std::size_t submaps = 0;
   hal::SensorSample s;

@@ -12,4 +12,9 @@ features::DescribeOptions DescribeOptionsFromConfig(const config::Config& c) {
   return o;
 }
 
+submap::Anchor SubmapAnchorFromConfig(const config::Config& c) noexcept {
+  return c.slam.submap_anchor == config::SubmapAnchor::kFirst ? submap::Anchor::kFirst
+                                                              : submap::Anchor::kMiddle;
+}
+
 }  // namespace glossy::mission

@@ -408,7 +408,7 @@ Status LoopCloser::Select(std::uint32_t query, std::span<const SubmapCloud> clou
 
 void LoopCloser::OverlapTimes(const SubmapCloud& candidate, const SubmapCloud& query,
                               const Pose3& T_cq, float reach, LoopAttempt& a) const {
-  a.drift_u_candidate = a.drift_u_query = 0;
+  a.drift_u_candidate = a.drift_u_query = 0;  // no term unless both clouds have scan times
   if (candidate.scan_ends.empty() || query.scan_ends.empty()) return;
   // |scan − anchor| / scans of the scan that holds point `i` (scan_ends ascending).
   const auto when = [](const SubmapCloud& s, std::uint32_t i) {

@@ -99,8 +99,7 @@ PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::
   PipelineOptions o;
   const auto& cap = c.capacities;
   o.scans_per_submap = cap.scans_per_submap;
-  o.anchor = c.slam.submap_anchor == config::SubmapAnchor::kFirst ? submap::Anchor::kFirst
-                                                                  : submap::Anchor::kMiddle;
+  o.anchor = SubmapAnchorFromConfig(c);
   o.beams_per_scan = cap.beams_per_scan;
   o.max_submaps = cap.max_submaps;
   o.max_factors = cap.max_factors;

@@ -3,6 +3,7 @@
 
 #include "config/config.hpp"
 #include "features/describe.hpp"
+#include "submap/submap_builder.hpp"
 
 namespace glossy::mission {
 
@@ -10,5 +11,9 @@ namespace glossy::mission {
 /// harris_radius_m, harris_threshold and shot_radius_m (the other Harris3D settings keep PCL's
 /// defaults: the HARRIS response, non-maximum suppression, refinement).
 [[nodiscard]] features::DescribeOptions DescribeOptionsFromConfig(const config::Config& c);
+
+/// slam.submap_anchor as the submap builder's anchor (the pipeline and `glossy vocab build`
+/// build the same clouds).
+[[nodiscard]] submap::Anchor SubmapAnchorFromConfig(const config::Config& c) noexcept;
 
 }  // namespace glossy::mission
