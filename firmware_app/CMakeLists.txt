@@ -3,7 +3,7 @@
 # the glossyd executable.
 add_library(glossy_firmware_app STATIC src/memory_layout.cpp src/startup.cpp src/evaluation.cpp
             src/mission_run.cpp src/status_board.cpp
-            src/number_option.cpp)
+            src/number_option.cpp src/append_format.cpp)
 target_include_directories(glossy_firmware_app PUBLIC include)
 target_link_libraries(glossy_firmware_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap glossy_mapping
                       glossy_features glossy_saliency

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "alloc/allocation_counter.hpp"
+#include "firmware_app/append_format.hpp"
 #include "firmware_app/evaluation.hpp"
 #include "firmware_app/startup.hpp"
 #include "firmware_app/status_board.hpp"
@@ -29,18 +30,6 @@ namespace glossy::firmware_app {
 namespace {
 
 using WallClock = std::chrono::steady_clock;
-
-// printf into a std::string (the event and metrics writers; back end and end of mission only).
-__attribute__((format(printf, 2, 3))) void Append(std::string& out, const char* format, ...) {
-  char buffer[1024];
-  std::va_list args;
-  va_start(args, format);
-  const int n = std::vsnprintf(buffer, sizeof buffer, format, args);
-  va_end(args);
-  if (n > 0) {
-    out.append(buffer, std::min<std::size_t>(static_cast<std::size_t>(n), sizeof buffer - 1));
-  }
-}
 
 // A JSON number: finite values as %.9g, anything else as null.
 std::string Num(double v) {
@@ -95,22 +84,22 @@ class EventWriter final : public mission::EventSink {
   explicit EventWriter(std::string& out) : out_(out) {}
   void OnSubmap(const mission::SubmapEvent& e) override {
     const Eigen::Vector3d xyh = geometry::WorldXYH(e.estimate);
-    Append(out_,
-           "{\"event\":\"submap\",\"submap\":%u,\"stamp_us\":%" PRId64
-           ",\"points\":%u,\"keypoints\":%u,\"descriptors\":%u,\"words\":%u,",
-           e.index, e.base_stamp_us, e.points, e.keypoints, e.descriptors, e.words);
+    AppendFormat(out_,
+                 "{\"event\":\"submap\",\"submap\":%u,\"stamp_us\":%" PRId64
+                 ",\"points\":%u,\"keypoints\":%u,\"descriptors\":%u,\"words\":%u,",
+                 e.index, e.base_stamp_us, e.points, e.keypoints, e.descriptors, e.words);
     out_ += "\"s_g\":" + Num(e.glossy_score) + ",\"s_g_min\":" + Num(e.s_g_min) +
             ",\"s_g_max\":" + Num(e.s_g_max) + ",\"chi2\":" + Num(e.chi2) +
             ",\"d_opt\":" + Num(e.d_opt) + ",\"u_r\":" + Num(e.u_r) +
             ",\"estimate_xyh\":" + Xyh(xyh) + ",\"z\":" + Num(e.estimate.t.z());
-    Append(out_,
-           ",\"loop_attempts\":%zu,\"loop_accepted\":%zu,\"fused_moved_or_new\":%zu,\"known_"
-           "voxels\":%" PRIu64 ",\"occupied_voxels\":%" PRIu64 "}\n",
-           e.loop_attempts, e.loop_accepted, e.moved_or_new, e.map.known, e.map.occupied);
+    AppendFormat(out_,
+                 ",\"loop_attempts\":%zu,\"loop_accepted\":%zu,\"fused_moved_or_new\":%zu,\"known_"
+                 "voxels\":%" PRIu64 ",\"occupied_voxels\":%" PRIu64 "}\n",
+                 e.loop_attempts, e.loop_accepted, e.moved_or_new, e.map.known, e.map.occupied);
   }
   void OnLoopAttempt(const mission::LoopAttempt& a) override {
-    Append(out_, "{\"event\":\"loop_closure\",\"query\":%u,\"candidate\":%u,\"accepted\":%s,",
-           a.query, a.candidate, a.accepted ? "true" : "false");
+    AppendFormat(out_, "{\"event\":\"loop_closure\",\"query\":%u,\"candidate\":%u,\"accepted\":%s,",
+                 a.query, a.candidate, a.accepted ? "true" : "false");
     out_ += "\"reason\":\"" + std::string(mission::LoopRejectionName(a.reason)) + "\"";
     out_ += ",\"predicted_overlap\":" + Num(a.predicted_overlap) +
             ",\"mahalanobis\":" + Num(a.mahalanobis) +
@@ -121,22 +110,25 @@ class EventWriter final : public mission::EventSink {
             ",\"degeneracy\":" + Num(a.degeneracy) +
             ",\"consistency_chi2\":" + Num(a.consistency_chi2) + ",\"drift_u\":[" +
             Num(a.drift_u_candidate) + "," + Num(a.drift_u_query) + "]";
-    Append(out_, ",\"inliers\":%zu,\"iterations\":%d,\"converged\":%s}\n", a.inliers, a.iterations,
-           a.converged ? "true" : "false");
+    AppendFormat(out_, ",\"inliers\":%zu,\"iterations\":%d,\"converged\":%s}\n", a.inliers,
+                 a.iterations, a.converged ? "true" : "false");
     if (a.accepted) accepted_.push_back(a);
   }
   void OnDecision(const policy::Decision& d) override {
-    Append(out_, "{\"event\":\"decision\",\"at_submap\":%u,\"action\":\"%s\",\"reason\":\"%.*s\",",
-           d.at_submap, std::string(policy::ActionName(d.action)).c_str(),
-           static_cast<int>(d.reason.size()), d.reason.data());
+    AppendFormat(out_,
+                 "{\"event\":\"decision\",\"at_submap\":%u,\"action\":\"%s\",\"reason\":\"%.*s\",",
+                 d.at_submap, std::string(policy::ActionName(d.action)).c_str(),
+                 static_cast<int>(d.reason.size()), d.reason.data());
     out_ += "\"u_r\":" + Num(d.u_r) + ",\"triggered\":" + (d.triggered ? "true" : "false") +
             ",\"continuing\":" + (d.continuing ? "true" : "false") +
             ",\"nbv_value\":" + Num(d.nbv_value);
-    Append(out_, ",\"chosen\":%d,\"path_poses\":%zu,\"candidates\":[", d.chosen, d.path.size());
+    AppendFormat(out_, ",\"chosen\":%d,\"path_poses\":%zu,\"candidates\":[", d.chosen,
+                 d.path.size());
     for (std::size_t i = 0; i < d.candidate_count; ++i) {
       const policy::CandidateTerms& c = d.candidates[i];
       if (i > 0) out_ += ',';
-      Append(out_, "{\"submap\":%u,\"reachable\":%s,", c.submap, c.reachable ? "true" : "false");
+      AppendFormat(out_, "{\"submap\":%u,\"reachable\":%s,", c.submap,
+                   c.reachable ? "true" : "false");
       out_ += "\"s_g\":" + Num(c.glossy_score) + ",\"path_length_m\":" + Num(c.path_length_m) +
               ",\"u_k_raw\":" + Num(c.u_k_raw) + ",\"u_k\":" + Num(c.u_k) +
               ",\"gain_raw\":" + Num(c.gain_raw) + ",\"gain_k\":" + Num(c.gain_k) +
@@ -511,8 +503,8 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
         CheckLoopClosure(a.measured_xyh, truth_base[a.candidate], truth_base[a.query]);
     (check.correct ? correct : wrong) += 1;
     if (closures.size() > 1) closures += ',';
-    Append(closures, "{\"query\":%u,\"candidate\":%u,\"correct\":%s,", a.query, a.candidate,
-           check.correct ? "true" : "false");
+    AppendFormat(closures, "{\"query\":%u,\"candidate\":%u,\"correct\":%s,", a.query, a.candidate,
+                 check.correct ? "true" : "false");
     closures += "\"xy_error_m\":" + Num(check.xy_error_m) +
                 ",\"yaw_error_deg\":" + Num(check.yaw_error_rad * 180.0 / M_PI) + "}";
   }
@@ -525,53 +517,57 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   const hal::VehicleStatus& vs = sim.CurrentStatus();
 
   std::string metrics = "{";
-  Append(metrics, "\"method\":\"%s\",\"world\":\"%s\",\"seed\":%llu,\"submaps\":%u,",
-         std::string(config::PolicyMethodName(c.policy.method)).c_str(),
-         Escaped(world.name).c_str(), static_cast<unsigned long long>(c.hal.seed),
-         pipeline.Submaps());
-  Append(metrics, "\"end\":\"%s\",\"scans\":%zu,", end_reason.c_str(), scans.size());
+  AppendFormat(metrics, "\"method\":\"%s\",\"world\":\"%s\",\"seed\":%llu,\"submaps\":%u,",
+               std::string(config::PolicyMethodName(c.policy.method)).c_str(),
+               Escaped(world.name).c_str(), static_cast<unsigned long long>(c.hal.seed),
+               pipeline.Submaps());
+  AppendFormat(metrics, "\"end\":\"%s\",\"scans\":%zu,", end_reason.c_str(), scans.size());
   if (c2c.ok()) {
-    Append(metrics, "\"cloud_to_cloud\":{\"points\":%zu,", c2c->points);
+    AppendFormat(metrics, "\"cloud_to_cloud\":{\"points\":%zu,", c2c->points);
     metrics += "\"mean_m\":" + Num(c2c->mean_m) + ",\"median_m\":" + Num(c2c->median_m) +
                ",\"p95_m\":" + Num(c2c->p95_m) + ",\"max_m\":" + Num(c2c->max_m) + "},";
   } else {
     metrics += "\"cloud_to_cloud\":null,";
   }
-  Append(metrics,
-         "\"loop_closures\":{\"attempted\":%llu,\"accepted\":%llu,\"correct\":%llu,\"wrong\":%llu,"
-         "\"accepted_list\":",
-         static_cast<unsigned long long>(pipeline.Loops().Stats().attempted),
-         static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
-         static_cast<unsigned long long>(correct), static_cast<unsigned long long>(wrong));
+  AppendFormat(
+      metrics,
+      "\"loop_closures\":{\"attempted\":%llu,\"accepted\":%llu,\"correct\":%llu,\"wrong\":%llu,"
+      "\"accepted_list\":",
+      static_cast<unsigned long long>(pipeline.Loops().Stats().attempted),
+      static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
+      static_cast<unsigned long long>(correct), static_cast<unsigned long long>(wrong));
   metrics += closures + "},";
   metrics += "\"u_r\":{\"final\":" + Num(pipeline.LastUr()) + ",\"mean\":" + Num(u_r_mean) +
              ",\"history\":[";
   for (std::size_t i = 0; i < u_r_history.size(); ++i)
     metrics += (i > 0 ? "," : "") + Num(u_r_history[i]);
   metrics += "]},";
-  Append(metrics, "\"map\":{\"voxels\":%" PRIu64 ",\"known\":%" PRIu64 ",\"occupied\":%" PRIu64 ",",
-         counts.voxels, counts.known, counts.occupied);
+  AppendFormat(metrics,
+               "\"map\":{\"voxels\":%" PRIu64 ",\"known\":%" PRIu64 ",\"occupied\":%" PRIu64 ",",
+               counts.voxels, counts.known, counts.occupied);
   metrics += "\"observed_fraction\":" + Num(counts.ObservedFraction()) + "},";
   metrics += "\"ate_rmse_m\":" + Num(AteRmse(est_bases, true_bases)) +
              ",\"ate_rmse_deadreckoning_m\":" + Num(AteRmse(dr, tru)) +
              ",\"distance_m\":" + Num(distance_m);
-  Append(metrics,
-         ",\"revisits\":%llu,\"collisions\":%u,\"waypoints_abandoned\":%u,"
-         "\"per_scan_heap_allocations\":%llu,\"allocation_hook\":%s,\"commands_refused\":%llu,"
-         "\"truth_mismatches\":%llu,\"dropped_returns\":%llu}\n",
-         static_cast<unsigned long long>(pipeline.Policy().Revisits()), vs.collisions,
-         vs.waypoints_abandoned, static_cast<unsigned long long>(per_scan_allocations),
-         alloc::AllocationHookInstalled() ? "true" : "false",
-         static_cast<unsigned long long>(commands_refused),
-         static_cast<unsigned long long>(truth_mismatches),
-         static_cast<unsigned long long>(pipeline.DroppedReturns()));
+  AppendFormat(
+      metrics,
+      ",\"revisits\":%llu,\"collisions\":%u,\"waypoints_abandoned\":%u,"
+      "\"per_scan_heap_allocations\":%llu,\"allocation_hook\":%s,\"commands_refused\":%llu,"
+      "\"truth_mismatches\":%llu,\"dropped_returns\":%llu}\n",
+      static_cast<unsigned long long>(pipeline.Policy().Revisits()), vs.collisions,
+      vs.waypoints_abandoned, static_cast<unsigned long long>(per_scan_allocations),
+      alloc::AllocationHookInstalled() ? "true" : "false",
+      static_cast<unsigned long long>(commands_refused),
+      static_cast<unsigned long long>(truth_mismatches),
+      static_cast<unsigned long long>(pipeline.DroppedReturns()));
 
   metrics.pop_back();  // "}\n"
   metrics.pop_back();
   metrics += ",\"collision_list\":[";
   for (std::size_t i = 0; i < collision_list.size(); ++i) {
     const Collision& k = collision_list[i];
-    Append(metrics, "%s{\"stamp_us\":%" PRId64 ",\"true_position\":", i > 0 ? "," : "", k.stamp_us);
+    AppendFormat(metrics, "%s{\"stamp_us\":%" PRId64 ",\"true_position\":", i > 0 ? "," : "",
+                 k.stamp_us);
     metrics += Xyh(Eigen::Vector3d(k.where.x_m, k.where.y_m, k.where.z_m)) + "}";
   }
   metrics += "]}\n";

@@ -15,6 +15,7 @@
 #include <tuple>
 #include <utility>
 
+#include "firmware_app/append_format.hpp"
 #include "firmware_app/number_option.hpp"
 #include "io/file.hpp"
 #include "io/json.hpp"
@@ -49,14 +50,7 @@ constexpr std::array<Metric, 3> kPaired = {Metric::kC2cMean, Metric::kLoopsAccep
 
 constexpr std::size_t kFixedColumns = 5;  // world, method, seed, status, end
 
-__attribute__((format(printf, 2, 3))) void Append(std::string& out, const char* format, ...) {
-  char buffer[512];
-  std::va_list args;
-  va_start(args, format);
-  const int n = std::vsnprintf(buffer, sizeof buffer, format, args);
-  va_end(args);
-  if (n > 0) out.append(buffer, std::min(static_cast<std::size_t>(n), sizeof buffer - 1));
-}
+using firmware_app::AppendFormat;
 
 std::string Quoted(std::string_view text) {
   std::string out(1, '\'');  // not "'" + …: GCC 12 warns -Wrestrict falsely on it
@@ -139,11 +133,11 @@ std::string FormatValue(Metric m, double v) {
 std::string MeanSdCell(std::span<const double> x) {
   if (x.empty()) return "—";
   std::string out;
-  Append(out, "%.4g ± ", Mean(x));
+  AppendFormat(out, "%.4g ± ", Mean(x));
   if (x.size() < 2) {
     out += "—";
   } else {
-    Append(out, "%.2g", SampleSd(x));
+    AppendFormat(out, "%.2g", SampleSd(x));
   }
   return out;
 }
@@ -151,11 +145,11 @@ std::string MeanSdCell(std::span<const double> x) {
 std::string PairedCell(const PairedCi& ci) {
   if (ci.n == 0) return "—";
   std::string out;
-  Append(out, "%.4g", ci.mean);
+  AppendFormat(out, "%.4g", ci.mean);
   if (ci.n < 2) {
     out += " (no interval)";
   } else {
-    Append(out, " [%.4g, %.4g]", ci.lo, ci.hi);
+    AppendFormat(out, " [%.4g, %.4g]", ci.lo, ci.hi);
   }
   return out;
 }
@@ -570,15 +564,15 @@ std::string FormatTable(std::span<const RunRow> rows, std::span<const std::strin
   std::size_t ok = 0;
   for (const RunRow& r : rows) ok += r.ok ? 1 : 0;
   std::string out = "# glossy eval: Table I\n\n";
-  Append(out,
-         "%zu runs: %zu succeeded, %zu failed. Cells are the mean ± the sample standard "
-         "deviation over the seeds whose run succeeded (n of them); a failed run enters no "
-         "mean.\n",
-         rows.size(), ok, rows.size() - ok);
+  AppendFormat(out,
+               "%zu runs: %zu succeeded, %zu failed. Cells are the mean ± the sample standard "
+               "deviation over the seeds whose run succeeded (n of them); a failed run enters no "
+               "mean.\n",
+               rows.size(), ok, rows.size() - ok);
   const bool has_ours = std::find(methods.begin(), methods.end(), "ours") != methods.end();
   for (const std::string& world : worlds) {
-    Append(out, "\n## %s\n\n| method | n |", world.c_str());
-    for (const MetricInfo& i : kInfo) Append(out, " %s |", i.label);
+    AppendFormat(out, "\n## %s\n\n| method | n |", world.c_str());
+    for (const MetricInfo& i : kInfo) AppendFormat(out, " %s |", i.label);
     out += "\n|---|---|";
     for (std::size_t k = 0; k < kMetricCount; ++k) out += "---|";
     out += '\n';
@@ -595,7 +589,7 @@ std::string FormatTable(std::span<const RunRow> rows, std::span<const std::strin
         }
         for (std::size_t k = 0; k < kMetricCount; ++k) values[k].push_back(r.metrics.v[k]);
       }
-      Append(out, "| %s | %zu/%zu |", method.c_str(), values[0].size(), total);
+      AppendFormat(out, "| %s | %zu/%zu |", method.c_str(), values[0].size(), total);
       for (std::size_t k = 0; k < kMetricCount; ++k) {
         out += ' ';
         out += MeanSdCell(values[k]);
@@ -618,7 +612,7 @@ std::string FormatTable(std::span<const RunRow> rows, std::span<const std::strin
     out +=
         "\nPaired differences ours − method over the seeds where both runs succeeded: mean "
         "[95 % confidence interval, Student's t with n − 1 degrees of freedom].\n\n| ours − | n |";
-    for (Metric m : kPaired) Append(out, " %s |", Info(m).label);
+    for (Metric m : kPaired) AppendFormat(out, " %s |", Info(m).label);
     out += "\n|---|---|";
     for (std::size_t k = 0; k < kPaired.size(); ++k) out += "---|";
     out += '\n';
@@ -637,7 +631,7 @@ std::string FormatTable(std::span<const RunRow> rows, std::span<const std::strin
           }
         }
       }
-      Append(out, "| %s | %zu |", method.c_str(), a[0].size());
+      AppendFormat(out, "| %s | %zu |", method.c_str(), a[0].size());
       for (std::size_t k = 0; k < kPaired.size(); ++k) {
         out += ' ';
         out += PairedCell(PairedDifference(a[k], b[k]));
@@ -664,7 +658,7 @@ Comparison Compare(std::span<const RunRow> a, std::span<const RunRow> b, const s
   j["a"] = name_a;
   j["b"] = name_b;
   ojson jgroups = ojson::array();
-  Append(c.text, "A: %s\nB: %s\n", name_a.c_str(), name_b.c_str());
+  AppendFormat(c.text, "A: %s\nB: %s\n", name_a.c_str(), name_b.c_str());
   for (const auto& [world, method] : groups) {
     std::array<std::vector<double>, kMetricCount> va, vb;
     std::size_t na = 0, nb = 0;
@@ -678,8 +672,9 @@ Comparison Compare(std::span<const RunRow> a, std::span<const RunRow> b, const s
       ++nb;
       for (std::size_t k = 0; k < kMetricCount; ++k) vb[k].push_back(r.metrics.v[k]);
     }
-    Append(c.text, "\n%s %s: A %zu successful runs, B %zu\n  %-18s %14s %14s %14s %10s\n",
-           world.c_str(), method.c_str(), na, nb, "metric", "mean A", "mean B", "B - A", "change");
+    AppendFormat(c.text, "\n%s %s: A %zu successful runs, B %zu\n  %-18s %14s %14s %14s %10s\n",
+                 world.c_str(), method.c_str(), na, nb, "metric", "mean A", "mean B", "B - A",
+                 "change");
     ojson g = ojson::object();
     g["world"] = world;
     g["method"] = method;
@@ -695,8 +690,9 @@ Comparison Compare(std::span<const RunRow> a, std::span<const RunRow> b, const s
       } else {
         std::snprintf(percent, sizeof percent, "n/a");
       }
-      Append(c.text, "  %-18s %14s %14s %14s %10s\n", kInfo[k].column, Shown(ma, false).c_str(),
-             Shown(mb, false).c_str(), Shown(d, true).c_str(), percent);
+      AppendFormat(c.text, "  %-18s %14s %14s %14s %10s\n", kInfo[k].column,
+                   Shown(ma, false).c_str(), Shown(mb, false).c_str(), Shown(d, true).c_str(),
+                   percent);
       ojson m = ojson::object();
       m["a"] = ma;  // NaN (no successful run) is written as null
       m["b"] = mb;
@@ -724,7 +720,7 @@ Comparison Compare(std::span<const RunRow> a, std::span<const RunRow> b, const s
       line += ' ';
       line += RunName(k.world, k.method, k.seed);
     }
-    Append(c.text, "\n%s:", title);
+    AppendFormat(c.text, "\n%s:", title);
     c.text += line.empty() ? std::string(" none") : line;
     c.text += '\n';
     j[key] = std::move(names);

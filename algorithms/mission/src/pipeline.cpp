@@ -296,10 +296,9 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   std::copy_n(m.points.begin(), n, slot.begin());
   const std::span<std::uint32_t> ends =
       scan_end_pool_.subspan(k * options_.scans_per_submap, options_.scans_per_submap);
+  // The slot holds scans_per_submap full scans, as the builder does: nothing is cut.
   const std::size_t scans = std::min(m.scan_ends.size(), ends.size());
-  // A point past the pool slot (never: the slot holds scans_per_submap full scans) is cut.
-  for (std::size_t i = 0; i < scans; ++i)
-    ends[i] = std::min(m.scan_ends[i], static_cast<std::uint32_t>(n));
+  std::copy_n(m.scan_ends.begin(), scans, ends.begin());
   SubmapRecord r;
   r.index = static_cast<std::uint32_t>(k);
   r.base_stamp_us = m.base_stamp_us;
