@@ -7,7 +7,7 @@ add_library(glossy_firmware_app STATIC src/memory_layout.cpp src/startup.cpp src
 target_include_directories(glossy_firmware_app PUBLIC include)
 target_link_libraries(glossy_firmware_app PUBLIC glossy_alloc glossy_config glossy_slam glossy_hal glossy_submap glossy_mapping
                       glossy_features glossy_saliency
-                      glossy_planning glossy_hal_sim glossy_hal_dds glossy_mission glossy_web glossy_io)
+                      glossy_planning glossy_hal_sim glossy_hal_replay glossy_hal_dds glossy_mission glossy_web glossy_io)
 glossy_target_warnings(glossy_firmware_app)
 
 add_executable(glossyd src/glossyd_main.cpp)

@@ -13,7 +13,7 @@ target_link_libraries(glossy_hal_sim PUBLIC glossy_hal glossy_geometry glossy_co
 glossy_target_warnings(glossy_hal_sim)
 
 add_library(glossy_hal_replay STATIC replay/src/log_format.cpp replay/src/recorder.cpp
-            replay/src/replay_hal.cpp)
+            replay/src/replay_hal.cpp replay/src/command_check.cpp)
 target_include_directories(glossy_hal_replay PUBLIC replay/include)
 target_link_libraries(glossy_hal_replay PUBLIC glossy_hal PRIVATE glossy_io)
 glossy_target_warnings(glossy_hal_replay)

@@ -56,9 +56,35 @@ glossy_add_mission(tank_ours_2_long ${tank} ours 2 25 --set planner.nbv_min_gain
 glossy_add_mission_check(per_scan_time_flat scaling MISSIONS tank_ours_2_long)
 
 # Reproducible: the same (configuration, world, seed) twice.
-glossy_add_mission(tank_ours_7_a ${tank} ours 7 6)
+glossy_add_mission(tank_ours_7_a ${tank} ours 7 6 --record ${glossy_mission_dir}/tank_ours_7_a.log)
 glossy_add_mission(tank_ours_7_b ${tank} ours 7 6)
 glossy_add_mission_check(reproducible identical MISSIONS tank_ours_7_a tank_ours_7_b)
+
+# Replay (issue 13): the recorded mission flown again from its log gives the same events, graph
+# and metrics, and sends the log's commands; another method on the same log is told apart.
+set(replay_log ${glossy_mission_dir}/tank_ours_7_a.log)
+add_test(NAME mission.run.tank_ours_7_replay
+         COMMAND $<TARGET_FILE:glossyd> --hal replay ${replay_log} --world ${tank} --method ours
+                 --seed 7 --submaps 6 --quiet --out ${glossy_mission_dir}/tank_ours_7_replay
+                 --set web.port=0
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(mission.run.tank_ours_7_replay PROPERTIES LABELS system TIMEOUT 900
+                     FIXTURES_REQUIRED mission_tank_ours_7_a FIXTURES_SETUP mission_tank_ours_7_replay)
+glossy_add_mission_check(replay_identical identical MISSIONS tank_ours_7_a tank_ours_7_replay)
+glossy_add_mission_check(replay_commands replayed MISSIONS tank_ours_7_replay)
+glossy_add_cli_test(glossyd.replay_other_method system
+  COMMAND $<TARGET_FILE:glossyd> --hal replay ${replay_log} --seed 7 --submaps 6 --quiet
+          --set planner.depth_margin_m=0.7 --set web.enabled=false
+          --out ${glossy_mission_dir}/tank_7_replay_other
+  REGEX "warning: [^\n]*tank_ours_7_a.log was recorded with configuration [0-9a-f]+, this replay's is [0-9a-f]+.*replay: [1-9][0-9]* of [0-9]+ commands sent differ from the log; command [0-9]+: \\(id [0-9]+\\) .*\"commands_differing\":[1-9]")
+set_tests_properties(glossyd.replay_other_method PROPERTIES FIXTURES_REQUIRED mission_tank_ours_7_a)
+# A log cut in the middle of a record: the good prefix is flown, the error names the file and
+# the byte, the outputs are written.
+set(cut_log ${glossy_mission_dir}/tank_ours_7_cut.log)
+glossy_add_cli_test(glossyd.replay_cut_log system
+  COMMAND sh -c "head -c 300007 ${replay_log} > ${cut_log} && exec $<TARGET_FILE:glossyd> --hal replay ${cut_log} --seed 7 --submaps 6 --quiet --set web.enabled=false --out ${glossy_mission_dir}/tank_7_replay_cut"
+  REGEX "\"end\":\"log_error\".*tank_ours_7_cut.log: byte [0-9]+: truncated [a-z_]+ record [^\n]*ending the mission")
+set_tests_properties(glossyd.replay_cut_log PROPERTIES FIXTURES_REQUIRED mission_tank_ours_7_a)
 
 # Every method completes in the tank and in the harbour without a collision and without a heap
 # allocation on the per-scan path.
@@ -81,7 +107,25 @@ glossy_add_cli_test(glossyd.mission_missing_world functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --world nowhere.json --out ${glossy_mission_dir}/missing_world
   REGEX "nowhere.json")
 glossy_add_cli_test(glossyd.mission_other_hal functional EXIT 2
-  COMMAND $<TARGET_FILE:glossyd> --hal dds --out ${glossy_mission_dir}/dds REGEX "--hal dds: only the simulator")
+  COMMAND $<TARGET_FILE:glossyd> --hal dds --out ${glossy_mission_dir}/dds REGEX "--hal dds: the two-process DDS mission is not in this build yet")
+glossy_add_cli_test(glossyd.replay_needs_log functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --hal replay --out ${glossy_mission_dir}/replay_no_log
+  REGEX "--hal replay needs the log to replay")
+glossy_add_cli_test(glossyd.replay_not_a_log functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --hal replay config/default.json --set web.enabled=false
+          --out ${glossy_mission_dir}/replay_not_a_log
+  REGEX "config/default.json: [^\n]*magic")
+glossy_add_cli_test(glossyd.replay_missing_log functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --hal replay /nonexistent.log --set web.enabled=false
+          --out ${glossy_mission_dir}/replay_missing_log
+  REGEX "/nonexistent.log")
+glossy_add_cli_test(glossyd.record_needs_mission functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --record ${glossy_mission_dir}/no_mission.log
+  REGEX "--record needs a mission \\(--out DIR\\)")
+glossy_add_cli_test(glossyd.record_cannot_open functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --record /nonexistent/dir/x.log --set web.enabled=false
+          --out ${glossy_mission_dir}/record_cannot_open
+  REGEX "--record: [^\n]*/nonexistent/dir/x.log")
 glossy_add_cli_test(glossyd.mission_missing_value functional EXIT 2
   COMMAND $<TARGET_FILE:glossyd> --submaps REGEX "--submaps needs a value")
 glossy_add_cli_test(glossyd.mission_too_many_submaps functional EXIT 1

@@ -18,8 +18,9 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: glossyd [--hal sim] [--world FILE] [--seed N] [--method M] [--submaps N] [--out DIR]\n"
-    "               [--realtime | --time-scale F] [--linger S] [--config FILE]\n"
+    "usage: glossyd [--hal sim | --hal replay LOG] [--world FILE] [--seed N] [--method M]\n"
+    "               [--submaps N] [--out DIR] [--record LOG] [--realtime | --time-scale F]\n"
+    "               [--linger S] [--config FILE]\n"
     "               [--set path=value]... [--print-config] [--quiet] [--help]\n"
     "\n"
     "Starts Glossy on the embedded default configuration, overridden by FILE and by each\n"
@@ -28,7 +29,11 @@ constexpr const char* kUsage =
     "pipeline asks for the next sample, so the mission is a function of configuration, world and\n"
     "seed) and writes its outputs in DIR (docs/mission-outputs.md); without it, it prints the\n"
     "memory plan and exits.\n"
-    "  --hal sim       the simulator backend (the only one that flies missions in this build)\n"
+    "  --hal sim       the simulator backend (hal.backend; the default)\n"
+    "  --hal replay LOG  replay a log recorded with --record (hal.replay_file): the mission is\n"
+    "                  flown again from its samples and every command is compared with the log's\n"
+    "                  (replay.json); give it the recording's configuration options\n"
+    "  --record LOG    write every sample received, command sent and ground truth to LOG\n"
     "  --world FILE    hal.world_file (default config/worlds/tank.json)\n"
     "  --seed N        hal.seed\n"
     "  --method M      policy.method: ours, no_revisit, random_revisit or dead_reckoning\n"
@@ -61,7 +66,7 @@ int main(int argc, char** argv) {
 
   firmware_app::ConfigArgs config_args;
   bool print_config = false, quiet = false;
-  std::string out_dir, hal = "sim";
+  std::string out_dir, record_log;
   double time_scale = 0, linger_s = 0;
   // Mission options are configuration values: they enter the configuration (and its hash) as
   // --set overrides after every --config and --set of the command line.
@@ -100,14 +105,30 @@ int main(int argc, char** argv) {
       std::fputs(kUsage, stdout);
       return firmware_app::kExitOk;
     } else if (a == "--hal" || a == "--world" || a == "--seed" || a == "--method" ||
-               a == "--submaps" || a == "--out") {
+               a == "--submaps" || a == "--out" || a == "--record") {
       if (i + 1 >= argc) {
         std::fprintf(stderr, "glossyd: %s needs a value\n%s", a.c_str(), kUsage);
         return firmware_app::kExitUsage;
       }
       const std::string v = argv[++i];
       if (a == "--hal") {
-        hal = v;
+        if (v == "dds") {
+          std::fprintf(stderr,
+                       "glossyd: --hal dds: the two-process DDS mission is not in this build yet "
+                       "(issue 13); sim and replay fly missions\n%s",
+                       kUsage);
+          return firmware_app::kExitUsage;
+        }
+        mission_sets.push_back("hal.backend=\"" + v + "\"");
+        if (v == "replay") {
+          if (i + 1 >= argc || std::string(argv[i + 1]).rfind("--", 0) == 0) {
+            std::fprintf(stderr, "glossyd: --hal replay needs the log to replay\n%s", kUsage);
+            return firmware_app::kExitUsage;
+          }
+          mission_sets.push_back("hal.replay_file=\"" + std::string(argv[++i]) + "\"");
+        }
+      } else if (a == "--record") {
+        record_log = v;
       } else if (a == "--out") {
         out_dir = v;
       } else if (a == "--world") {
@@ -124,11 +145,8 @@ int main(int argc, char** argv) {
       return firmware_app::kExitUsage;
     }
   }
-  if (hal != "sim") {
-    std::fprintf(stderr,
-                 "glossyd: --hal %s: only the simulator flies missions in this build (the "
-                 "threaded runtime for replay and DDS is issue 13)\n%s",
-                 hal.c_str(), kUsage);
+  if (!record_log.empty() && out_dir.empty()) {
+    std::fprintf(stderr, "glossyd: --record needs a mission (--out DIR)\n%s", kUsage);
     return firmware_app::kExitUsage;
   }
   for (std::string& s : mission_sets) config_args.load.overrides.push_back(std::move(s));
@@ -151,7 +169,8 @@ int main(int argc, char** argv) {
     action.sa_flags = SA_RESETHAND;
     sigaction(SIGINT, &action, nullptr);
     sigaction(SIGTERM, &action, nullptr);
-    std::fprintf(stderr, "glossyd: configuration %016" PRIx64 ", %s in %s, seed %llu, %s\n", hash,
+    std::fprintf(stderr, "glossyd: configuration %016" PRIx64 ", %s, %s in %s, seed %llu, %s\n",
+                 hash, std::string(config::HalBackendName(config.hal.backend)).c_str(),
                  std::string(config::PolicyMethodName(config.policy.method)).c_str(),
                  config.hal.world_file.c_str(), static_cast<unsigned long long>(config.hal.seed),
                  plan.FormatTable().c_str());
@@ -160,7 +179,13 @@ int main(int argc, char** argv) {
     options.progress = !quiet;
     options.time_scale = time_scale;
     options.linger_s = linger_s;
-    return firmware_app::RunSimMission(config, plan, options, g_stop);
+    options.record_log = record_log;
+    // A replay at the recorded speed (hal.replay_speed) is paced at 1x unless told otherwise.
+    if (config.hal.backend == config::HalBackend::kReplay &&
+        config.hal.replay_speed == config::ReplaySpeed::kRecorded && time_scale == 0) {
+      options.time_scale = 1.0;
+    }
+    return firmware_app::RunMission(config, plan, options, g_stop);
   }
   // Start-up ends here: the report is composed first, since composing it allocates.
   const std::string report = plan.FormatTable();

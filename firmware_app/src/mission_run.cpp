@@ -7,6 +7,7 @@
 #include <cstdarg>
 #include <cstdio>
 #include <filesystem>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -17,6 +18,10 @@
 #include "firmware_app/startup.hpp"
 #include "firmware_app/status_board.hpp"
 #include "geometry/projections.hpp"
+#include "hal/from_config.hpp"
+#include "hal/replay/command_check.hpp"
+#include "hal/replay/recorder.hpp"
+#include "hal/replay/replay_hal.hpp"
 #include "hal/sim/sim_hal.hpp"
 #include "hal/sim/world.hpp"
 #include "hal/sonar_geometry.hpp"
@@ -194,10 +199,37 @@ std::string Path(const std::string& dir, const char* name) {
   return (std::filesystem::path(dir) / name).string();
 }
 
+// Ground truth to the evaluation and, when recording, to the log.
+class TruthTee final : public hal::TruthSink {
+ public:
+  TruthTee(hal::TruthSink& a, hal::TruthSink* b) : a_(a), b_(b) {}
+  void OnTruePose(const hal::TruePose& p) override {
+    a_.OnTruePose(p);
+    if (b_ != nullptr) b_->OnTruePose(p);
+  }
+  void OnTrueScan(const hal::TrueScan& s) override {
+    a_.OnTrueScan(s);
+    if (b_ != nullptr) b_->OnTrueScan(s);
+  }
+
+ private:
+  hal::TruthSink& a_;
+  hal::TruthSink* b_;
+};
+
 }  // namespace
 
-int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
-                  const MissionRunOptions& options, const volatile std::sig_atomic_t& stop) {
+std::uint64_t MissionConfigHash(const config::Config& c) {
+  config::Config m = c;
+  const config::HalConfig defaults;
+  m.hal.backend = defaults.backend;
+  m.hal.replay_file = defaults.replay_file;
+  m.hal.replay_speed = defaults.replay_speed;
+  return config::ConfigHash(m);
+}
+
+int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRunOptions& options,
+               const volatile std::sig_atomic_t& stop) {
   const auto wall0 = WallClock::now();
   auto fail = [](const std::string& what) {
     std::fprintf(stderr, "glossyd: %s\n", what.c_str());
@@ -225,12 +257,66 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   if (Status s = pipeline.Init(po, plan, *vocabulary); !s.ok()) {
     return fail("refusing to start: " + std::string(s.c_str()));
   }
-  hal::sim::SimOptions so = hal::sim::SimOptionsFromConfig(c);
-  hal::sim::SimHal sim(world, so);
+  // The vehicle side: the simulator, or a recorded log replayed. Ground truth (the log's, when
+  // it has any) goes to the evaluation only, and to the recorder.
+  const bool replaying = c.hal.backend == config::HalBackend::kReplay;
+  if (c.hal.backend == config::HalBackend::kDds) {
+    return fail("hal.backend \"dds\": not in this build yet (issue 13); use sim or replay");
+  }
+  const std::uint64_t config_hash = MissionConfigHash(c);
+  hal::replay::Recorder recorder;
+  const bool recording = !options.record_log.empty();
+  if (recording) {
+    const hal::replay::LogHeader header{
+        hal::replay::kVersion, config_hash,
+        replaying ? hal::replay::LogSource::kReplay : hal::replay::LogSource::kSim};
+    if (Status s = recorder.Open(options.record_log, header); !s.ok()) {
+      return fail("--record: " + std::string(s.c_str()));
+    }
+  }
   hal::LatestTruth truth;
-  sim.SetTruthSink(&truth);
-  hal::SensorSource& sensors = sim;
-  hal::CommandSink& commands = sim;
+  TruthTee truth_tee(truth, recording ? &recorder : nullptr);
+  std::unique_ptr<hal::sim::SimHal> sim;
+  std::unique_ptr<hal::replay::ReplayHal> replay;
+  hal::replay::CommandCheck command_check;
+  bool config_matches_log = true;
+  if (replaying) {
+    hal::replay::ReplayOptions ro;
+    ro.validation = hal::ValidationFromConfig(c);
+    replay = std::make_unique<hal::replay::ReplayHal>(ro);
+    if (Status s = replay->Open(c.hal.replay_file); !s.ok()) return fail(s.c_str());
+    if (Status s = command_check.Open(c.hal.replay_file); !s.ok()) return fail(s.c_str());
+    replay->SetTruthSink(&truth_tee);
+    const std::uint64_t logged = replay->Reader().Header().config_hash;
+    config_matches_log = logged == config_hash;
+    if (!config_matches_log) {
+      std::fprintf(stderr,
+                   "glossyd: warning: %s was recorded with configuration %016" PRIx64
+                   ", this replay's is %016" PRIx64
+                   ": its decisions may differ (give the recording's --config, --set, --world, "
+                   "--seed, --method and --submaps)\n",
+                   c.hal.replay_file.c_str(), logged, config_hash);
+    }
+  } else {
+    sim = std::make_unique<hal::sim::SimHal>(world, hal::sim::SimOptionsFromConfig(c));
+    sim->SetTruthSink(&truth_tee);
+  }
+  hal::SensorSource& sensors = replaying ? static_cast<hal::SensorSource&>(*replay) : *sim;
+  hal::CommandSink& commands = replaying ? static_cast<hal::CommandSink&>(*replay) : *sim;
+  if (recording) {
+    sensors.SetObserver(&recorder);
+    commands.SetObserver(&recorder);
+  }
+  const std::string backend_name(config::HalBackendName(c.hal.backend));
+  std::uint64_t commands_refused = 0;
+  // Sends a command; a replay compares it with the log's.
+  auto send = [&](const hal::Trajectory& command) noexcept {
+    if (!commands.Send(command).ok()) {
+      ++commands_refused;
+      return;
+    }
+    if (replaying) command_check.Compare(command);
+  };
 
   // Evaluation storage, reserved now: a mission takes at most mission.submaps submaps of
   // scans_per_submap scans (plus the one being filled when it ends). It is not part of the
@@ -287,7 +373,8 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   std::uint64_t deadline_overruns = 0, status_version = 0;
   std::string end_reason = "submaps";
   bool ended = false;
-  std::int64_t last_stamp = 0;
+  std::int64_t first_stamp = 0, last_stamp = 0;
+  hal::VehicleStatus vehicle{};  // the vehicle's latest status report
   // After a back end: the heap bounds' use, the history and the top view (part of the back
   // end's time: it runs on the mission thread).
   auto fill_back_end_status = [&]() noexcept {
@@ -303,7 +390,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
     status::Snapshot& st = board.snapshot_draft;
     if (all) {
       pipeline.FillSnapshot(st);
-      st.mission.hal_backend.Set("sim");
+      st.mission.hal_backend.Set(backend_name);
       st.mission.target_submaps = static_cast<std::uint32_t>(c.mission.submaps);
       st.mission.deadline_s = deadline_s;
       st.mission.back_end_last_s = back_end_last_s;
@@ -314,14 +401,14 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
         st.mission.end_reason.Set(end_reason);
       }
       FillMemory(plan, st);
-      st.queue_count = 1;
-      st.queues[0].name.Set("sim.pending");
+      st.queue_count = sim ? 1 : 0;
+      if (sim) st.queues[0].name.Set("sim.pending");
     } else {
       pipeline.FillProgress(st);
       st.heap_allocations_after_seal = alloc::PostSealAllocations();
     }
     st.version = ++status_version;
-    st.queues[0].stats = sim.PendingStats();
+    if (sim) st.queues[0].stats = sim->PendingStats();
     FillStreams(sensors, last_stamp, st);
     board.snapshot.Publish(st);
     if (!all) return;
@@ -334,7 +421,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   publish(true);
 
   plan.Seal();
-  std::uint64_t per_scan_allocations = 0, truth_mismatches = 0, commands_refused = 0;
+  std::uint64_t per_scan_allocations = 0, truth_mismatches = 0;
   const std::int64_t max_sim_us = static_cast<std::int64_t>(c.mission.max_duration_s * 1e6);
   bool started = false;
   std::uint64_t samples = 0, scans_seen = 0;
@@ -346,7 +433,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       end_reason = "signal";
       break;
     }
-    if (sim.SimTimeUs() > max_sim_us) {
+    if (samples > 0 && last_stamp - first_stamp > max_sim_us) {
       end_reason = "max_duration";
       break;
     }
@@ -357,6 +444,11 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       // The per-scan path: the simulator's step, the front end and the evaluation record.
       const alloc::ScopedAllocationCounter count;
       const hal::NextResult r = sensors.Next(sample, 0);
+      if (r.outcome == hal::NextOutcome::kError) {
+        std::fprintf(stderr, "glossyd: %s (ending the mission)\n", r.status.c_str());
+        end_reason = "log_error";
+        break;
+      }
       if (r.outcome != hal::NextOutcome::kSample) {
         end_reason = "end_of_stream";
         break;
@@ -365,6 +457,8 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       is_scan = scan != nullptr;
       stamp = std::visit([](const auto& x) { return x.stamp_us; }, sample);
       last_stamp = stamp;
+      if (samples == 0) first_stamp = stamp;
+      if (const auto* status = std::get_if<hal::VehicleStatus>(&sample)) vehicle = *status;
       if (options.time_scale > 0) {
         // Paced: this sample is due (stamp - first stamp) / time_scale after the first.
         if (samples == 0) {
@@ -407,7 +501,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       if (is_scan && ++scans_seen % 10 == 0) publish(false);
       per_scan_allocations += count.allocations();
     }
-    if (sim.CurrentStatus().collisions > collision_list.size() &&
+    if (vehicle.collisions > collision_list.size() &&
         collision_list.size() < collision_list.capacity()) {
       collision_list.push_back({stamp, truth.Pose().pose});  // evaluation only: the sim's truth
     }
@@ -420,7 +514,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
         end_reason = "back_end_error";
         break;
       }
-      if (b->send && !commands.Send(b->command).ok()) ++commands_refused;
+      if (b->send) send(b->command);
     }
     if (!closed) continue;
     const auto back_end0 = WallClock::now();
@@ -437,7 +531,8 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
       break;
     }
     u_r_history.push_back(pipeline.LastUr());
-    if (b->send && !commands.Send(b->command).ok()) ++commands_refused;
+    if (b->send) send(b->command);
+    if (recording) (void)recorder.Flush();  // a killed mission leaves its log to here
     if (options.progress) {
       const double wall = std::chrono::duration<double>(WallClock::now() - wall0).count();
       std::fprintf(stderr,
@@ -447,7 +542,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
                    pipeline.LastUr(), std::string(policy::ActionName(b->action)).c_str(),
                    static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
                    static_cast<unsigned long long>(pipeline.Loops().Stats().attempted), wall,
-                   static_cast<double>(sim.SimTimeUs()) * 1e-6);
+                   static_cast<double>(last_stamp - first_stamp) * 1e-6);
     }
     if (b->action == policy::Action::kComplete) {
       end_reason = "exploration_complete";
@@ -514,7 +609,7 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
   for (double u : u_r_history) u_r_mean += u;
   if (!u_r_history.empty()) u_r_mean /= static_cast<double>(u_r_history.size());
   const mapping::MapCounts& counts = pipeline.Map().Counts();
-  const hal::VehicleStatus& vs = sim.CurrentStatus();
+  const hal::VehicleStatus& vs = vehicle;
 
   std::string metrics = "{";
   AppendFormat(metrics, "\"method\":\"%s\",\"world\":\"%s\",\"seed\":%llu,\"submaps\":%u,",
@@ -611,6 +706,55 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
     }
     written.push_back(s);
   }
+  if (recording) {
+    Status s = recorder.Close();
+    if (s.ok()) {
+      std::fprintf(stderr, "glossyd: recorded %llu records (%llu bytes) in %s\n",
+                   static_cast<unsigned long long>(recorder.Stats().records),
+                   static_cast<unsigned long long>(recorder.Stats().bytes),
+                   options.record_log.c_str());
+    } else {
+      s = Status::Error(s.code(), "--record: %s", s.c_str());
+    }
+    written.push_back(s);
+  }
+  if (replaying) {
+    // The decisions against the log's commands: every difference counted, the first in words.
+    command_check.Finish();
+    const hal::replay::CommandCheckStats& k = command_check.Stats();
+    const std::string first = command_check.FirstDifference();
+    const Status& read_error = replay->Reader().Error();
+    std::string report = "{\"log\":\"" + Escaped(c.hal.replay_file) + "\",";
+    AppendFormat(report,
+                 "\"recorded_config_hash\":\"%016" PRIx64 "\",\"config_hash\":\"%016" PRIx64
+                 "\",\"config_matches_log\":%s,\"samples\":%llu,\"skipped_records\":%llu,",
+                 replay->Reader().Header().config_hash, config_hash,
+                 config_matches_log ? "true" : "false", static_cast<unsigned long long>(samples),
+                 static_cast<unsigned long long>(replay->Skipped()));
+    AppendFormat(
+        report,
+        "\"commands\":{\"sent\":%llu,\"matched\":%llu,\"differing\":%llu,"
+        "\"unsent\":%llu,\"first_difference\":",
+        static_cast<unsigned long long>(k.sent), static_cast<unsigned long long>(k.matched),
+        static_cast<unsigned long long>(k.differing), static_cast<unsigned long long>(k.unsent));
+    report += first.empty() ? "null" : "\"" + Escaped(first) + "\"";
+    report += "},\"log_error\":";
+    report += read_error.ok() ? "null" : "\"" + Escaped(read_error.c_str()) + "\"";
+    report += "}\n";
+    written.push_back(WriteFileAtomically(Path(dir, "replay.json"), report));
+    if (k.differing == 0) {
+      std::fprintf(stderr, "glossyd: replay: all %llu commands sent are the log's\n",
+                   static_cast<unsigned long long>(k.sent));
+    } else {
+      std::fprintf(stderr, "glossyd: replay: %llu of %llu commands sent differ from the log; %s\n",
+                   static_cast<unsigned long long>(k.differing),
+                   static_cast<unsigned long long>(k.sent), first.c_str());
+    }
+    if (k.unsent > 0) {
+      std::fprintf(stderr, "glossyd: replay: the log has %llu more commands than were sent\n",
+                   static_cast<unsigned long long>(k.unsent));
+    }
+  }
   int code = kExitOk;
   for (const Status& s : written) {
     if (!s.ok()) {
@@ -619,18 +763,20 @@ int RunSimMission(const config::Config& c, alloc::MemoryPlan& plan,
     }
   }
   std::printf(
-      "{\"method\":\"%s\",\"world\":\"%s\",\"seed\":%llu,\"submaps\":%u,\"end\":\"%s\","
+      "{\"hal\":\"%s\",\"method\":\"%s\",\"world\":\"%s\",\"seed\":%llu,\"submaps\":%u,"
+      "\"end\":\"%s\","
       "\"cloud_to_cloud_mean_m\":%s,\"loop_closures\":%llu,\"wrong_loop_closures\":%llu,"
       "\"revisits\":%llu,\"final_u_r\":%s,\"collisions\":%u,\"per_scan_heap_allocations\":%llu,"
-      "\"out\":\"%s\",\"wall_s\":%.2f}\n",
-      std::string(config::PolicyMethodName(c.policy.method)).c_str(), Escaped(world.name).c_str(),
-      static_cast<unsigned long long>(c.hal.seed), pipeline.Submaps(), end_reason.c_str(),
-      c2c.ok() ? Num(c2c->mean_m).c_str() : "null",
+      "\"commands_differing\":%s,\"out\":\"%s\",\"wall_s\":%.2f}\n",
+      backend_name.c_str(), std::string(config::PolicyMethodName(c.policy.method)).c_str(),
+      Escaped(world.name).c_str(), static_cast<unsigned long long>(c.hal.seed), pipeline.Submaps(),
+      end_reason.c_str(), c2c.ok() ? Num(c2c->mean_m).c_str() : "null",
       static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
       static_cast<unsigned long long>(wrong),
       static_cast<unsigned long long>(pipeline.Policy().Revisits()), Num(pipeline.LastUr()).c_str(),
-      vs.collisions, static_cast<unsigned long long>(per_scan_allocations), Escaped(dir).c_str(),
-      wall_s);
+      vs.collisions, static_cast<unsigned long long>(per_scan_allocations),
+      replaying ? std::to_string(command_check.Stats().differing).c_str() : "null",
+      Escaped(dir).c_str(), wall_s);
   std::fflush(stdout);
   ended = true;  // the outputs are written
   fill_back_end_status();

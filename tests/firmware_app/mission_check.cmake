@@ -8,6 +8,8 @@
 #   safe       every mission in DIRS ran at least MIN_SUBMAPS submaps, reported no collision and
 #              no heap allocation on the per-scan path
 #   identical  DIRS = a|b: events.jsonl, graph.g2o and metrics.json are byte-identical
+#   replayed   DIRS = one replayed mission: replay.json says its configuration is the log's and
+#              every command sent (at least one) is the log's, none left unsent, no log error
 #   scaling    DIRS = one mission of at least 25 submaps: the front end's median time per scan in
 #              submaps 20–25 is within 1.5x of that in submaps 1–5
 string(REPLACE "|" ";" dirs "${DIRS}")
@@ -136,6 +138,20 @@ elseif(MODE STREQUAL "identical")
     endif()
     message(STATUS "${file}: identical (${ha})")
   endforeach()
+elseif(MODE STREQUAL "replayed")
+  list(GET dirs 0 dir)
+  read_json("${dir}" replay.json r)
+  string(JSON matches GET "${r}" config_matches_log)
+  string(JSON sent GET "${r}" commands sent)
+  string(JSON matched GET "${r}" commands matched)
+  string(JSON differing GET "${r}" commands differing)
+  string(JSON unsent GET "${r}" commands unsent)
+  string(JSON log_error TYPE "${r}" log_error)
+  if(NOT matches STREQUAL "ON" OR sent LESS 1 OR NOT matched EQUAL sent OR NOT differing EQUAL 0
+     OR NOT unsent EQUAL 0 OR NOT log_error STREQUAL "NULL")
+    message(FATAL_ERROR "${dir}: the replay is not the recording's:\n${r}")
+  endif()
+  message(STATUS "${dir}: ${matched} of ${sent} commands are the log's")
 elseif(MODE STREQUAL "scaling")
   list(GET dirs 0 dir)
   read_json("${dir}" timings.json t)

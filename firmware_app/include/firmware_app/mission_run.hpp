@@ -1,15 +1,17 @@
 // SPDX-License-Identifier: MIT
-// A whole simulated mission in lockstep (glossyd --hal sim): the simulator steps only when the
-// pipeline asks for the next sample, and the back end finishes before simulated time goes on,
-// so the mission is a function of (configuration, world, seed). The simulator's ground truth
-// goes to evaluation code here, never to the pipeline. Outputs (docs/mission-outputs.md), each
-// written to a temporary name and renamed: map.ply, map_truth.ply, map.bt,
-// trajectory_{estimated,deadreckoning,truth}.tum, graph.g2o, events.jsonl, metrics.json and
+// A whole mission in lockstep (glossyd --hal sim | replay): the simulator (or the log) steps
+// only when the pipeline asks for the next sample, and the back end finishes before the
+// mission's time goes on, so a simulated mission is a function of (configuration, world, seed)
+// and a replay of a log reproduces the mission that recorded it. Ground truth (the simulator's,
+// or the log's) goes to evaluation code here, never to the pipeline. Outputs
+// (docs/mission-outputs.md), each written to a temporary name and renamed: map.ply, map_truth.ply,
+// map.bt, trajectory_{estimated,deadreckoning,truth}.tum, graph.g2o, events.jsonl, metrics.json and
 // timings.json (wall-clock figures, kept apart so that metrics.json is reproducible byte for
 // byte).
 #pragma once
 
 #include <csignal>
+#include <cstdint>
 #include <string>
 
 #include "alloc/memory_plan.hpp"
@@ -26,15 +28,25 @@ struct MissionRunOptions {
   double time_scale = 0;
   /// After the mission, keep the status server up this long (SIGINT/SIGTERM ends it sooner).
   double linger_s = 0;
+  /// When set, every sample received, command sent and item of ground truth is written to
+  /// this log (docs/log-format.md), flushed after each submap.
+  std::string record_log;
 };
 
-/// Runs the mission of `config` (hal.world_file, hal.seed, policy.method, mission.submaps) with
+/// The configuration's hash with the backend's own fields (hal.backend, hal.replay_file,
+/// hal.replay_speed) at their defaults: what glossyd writes in a log's header, so that a replay
+/// of the recording's configuration has the same hash.
+[[nodiscard]] std::uint64_t MissionConfigHash(const config::Config& config);
+
+/// Runs the mission of `config` (hal.backend sim or replay, hal.world_file, hal.seed,
+/// hal.replay_file, policy.method, mission.submaps) with
 /// memory from `plan` (planned by PlanMemory and reserved, not yet sealed: the run seals it
 /// once everything is set up). Ends after mission.submaps submaps, when exploration is
 /// complete, after mission.max_duration_s of simulated time, or when `stop` becomes non-zero
 /// (SIGINT, SIGTERM); writes its outputs in every case. Returns the process exit code (0, or 1
-/// when set-up or writing failed, with the reason on stderr).
-int RunSimMission(const config::Config& config, alloc::MemoryPlan& plan,
-                  const MissionRunOptions& options, const volatile std::sig_atomic_t& stop);
+/// when set-up or writing failed, with the reason on stderr). A replay compares every command
+/// it sends with the log's and writes replay.json (docs/mission-outputs.md).
+int RunMission(const config::Config& config, alloc::MemoryPlan& plan,
+               const MissionRunOptions& options, const volatile std::sig_atomic_t& stop);
 
 }  // namespace glossy::firmware_app

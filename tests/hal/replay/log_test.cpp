@@ -12,6 +12,7 @@
 
 #include "alloc/crc32.hpp"
 #include "hal/from_config.hpp"
+#include "hal/replay/command_check.hpp"
 #include "hal/replay/recorder.hpp"
 #include "hal/replay/replay_hal.hpp"
 #include "sim_support.hpp"
@@ -549,6 +550,105 @@ TEST(HostileLog, WriteLogsForTheCliTests) {
     }
     ASSERT_TRUE(rec.Close().ok());
   }
+}
+
+// A log of three commands (and a sample between them, which CommandCheck skips).
+std::string CommandLog(const std::string& name, std::vector<hal::Trajectory>& commands) {
+  const std::string path = TempPath(name);
+  Recorder rec;
+  EXPECT_TRUE(rec.Open(path, {kVersion, 0, LogSource::kSim}).ok());
+  for (std::uint32_t k = 0; k < 3; ++k) {
+    hal::Trajectory t;
+    t.stamp_us = 1000 * (k + 1);
+    t.id = k + 1;
+    t.count = 2;
+    t.waypoints[0] = {1.0 * k, 0.5, 1.0, 0.3, 0.2};
+    t.waypoints[1] = {2.0 * k, -0.5, 1.5, -0.3, 0.0};
+    rec.OnCommand(t);
+    hal::DepthSample d;
+    d.stamp_us = t.stamp_us + 1;
+    d.pressure_pa = 110000;
+    rec.OnSample(d);
+    commands.push_back(t);
+  }
+  EXPECT_TRUE(rec.Close().ok());
+  return path;
+}
+
+TEST(CommandCheck, TheLogsOwnCommandsMatch) {
+  std::vector<hal::Trajectory> logged;
+  const std::string path = CommandLog("commands_same.log", logged);
+  CommandCheck check;
+  ASSERT_TRUE(check.Open(path).ok());
+  for (const hal::Trajectory& t : logged) check.Compare(t);
+  check.Finish();
+  EXPECT_EQ(check.Stats().sent, 3U);
+  EXPECT_EQ(check.Stats().matched, 3U);
+  EXPECT_EQ(check.Stats().differing, 0U);
+  EXPECT_EQ(check.Stats().unsent, 0U);
+  EXPECT_STREQ(check.FirstDifference(), "");
+  EXPECT_TRUE(check.ReadError().ok());
+}
+
+TEST(CommandCheck, NamesTheFirstDifferenceAndCountsEveryOne) {
+  std::vector<hal::Trajectory> logged;
+  const std::string path = CommandLog("commands_differ.log", logged);
+  CommandCheck check;
+  ASSERT_TRUE(check.Open(path).ok());
+  hal::Trajectory moved = logged[1];
+  moved.waypoints[1].y_m = -0.25;
+  hal::Trajectory shorter = logged[2];
+  shorter.count = 1;
+  check.Compare(logged[0]);
+  check.Compare(moved);
+  check.Compare(shorter);
+  check.Compare(logged[2]);  // one more than the log has
+  EXPECT_EQ(check.Stats().sent, 4U);
+  EXPECT_EQ(check.Stats().matched, 1U);
+  EXPECT_EQ(check.Stats().differing, 3U);
+  EXPECT_STREQ(check.FirstDifference(),
+               "command 2: (id 2) waypoint 1 y_m is -0.5 in the log, -0.25 sent");
+}
+
+TEST(CommandCheck, CountsTheLogsCommandsNeverSent) {
+  std::vector<hal::Trajectory> logged;
+  const std::string path = CommandLog("commands_unsent.log", logged);
+  CommandCheck check;
+  ASSERT_TRUE(check.Open(path).ok());
+  check.Compare(logged[0]);
+  check.Finish();
+  EXPECT_EQ(check.Stats().matched, 1U);
+  EXPECT_EQ(check.Stats().unsent, 2U);
+}
+
+TEST(CommandCheck, ADamagedLogEndsTheComparisonWithItsError) {
+  std::vector<hal::Trajectory> logged;
+  const std::string path = CommandLog("commands_damaged.log", logged);
+  std::vector<std::byte> bytes = ReadAll(path);
+  bytes.resize(bytes.size() - 3);  // the last record (a depth sample) is cut
+  WriteAll(path, bytes);
+  CommandCheck check;
+  ASSERT_TRUE(check.Open(path).ok());
+  for (const hal::Trajectory& t : logged) check.Compare(t);
+  hal::Trajectory extra = logged[2];
+  extra.id = 9;
+  check.Compare(extra);
+  EXPECT_EQ(check.Stats().matched, 3U);
+  EXPECT_EQ(check.Stats().differing, 1U);
+  EXPECT_FALSE(check.ReadError().ok());
+  EXPECT_NE(std::string(check.FirstDifference())
+                .find("command 4: id 9 sent, but the log has no "
+                      "more commands ("),
+            std::string::npos)
+      << check.FirstDifference();
+  EXPECT_NE(std::string(check.FirstDifference()).find("truncated"), std::string::npos);
+}
+
+TEST(CommandCheck, AMissingLogIsRefusedByName) {
+  CommandCheck check;
+  const Status s = check.Open(TempPath("no_such_commands.log"));
+  ASSERT_FALSE(s.ok());
+  EXPECT_NE(std::string(s.c_str()).find("no_such_commands.log"), std::string::npos) << s.c_str();
 }
 
 }  // namespace
