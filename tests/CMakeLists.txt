@@ -20,6 +20,12 @@ glossy_add_gtest(NAME status_tests LABEL unit
   SOURCES status/publisher_test.cpp support/gtest_main.cpp
   LIBS glossy_status)
 
+# The HAL thread (glossyd's runtime), against the simulator driven inline; also built under
+# ThreadSanitizer by .ci/run.
+glossy_add_gtest(NAME hal_thread_tests LABEL unit
+  SOURCES firmware_app/hal_thread_test.cpp support/gtest_main.cpp
+  LIBS glossy_runtime glossy_hal_sim glossy_hal_replay glossy_config)
+
 glossy_add_gtest(NAME web_render_tests LABEL unit
   SOURCES web/render_test.cpp support/gtest_main.cpp
   LIBS glossy_web nlohmann_json::nlohmann_json)
@@ -229,6 +235,24 @@ foreach(t "Dds/HalContract/0.*:functional:120" "DdsConfig.*:functional:60"
   add_test(NAME ${name} COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns_run.sh
            $<TARGET_FILE:dds_tests> --gtest_filter=${filter})
   set_tests_properties(${name} PROPERTIES LABELS ${label} TIMEOUT ${timeout} SKIP_RETURN_CODE 77)
+endforeach()
+
+# glossyd's two-process mission over DDS (the vehicle is `glossy sim --dds`), in the loopback-only
+# namespace: 3 submaps at 2x (a 5 s deadline) with nothing dropped and every deadline met; then
+# a vehicle that restarts mid-mission, at 4x (exit 77: skipped where no namespace can be made).
+foreach(t "mission:3:2:0" "mission_restart:4:4:1")
+  string(REPLACE ":" ";" parts "${t}")
+  list(GET parts 0 name)
+  list(GET parts 1 submaps)
+  list(GET parts 2 scale)
+  list(GET parts 3 restart)
+  add_test(NAME dds.${name}
+           COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns_run.sh
+                   ${CMAKE_CURRENT_SOURCE_DIR}/firmware_app/dds_mission.sh $<TARGET_FILE:glossy>
+                   $<TARGET_FILE:glossyd> ${CMAKE_BINARY_DIR}/dds-missions/${name} ${submaps}
+                   ${scale} ${restart}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(dds.${name} PROPERTIES LABELS system TIMEOUT 180 SKIP_RETURN_CODE 77)
 endforeach()
 
 # libFuzzer targets, one per input parser (clang only: configure with CXX=clang++

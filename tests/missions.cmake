@@ -59,6 +59,9 @@ glossy_add_mission_check(per_scan_time_flat scaling MISSIONS tank_ours_2_long)
 glossy_add_mission(tank_ours_7_a ${tank} ours 7 6 --record ${glossy_mission_dir}/tank_ours_7_a.log)
 glossy_add_mission(tank_ours_7_b ${tank} ours 7 6)
 glossy_add_mission_check(reproducible identical MISSIONS tank_ours_7_a tank_ours_7_b)
+# The HAL thread in lockstep (the default) gives the mission of the single-threaded reference.
+glossy_add_mission(tank_ours_7_single ${tank} ours 7 6 --single-thread)
+glossy_add_mission_check(threads_identical identical MISSIONS tank_ours_7_a tank_ours_7_single)
 
 # Replay (issue 13): the recorded mission flown again from its log gives the same events, graph
 # and metrics, and sends the log's commands; another method on the same log is told apart.
@@ -106,8 +109,9 @@ glossy_add_cli_test(glossyd.mission_bad_method functional EXIT 1
 glossy_add_cli_test(glossyd.mission_missing_world functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --world nowhere.json --out ${glossy_mission_dir}/missing_world
   REGEX "nowhere.json")
-glossy_add_cli_test(glossyd.mission_other_hal functional EXIT 2
-  COMMAND $<TARGET_FILE:glossyd> --hal dds --out ${glossy_mission_dir}/dds REGEX "--hal dds: the two-process DDS mission is not in this build yet")
+glossy_add_cli_test(glossyd.mission_unknown_hal functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --hal moon --out ${glossy_mission_dir}/moon
+  REGEX "hal.backend: expected one of sim, replay, dds")
 glossy_add_cli_test(glossyd.replay_needs_log functional EXIT 2
   COMMAND $<TARGET_FILE:glossyd> --hal replay --out ${glossy_mission_dir}/replay_no_log
   REGEX "--hal replay needs the log to replay")

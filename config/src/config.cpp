@@ -51,6 +51,7 @@ void VisitFields(Config_& c, V& v) {
   v.Integer("queues.attitude_depth", c.queues.attitude_depth, 1, 65536);
   v.Integer("queues.depth_depth", c.queues.depth_depth, 1, 65536);
   v.Integer("queues.sonar_depth", c.queues.sonar_depth, 1, 65536);
+  v.Integer("queues.status_depth", c.queues.status_depth, 1, 65536);
   v.Integer("queues.command_depth", c.queues.command_depth, 1, 65536);
   v.Integer("queues.submap_depth", c.queues.submap_depth, 1, 65536);
 
@@ -113,6 +114,7 @@ void VisitFields(Config_& c, V& v) {
 
   v.Integer("mission.submaps", c.mission.submaps, 1, 100000);
   v.Real("mission.max_duration_s", c.mission.max_duration_s, 1.0, 1e7);
+  v.Real("mission.silence_timeout_s", c.mission.silence_timeout_s, 0.1, 86400.0);
 
   v.Choice("hal.backend", c.hal.backend, kBackendNames);
   v.Text("hal.world_file", c.hal.world_file);

@@ -18,9 +18,9 @@
 namespace {
 
 constexpr const char* kUsage =
-    "usage: glossyd [--hal sim | --hal replay LOG] [--world FILE] [--seed N] [--method M]\n"
+    "usage: glossyd [--hal sim | replay LOG | dds] [--world FILE] [--seed N] [--method M]\n"
     "               [--submaps N] [--out DIR] [--record LOG] [--realtime | --time-scale F]\n"
-    "               [--linger S] [--config FILE]\n"
+    "               [--linger S] [--single-thread] [--config FILE]\n"
     "               [--set path=value]... [--print-config] [--quiet] [--help]\n"
     "\n"
     "Starts Glossy on the embedded default configuration, overridden by FILE and by each\n"
@@ -33,14 +33,19 @@ constexpr const char* kUsage =
     "  --hal replay LOG  replay a log recorded with --record (hal.replay_file): the mission is\n"
     "                  flown again from its samples and every command is compared with the log's\n"
     "                  (replay.json); give it the recording's configuration options\n"
+    "  --hal dds       the vehicle over Cyclone DDS (hal.dds_config_file, loopback only): a\n"
+    "                  separate process such as 'glossy sim --dds' (docs/runtime.md)\n"
     "  --record LOG    write every sample received, command sent and ground truth to LOG\n"
     "  --world FILE    hal.world_file (default config/worlds/tank.json)\n"
     "  --seed N        hal.seed\n"
     "  --method M      policy.method: ours, no_revisit, random_revisit or dead_reckoning\n"
     "  --submaps N     mission.submaps: end after N submaps (default 25)\n"
     "  --realtime      pace the simulator at wall-clock speed, as a vehicle delivers data\n"
-    "  --time-scale F  pace it at F times wall-clock speed (0.001 <= F <= 1000)\n"
+    "  --time-scale F  pace it at F times wall-clock speed (0.001 <= F <= 1000); with --hal dds,\n"
+    "                  how fast the vehicle runs (for the back end's deadline)\n"
     "  --linger S      keep the status server up S seconds after the mission (0 <= S <= 86400)\n"
+    "  --single-thread drive the backend from the mission thread (the reference for the HAL\n"
+    "                  thread, which otherwise runs it: docs/runtime.md)\n"
     "  --quiet         no progress line per submap\n"
     "  --print-config  print the effective configuration as JSON and exit\n"
     "While a mission flies, the status server (web.*, default http://127.0.0.1:8080/) shows it\n"
@@ -65,7 +70,7 @@ int main(int argc, char** argv) {
   std::setvbuf(stdout, stdout_buffer, _IOLBF, sizeof stdout_buffer);
 
   firmware_app::ConfigArgs config_args;
-  bool print_config = false, quiet = false;
+  bool print_config = false, quiet = false, single_thread = false;
   std::string out_dir, record_log;
   double time_scale = 0, linger_s = 0;
   // Mission options are configuration values: they enter the configuration (and its hash) as
@@ -83,6 +88,8 @@ int main(int argc, char** argv) {
       print_config = true;
     } else if (a == "--quiet") {
       quiet = true;
+    } else if (a == "--single-thread") {
+      single_thread = true;
     } else if (a == "--realtime") {
       time_scale = 1.0;
     } else if (a == "--time-scale" || a == "--linger") {
@@ -112,13 +119,6 @@ int main(int argc, char** argv) {
       }
       const std::string v = argv[++i];
       if (a == "--hal") {
-        if (v == "dds") {
-          std::fprintf(stderr,
-                       "glossyd: --hal dds: the two-process DDS mission is not in this build yet "
-                       "(issue 13); sim and replay fly missions\n%s",
-                       kUsage);
-          return firmware_app::kExitUsage;
-        }
         mission_sets.push_back("hal.backend=\"" + v + "\"");
         if (v == "replay") {
           if (i + 1 >= argc || std::string(argv[i + 1]).rfind("--", 0) == 0) {
@@ -180,6 +180,7 @@ int main(int argc, char** argv) {
     options.time_scale = time_scale;
     options.linger_s = linger_s;
     options.record_log = record_log;
+    options.threads = !single_thread;
     // A replay at the recorded speed (hal.replay_speed) is paced at 1x unless told otherwise.
     if (config.hal.backend == config::HalBackend::kReplay &&
         config.hal.replay_speed == config::ReplaySpeed::kRecorded && time_scale == 0) {

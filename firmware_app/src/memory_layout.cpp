@@ -5,6 +5,7 @@
 #include <string>
 
 #include "alloc/spsc_queue.hpp"
+#include "firmware_app/hal_thread.hpp"
 #include "firmware_app/status_board.hpp"
 #include "hal/dds/dds_hal.hpp"
 #include "hal/messages.hpp"
@@ -12,38 +13,15 @@
 
 namespace glossy::firmware_app {
 
-// The basis of a queue line: SpscQueue's own size for the configured depth.
-template <class T>
-std::string QueueBasis(const char* depth_key) {
-  return std::string("SpscQueue::RequiredBytes(") + depth_key + "), " + std::to_string(sizeof(T)) +
-         " B items";
-}
-
 Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
-  const auto& q = c.queues;
-  struct Line {
-    const char* name;
-    std::size_t bytes;
-    std::string basis;
-  };
-  // The queues between the threads of the runtime (issue 13) and the submap hand-over.
-  const Line lines[] = {
-      {"queue.dvl", alloc::SpscQueue<hal::DvlSample>::RequiredBytes(q.dvl_depth),
-       QueueBasis<hal::DvlSample>("queues.dvl_depth")},
-      {"queue.attitude", alloc::SpscQueue<hal::AttitudeSample>::RequiredBytes(q.attitude_depth),
-       QueueBasis<hal::AttitudeSample>("queues.attitude_depth")},
-      {"queue.depth", alloc::SpscQueue<hal::DepthSample>::RequiredBytes(q.depth_depth),
-       QueueBasis<hal::DepthSample>("queues.depth_depth")},
-      {"queue.sonar", alloc::SpscQueue<hal::SonarScan>::RequiredBytes(q.sonar_depth),
-       QueueBasis<hal::SonarScan>("queues.sonar_depth")},
-      {"queue.commands", alloc::SpscQueue<hal::Trajectory>::RequiredBytes(q.command_depth),
-       QueueBasis<hal::Trajectory>("queues.command_depth")},
-      {"queue.submaps", alloc::SpscQueue<std::uint32_t>::RequiredBytes(q.submap_depth),
-       QueueBasis<std::uint32_t>("queues.submap_depth")},
-  };
-  for (const Line& line : lines) {
-    GLOSSY_RETURN_IF_ERROR(plan.Add(line.name, line.bytes, line.basis));
-  }
+  // The queues between glossyd's HAL thread and its mission thread (docs/runtime.md), and the
+  // submap hand-over between the front and back ends (not yet used: both run on the mission
+  // thread).
+  GLOSSY_RETURN_IF_ERROR(
+      HalThread::AddToPlan(HalThreadOptionsFromConfig(c, HalPace::kLockstep, 0), plan));
+  GLOSSY_RETURN_IF_ERROR(plan.Add(
+      "queue.submaps", alloc::SpscQueue<std::uint32_t>::RequiredBytes(c.queues.submap_depth),
+      "SpscQueue::RequiredBytes(queues.submap_depth), 4 B items"));
   // Every component of the mission, each by its own RequiredBytes (sizes do not depend on
   // where the mission starts).
   GLOSSY_RETURN_IF_ERROR(mission::Pipeline::AddToPlan(

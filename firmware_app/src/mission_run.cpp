@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "firmware_app/mission_run.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <cinttypes>
 #include <cmath>
@@ -15,9 +16,11 @@
 #include "alloc/allocation_counter.hpp"
 #include "firmware_app/append_format.hpp"
 #include "firmware_app/evaluation.hpp"
+#include "firmware_app/hal_thread.hpp"
 #include "firmware_app/startup.hpp"
 #include "firmware_app/status_board.hpp"
 #include "geometry/projections.hpp"
+#include "hal/dds/dds_hal.hpp"
 #include "hal/from_config.hpp"
 #include "hal/replay/command_check.hpp"
 #include "hal/replay/recorder.hpp"
@@ -35,6 +38,9 @@ namespace glossy::firmware_app {
 namespace {
 
 using WallClock = std::chrono::steady_clock;
+
+// Longest wait for a sample before the mission loop looks at its stop flag again.
+constexpr std::int64_t kNextTimeoutUs = 100000;
 
 // A JSON number: finite values as %.9g, anything else as null.
 std::string Num(double v) {
@@ -61,6 +67,14 @@ std::string Escaped(std::string_view s) {
     }
   }
   return out;
+}
+
+// The q-quantile (nearest rank) of `values`; NaN (null in JSON) when there are none.
+double Percentile(std::vector<double> values, double q) {
+  if (values.empty()) return std::nan("");
+  std::sort(values.begin(), values.end());
+  const auto rank = static_cast<std::size_t>(std::ceil(q * static_cast<double>(values.size())));
+  return values[std::min(values.size(), std::max<std::size_t>(rank, 1)) - 1];
 }
 
 std::string Xyh(const Eigen::Vector3d& v) {
@@ -220,11 +234,17 @@ class TruthTee final : public hal::TruthSink {
 }  // namespace
 
 std::uint64_t MissionConfigHash(const config::Config& c) {
+  // What cannot change a lockstep mission's decisions is left out: the backend's own fields, the
+  // status server, the memory budget, the queues' depths and the silence timeout.
   config::Config m = c;
-  const config::HalConfig defaults;
-  m.hal.backend = defaults.backend;
-  m.hal.replay_file = defaults.replay_file;
-  m.hal.replay_speed = defaults.replay_speed;
+  const config::Config defaults;
+  m.hal.backend = defaults.hal.backend;
+  m.hal.replay_file = defaults.hal.replay_file;
+  m.hal.replay_speed = defaults.hal.replay_speed;
+  m.web = defaults.web;
+  m.memory = defaults.memory;
+  m.queues = defaults.queues;
+  m.mission.silence_timeout_s = defaults.mission.silence_timeout_s;
   return config::ConfigHash(m);
 }
 
@@ -257,27 +277,26 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   if (Status s = pipeline.Init(po, plan, *vocabulary); !s.ok()) {
     return fail("refusing to start: " + std::string(s.c_str()));
   }
-  // The vehicle side: the simulator, or a recorded log replayed. Ground truth (the log's, when
-  // it has any) goes to the evaluation only, and to the recorder.
+  // The vehicle side: the simulator, a recorded log replayed, or the vehicle over DDS. Ground
+  // truth (the simulator's, or the log's when it has any) goes to the evaluation only, and to
+  // the recorder.
   const bool replaying = c.hal.backend == config::HalBackend::kReplay;
-  if (c.hal.backend == config::HalBackend::kDds) {
-    return fail("hal.backend \"dds\": not in this build yet (issue 13); use sim or replay");
-  }
+  const bool live = c.hal.backend == config::HalBackend::kDds;
   const std::uint64_t config_hash = MissionConfigHash(c);
   hal::replay::Recorder recorder;
   const bool recording = !options.record_log.empty();
   if (recording) {
-    const hal::replay::LogHeader header{
-        hal::replay::kVersion, config_hash,
-        replaying ? hal::replay::LogSource::kReplay : hal::replay::LogSource::kSim};
+    const hal::replay::LogHeader header{hal::replay::kVersion, config_hash,
+                                        replaying ? hal::replay::LogSource::kReplay
+                                        : live    ? hal::replay::LogSource::kDds
+                                                  : hal::replay::LogSource::kSim};
     if (Status s = recorder.Open(options.record_log, header); !s.ok()) {
       return fail("--record: " + std::string(s.c_str()));
     }
   }
-  hal::LatestTruth truth;
-  TruthTee truth_tee(truth, recording ? &recorder : nullptr);
   std::unique_ptr<hal::sim::SimHal> sim;
   std::unique_ptr<hal::replay::ReplayHal> replay;
+  std::unique_ptr<hal::dds::DdsHal> dds;
   hal::replay::CommandCheck command_check;
   bool config_matches_log = true;
   if (replaying) {
@@ -286,7 +305,6 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     replay = std::make_unique<hal::replay::ReplayHal>(ro);
     if (Status s = replay->Open(c.hal.replay_file); !s.ok()) return fail(s.c_str());
     if (Status s = command_check.Open(c.hal.replay_file); !s.ok()) return fail(s.c_str());
-    replay->SetTruthSink(&truth_tee);
     const std::uint64_t logged = replay->Reader().Header().config_hash;
     config_matches_log = logged == config_hash;
     if (!config_matches_log) {
@@ -297,25 +315,55 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
                    "--seed, --method and --submaps)\n",
                    c.hal.replay_file.c_str(), logged, config_hash);
     }
+  } else if (live) {
+    // The vehicle is another process (glossy sim --dds, or the HAUV's bridge) on the loopback
+    // configuration; its stream buffers are the plan's hal.dds line.
+    dds = std::make_unique<hal::dds::DdsHal>(hal::dds::DdsOptionsFromConfig(c));
+    alloc::Arena* arena = plan.Get("hal.dds");
+    if (arena == nullptr) return fail("refusing to start: the memory plan has no hal.dds line");
+    if (Status s = dds->Open(*arena); !s.ok()) return fail(s.c_str());
   } else {
     sim = std::make_unique<hal::sim::SimHal>(world, hal::sim::SimOptionsFromConfig(c));
-    sim->SetTruthSink(&truth_tee);
   }
-  hal::SensorSource& sensors = replaying ? static_cast<hal::SensorSource&>(*replay) : *sim;
-  hal::CommandSink& commands = replaying ? static_cast<hal::CommandSink&>(*replay) : *sim;
+  hal::SensorSource& sensors = replaying ? static_cast<hal::SensorSource&>(*replay)
+                               : live    ? static_cast<hal::SensorSource&>(*dds)
+                                         : *sim;
+  hal::CommandSink& commands = replaying ? static_cast<hal::CommandSink&>(*replay)
+                               : live    ? static_cast<hal::CommandSink&>(*dds)
+                                         : *sim;
   if (recording) {
     sensors.SetObserver(&recorder);
     commands.SetObserver(&recorder);
   }
+  // The HAL thread drives the backend from here on (docs/runtime.md); its ground truth goes to
+  // the HAL thread's truth queue and, when recording, to the log.
+  const double time_scale = options.time_scale > 0 ? options.time_scale : 1.0;
+  // A vehicle link delivers at its own pace (--time-scale then only says how fast the vehicle
+  // runs, for the back end's deadline).
+  const HalPace pace = !options.threads         ? HalPace::kInline
+                       : live                   ? HalPace::kLive
+                       : options.time_scale > 0 ? HalPace::kPaced
+                                                : HalPace::kLockstep;
+  HalThread hal_thread;
+  if (Status s =
+          hal_thread.Init(HalThreadOptionsFromConfig(c, pace, live ? 0.0 : options.time_scale),
+                          plan, sensors, commands, recording ? &recorder : nullptr);
+      !s.ok()) {
+    return fail("refusing to start: " + std::string(s.c_str()));
+  }
+  TruthTee truth_tee(hal_thread, recording ? &recorder : nullptr);
+  if (replaying) {
+    replay->SetTruthSink(&truth_tee);
+  } else if (sim) {
+    sim->SetTruthSink(&truth_tee);
+  }
   const std::string backend_name(config::HalBackendName(c.hal.backend));
-  std::uint64_t commands_refused = 0;
-  // Sends a command; a replay compares it with the log's.
+  // Queues a command for the HAL thread (a full queue refuses it, counted). A replay compares
+  // it with the log's next command when it will reach the backend, as only those are logged.
   auto send = [&](const hal::Trajectory& command) noexcept {
-    if (!commands.Send(command).ok()) {
-      ++commands_refused;
-      return;
+    if (hal_thread.Send(command) && replaying && hal::CheckTrajectory(command).ok()) {
+      command_check.Compare(command);
     }
-    if (replaying) command_check.Compare(command);
   };
 
   // Evaluation storage, reserved now: a mission takes at most mission.submaps submaps of
@@ -349,6 +397,15 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   collision_list.reserve(64);
   std::vector<double> u_r_history;
   u_r_history.reserve(c.mission.submaps + 1);
+  std::vector<double> back_end_s;  // wall-clock time of each back end
+  back_end_s.reserve(c.mission.submaps + 1);
+  // With a vehicle link: from a sonar scan's stamp (the vehicle's CLOCK_MONOTONIC, shared by the
+  // machine's processes) to its scan being in the submap, per scan.
+  // Only at the vehicle's real time: faster, its stamps run ahead of the clock.
+  const bool measure_latency = live && (options.time_scale == 0 || options.time_scale == 1);
+  std::vector<double> latency_ms;
+  latency_ms.reserve(measure_latency ? max_scans : 0);
+  const hal::SteadyClock steady;
 
   // The status the server shows (published after each back end and every few scans).
   Result<StatusBoard*> made_board = MakeStatusBoard(plan);
@@ -366,7 +423,6 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
                  wo.bind_address.c_str(), v6 ? "]" : "", unsigned{server.Port()});
   }
   // The back end's deadline: a submap's duration at the sonar rate (paced: in wall-clock time).
-  const double time_scale = options.time_scale > 0 ? options.time_scale : 1.0;
   const double deadline_s =
       static_cast<double>(c.capacities.scans_per_submap) / c.hal.sonar.rate_hz / time_scale;
   double back_end_last_s = 0, back_end_max_s = 0;
@@ -401,15 +457,17 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         st.mission.end_reason.Set(end_reason);
       }
       FillMemory(plan, st);
-      st.queue_count = sim ? 1 : 0;
-      if (sim) st.queues[0].name.Set("sim.pending");
+      st.queue_count = static_cast<std::uint32_t>(hal_thread.QueueCount());
+      for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i)
+        st.queues[i].name.Set(HalThread::QueueName(i));
     } else {
       pipeline.FillProgress(st);
       st.heap_allocations_after_seal = alloc::PostSealAllocations();
     }
     st.version = ++status_version;
-    if (sim) st.queues[0].stats = sim->PendingStats();
-    FillStreams(sensors, last_stamp, st);
+    for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i)
+      st.queues[i].stats = hal_thread.QueueStats(i);
+    FillStreams(hal_thread.StreamStats(), last_stamp, st);
     board.snapshot.Publish(st);
     if (!all) return;
     board.history_draft.version = status_version;
@@ -420,14 +478,22 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   fill_back_end_status();
   publish(true);
 
+  // The thread is made now (it allocates), before the plan is sealed.
+  if (Status s = hal_thread.Start(); !s.ok()) return fail(s.c_str());
+  // Whatever way this function is left, the HAL thread stops before what it calls is destroyed.
+  struct StopOnExit {
+    HalThread& hal;
+    ~StopOnExit() { hal.Stop(); }
+  } stop_hal{hal_thread};
   plan.Seal();
   std::uint64_t per_scan_allocations = 0, truth_mismatches = 0;
   const std::int64_t max_sim_us = static_cast<std::int64_t>(c.mission.max_duration_s * 1e6);
   bool started = false;
   std::uint64_t samples = 0, scans_seen = 0;
-  WallClock::time_point pace_wall0{};
-  std::int64_t pace_stamp0 = 0;
+  WallClock::time_point last_sample_wall = WallClock::now();
   hal::SensorSample sample;
+  hal::TrueScan true_scan;
+  hal::PoseXyzRpy true_vehicle{};  // at the latest scan (evaluation only)
   for (;;) {
     if (stop != 0) {
       end_reason = "signal";
@@ -441,9 +507,27 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     bool is_scan = false;
     std::int64_t stamp = 0;
     {
-      // The per-scan path: the simulator's step, the front end and the evaluation record.
+      // The per-scan path: the front end and the evaluation record (the HAL thread counts its
+      // own allocations).
       const alloc::ScopedAllocationCounter count;
-      const hal::NextResult r = sensors.Next(sample, 0);
+      const std::uint64_t hal_allocations0 = hal_thread.Allocations();
+      const hal::NextResult r = hal_thread.Next(sample, kNextTimeoutUs);
+      if (r.outcome == hal::NextOutcome::kTimeout) {
+        // To look at the stop flag; a vehicle that stays silent ends the mission.
+        const double silent_s =
+            std::chrono::duration<double>(WallClock::now() - last_sample_wall).count();
+        if (live && silent_s >= c.mission.silence_timeout_s) {
+          std::fprintf(
+              stderr,
+              "glossyd: no sample from the vehicle for %.1f s (mission.silence_timeout_s): "
+              "ending the mission\n",
+              silent_s);
+          end_reason = "sensors_silent";
+          break;
+        }
+        continue;
+      }
+      last_sample_wall = WallClock::now();
       if (r.outcome == hal::NextOutcome::kError) {
         std::fprintf(stderr, "glossyd: %s (ending the mission)\n", r.status.c_str());
         end_reason = "log_error";
@@ -459,20 +543,15 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       last_stamp = stamp;
       if (samples == 0) first_stamp = stamp;
       if (const auto* status = std::get_if<hal::VehicleStatus>(&sample)) vehicle = *status;
-      if (options.time_scale > 0) {
-        // Paced: this sample is due (stamp - first stamp) / time_scale after the first.
-        if (samples == 0) {
-          pace_wall0 = WallClock::now();
-          pace_stamp0 = stamp;
-        }
-        std::this_thread::sleep_until(
-            pace_wall0 + std::chrono::microseconds(static_cast<std::int64_t>(
-                             static_cast<double>(stamp - pace_stamp0) / options.time_scale)));
-      }
+      const bool has_truth = is_scan && hal_thread.TrueScanOf(*scan, true_scan);
+      if (has_truth) true_vehicle = true_scan.vehicle;
       ++samples;
       const std::uint32_t submap = pipeline.Submaps();
       const auto t0 = WallClock::now();
       closed = pipeline.OnSample(sample);
+      if (is_scan && measure_latency && latency_ms.size() < latency_ms.capacity()) {
+        latency_ms.push_back(static_cast<double>(steady.NowUs() - scan->stamp_us) * 1e-3);
+      }
       if (is_scan && pipeline.Ready() && submap < scan_ms_by_submap.size()) {
         scan_ms_by_submap[submap] +=
             std::chrono::duration<double, std::milli>(WallClock::now() - t0).count();
@@ -483,8 +562,8 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         rec.stamp_us = scan->stamp_us;
         rec.submap = submap;
         rec.dead_reckoning = pipeline.DeadReckoningAt(scan->stamp_us);
-        if (truth.Matches(*scan)) {
-          const hal::TrueScan& ts = truth.Scan();
+        if (has_truth) {
+          const hal::TrueScan& ts = true_scan;
           rec.truth = hal::ToPose3(ts.vehicle);
           rec.has_truth = true;
           for (std::size_t b = 0; b < ts.beam_count && truth_cloud.size() < truth_cloud.capacity();
@@ -499,11 +578,14 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         scans.push_back(rec);
       }
       if (is_scan && ++scans_seen % 10 == 0) publish(false);
-      per_scan_allocations += count.allocations();
+      // Inline, the backend ran on this thread: its allocations are the HAL's, counted there.
+      per_scan_allocations +=
+          count.allocations() -
+          (pace == HalPace::kInline ? hal_thread.Allocations() - hal_allocations0 : 0);
     }
     if (vehicle.collisions > collision_list.size() &&
         collision_list.size() < collision_list.capacity()) {
-      collision_list.push_back({stamp, truth.Pose().pose});  // evaluation only: the sim's truth
+      collision_list.push_back({stamp, true_vehicle});  // evaluation only: the truth
     }
     if (!started && pipeline.Ready()) {
       started = true;
@@ -522,6 +604,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     fill_back_end_status();
     back_end_last_s = std::chrono::duration<double>(WallClock::now() - back_end0).count();
     back_end_max_s = std::max(back_end_max_s, back_end_last_s);
+    if (back_end_s.size() < back_end_s.capacity()) back_end_s.push_back(back_end_last_s);
     if (back_end_last_s > deadline_s) ++deadline_overruns;
     publish(true);
     if (!b.ok()) {
@@ -532,7 +615,6 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     }
     u_r_history.push_back(pipeline.LastUr());
     if (b->send) send(b->command);
-    if (recording) (void)recorder.Flush();  // a killed mission leaves its log to here
     if (options.progress) {
       const double wall = std::chrono::duration<double>(WallClock::now() - wall0).count();
       std::fprintf(stderr,
@@ -550,6 +632,9 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     }
     if (pipeline.Submaps() >= c.mission.submaps) break;
   }
+  hal_thread.Stop();  // the backend is this thread's again; queued commands are sent
+  const std::uint64_t commands_refused =
+      hal_thread.CommandsRefused() + hal_thread.QueueStats(5).overflows;
   const std::uint64_t post_seal = alloc::PostSealAllocations();
 
   // Evaluation and outputs (after the mission: these allocate).
@@ -592,8 +677,18 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   }
   std::uint64_t correct = 0, wrong = 0;
   std::string closures = "[";
+  std::uint64_t unjudged = 0;  // accepted closures without the truth of both bases
   for (const mission::LoopAttempt& a : writer.Accepted()) {
     if (a.candidate >= records.size() || a.query >= records.size()) continue;
+    if (!has_truth_base[a.candidate] || !has_truth_base[a.query]) {
+      ++unjudged;
+      if (closures.size() > 1) closures += ',';
+      AppendFormat(closures,
+                   "{\"query\":%u,\"candidate\":%u,\"correct\":null,\"xy_error_m\":null,"
+                   "\"yaw_error_deg\":null}",
+                   a.query, a.candidate);
+      continue;
+    }
     const LoopCheck check =
         CheckLoopClosure(a.measured_xyh, truth_base[a.candidate], truth_base[a.query]);
     (check.correct ? correct : wrong) += 1;
@@ -627,10 +722,11 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   AppendFormat(
       metrics,
       "\"loop_closures\":{\"attempted\":%llu,\"accepted\":%llu,\"correct\":%llu,\"wrong\":%llu,"
-      "\"accepted_list\":",
+      "%s\"accepted_list\":",
       static_cast<unsigned long long>(pipeline.Loops().Stats().attempted),
       static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
-      static_cast<unsigned long long>(correct), static_cast<unsigned long long>(wrong));
+      static_cast<unsigned long long>(correct), static_cast<unsigned long long>(wrong),
+      unjudged > 0 ? ("\"unjudged\":" + std::to_string(unjudged) + ",").c_str() : "");
   metrics += closures + "},";
   metrics += "\"u_r\":{\"final\":" + Num(pipeline.LastUr()) + ",\"mean\":" + Num(u_r_mean) +
              ",\"history\":[";
@@ -647,10 +743,12 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   AppendFormat(
       metrics,
       ",\"revisits\":%llu,\"collisions\":%u,\"waypoints_abandoned\":%u,"
-      "\"per_scan_heap_allocations\":%llu,\"allocation_hook\":%s,\"commands_refused\":%llu,"
+      "\"per_scan_heap_allocations\":%llu,\"hal_heap_allocations\":%llu,\"allocation_hook\":%s,"
+      "\"commands_refused\":%llu,"
       "\"truth_mismatches\":%llu,\"dropped_returns\":%llu}\n",
       static_cast<unsigned long long>(pipeline.Policy().Revisits()), vs.collisions,
       vs.waypoints_abandoned, static_cast<unsigned long long>(per_scan_allocations),
+      static_cast<unsigned long long>(hal_thread.Allocations()),
       alloc::AllocationHookInstalled() ? "true" : "false",
       static_cast<unsigned long long>(commands_refused),
       static_cast<unsigned long long>(truth_mismatches),
@@ -683,7 +781,40 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     timings += Num(scans_by_submap[i] == 0 ? 0.0 : scan_ms_by_submap[i] / scans_by_submap[i]);
   }
   const double wall_s = std::chrono::duration<double>(WallClock::now() - wall0).count();
-  timings += "],\"wall_s\":" + Num(wall_s) +
+  timings += "],\"runtime\":{\"pace\":\"" + std::string(HalPaceName(hal_thread.Pace())) +
+             "\",\"deadline_s\":" + Num(deadline_s) + ",\"back_end_max_s\":" + Num(back_end_max_s) +
+             ",\"back_end_p99_s\":" + Num(Percentile(back_end_s, 0.99)) +
+             ",\"deadline_overruns\":" + std::to_string(deadline_overruns) + ",\"queues\":{";
+  for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i) {
+    const alloc::ResourceStats q = hal_thread.QueueStats(i);
+    AppendFormat(timings, "%s\"%s\":{\"capacity\":%llu,\"high_water\":%llu,\"overflows\":%llu}",
+                 i > 0 ? "," : "", HalThread::QueueName(i),
+                 static_cast<unsigned long long>(q.capacity),
+                 static_cast<unsigned long long>(q.high_water),
+                 static_cast<unsigned long long>(q.overflows));
+  }
+  timings += "},\"streams\":{";
+  const std::array<hal::StreamStats, hal::kStreamCount> streams = hal_thread.StreamStats();
+  for (std::size_t k = 0; k < hal::kStreamCount; ++k) {
+    const hal::StreamStats& st = streams[k];
+    AppendFormat(
+        timings,
+        "%s\"%s\":{\"received\":%llu,\"delivered\":%llu,\"rejected\":%llu,"
+        "\"missed\":%llu,\"gaps\":%llu,\"restarts\":%llu,\"largest_gap_s\":",
+        k > 0 ? "," : "", hal::StreamName(static_cast<hal::Stream>(k)),
+        static_cast<unsigned long long>(st.received), static_cast<unsigned long long>(st.delivered),
+        static_cast<unsigned long long>(st.TotalRejected()),
+        static_cast<unsigned long long>(st.missed), static_cast<unsigned long long>(st.gaps),
+        static_cast<unsigned long long>(st.restarts));
+    timings += Num(static_cast<double>(st.largest_gap_us) * 1e-6) + "}";
+  }
+  timings += "}";
+  if (measure_latency) {
+    timings += ",\"sample_to_front_end_ms\":{\"p50\":" + Num(Percentile(latency_ms, 0.5)) +
+               ",\"p99\":" + Num(Percentile(latency_ms, 0.99)) +
+               ",\"max\":" + Num(Percentile(latency_ms, 1.0)) + "}";
+  }
+  timings += "},\"wall_s\":" + Num(wall_s) +
              ",\"post_seal_heap_allocations\":" + std::to_string(post_seal) + "}\n";
 
   const std::string& dir = options.out_dir;

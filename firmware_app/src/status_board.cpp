@@ -40,13 +40,13 @@ void FillMemory(const alloc::MemoryPlan& plan, status::Snapshot& s) noexcept {
   s.heap_allocations_after_seal = alloc::PostSealAllocations();
 }
 
-void FillStreams(const hal::SensorSource& source, std::int64_t now_us,
-                 status::Snapshot& s) noexcept {
+void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
+                 std::int64_t now_us, status::Snapshot& s) noexcept {
   s.stream_count =
       static_cast<std::uint32_t>(std::min<std::size_t>(hal::kStreamCount, s.streams.size()));
   for (std::uint32_t i = 0; i < s.stream_count; ++i) {
     const auto stream = static_cast<hal::Stream>(i);
-    const hal::StreamStats& st = source.Stats(stream);
+    const hal::StreamStats& st = streams[i];
     status::StreamHealth& h = s.streams[i];
     h.name.Set(hal::StreamName(stream));
     h.accepted = st.delivered;

@@ -311,20 +311,26 @@ NextResult SensorSource::Next(SensorSample& out, std::int64_t timeout_us) noexce
   }
 }
 
-Status CommandSink::Send(const Trajectory& command) noexcept {
+Status CheckTrajectory(const Trajectory& command) noexcept {
   if (command.count == 0 || command.count > kMaxWaypoints) {
-    ++stats_.rejected;
     return Status::Error(ErrorCode::kInvalidArgument, "trajectory %u: %u waypoints (1..%d allowed)",
                          command.id, command.count, kMaxWaypoints);
   }
   for (int i = 0; i < command.count; ++i) {
     const Waypoint& w = command.waypoints[static_cast<std::size_t>(i)];
     if (!FiniteWaypoint(w) || w.speed_mps < 0) {
-      ++stats_.rejected;
       return Status::Error(ErrorCode::kInvalidArgument,
                            "trajectory %u: waypoint %d is not finite or has a negative speed",
                            command.id, i);
     }
+  }
+  return Status::Ok();
+}
+
+Status CommandSink::Send(const Trajectory& command) noexcept {
+  if (Status s = CheckTrajectory(command); !s.ok()) {
+    ++stats_.rejected;
+    return s;
   }
   if (observer_ != nullptr) observer_->OnCommand(command);
   Status s = DoSend(command);

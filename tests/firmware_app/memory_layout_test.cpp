@@ -8,6 +8,7 @@
 
 #include "alloc/checked_size.hpp"
 #include "alloc/spsc_queue.hpp"
+#include "firmware_app/hal_thread.hpp"
 #include "hal/messages.hpp"
 #include "mapping/from_config.hpp"
 #include "mapping/global_map.hpp"
@@ -101,8 +102,17 @@ TEST(MemoryLayout, QueueLinesAreEnoughForTheQueues) {
   }
   alloc::MemoryPlan plan;
   ASSERT_TRUE(PlanMemory(Default(), plan).ok());
-  EXPECT_EQ(Bytes(plan, "queue.sonar"),
-            alloc::SpscQueue<hal::SonarScan>::RequiredBytes(Default().queues.sonar_depth));
+  EXPECT_EQ(Bytes(plan, "queue.sonar"), alloc::SpscQueue<Sequenced<hal::SonarScan>>::RequiredBytes(
+                                            Default().queues.sonar_depth));
+  EXPECT_EQ(Bytes(plan, "queue.status"),
+            alloc::SpscQueue<Sequenced<hal::VehicleStatus>>::RequiredBytes(
+                Default().queues.status_depth));
+  // The simulator's ground truth has a queue of the sonar's depth; a vehicle link has none.
+  EXPECT_EQ(Bytes(plan, "queue.truth"),
+            alloc::SpscQueue<hal::TrueScan>::RequiredBytes(Default().queues.sonar_depth + 1));
+  alloc::MemoryPlan dds;
+  ASSERT_TRUE(PlanMemory(Default({"hal.backend=\"dds\""}), dds).ok());
+  for (const alloc::MemoryPlanLine& line : dds.Report()) EXPECT_NE(line.name, "queue.truth");
 }
 
 // Sizes are computed with checked arithmetic: a volume whose grid needs more than 2^64 bytes

@@ -6,7 +6,7 @@
 #              and a lower final U_r than dead reckoning
 #   correct    at least 95 % of all accepted loop closures over DIRS are correct
 #   safe       every mission in DIRS ran at least MIN_SUBMAPS submaps, reported no collision and
-#              no heap allocation on the per-scan path
+#              no heap allocation on the per-scan path or on the HAL thread
 #   identical  DIRS = a|b: events.jsonl, graph.g2o and metrics.json are byte-identical
 #   replayed   DIRS = one replayed mission: replay.json says its configuration is the log's and
 #              every command sent (at least one) is the log's, none left unsent, no log error
@@ -107,6 +107,7 @@ elseif(MODE STREQUAL "safe")
     string(JSON n GET "${m}" submaps)
     string(JSON collisions GET "${m}" collisions)
     string(JSON allocations GET "${m}" per_scan_heap_allocations)
+    string(JSON hal_allocations GET "${m}" hal_heap_allocations)
     string(JSON end GET "${m}" end)
     string(JSON hook GET "${m}" allocation_hook)
     if(NOT hook)
@@ -122,6 +123,9 @@ elseif(MODE STREQUAL "safe")
     endif()
     if(NOT allocations EQUAL 0)
       message(FATAL_ERROR "${dir}: ${allocations} heap allocations on the per-scan path")
+    endif()
+    if(NOT hal_allocations EQUAL 0)
+      message(FATAL_ERROR "${dir}: ${hal_allocations} heap allocations on the HAL thread")
     endif()
     if(end STREQUAL "back_end_error")
       message(FATAL_ERROR "${dir}: the back end failed")

@@ -38,6 +38,7 @@ struct QueueConfig {
   std::uint64_t attitude_depth = 0;
   std::uint64_t depth_depth = 0;
   std::uint64_t sonar_depth = 0;
+  std::uint64_t status_depth = 0;
   std::uint64_t command_depth = 0;
   std::uint64_t submap_depth = 0;
 };
@@ -134,6 +135,8 @@ struct LoopClosureConfig {
 struct MissionConfig {
   std::uint64_t submaps = 0;  ///< A mission ends after this many submaps (the paper's 25).
   double max_duration_s = 0;  ///< … or after this much simulated time.
+  /// … or, with a live backend (dds), when no sample came for this long.
+  double silence_timeout_s = 0;
 };
 
 /// Where sensor samples come from.

@@ -26,6 +26,9 @@ struct MissionRunOptions {
   /// Paces the simulator at this many times wall-clock speed (1: real time, as a vehicle
   /// delivers data); 0: as fast as the pipeline goes (lockstep, the default).
   double time_scale = 0;
+  /// The backend on its own HAL thread (docs/runtime.md); false: the mission thread drives it
+  /// itself (the reference a threaded lockstep mission is tested against).
+  bool threads = true;
   /// After the mission, keep the status server up this long (SIGINT/SIGTERM ends it sooner).
   double linger_s = 0;
   /// When set, every sample received, command sent and item of ground truth is written to
@@ -33,9 +36,10 @@ struct MissionRunOptions {
   std::string record_log;
 };
 
-/// The configuration's hash with the backend's own fields (hal.backend, hal.replay_file,
-/// hal.replay_speed) at their defaults: what glossyd writes in a log's header, so that a replay
-/// of the recording's configuration has the same hash.
+/// The configuration's hash with what cannot change a lockstep mission's decisions at fixed
+/// values (hal.backend, hal.replay_file, hal.replay_speed, web.*, memory.*, queues.*,
+/// mission.silence_timeout_s): what glossyd writes in a log's header, so that a replay of the
+/// recording's configuration has the same hash.
 [[nodiscard]] std::uint64_t MissionConfigHash(const config::Config& config);
 
 /// Runs the mission of `config` (hal.backend sim or replay, hal.world_file, hal.seed,

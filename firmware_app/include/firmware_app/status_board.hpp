@@ -4,6 +4,7 @@
 // the writer's working copies beside them. It lives in the memory plan (line status.board).
 #pragma once
 
+#include <array>
 #include <cstdint>
 
 #include "alloc/memory_plan.hpp"
@@ -39,8 +40,8 @@ struct StatusBoard {
 /// The memory part of a snapshot: every plan line and the heap allocations after seal.
 void FillMemory(const alloc::MemoryPlan& plan, status::Snapshot& s) noexcept;
 
-/// Sensor health from the source's counters, ages relative to `now_us` (sensor clock).
-void FillStreams(const hal::SensorSource& source, std::int64_t now_us,
-                 status::Snapshot& s) noexcept;
+/// Sensor health from a source's stream counters, ages relative to `now_us` (sensor clock).
+void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
+                 std::int64_t now_us, status::Snapshot& s) noexcept;
 
 }  // namespace glossy::firmware_app

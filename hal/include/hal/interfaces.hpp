@@ -188,6 +188,10 @@ class SteadyClock final : public Clock {
 [[nodiscard]] bool CheckTrueScan(const TrueScan& scan, const ValidationOptions& options,
                                  RejectReason& reason) noexcept;
 
+/// Checks a trajectory command as CommandSink::Send does (1..kMaxWaypoints waypoints, finite,
+/// non-negative speeds); the message names the trajectory and the waypoint.
+[[nodiscard]] Status CheckTrajectory(const Trajectory& command) noexcept;
+
 /// The depth in metres of an absolute pressure.
 [[nodiscard]] double DepthFromPressure(double pressure_pa, const ValidationOptions& o) noexcept;
 /// The absolute pressure at a depth (the inverse of DepthFromPressure).

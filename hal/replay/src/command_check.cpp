@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #include "hal/replay/command_check.hpp"
 
+#include <bit>
 #include <cstdarg>
 #include <cstdio>
 #include <variant>
@@ -23,8 +24,8 @@ bool CommandCheck::NextLogged(hal::Trajectory& out) noexcept {
 void CommandCheck::Differ(const char* fmt, ...) noexcept {
   ++stats_.differing;
   if (first_[0] != '\0') return;
-  const int n = std::snprintf(first_, sizeof first_, "command %llu: ",
-                              static_cast<unsigned long long>(stats_.sent));
+  const int n = std::snprintf(first_, sizeof first_,
+                              "command %llu: ", static_cast<unsigned long long>(stats_.sent));
   va_list args;
   va_start(args, fmt);
   std::vsnprintf(first_ + n, sizeof first_ - static_cast<std::size_t>(n), fmt, args);
@@ -36,8 +37,8 @@ void CommandCheck::Compare(const hal::Trajectory& sent) noexcept {
   hal::Trajectory logged;
   if (!NextLogged(logged)) {
     const bool failed = !reader_.Error().ok();
-    return Differ("id %u sent, but the log has no more commands%s%s%s", sent.id,
-                  failed ? " (" : "", failed ? reader_.Error().c_str() : "", failed ? ")" : "");
+    return Differ("id %u sent, but the log has no more commands%s%s%s", sent.id, failed ? " (" : "",
+                  failed ? reader_.Error().c_str() : "", failed ? ")" : "");
   }
   if (logged.id != sent.id) return Differ("id is %u in the log, %u sent", logged.id, sent.id);
   if (logged.stamp_us != sent.stamp_us) {
@@ -60,9 +61,10 @@ void CommandCheck::Compare(const hal::Trajectory& sent) noexcept {
                   {"yaw_rad", a.yaw_rad, b.yaw_rad},
                   {"speed_mps", a.speed_mps, b.speed_mps}};
     for (const auto& f : fields) {
-      if (f.log != f.sent) {
-        return Differ("(id %u) waypoint %u %s is %.17g in the log, %.17g sent", sent.id, i,
-                      f.name, f.log, f.sent);
+      // Bit for bit (−0 is not +0, and a NaN never matches a number).
+      if (std::bit_cast<std::uint64_t>(f.log) != std::bit_cast<std::uint64_t>(f.sent)) {
+        return Differ("(id %u) waypoint %u %s is %.17g in the log, %.17g sent", sent.id, i, f.name,
+                      f.log, f.sent);
       }
     }
   }

@@ -1,0 +1,83 @@
+#!/usr/bin/env bash
+# SPDX-License-Identifier: MIT
+# The two-process mission over Cyclone DDS (issue 13), run inside a loopback-only network
+# namespace by scripts/netns_run.sh: `glossy sim --dds` is the vehicle, glossyd flies SUBMAPS
+# submaps with it in the loop. Checks that the mission completes its submaps, that the vehicle
+# followed glossyd's trajectories, and that at the vehicle's pace nothing was dropped and every
+# back end met its deadline. With RESTART=1 the vehicle is killed once glossyd has closed its
+# first submap and a new one started 2 s later: the mission must go on and count the restart.
+# Usage: dds_mission.sh GLOSSY GLOSSYD OUT_DIR SUBMAPS TIME_SCALE [RESTART]
+set -euo pipefail
+glossy=$1 glossyd=$2 out=$3 submaps=$4 scale=$5 restart=${6:-0}
+rm -rf "$out"
+mkdir -p "$out"
+vehicle=
+cleanup() { if [ -n "$vehicle" ]; then kill "$vehicle" 2>/dev/null || true; fi; }
+trap cleanup EXIT
+
+start_vehicle() {
+  "$glossy" sim --dds --time-scale "$scale" --wait-subscriber 30 --duration 3600 --seed 3 \
+    >"$out/vehicle$1.json" 2>"$out/vehicle$1.log" &
+  vehicle=$!
+}
+
+start_vehicle 1
+"$glossyd" --hal dds --time-scale "$scale" --submaps "$submaps" --set web.enabled=false \
+  --set mission.silence_timeout_s=60 --out "$out/mission" >"$out/summary.json" 2>"$out/glossyd.log" &
+glossyd_pid=$!
+if [ "$restart" = 1 ]; then
+  # Once the first submap is closed (glossyd's progress line), restart the vehicle.
+  for _ in $(seq 600); do
+    if grep -q "submap 1/" "$out/glossyd.log"; then break; fi
+    if ! kill -0 "$glossyd_pid" 2>/dev/null; then break; fi
+    sleep 0.1
+  done
+  kill -TERM "$vehicle"
+  wait "$vehicle" || true
+  sleep 2
+  start_vehicle 2
+fi
+status=0
+wait "$glossyd_pid" || status=$?
+kill -TERM "$vehicle" 2>/dev/null || true
+wait "$vehicle" || true
+vehicle=
+if [ "$status" != 0 ]; then
+  echo "glossyd exited with $status"; cat "$out/glossyd.log"; exit 1
+fi
+exec /usr/bin/python3 - "$out" "$submaps" "$restart" <<'EOF'
+import json, sys
+out, submaps, restart = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "1"
+summary = json.loads(open(f"{out}/summary.json").read())
+timings = json.load(open(f"{out}/mission/timings.json"))
+vehicles = [json.loads(open(f"{out}/vehicle{k}.json").read()) for k in ([1, 2] if restart else [1])]
+rt = timings["runtime"]
+problems = []
+if summary["hal"] != "dds" or summary["submaps"] != submaps or summary["end"] != "submaps":
+    problems.append(f"the mission did not complete its {submaps} submaps: {summary}")
+received = sum(v["commands_received"] for v in vehicles)
+rejected = sum(v["commands_rejected"] for v in vehicles)
+if received < 2 or rejected != 0:
+    problems.append(f"the vehicle received {received} commands ({rejected} rejected)")
+for name, q in rt["queues"].items():
+    if q["overflows"] != 0:
+        problems.append(f"{name} dropped {q['overflows']}")
+streams = rt["streams"]
+if restart:
+    if streams["sonar"]["restarts"] < 1:
+        problems.append(f"the vehicle's restart was not counted: {streams['sonar']}")
+else:
+    if rt["deadline_overruns"] != 0:
+        problems.append(f"{rt['deadline_overruns']} back ends missed the {rt['deadline_s']} s deadline")
+    for name, s in streams.items():
+        if s["missed"] != 0 or s["rejected"] != 0:
+            problems.append(f"stream {name}: {s}")
+print(json.dumps({"submaps": summary["submaps"], "commands_received": received,
+                  "deadline_s": rt["deadline_s"], "back_end_max_s": rt["back_end_max_s"],
+                  "back_end_p99_s": rt["back_end_p99_s"], "queues": rt["queues"],
+                  "sonar": streams["sonar"], "latency_ms": rt.get("sample_to_front_end_ms")}))
+if problems:
+    print("\n".join(problems))
+    print(open(f"{out}/glossyd.log").read())
+    sys.exit(1)
+EOF
