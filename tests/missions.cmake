@@ -81,6 +81,14 @@ glossy_add_cli_test(glossyd.replay_other_method system
           --out ${glossy_mission_dir}/tank_7_replay_other
   REGEX "warning: [^\n]*tank_ours_7_a.log was recorded with configuration [0-9a-f]+, this replay's is [0-9a-f]+.*replay: [1-9][0-9]* of [0-9]+ commands sent differ from the log; command [0-9]+: \\(id [0-9]+\\) .*\"commands_differing\":[1-9]")
 set_tests_properties(glossyd.replay_other_method PROPERTIES FIXTURES_REQUIRED mission_tank_ours_7_a)
+# Crash safety: a paced replay and a lockstep simulator mission SIGKILLed after 3 submaps, then
+# `glossyd --resume`: the outputs of the uninterrupted mission; and every refusal by its cause.
+add_test(NAME mission.resume
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/firmware_app/resume_test.sh $<TARGET_FILE:glossyd>
+                 ${replay_log} ${glossy_mission_dir}/tank_ours_7_a ${glossy_mission_dir}/resume
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(mission.resume PROPERTIES LABELS system TIMEOUT 300
+                     FIXTURES_REQUIRED mission_tank_ours_7_a)
 # A log cut in the middle of a record: the good prefix is flown, the error names the file and
 # the byte, the outputs are written.
 set(cut_log ${glossy_mission_dir}/tank_ours_7_cut.log)

@@ -5,12 +5,15 @@
 #include <cinttypes>
 #include <csignal>
 #include <cstdio>
+#include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "alloc/allocation_counter.hpp"
 #include "alloc/memory_plan.hpp"
 #include "config/config.hpp"
+#include "firmware_app/checkpoint.hpp"
 #include "firmware_app/mission_run.hpp"
 #include "firmware_app/number_option.hpp"
 #include "firmware_app/startup.hpp"
@@ -22,6 +25,7 @@ constexpr const char* kUsage =
     "               [--submaps N] [--out DIR] [--record LOG] [--realtime | --time-scale F]\n"
     "               [--linger S] [--single-thread] [--config FILE]\n"
     "               [--set path=value]... [--print-config] [--quiet] [--help]\n"
+    "       glossyd --resume DIR [--quiet] [--linger S] [--single-thread]\n"
     "\n"
     "Starts Glossy on the embedded default configuration, overridden by FILE and by each\n"
     "--set (for example --set memory.budget_bytes=1000000), and reserves its memory plan.\n"
@@ -44,6 +48,9 @@ constexpr const char* kUsage =
     "  --time-scale F  pace it at F times wall-clock speed (0.001 <= F <= 1000); with --hal dds,\n"
     "                  how fast the vehicle runs (for the back end's deadline)\n"
     "  --linger S      keep the status server up S seconds after the mission (0 <= S <= 86400)\n"
+    "  --resume DIR    fly a killed mission of DIR again from its config.json, in lockstep, check\n"
+    "                  it against DIR/checkpoint.bin when it gets there, and go on to its end\n"
+    "                  (lockstep simulator missions and replays; docs/runtime.md)\n"
     "  --single-thread drive the backend from the mission thread (the reference for the HAL\n"
     "                  thread, which otherwise runs it: docs/runtime.md)\n"
     "  --quiet         no progress line per submap\n"
@@ -71,7 +78,8 @@ int main(int argc, char** argv) {
 
   firmware_app::ConfigArgs config_args;
   bool print_config = false, quiet = false, single_thread = false;
-  std::string out_dir, record_log;
+  std::string out_dir, record_log, resume_dir;
+  bool mission_option = false;  // anything --resume cannot be combined with
   double time_scale = 0, linger_s = 0;
   // Mission options are configuration values: they enter the configuration (and its hash) as
   // --set overrides after every --config and --set of the command line.
@@ -80,6 +88,7 @@ int main(int argc, char** argv) {
     std::string error;
     const std::string a = argv[i];
     if (config_args.Consume(argc, argv, i, error)) {
+      mission_option = true;
       if (!error.empty()) {
         std::fprintf(stderr, "glossyd: %s\n%s", error.c_str(), kUsage);
         return firmware_app::kExitUsage;
@@ -92,6 +101,13 @@ int main(int argc, char** argv) {
       single_thread = true;
     } else if (a == "--realtime") {
       time_scale = 1.0;
+      mission_option = true;
+    } else if (a == "--resume") {
+      if (i + 1 >= argc) {
+        std::fprintf(stderr, "glossyd: --resume needs the mission's directory\n%s", kUsage);
+        return firmware_app::kExitUsage;
+      }
+      resume_dir = argv[++i];
     } else if (a == "--time-scale" || a == "--linger") {
       if (i + 1 >= argc) {
         std::fprintf(stderr, "glossyd: %s needs a value\n%s", a.c_str(), kUsage);
@@ -108,6 +124,7 @@ int main(int argc, char** argv) {
         return firmware_app::kExitUsage;
       }
       (scale ? time_scale : linger_s) = *v;
+      if (scale) mission_option = true;
     } else if (a == "--help" || a == "-h") {
       std::fputs(kUsage, stdout);
       return firmware_app::kExitOk;
@@ -118,6 +135,7 @@ int main(int argc, char** argv) {
         return firmware_app::kExitUsage;
       }
       const std::string v = argv[++i];
+      mission_option = true;
       if (a == "--hal") {
         mission_sets.push_back("hal.backend=\"" + v + "\"");
         if (v == "replay") {
@@ -144,6 +162,26 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "glossyd: unknown argument '%s'\n%s", argv[i], kUsage);
       return firmware_app::kExitUsage;
     }
+  }
+  std::optional<firmware_app::Checkpoint> checkpoint;
+  if (!resume_dir.empty()) {
+    // The mission's own configuration and where it had got to; nothing else may change it.
+    if (mission_option || print_config) {
+      std::fprintf(stderr,
+                   "glossyd: --resume takes the mission from DIR (its config.json): only --quiet, "
+                   "--linger and --single-thread go with it\n%s",
+                   kUsage);
+      return firmware_app::kExitUsage;
+    }
+    Result<firmware_app::Checkpoint> k = firmware_app::ReadCheckpoint(
+        (std::filesystem::path(resume_dir) / "checkpoint.bin").string());
+    if (!k.ok()) {
+      std::fprintf(stderr, "glossyd: --resume: %s\n", k.status().c_str());
+      return firmware_app::kExitFailure;
+    }
+    checkpoint = *k;
+    config_args.load.file = (std::filesystem::path(resume_dir) / "config.json").string();
+    out_dir = resume_dir;
   }
   if (!record_log.empty() && out_dir.empty()) {
     std::fprintf(stderr, "glossyd: --record needs a mission (--out DIR)\n%s", kUsage);
@@ -181,9 +219,18 @@ int main(int argc, char** argv) {
     options.linger_s = linger_s;
     options.record_log = record_log;
     options.threads = !single_thread;
+    options.resume = checkpoint;
+    if (checkpoint) {
+      std::fprintf(stderr,
+                   "glossyd: resuming %s: flying its mission again to submap %u (%llu samples), "
+                   "then on\n",
+                   out_dir.c_str(), checkpoint->submaps,
+                   static_cast<unsigned long long>(checkpoint->samples));
+    }
     // A replay at the recorded speed (hal.replay_speed) is paced at 1x unless told otherwise.
     if (config.hal.backend == config::HalBackend::kReplay &&
-        config.hal.replay_speed == config::ReplaySpeed::kRecorded && time_scale == 0) {
+        config.hal.replay_speed == config::ReplaySpeed::kRecorded && time_scale == 0 &&
+        !checkpoint) {
       options.time_scale = 1.0;
     }
     return firmware_app::RunMission(config, plan, options, g_stop);

@@ -15,6 +15,7 @@
 
 #include "alloc/allocation_counter.hpp"
 #include "firmware_app/append_format.hpp"
+#include "firmware_app/checkpoint.hpp"
 #include "firmware_app/evaluation.hpp"
 #include "firmware_app/hal_thread.hpp"
 #include "firmware_app/startup.hpp"
@@ -231,6 +232,26 @@ class TruthTee final : public hal::TruthSink {
   hal::TruthSink* b_;
 };
 
+// What the mission's state is at the end of a back end, for checkpoints: every base pose, the
+// factors, U_r and the map.
+std::uint64_t StateDigest(const mission::Pipeline& p) {
+  Digest d;
+  d.Add(static_cast<std::uint64_t>(p.Submaps()));
+  const slam::PoseGraph& g = p.Graph();
+  d.Add(static_cast<std::uint64_t>(g.num_variables()));
+  d.Add(static_cast<std::uint64_t>(g.factors().size()));
+  for (std::uint32_t v = 0; v < g.num_variables(); ++v) {
+    const geometry::Pose3& x = g.value(v);
+    for (int i = 0; i < 3; ++i) d.Add(x.t[i]);
+    for (int i = 0; i < 9; ++i) d.Add(x.R.data()[i]);
+  }
+  d.Add(p.LastUr());
+  d.Add(p.Map().Counts().known);
+  d.Add(p.Map().Counts().occupied);
+  d.Add(static_cast<std::uint64_t>(p.Loops().Stats().accepted));
+  return d.Value();
+}
+
 }  // namespace
 
 std::uint64_t MissionConfigHash(const config::Config& c) {
@@ -258,6 +279,32 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   std::error_code ec;
   std::filesystem::create_directories(options.out_dir, ec);
   if (ec) return fail("cannot create --out " + options.out_dir + ": " + ec.message());
+  // The mission's configuration goes next to its checkpoints: `glossyd --resume DIR` reads both.
+  const std::uint64_t full_hash = config::ConfigHash(c);
+  const std::string checkpoint_path = Path(options.out_dir, "checkpoint.bin");
+  if (options.resume) {
+    const Checkpoint& k = *options.resume;
+    if (k.config_hash != full_hash) {
+      return fail(Path(options.out_dir, "config.json") +
+                  " is not the configuration the checkpoint was written with (it was changed)");
+    }
+    if (k.backend == static_cast<std::uint32_t>(config::HalBackend::kDds)) {
+      return fail(checkpoint_path +
+                  ": a mission over DDS cannot be flown again (its vehicle "
+                  "went on); only simulator and replay missions resume");
+    }
+    if (k.backend == static_cast<std::uint32_t>(config::HalBackend::kSim) &&
+        k.pace == static_cast<std::uint32_t>(HalPace::kPaced)) {
+      return fail(checkpoint_path +
+                  ": the simulator was paced (--time-scale), so its mission "
+                  "cannot be flown again the same way; only lockstep simulator missions and "
+                  "replays resume");
+    }
+  } else if (Status s = WriteFileAtomically(Path(options.out_dir, "config.json"),
+                                            config::ToJsonString(c) + "\n");
+             !s.ok()) {
+    return fail(s.c_str());
+  }
 
   hal::sim::World world;
   if (Status s = hal::sim::LoadWorld(c.hal.world_file, world); !s.ok()) return fail(s.c_str());
@@ -360,7 +407,9 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   const std::string backend_name(config::HalBackendName(c.hal.backend));
   // Queues a command for the HAL thread (a full queue refuses it, counted). A replay compares
   // it with the log's next command when it will reach the backend, as only those are logged.
+  std::uint32_t commands_sent = 0;
   auto send = [&](const hal::Trajectory& command) noexcept {
+    ++commands_sent;
     if (hal_thread.Send(command) && replaying && hal::CheckTrajectory(command).ok()) {
       command_check.Compare(command);
     }
@@ -491,6 +540,8 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   bool started = false;
   std::uint64_t samples = 0, scans_seen = 0;
   WallClock::time_point last_sample_wall = WallClock::now();
+  bool resume_failed = false;
+  std::uint64_t checkpoint_failures = 0;
   hal::SensorSample sample;
   hal::TrueScan true_scan;
   hal::PoseXyzRpy true_vehicle{};  // at the latest scan (evaluation only)
@@ -615,6 +666,46 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     }
     u_r_history.push_back(pipeline.LastUr());
     if (b->send) send(b->command);
+    {
+      // The checkpoint of this submap (docs/runtime.md); resuming, first the one to meet.
+      Checkpoint k;
+      k.config_hash = full_hash;
+      k.backend = static_cast<std::uint32_t>(c.hal.backend);
+      k.pace = static_cast<std::uint32_t>(hal_thread.Pace());
+      k.submaps = pipeline.Submaps();
+      k.samples = samples;
+      k.commands = commands_sent;
+      k.digest = StateDigest(pipeline);
+      if (options.resume && k.submaps == options.resume->submaps) {
+        const Checkpoint& want = *options.resume;
+        if (k.samples != want.samples || k.commands != want.commands || k.digest != want.digest) {
+          std::fprintf(stderr,
+                       "glossyd: resume: the mission flown again differs from %s at submap %u "
+                       "(samples %llu/%llu, commands %u/%u, state digest %016llx/%016llx): the "
+                       "world, the log or the build changed (ending the mission)\n",
+                       checkpoint_path.c_str(), k.submaps,
+                       static_cast<unsigned long long>(k.samples),
+                       static_cast<unsigned long long>(want.samples), k.commands, want.commands,
+                       static_cast<unsigned long long>(k.digest),
+                       static_cast<unsigned long long>(want.digest));
+          end_reason = "resume_mismatch";
+          resume_failed = true;
+          break;
+        }
+        std::fprintf(stderr,
+                     "glossyd: resume: submaps 1-%u flown again match the checkpoint (state "
+                     "digest %016llx); going on\n",
+                     k.submaps, static_cast<unsigned long long>(k.digest));
+      }
+      const std::array<std::byte, kCheckpointBytes> bytes = EncodeCheckpoint(k);
+      if (Status s = WriteFileAtomically(
+              checkpoint_path,
+              std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+          !s.ok()) {
+        std::fprintf(stderr, "glossyd: checkpoint: %s\n", s.c_str());
+        ++checkpoint_failures;
+      }
+    }
     if (options.progress) {
       const double wall = std::chrono::duration<double>(WallClock::now() - wall0).count();
       std::fprintf(stderr,
@@ -886,7 +977,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
                    static_cast<unsigned long long>(k.unsent));
     }
   }
-  int code = kExitOk;
+  int code = resume_failed || checkpoint_failures > 0 ? kExitFailure : kExitOk;
   for (const Status& s : written) {
     if (!s.ok()) {
       std::fprintf(stderr, "glossyd: %s\n", s.c_str());

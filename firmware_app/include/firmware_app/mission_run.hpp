@@ -12,10 +12,12 @@
 
 #include <csignal>
 #include <cstdint>
+#include <optional>
 #include <string>
 
 #include "alloc/memory_plan.hpp"
 #include "config/config.hpp"
+#include "firmware_app/checkpoint.hpp"
 
 namespace glossy::firmware_app {
 
@@ -34,6 +36,9 @@ struct MissionRunOptions {
   /// When set, every sample received, command sent and item of ground truth is written to
   /// this log (docs/log-format.md), flushed after each submap.
   std::string record_log;
+  /// Resuming (glossyd --resume): the checkpoint the rebuilt mission must meet; the run is
+  /// lockstep and out_dir is the mission's directory.
+  std::optional<Checkpoint> resume;
 };
 
 /// The configuration's hash with what cannot change a lockstep mission's decisions at fixed
