@@ -120,6 +120,14 @@ glossy_add_cli_test(glossyd.mission_missing_world functional EXIT 1
 glossy_add_cli_test(glossyd.mission_unknown_hal functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --hal moon --out ${glossy_mission_dir}/moon
   REGEX "hal.backend: expected one of sim, replay, dds")
+# The backend from the configuration as well as the flags, its errors naming the field.
+glossy_add_cli_test(glossyd.config_replay_needs_log functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --set hal.backend=\"replay\" --out ${glossy_mission_dir}/cfg_replay
+  REGEX "hal.replay_file: must name a log when hal.backend is \"replay\"")
+glossy_add_cli_test(glossyd.config_replay_log_missing functional EXIT 1
+  COMMAND $<TARGET_FILE:glossyd> --set hal.backend=\"replay\" --set hal.replay_file=\"/nonexistent.log\"
+          --set web.enabled=false --out ${glossy_mission_dir}/cfg_replay_missing
+  REGEX "/nonexistent.log")
 glossy_add_cli_test(glossyd.replay_needs_log functional EXIT 2
   COMMAND $<TARGET_FILE:glossyd> --hal replay --out ${glossy_mission_dir}/replay_no_log
   REGEX "--hal replay needs the log to replay")

@@ -40,7 +40,7 @@ std::array<std::byte, kCheckpointBytes> EncodeCheckpoint(const Checkpoint& c) no
   Put<std::uint32_t>(b, 36, c.commands);
   Put<std::uint64_t>(b, 40, c.samples);
   Put<std::uint64_t>(b, 48, c.digest);
-  Put<std::uint32_t>(b, 56, 0);
+  Put<std::uint32_t>(b, 56, c.flags);
   Put<std::uint32_t>(b, 60, Crc32(std::span<const std::byte>(b.data(), 60)));
   return b;
 }
@@ -61,7 +61,8 @@ Result<Checkpoint> DecodeCheckpoint(std::span<const std::byte> b) {
                          "checkpoint version %u, this build reads version %u", version,
                          kCheckpointVersion);
   }
-  if (Get<std::uint32_t>(b, 12) != kCheckpointBytes || Get<std::uint32_t>(b, 56) != 0) {
+  if (Get<std::uint32_t>(b, 12) != kCheckpointBytes ||
+      (Get<std::uint32_t>(b, 56) & ~kCheckpointDropped) != 0) {
     return Status::Error(ErrorCode::kDataLoss, "checkpoint header is malformed");
   }
   const auto crc = Get<std::uint32_t>(b, 60);
@@ -76,6 +77,7 @@ Result<Checkpoint> DecodeCheckpoint(std::span<const std::byte> b) {
   c.commands = Get<std::uint32_t>(b, 36);
   c.samples = Get<std::uint64_t>(b, 40);
   c.digest = Get<std::uint64_t>(b, 48);
+  c.flags = Get<std::uint32_t>(b, 56);
   return c;
 }
 

@@ -103,7 +103,7 @@ int main(int argc, char** argv) {
       time_scale = 1.0;
       mission_option = true;
     } else if (a == "--resume") {
-      if (i + 1 >= argc) {
+      if (i + 1 >= argc || argv[i + 1][0] == '\0') {
         std::fprintf(stderr, "glossyd: --resume needs the mission's directory\n%s", kUsage);
         return firmware_app::kExitUsage;
       }

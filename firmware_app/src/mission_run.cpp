@@ -279,14 +279,26 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   std::error_code ec;
   std::filesystem::create_directories(options.out_dir, ec);
   if (ec) return fail("cannot create --out " + options.out_dir + ": " + ec.message());
-  // The mission's configuration goes next to its checkpoints: `glossyd --resume DIR` reads both.
-  const std::uint64_t full_hash = config::ConfigHash(c);
+  // The mission's configuration goes next to its checkpoints, with its files' paths made
+  // absolute so that `glossyd --resume DIR` finds them from any working directory.
+  config::Config recorded = c;
+  for (std::string* f : {&recorded.hal.world_file, &recorded.hal.replay_file,
+                         &recorded.hal.dds_config_file, &recorded.features.vocabulary_file}) {
+    if (!f->empty()) *f = std::filesystem::absolute(*f, ec).lexically_normal().string();
+  }
+  const std::uint64_t full_hash = config::ConfigHash(recorded);
   const std::string checkpoint_path = Path(options.out_dir, "checkpoint.bin");
   if (options.resume) {
     const Checkpoint& k = *options.resume;
     if (k.config_hash != full_hash) {
       return fail(Path(options.out_dir, "config.json") +
-                  " is not the configuration the checkpoint was written with (it was changed)");
+                  " is not the configuration the checkpoint was written with (it was changed "
+                  "since, or this build reads it differently)");
+    }
+    if ((k.flags & kCheckpointDropped) != 0) {
+      return fail(checkpoint_path +
+                  ": the mission's queues had dropped samples, so it cannot be flown again the "
+                  "same way");
     }
     if (k.backend == static_cast<std::uint32_t>(config::HalBackend::kDds)) {
       return fail(checkpoint_path +
@@ -300,10 +312,14 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
                   "cannot be flown again the same way; only lockstep simulator missions and "
                   "replays resume");
     }
-  } else if (Status s = WriteFileAtomically(Path(options.out_dir, "config.json"),
-                                            config::ToJsonString(c) + "\n");
-             !s.ok()) {
-    return fail(s.c_str());
+  } else {
+    // A checkpoint of an earlier mission in DIR is not this one's.
+    std::filesystem::remove(checkpoint_path, ec);
+    if (Status s = WriteFileAtomically(Path(options.out_dir, "config.json"),
+                                       config::ToJsonString(recorded) + "\n");
+        !s.ok()) {
+      return fail(s.c_str());
+    }
   }
 
   hal::sim::World world;
@@ -408,8 +424,16 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   // Queues a command for the HAL thread (a full queue refuses it, counted). A replay compares
   // it with the log's next command when it will reach the backend, as only those are logged.
   std::uint32_t commands_sent = 0;
+  Digest commands_digest;  // every command the mission sent, for the checkpoints
   auto send = [&](const hal::Trajectory& command) noexcept {
     ++commands_sent;
+    commands_digest.Add(static_cast<std::uint64_t>(command.id));
+    commands_digest.Add(static_cast<std::uint64_t>(command.stamp_us));
+    commands_digest.Add(static_cast<std::uint64_t>(command.count));
+    for (std::uint16_t i = 0; i < command.count && i < hal::kMaxWaypoints; ++i) {
+      const hal::Waypoint& w = command.waypoints[i];
+      for (const double v : {w.x_m, w.y_m, w.z_m, w.yaw_rad, w.speed_mps}) commands_digest.Add(v);
+    }
     if (hal_thread.Send(command) && replaying && hal::CheckTrajectory(command).ok()) {
       command_check.Compare(command);
     }
@@ -540,7 +564,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   bool started = false;
   std::uint64_t samples = 0, scans_seen = 0;
   WallClock::time_point last_sample_wall = WallClock::now();
-  bool resume_failed = false;
+  bool resume_failed = false, resume_met = false;
   std::uint64_t checkpoint_failures = 0;
   hal::SensorSample sample;
   hal::TrueScan true_scan;
@@ -675,8 +699,15 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       k.submaps = pipeline.Submaps();
       k.samples = samples;
       k.commands = commands_sent;
-      k.digest = StateDigest(pipeline);
-      if (options.resume && k.submaps == options.resume->submaps) {
+      Digest state;
+      state.Add(StateDigest(pipeline));
+      state.Add(commands_digest.Value());
+      k.digest = state.Value();
+      std::uint64_t dropped = 0;
+      for (std::size_t q = 0; q < hal::kStreamCount; ++q)
+        dropped += hal_thread.QueueStats(q).overflows;
+      if (dropped > 0) k.flags |= kCheckpointDropped;
+      if (options.resume && !resume_met && k.submaps == options.resume->submaps) {
         const Checkpoint& want = *options.resume;
         if (k.samples != want.samples || k.commands != want.commands || k.digest != want.digest) {
           std::fprintf(stderr,
@@ -696,14 +727,18 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
                      "glossyd: resume: submaps 1-%u flown again match the checkpoint (state "
                      "digest %016llx); going on\n",
                      k.submaps, static_cast<unsigned long long>(k.digest));
+        resume_met = true;
       }
+      // Resuming, the checkpoint stays the killed mission's until the mission meets it.
       const std::array<std::byte, kCheckpointBytes> bytes = EncodeCheckpoint(k);
-      if (Status s = WriteFileAtomically(
-              checkpoint_path,
-              std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
-          !s.ok()) {
-        std::fprintf(stderr, "glossyd: checkpoint: %s\n", s.c_str());
-        ++checkpoint_failures;
+      if (!options.resume || resume_met) {
+        if (Status s = WriteFileAtomically(
+                checkpoint_path,
+                std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+            !s.ok()) {
+          std::fprintf(stderr, "glossyd: checkpoint: %s\n", s.c_str());
+          ++checkpoint_failures;
+        }
       }
     }
     if (options.progress) {
@@ -724,6 +759,19 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     if (pipeline.Submaps() >= c.mission.submaps) break;
   }
   hal_thread.Stop();  // the backend is this thread's again; queued commands are sent
+  if (options.resume && !resume_met && !resume_failed) {
+    std::fprintf(stderr,
+                 "glossyd: resume: the mission flown again ended (%s) at submap %u, before the "
+                 "checkpoint's submap %u in %s: the world, the log or the build changed\n",
+                 end_reason.c_str(), pipeline.Submaps(), options.resume->submaps,
+                 checkpoint_path.c_str());
+    resume_failed = true;
+  }
+  if (resume_failed) {
+    // The mission's outputs and checkpoint in DIR stay as they were.
+    std::fprintf(stderr, "glossyd: resume failed: %s is left as it was\n", options.out_dir.c_str());
+    return kExitFailure;
+  }
   const std::uint64_t commands_refused =
       hal_thread.CommandsRefused() + hal_thread.QueueStats(5).overflows;
   const std::uint64_t post_seal = alloc::PostSealAllocations();

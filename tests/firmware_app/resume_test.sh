@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # SPDX-License-Identifier: MIT
 # Crash safety (issue 13): a replay mission and a lockstep simulator mission are SIGKILLed after
-# their third submap and resumed with `glossyd --resume DIR`; each must end with the outputs of
-# the uninterrupted mission REFERENCE (events.jsonl, graph.g2o, metrics.json, map.bt). Then the
-# refusals: a changed config.json, a corrupt checkpoint, a foreign file, a paced simulator
-# mission, and options that cannot go with --resume.
+# their third submap and resumed with `glossyd --resume DIR`, from another working directory;
+# each must end with the outputs of the uninterrupted mission REFERENCE. A mission whose world
+# changed before the resume must not meet its checkpoint, leaving DIR as it was, twice. Then the
+# refusals: a changed config.json, a corrupt checkpoint, a foreign file, a missing one, a paced
+# simulator mission, and options that cannot go with --resume.
 # Usage: resume_test.sh GLOSSYD LOG REFERENCE_DIR OUT_DIR
 set -uo pipefail
 glossyd=$1 log=$2 reference=$3 out=$4
@@ -33,20 +34,45 @@ kill_after_third() {
 
 resume_and_compare() {
   local dir=$1
-  "$glossyd" --resume "$dir" --quiet >"$dir.resume.out" 2>"$dir.resume.err" ||
+  (cd / && "$glossyd" --resume "$dir" --quiet) >"$dir.resume.out" 2>"$dir.resume.err" ||
     fail "$dir: --resume exited $? ($(tail -3 "$dir.resume.err"))"
   grep -q "match the checkpoint" "$dir.resume.err" || fail "$dir: the checkpoint was not met"
-  for f in events.jsonl graph.g2o metrics.json map.bt; do
+  for f in events.jsonl graph.g2o metrics.json map.bt map.ply map_truth.ply \
+    trajectory_estimated.tum trajectory_deadreckoning.tum trajectory_truth.tum; do
     cmp -s "$dir/$f" "$reference/$f" || fail "$dir/$f differs from $reference/$f"
   done
   echo "resume_test: $dir resumed: $(grep -o 'submaps 1-[0-9]* flown again match' "$dir.resume.err"), outputs identical"
 }
 
-# A paced replay (6 s) and a lockstep simulator mission (about 2 s), killed and resumed.
-kill_after_third "$out/replay" --hal replay "$log" --seed 7 --submaps 6 --time-scale 10
+# A paced replay (12 s) and a lockstep simulator mission (about 2 s), killed and resumed.
+kill_after_third "$out/replay" --hal replay "$log" --seed 7 --submaps 6 --time-scale 5
 resume_and_compare "$out/replay"
 kill_after_third "$out/sim" --seed 7 --submaps 6
 resume_and_compare "$out/sim"
+
+# The world changes between the kill and the resume (its box moves): the mission flown again
+# does not meet the checkpoint, exits 1 and leaves DIR as it was, so a second try fails alike.
+world=$(dirname "$0")/../../config/worlds/tank.json
+sed 's/"center": \[1.9, 0.8, 2.0\]/"center": [1.5, 0.8, 2.0]/' "$world" >"$out/world.json"
+grep -q '"center": \[1.5, 0.8, 2.0\]' "$out/world.json" || fail "the test world was not changed"
+cp "$world" "$out/world_kept.json"
+cp "$(dirname "$world")"/*.obj "$out/"  # the world's meshes, beside it
+cp "$out/world_kept.json" "$out/world_now.json"
+kill_after_third "$out/changed_world" --seed 7 --submaps 6 --world "$out/world_now.json"
+cp "$out/world.json" "$out/world_now.json"
+checkpoint_before=$(cksum <"$out/changed_world/checkpoint.bin")
+for attempt in 1 2; do
+  "$glossyd" --resume "$out/changed_world" --quiet >"$out/changed_world.resume$attempt.out" 2>&1
+  status=$?
+  [ "$status" = 1 ] || fail "a resume with a changed world exited $status (attempt $attempt)"
+  grep -q "differs from .*checkpoint.bin at submap 3\|before the checkpoint's submap" \
+    "$out/changed_world.resume$attempt.out" ||
+    fail "the changed world was not found out: $(tail -3 "$out/changed_world.resume$attempt.out")"
+  [ "$(cksum <"$out/changed_world/checkpoint.bin")" = "$checkpoint_before" ] ||
+    fail "a failed resume changed the checkpoint"
+  [ -e "$out/changed_world/metrics.json" ] && fail "a failed resume wrote outputs"
+done
+echo "resume_test: a changed world is found out at the checkpoint, twice, and DIR is kept"
 
 # Refusals, each naming the file and what is wrong (exit 1), or the usage (exit 2).
 expect() {
@@ -68,6 +94,7 @@ cp -r "$out/replay" "$out/foreign"
 cp "$out/foreign/config.json" "$out/foreign/checkpoint.bin"
 expect 1 "foreign/checkpoint.bin: " "$glossyd" --resume "$out/foreign"
 expect 1 "nowhere/checkpoint.bin" "$glossyd" --resume "$out/nowhere"
+expect 2 "--resume needs the mission's directory" "$glossyd" --resume ""
 "$glossyd" --seed 7 --submaps 1 --time-scale 50 --quiet --set web.enabled=false \
   --out "$out/paced" >/dev/null 2>&1 || fail "the paced mission failed"
 expect 1 "the simulator was paced" "$glossyd" --resume "$out/paced"

@@ -31,9 +31,14 @@ struct Checkpoint {
   std::uint64_t samples = 0;      ///< Samples the mission had taken by then.
   std::uint64_t digest = 0;       ///< StateDigest of the pipeline then.
   std::uint32_t commands = 0;     ///< Commands sent by then.
+  std::uint32_t flags = 0;        ///< kCheckpointDropped.
 };
 
-/// The checkpoint as its kCheckpointBytes bytes.
+/// Flag: the mission's queues had dropped samples by then (it cannot be flown again the same way).
+inline constexpr std::uint32_t kCheckpointDropped = 1;
+
+/// The checkpoint as its kCheckpointBytes bytes: magic (8), version, size, configuration hash
+/// (8), backend, pace, submaps, commands, samples (8), digest (8), flags, CRC-32 of the rest.
 [[nodiscard]] std::array<std::byte, kCheckpointBytes> EncodeCheckpoint(
     const Checkpoint& c) noexcept;
 /// Decodes and checks (size, magic, version, CRC); the message says what is wrong.
