@@ -11,7 +11,7 @@ seconds=${1:-20}
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(log_reader config world survey mesh cloud g2o vocabulary)
+  targets=(log_reader config world survey mesh cloud g2o vocabulary checkpoint)
 fi
 
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -DGLOSSY_FUZZ=ON -DGLOSSY_SANITIZE=ON \
@@ -48,6 +48,10 @@ if [ -f "$data/pointclouds/bun0.pcd" ]; then
     --words 5 --normal-radius 0.04 --shot-radius 0.04 --harris-radius 0.01 \
     --harris-threshold 0 -o "$s/bunny.vocab" >/dev/null 2>&1 || true
 fi
+
+s=$(seed checkpoint)
+./build/firmware_app/glossyd --submaps 1 --quiet --set web.enabled=false --out "$work/mission" \
+  >/dev/null 2>&1 && cp "$work/mission/checkpoint.bin" "$s/"
 
 for t in "${targets[@]}"; do
   time_s=$seconds

@@ -238,19 +238,20 @@ foreach(t "Dds/HalContract/0.*:functional:120" "DdsConfig.*:functional:60"
 endforeach()
 
 # glossyd's two-process mission over DDS (the vehicle is `glossy sim --dds`), in the loopback-only
-# namespace: 3 submaps at 2x (a 5 s deadline) with nothing dropped and every deadline met; then
-# a vehicle that restarts mid-mission, at 4x (exit 77: skipped where no namespace can be made).
-foreach(t "mission:3:2:0" "mission_restart:4:4:1")
+# namespace: 3 submaps at 2x (a 5 s deadline) with nothing dropped and every deadline met; a
+# vehicle that restarts mid-mission, at 4x; and a burst of 10x the sensor rates into a sonar
+# queue of 4 (exit 77: skipped where no namespace can be made).
+foreach(t "mission:3:2:plain" "mission_restart:4:4:restart" "mission_burst:3:10:burst")
   string(REPLACE ":" ";" parts "${t}")
   list(GET parts 0 name)
   list(GET parts 1 submaps)
   list(GET parts 2 scale)
-  list(GET parts 3 restart)
+  list(GET parts 3 mode)
   add_test(NAME dds.${name}
            COMMAND ${PROJECT_SOURCE_DIR}/scripts/netns_run.sh
                    ${CMAKE_CURRENT_SOURCE_DIR}/firmware_app/dds_mission.sh $<TARGET_FILE:glossy>
                    $<TARGET_FILE:glossyd> ${CMAKE_BINARY_DIR}/dds-missions/${name} ${submaps}
-                   ${scale} ${restart}
+                   ${scale} ${mode}
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(dds.${name} PROPERTIES LABELS system TIMEOUT 180 SKIP_RETURN_CODE 77)
 endforeach()
@@ -260,7 +261,7 @@ endforeach()
 if(GLOSSY_FUZZ)
   foreach(pair IN ITEMS log_reader:glossy_hal_replay config:glossy_config world:glossy_hal_sim
                         survey:glossy_hal_sim mesh:glossy_hal_sim cloud:glossy_features g2o:glossy_slam
-                        vocabulary:glossy_saliency)
+                        vocabulary:glossy_saliency checkpoint:glossy_runtime)
     string(REPLACE ":" ";" pair "${pair}")
     list(GET pair 0 target)
     list(GET pair 1 library)

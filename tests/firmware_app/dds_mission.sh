@@ -4,11 +4,18 @@
 # namespace by scripts/netns_run.sh: `glossy sim --dds` is the vehicle, glossyd flies SUBMAPS
 # submaps with it in the loop. Checks that the mission completes its submaps, that the vehicle
 # followed glossyd's trajectories, and that at the vehicle's pace nothing was dropped and every
-# back end met its deadline. With RESTART=1 the vehicle is killed once glossyd has closed its
+# back end met its deadline. MODE restart: the vehicle is killed once glossyd has closed its
 # first submap and a new one started 2 s later: the mission must go on and count the restart.
-# Usage: dds_mission.sh GLOSSY GLOSSYD OUT_DIR SUBMAPS TIME_SCALE [RESTART]
+# MODE burst: glossyd's sonar queue holds 4 scans while the vehicle sends TIME_SCALE times the
+# sonar's rate, so each back end overflows it: the oldest scans are dropped and counted, nothing
+# blocks, and the mission completes its submaps.
+# Usage: dds_mission.sh GLOSSY GLOSSYD OUT_DIR SUBMAPS TIME_SCALE [plain|restart|burst]
 set -euo pipefail
-glossy=$1 glossyd=$2 out=$3 submaps=$4 scale=$5 restart=${6:-0}
+glossy=$1 glossyd=$2 out=$3 submaps=$4 scale=$5 mode=${6:-plain}
+restart=0
+[ "$mode" = restart ] && restart=1
+extra=()
+[ "$mode" = burst ] && extra=(--set queues.sonar_depth=4)
 rm -rf "$out"
 mkdir -p "$out"
 vehicle=
@@ -23,7 +30,8 @@ start_vehicle() {
 
 start_vehicle 1
 "$glossyd" --hal dds --time-scale "$scale" --submaps "$submaps" --set web.enabled=false \
-  --set mission.silence_timeout_s=60 --out "$out/mission" >"$out/summary.json" 2>"$out/glossyd.log" &
+  --set mission.silence_timeout_s=60 "${extra[@]}" --out "$out/mission" \
+  >"$out/summary.json" 2>"$out/glossyd.log" &
 glossyd_pid=$!
 if [ "$restart" = 1 ]; then
   # Once the first submap is closed (glossyd's progress line), restart the vehicle.
@@ -45,9 +53,10 @@ vehicle=
 if [ "$status" != 0 ]; then
   echo "glossyd exited with $status"; cat "$out/glossyd.log"; exit 1
 fi
-exec /usr/bin/python3 - "$out" "$submaps" "$restart" <<'EOF'
+exec /usr/bin/python3 - "$out" "$submaps" "$mode" <<'EOF'
 import json, sys
-out, submaps, restart = sys.argv[1], int(sys.argv[2]), sys.argv[3] == "1"
+out, submaps, mode = sys.argv[1], int(sys.argv[2]), sys.argv[3]
+restart = mode == "restart"
 summary = json.loads(open(f"{out}/summary.json").read())
 timings = json.load(open(f"{out}/mission/timings.json"))
 vehicles = [json.loads(open(f"{out}/vehicle{k}.json").read()) for k in ([1, 2] if restart else [1])]
@@ -59,11 +68,21 @@ received = sum(v["commands_received"] for v in vehicles)
 rejected = sum(v["commands_rejected"] for v in vehicles)
 if received < 2 or rejected != 0:
     problems.append(f"the vehicle received {received} commands ({rejected} rejected)")
-for name, q in rt["queues"].items():
-    if q["overflows"] != 0:
-        problems.append(f"{name} dropped {q['overflows']}")
 streams = rt["streams"]
-if restart:
+if mode == "burst":
+    sonar_q = rt["queues"]["queue.sonar"]
+    if sonar_q["overflows"] == 0 or sonar_q["high_water"] != sonar_q["capacity"]:
+        problems.append(f"the burst did not overflow queue.sonar: {sonar_q}")
+    s = streams["sonar"]
+    if s["delivered"] + s["rejected"] != s["received"]:
+        problems.append(f"sonar samples unaccounted for: {s}")
+else:
+    for name, q in rt["queues"].items():
+        if q["overflows"] != 0:
+            problems.append(f"{name} dropped {q['overflows']}")
+if mode == "burst":
+    pass
+elif restart:
     if streams["sonar"]["restarts"] < 1:
         problems.append(f"the vehicle's restart was not counted: {streams['sonar']}")
 else:
