@@ -44,10 +44,12 @@ resume_and_compare() {
   echo "resume_test: $dir resumed: $(grep -o 'submaps 1-[0-9]* flown again match' "$dir.resume.err"), outputs identical"
 }
 
-# A paced replay (12 s) and a lockstep simulator mission (about 2 s), killed and resumed.
-kill_after_third "$out/replay" --hal replay "$log" --seed 7 --submaps 6 --time-scale 5
+# A replay and a simulator mission, both paced at 5x by the mission thread itself
+# (--single-thread: the same mission as lockstep, only slower, so that the kill surely comes
+# before the end even on a loaded machine), killed and resumed.
+kill_after_third "$out/replay" --hal replay "$log" --seed 7 --submaps 6 --single-thread --time-scale 5
 resume_and_compare "$out/replay"
-kill_after_third "$out/sim" --seed 7 --submaps 6
+kill_after_third "$out/sim" --seed 7 --submaps 6 --single-thread --time-scale 5
 resume_and_compare "$out/sim"
 
 # The world changes between the kill and the resume (its box moves): the mission flown again
@@ -58,7 +60,8 @@ grep -q '"center": \[1.5, 0.8, 2.0\]' "$out/world.json" || fail "the test world 
 cp "$world" "$out/world_kept.json"
 cp "$(dirname "$world")"/*.obj "$out/"  # the world's meshes, beside it
 cp "$out/world_kept.json" "$out/world_now.json"
-kill_after_third "$out/changed_world" --seed 7 --submaps 6 --world "$out/world_now.json"
+kill_after_third "$out/changed_world" --seed 7 --submaps 6 --world "$out/world_now.json" \
+  --single-thread --time-scale 5
 cp "$out/world.json" "$out/world_now.json"
 checkpoint_before=$(cksum <"$out/changed_world/checkpoint.bin")
 for attempt in 1 2; do
