@@ -47,10 +47,12 @@ MISSION_TIMEOUT_S = 40  # from the port line to mode "done"
 SOCKET_TIMEOUT_S = 5
 POLL_INTERVAL_S = 0.25
 SUBMAPS = 4
-# A submap every 2 s of wall clock: the snapshot is published every 10 scans but not during a
-# back end (over a second under ASan), so the scans must take most of the time for the version
-# to advance in most polls.
-TIME_SCALE = 5.0
+# A submap every 4 s of wall clock: the snapshot is published every 10 scans but not during a
+# back end (1.5-2 s under ASan), so the scans must take most of the time for the version to
+# advance in most polls. The simulator runs on glossyd's HAL thread and does not wait for a back
+# end, so at 5x (2 s a submap) an ASan build spent most of the time in back ends and the
+# version advanced in 20 of 108 polls (twice in four runs).
+TIME_SCALE = 2.5
 LINGER_S = 20
 SUBMAP_MISSION_S = 10.0  # 100 sonar scans at 10 Hz
 
