@@ -13,6 +13,7 @@
 #include <set>
 #include <sstream>
 
+#include "alloc/fnv1a.hpp"
 #include "io/file.hpp"
 #include "io/json.hpp"
 
@@ -654,13 +655,9 @@ std::string ToJsonString(const Config& config, int indent) {
 }
 
 std::uint64_t ConfigHash(const Config& config) {
-  const std::string text = ToJsonString(config, -1);
-  std::uint64_t h = 0xcbf29ce484222325ull;
-  for (unsigned char ch : text) {
-    h ^= ch;
-    h *= 0x100000001b3ull;
-  }
-  return h;
+  Fnv1a h;
+  h.AddBytes(ToJsonString(config, -1));
+  return h.Value();
 }
 
 std::string_view PolicyMethodName(PolicyMethod m) noexcept {

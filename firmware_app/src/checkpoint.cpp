@@ -26,8 +26,6 @@ static_assert(std::endian::native == std::endian::little, "checkpoints are littl
 
 }  // namespace
 
-void Digest::Add(double v) noexcept { Add(std::bit_cast<std::uint64_t>(v)); }
-
 std::array<std::byte, kCheckpointBytes> EncodeCheckpoint(const Checkpoint& c) noexcept {
   std::array<std::byte, kCheckpointBytes> b{};
   std::memcpy(b.data(), kCheckpointMagic, sizeof kCheckpointMagic);

@@ -13,10 +13,8 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-std::int64_t NowUs() noexcept {
-  return std::chrono::duration_cast<std::chrono::microseconds>(Clock::now().time_since_epoch())
-      .count();
-}
+// The pacing clock: the HAL's monotonic one (the clock of a vehicle's stamps).
+const hal::SteadyClock kSteady;
 
 template <class T>
 std::string QueueBasis(const char* depth_key) {
@@ -201,7 +199,7 @@ bool HalThread::ProduceCounted(std::int64_t timeout_us) noexcept {
     const std::int64_t stamp = hal::StampOf(sample_);
     if (!pace_started_) {
       pace_started_ = true;
-      pace_due_us_ = static_cast<double>(NowUs());
+      pace_due_us_ = static_cast<double>(kSteady.NowUs());
     } else {
       std::int64_t step = 0;
       if (__builtin_sub_overflow(stamp, pace_last_stamp_, &step) || step < 0) step = 0;
@@ -209,7 +207,7 @@ bool HalThread::ProduceCounted(std::int64_t timeout_us) noexcept {
     }
     pace_last_stamp_ = stamp;
     const auto due = static_cast<std::int64_t>(pace_due_us_);
-    for (std::int64_t wait = due - NowUs(); wait > 0; wait = due - NowUs()) {
+    for (std::int64_t wait = due - kSteady.NowUs(); wait > 0; wait = due - kSteady.NowUs()) {
       if (stop_.load(std::memory_order_acquire)) return false;
       std::this_thread::sleep_for(
           std::chrono::microseconds(wait < kPaceChunkUs ? wait : kPaceChunkUs));

@@ -14,6 +14,7 @@
 #include <span>
 #include <string>
 
+#include "alloc/fnv1a.hpp"
 #include "alloc/status.hpp"
 
 namespace glossy::firmware_app {
@@ -46,20 +47,7 @@ inline constexpr std::uint32_t kCheckpointDropped = 1;
 /// Reads `path` (a regular file) and decodes it; errors are prefixed with the path.
 [[nodiscard]] Result<Checkpoint> ReadCheckpoint(const std::string& path);
 
-/// FNV-1a over 64-bit words: the digest's building block.
-class Digest {
- public:
-  void Add(std::uint64_t word) noexcept {
-    for (int i = 0; i < 8; ++i) {
-      hash_ ^= (word >> (8 * i)) & 0xFFU;
-      hash_ *= 0x100000001b3ULL;
-    }
-  }
-  void Add(double v) noexcept;
-  [[nodiscard]] std::uint64_t Value() const noexcept { return hash_; }
-
- private:
-  std::uint64_t hash_ = 0xcbf29ce484222325ULL;
-};
+/// The digest's building block: FNV-1a over 64-bit words and doubles' bits.
+using Digest = Fnv1a;
 
 }  // namespace glossy::firmware_app
