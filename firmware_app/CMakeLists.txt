@@ -2,7 +2,7 @@
 # firmware_app: start-up shared by glossyd and the tools (config arguments, memory plan), and
 # the glossyd executable.
 # The HAL thread and its queues (small on purpose: its tests also build under ThreadSanitizer).
-add_library(glossy_runtime STATIC src/hal_thread.cpp src/checkpoint.cpp)
+add_library(glossy_runtime STATIC src/hal_thread.cpp src/back_end_thread.cpp src/checkpoint.cpp)
 target_include_directories(glossy_runtime PUBLIC include)
 target_link_libraries(glossy_runtime PUBLIC glossy_alloc glossy_config glossy_hal glossy_status glossy_io
                       PRIVATE glossy_hal_replay)

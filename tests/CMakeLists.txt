@@ -23,8 +23,9 @@ glossy_add_gtest(NAME status_tests LABEL unit
 # The HAL thread (glossyd's runtime), against the simulator driven inline; also built under
 # ThreadSanitizer by .ci/run.
 glossy_add_gtest(NAME hal_thread_tests LABEL unit
-  SOURCES firmware_app/hal_thread_test.cpp firmware_app/checkpoint_test.cpp support/gtest_main.cpp
-  LIBS glossy_runtime glossy_hal_sim glossy_hal_replay glossy_config)
+  SOURCES firmware_app/hal_thread_test.cpp firmware_app/checkpoint_test.cpp
+    firmware_app/back_end_thread_test.cpp support/gtest_main.cpp
+  LIBS glossy_runtime glossy_mission glossy_hal_sim glossy_hal_replay glossy_config)
 
 glossy_add_gtest(NAME web_render_tests LABEL unit
   SOURCES web/render_test.cpp support/gtest_main.cpp

@@ -63,6 +63,13 @@ glossy_add_mission_check(reproducible identical MISSIONS tank_ours_7_a tank_ours
 glossy_add_mission(tank_ours_7_single ${tank} ours 7 6 --single-thread)
 glossy_add_mission_check(threads_identical identical MISSIONS tank_ours_7_a tank_ours_7_single)
 
+# A back end that cannot keep up (issue 13): the simulator paced at 200x its real time gives
+# the back end 50 ms per submap, less than it needs; the front end goes on taking every sample,
+# the overruns are counted, the policy holds, and submaps that find the hand-over full are
+# refused and counted.
+glossy_add_mission(tank_ours_7_behind ${tank} ours 7 8 --time-scale 200)
+glossy_add_mission_check(back_end_behind behind MISSIONS tank_ours_7_behind)
+
 # Replay (issue 13): the recorded mission flown again from its log gives the same events, graph
 # and metrics, and sends the log's commands; another method on the same log is told apart.
 set(replay_log ${glossy_mission_dir}/tank_ours_7_a.log)

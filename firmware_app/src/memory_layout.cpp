@@ -14,14 +14,11 @@
 namespace glossy::firmware_app {
 
 Status PlanMemory(const config::Config& c, alloc::MemoryPlan& plan) {
-  // The queues between glossyd's HAL thread and its mission thread (docs/runtime.md), and the
-  // submap hand-over between the front and back ends (not yet used: both run on the mission
-  // thread).
+  // The queues between glossyd's HAL thread and its front end (docs/runtime.md). The submap
+  // hand-over between the front and back ends needs no line of its own: closed submaps wait in
+  // their records (mission.store), at most queues.submap_depth of them.
   GLOSSY_RETURN_IF_ERROR(
       HalThread::AddToPlan(HalThreadOptionsFromConfig(c, HalPace::kLockstep, 0), plan));
-  GLOSSY_RETURN_IF_ERROR(plan.Add(
-      "queue.submaps", alloc::SpscQueue<std::uint32_t>::RequiredBytes(c.queues.submap_depth),
-      "SpscQueue::RequiredBytes(queues.submap_depth), 4 B items"));
   // Every component of the mission, each by its own RequiredBytes (sizes do not depend on
   // where the mission starts).
   GLOSSY_RETURN_IF_ERROR(mission::Pipeline::AddToPlan(

@@ -2,6 +2,7 @@
 #include "firmware_app/mission_run.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cinttypes>
 #include <cmath>
@@ -15,6 +16,7 @@
 
 #include "alloc/allocation_counter.hpp"
 #include "firmware_app/append_format.hpp"
+#include "firmware_app/back_end_thread.hpp"
 #include "firmware_app/checkpoint.hpp"
 #include "firmware_app/evaluation.hpp"
 #include "firmware_app/hal_thread.hpp"
@@ -42,6 +44,20 @@ using WallClock = std::chrono::steady_clock;
 
 // Longest wait for a sample before the mission loop looks at its stop flag again.
 constexpr std::int64_t kNextTimeoutUs = 100000;
+
+// The submap hand-over from the front end to the back end, as the status names it.
+constexpr const char* kSubmapQueueName = "queue.submaps";
+
+// The mission's back end (a lambda) as the back-end thread's work.
+template <class F>
+class BackEndWork final : public BackEndThread::Work {
+ public:
+  explicit BackEndWork(F& run) noexcept : run_(run) {}
+  void RunDue() noexcept override { run_(); }
+
+ private:
+  F& run_;
+};
 
 // A JSON number: finite values as %.9g, anything else as null.
 std::string Num(double v) {
@@ -142,8 +158,8 @@ class EventWriter final : public mission::EventSink {
     out_ += "\"u_r\":" + Num(d.u_r) + ",\"triggered\":" + (d.triggered ? "true" : "false") +
             ",\"continuing\":" + (d.continuing ? "true" : "false") +
             ",\"nbv_value\":" + Num(d.nbv_value);
-    AppendFormat(out_, ",\"chosen\":%d,\"path_poses\":%zu,\"candidates\":[", d.chosen,
-                 d.path.size());
+    AppendFormat(out_, ",\"behind\":%u,\"chosen\":%d,\"path_poses\":%zu,\"candidates\":[", d.behind,
+                 d.chosen, d.path.size());
     for (std::size_t i = 0; i < d.candidate_count; ++i) {
       const policy::CandidateTerms& c = d.candidates[i];
       if (i > 0) out_ += ',';
@@ -236,7 +252,7 @@ class TruthTee final : public hal::TruthSink {
 // factors, U_r and the map.
 std::uint64_t StateDigest(const mission::Pipeline& p) {
   Digest d;
-  d.Add(static_cast<std::uint64_t>(p.Submaps()));
+  d.Add(static_cast<std::uint64_t>(p.Estimated()));
   const slam::PoseGraph& g = p.Graph();
   d.Add(static_cast<std::uint64_t>(g.num_variables()));
   d.Add(static_cast<std::uint64_t>(g.factors().size()));
@@ -470,8 +486,6 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   collision_list.reserve(64);
   std::vector<double> u_r_history;
   u_r_history.reserve(c.mission.submaps + 1);
-  std::vector<double> back_end_s;  // wall-clock time of each back end
-  back_end_s.reserve(c.mission.submaps + 1);
   // With a vehicle link: from a sonar scan's stamp (the vehicle's CLOCK_MONOTONIC, shared by the
   // machine's processes) to its scan being in the submap, per scan.
   // Only at the vehicle's real time: faster, its stamps run ahead of the clock.
@@ -498,80 +512,237 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   // The back end's deadline: a submap's duration at the sonar rate (paced: in wall-clock time).
   const double deadline_s =
       static_cast<double>(c.capacities.scans_per_submap) / c.hal.sonar.rate_hz / time_scale;
+  // The back end's figures: written by the back-end thread, read once it has stopped.
   double back_end_last_s = 0, back_end_max_s = 0;
-  std::uint64_t deadline_overruns = 0, status_version = 0;
+  std::uint64_t deadline_overruns = 0;
+  std::uint64_t decisions_held = 0;  // held because the back end was behind (policy told)
+  bool resume_failed = false, resume_met = false;
+  std::uint64_t checkpoint_failures = 0;
+  // Set by the back end when it ends the mission (a static text: the end reason).
+  std::atomic<const char*> back_end_end{nullptr};
+  std::atomic<std::uint64_t> status_version{0};  // both ends publish
   std::string end_reason = "submaps";
   bool ended = false;
   std::int64_t first_stamp = 0, last_stamp = 0;
   hal::VehicleStatus vehicle{};  // the vehicle's latest status report
   // After a back end: the heap bounds' use, the history and the top view (part of the back
-  // end's time: it runs on the mission thread).
+  // end's time).
   auto fill_back_end_status = [&]() noexcept {
     pipeline.RecordHeapUse(plan);
     pipeline.FillHistory(board.history_draft);
     pipeline.FillTopView(board.top_view_draft);
   };
-  // Publishes the snapshot; with `all` (after a back end) it is filled whole and the history
-  // and the top view go out too, otherwise only what moves with every scan (progress, sensor
-  // health, the pending ring) is refreshed. Allocates nothing (it runs on the per-scan path
-  // every few scans).
-  auto publish = [&](bool all) noexcept {
-    status::Snapshot& st = board.snapshot_draft;
-    if (all) {
-      pipeline.FillSnapshot(st);
-      st.mission.hal_backend.Set(backend_name);
-      st.mission.target_submaps = static_cast<std::uint32_t>(c.mission.submaps);
-      st.mission.deadline_s = deadline_s;
-      st.mission.back_end_last_s = back_end_last_s;
-      st.mission.back_end_max_s = back_end_max_s;
-      st.mission.deadline_overruns = deadline_overruns;
-      if (ended) {
-        st.mission.mode = status::Mode::kDone;
-        st.mission.end_reason.Set(end_reason);
-      }
-      FillMemory(plan, st);
-      st.queue_count = static_cast<std::uint32_t>(hal_thread.QueueCount());
-      for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i)
-        st.queues[i].name.Set(HalThread::QueueName(i));
-    } else {
-      pipeline.FillProgress(st);
-      st.heap_allocations_after_seal = alloc::PostSealAllocations();
-    }
-    st.version = ++status_version;
-    for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i)
-      st.queues[i].stats = hal_thread.QueueStats(i);
-    FillStreams(hal_thread.StreamStats(), last_stamp, st);
-    board.snapshot.Publish(st);
-    if (!all) return;
-    board.history_draft.version = status_version;
+  // Back end: its part of the snapshot (for the front end to take), the history and the top
+  // view. Never waits for the front end or a reader.
+  auto publish_back_end = [&]() noexcept {
+    status::Snapshot& st = board.back_end_draft;
+    pipeline.FillSnapshot(st);
+    st.mission.hal_backend.Set(backend_name);
+    st.mission.target_submaps = static_cast<std::uint32_t>(c.mission.submaps);
+    st.mission.deadline_s = deadline_s;
+    st.mission.back_end_last_s = back_end_last_s;
+    st.mission.back_end_max_s = back_end_max_s;
+    st.mission.deadline_overruns = deadline_overruns;
+    FillMemory(plan, st);
+    const std::uint64_t v = status_version.fetch_add(1, std::memory_order_relaxed) + 1;
+    st.version = v;
+    board.back_end.Publish(st);
+    board.history_draft.version = v;
     board.history.Publish(board.history_draft);
-    board.top_view_draft.version = status_version;
+    board.top_view_draft.version = v;
     board.top_view.Publish(board.top_view_draft);
   };
+  // Front end: the snapshot the server shows, the back end's latest part (taken when it has
+  // published a new one) with what moves with every scan (progress, sensor health, queues).
+  // Allocates nothing (it runs on the per-scan path every few scans).
+  std::uint64_t back_end_taken = 0;
+  auto publish = [&]() noexcept {
+    status::Snapshot& st = board.snapshot_draft;
+    const std::uint64_t n = board.back_end.publishes();
+    if (n != back_end_taken && board.back_end.TryRead(st)) back_end_taken = n;
+    pipeline.FillProgress(st);
+    st.heap_allocations_after_seal = alloc::PostSealAllocations();
+    if (ended) {
+      st.mission.mode = status::Mode::kDone;
+      st.mission.end_reason.Set(end_reason);
+    }
+    const std::size_t hal_queues = hal_thread.QueueCount();
+    st.queue_count = static_cast<std::uint32_t>(hal_queues + 1);
+    for (std::size_t i = 0; i < hal_queues; ++i) {
+      st.queues[i].name.Set(HalThread::QueueName(i));
+      st.queues[i].stats = hal_thread.QueueStats(i);
+    }
+    st.queues[hal_queues].name.Set(kSubmapQueueName);
+    st.queues[hal_queues].stats = pipeline.SubmapQueue();
+    FillStreams(hal_thread.StreamStats(), last_stamp, st);
+    st.version = status_version.fetch_add(1, std::memory_order_relaxed) + 1;
+    board.snapshot.Publish(st);
+  };
   fill_back_end_status();
-  publish(true);
+  publish_back_end();
+  publish();
 
-  // The thread is made now (it allocates), before the plan is sealed.
+  // The back end (docs/runtime.md): the first plan, then every closed submap with its
+  // status, command, checkpoint and progress line. It runs on its own thread unless
+  // --single-thread; the front end waits for it after every submap in lockstep.
+  std::vector<double> back_end_s;  // wall-clock time of each back end
+  back_end_s.reserve(c.mission.submaps + 1);
+  BackEndThread back_end_thread;
+  auto run_back_end = [&]() noexcept {
+    while (!back_end_thread.Stopping() && back_end_end.load(std::memory_order_relaxed) == nullptr) {
+      if (pipeline.StartPending()) {
+        Result<mission::BackEndResult> b = pipeline.Start();
+        if (!b.ok()) {
+          std::fprintf(stderr, "glossyd: the first plan failed: %s (ending the mission)\n",
+                       b.status().c_str());
+          back_end_end.store("back_end_error", std::memory_order_release);
+          return;
+        }
+        if (b->send) send(b->command);
+        continue;
+      }
+      if (pipeline.Backlog() == 0) return;
+      const std::uint32_t index = pipeline.Processed();
+      const mission::SubmapRecord& record = pipeline.Records()[index];
+      const auto back_end0 = WallClock::now();
+      Result<mission::BackEndResult> b = pipeline.RunBackEnd();
+      fill_back_end_status();
+      back_end_last_s = std::chrono::duration<double>(WallClock::now() - back_end0).count();
+      back_end_max_s = std::max(back_end_max_s, back_end_last_s);
+      if (back_end_s.size() < back_end_s.capacity()) back_end_s.push_back(back_end_last_s);
+      if (back_end_last_s > deadline_s) ++deadline_overruns;
+      publish_back_end();
+      if (!b.ok()) {
+        std::fprintf(stderr, "glossyd: back end failed at submap %u: %s (ending the mission)\n",
+                     index + 1, b.status().c_str());
+        back_end_end.store("back_end_error", std::memory_order_release);
+        return;
+      }
+      u_r_history.push_back(pipeline.LastUr());
+      if (pipeline.Policy().Last().behind > 0) ++decisions_held;
+      if (b->send) send(b->command);
+      {
+        // The checkpoint of this submap (docs/runtime.md); resuming, first the one to meet.
+        Checkpoint k;
+        k.config_hash = full_hash;
+        k.backend = static_cast<std::uint32_t>(c.hal.backend);
+        k.pace = static_cast<std::uint32_t>(hal_thread.Pace());
+        k.submaps = index + 1;
+        k.samples = record.samples;
+        k.commands = commands_sent;
+        Digest state;
+        state.Add(StateDigest(pipeline));
+        state.Add(commands_digest.Value());
+        k.digest = state.Value();
+        std::uint64_t dropped = 0;
+        for (std::size_t q = 0; q < hal::kStreamCount; ++q)
+          dropped += hal_thread.QueueStats(q).overflows;
+        if (dropped > 0) k.flags |= kCheckpointDropped;
+        if (options.resume && !resume_met && k.submaps == options.resume->submaps) {
+          const Checkpoint& want = *options.resume;
+          if (k.samples != want.samples || k.commands != want.commands || k.digest != want.digest) {
+            std::fprintf(stderr,
+                         "glossyd: resume: the mission flown again differs from %s at submap %u "
+                         "(samples %llu/%llu, commands %u/%u, state digest %016llx/%016llx): the "
+                         "world, the log or the build changed (ending the mission)\n",
+                         checkpoint_path.c_str(), k.submaps,
+                         static_cast<unsigned long long>(k.samples),
+                         static_cast<unsigned long long>(want.samples), k.commands, want.commands,
+                         static_cast<unsigned long long>(k.digest),
+                         static_cast<unsigned long long>(want.digest));
+            resume_failed = true;
+            back_end_end.store("resume_mismatch", std::memory_order_release);
+            return;
+          }
+          std::fprintf(stderr,
+                       "glossyd: resume: submaps 1-%u flown again match the checkpoint (state "
+                       "digest %016llx); going on\n",
+                       k.submaps, static_cast<unsigned long long>(k.digest));
+          resume_met = true;
+        }
+        // Resuming, the checkpoint stays the killed mission's until the mission meets it.
+        const std::array<std::byte, kCheckpointBytes> bytes = EncodeCheckpoint(k);
+        if (!options.resume || resume_met) {
+          if (Status s = WriteFileAtomically(
+                  checkpoint_path,
+                  std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
+              !s.ok()) {
+            std::fprintf(stderr, "glossyd: checkpoint: %s\n", s.c_str());
+            ++checkpoint_failures;
+          }
+        }
+      }
+      if (options.progress) {
+        const double wall = std::chrono::duration<double>(WallClock::now() - wall0).count();
+        std::fprintf(stderr,
+                     "glossyd: submap %u/%llu U_r %.3f mode %s loop closures %llu/%llu elapsed "
+                     "%.1f s (sim %.0f s)\n",
+                     index + 1, static_cast<unsigned long long>(c.mission.submaps),
+                     pipeline.LastUr(), std::string(policy::ActionName(b->action)).c_str(),
+                     static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
+                     static_cast<unsigned long long>(pipeline.Loops().Stats().attempted), wall,
+                     static_cast<double>(record.close_stamp_us - first_stamp) * 1e-6);
+      }
+      if (b->action == policy::Action::kComplete) {
+        back_end_end.store("exploration_complete", std::memory_order_release);
+        return;
+      }
+    }
+  };
+  BackEndWork back_end_work(run_back_end);
+  // The threads are made now (they allocate), before the plan is sealed.
+  if (Status s = back_end_thread.Start(back_end_work, pace != HalPace::kInline); !s.ok())
+    return fail(s.c_str());
   if (Status s = hal_thread.Start(); !s.ok()) return fail(s.c_str());
-  // Whatever way this function is left, the HAL thread stops before what it calls is destroyed.
+  // Whatever way this function is left, the threads stop before what they call is destroyed:
+  // the back end first (it sends commands through the HAL thread).
   struct StopOnExit {
+    BackEndThread& back_end;
     HalThread& hal;
-    ~StopOnExit() { hal.Stop(); }
-  } stop_hal{hal_thread};
+    ~StopOnExit() {
+      back_end.Stop();
+      hal.Stop();
+    }
+  } stop_threads{back_end_thread, hal_thread};
   plan.Seal();
+  // Lockstep: the front end waits for the back end after each submap (bit-for-bit the inline
+  // mission); paced and live, it goes on with the scans while the back end works.
+  const bool wait_for_back_end = pace == HalPace::kInline || pace == HalPace::kLockstep;
   std::uint64_t per_scan_allocations = 0, truth_mismatches = 0;
   const std::int64_t max_sim_us = static_cast<std::int64_t>(c.mission.max_duration_s * 1e6);
-  bool started = false;
+  bool start_posted = false;
   std::uint64_t samples = 0, scans_seen = 0;
   WallClock::time_point last_sample_wall = WallClock::now();
-  bool resume_failed = false, resume_met = false;
-  std::uint64_t checkpoint_failures = 0;
   hal::SensorSample sample;
   hal::TrueScan true_scan;
   hal::PoseXyzRpy true_vehicle{};  // at the latest scan (evaluation only)
+  // The mission has ended but the back end is still at work (paced, live): the HAL's samples
+  // are taken and left (the submaps are done), so that no queue counts them as dropped.
+  std::uint64_t samples_after_end = 0;
+  auto finish_back_end = [&]() noexcept {
+    while (!back_end_thread.Idle()) {
+      const hal::NextResult r = hal_thread.Next(sample, kNextTimeoutUs / 10);
+      if (r.outcome == hal::NextOutcome::kTimeout) continue;
+      if (r.outcome != hal::NextOutcome::kSample) break;
+      ++samples_after_end;
+      if (const auto* scan = std::get_if<hal::SonarScan>(&sample))
+        (void)hal_thread.TrueScanOf(*scan, true_scan);
+    }
+    back_end_thread.WaitIdle();
+  };
   for (;;) {
     if (stop != 0) {
       end_reason = "signal";
+      break;
+    }
+    if (const char* e = back_end_end.load(std::memory_order_acquire)) {
+      end_reason = e;
+      break;
+    }
+    if (pipeline.Submaps() >= c.mission.submaps) {
+      // The last submap is closed: the back end finishes it (and any waiting), then the end.
+      finish_back_end();
+      if (const char* e = back_end_end.load(std::memory_order_acquire)) end_reason = e;
       break;
     }
     if (samples > 0 && last_stamp - first_stamp > max_sim_us) {
@@ -579,11 +750,10 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       break;
     }
     bool closed = false;
-    bool is_scan = false;
     std::int64_t stamp = 0;
     {
       // The per-scan path: the front end and the evaluation record (the HAL thread counts its
-      // own allocations).
+      // own allocations, and the back-end thread's are its own).
       const alloc::ScopedAllocationCounter count;
       const std::uint64_t hal_allocations0 = hal_thread.Allocations();
       const hal::NextResult r = hal_thread.Next(sample, kNextTimeoutUs);
@@ -609,11 +779,14 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         break;
       }
       if (r.outcome != hal::NextOutcome::kSample) {
+        // The log or the simulation ended: the back end finishes what is closed.
+        back_end_thread.WaitIdle();
         end_reason = "end_of_stream";
+        if (const char* e = back_end_end.load(std::memory_order_acquire)) end_reason = e;
         break;
       }
       const auto* scan = std::get_if<hal::SonarScan>(&sample);
-      is_scan = scan != nullptr;
+      const bool is_scan = scan != nullptr;
       stamp = std::visit([](const auto& x) { return x.stamp_us; }, sample);
       last_stamp = stamp;
       if (samples == 0) first_stamp = stamp;
@@ -652,7 +825,9 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         }
         scans.push_back(rec);
       }
-      if (is_scan && ++scans_seen % 10 == 0) publish(false);
+      // The status: every few scans, and as soon as the back end has published.
+      if ((is_scan && ++scans_seen % 10 == 0) || board.back_end.publishes() != back_end_taken)
+        publish();
       // Inline, the backend ran on this thread: its allocations are the HAL's, counted there.
       per_scan_allocations +=
           count.allocations() -
@@ -662,103 +837,15 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         collision_list.size() < collision_list.capacity()) {
       collision_list.push_back({stamp, true_vehicle});  // evaluation only: the truth
     }
-    if (!started && pipeline.Ready()) {
-      started = true;
-      Result<mission::BackEndResult> b = pipeline.Start(stamp);
-      if (!b.ok()) {
-        std::fprintf(stderr, "glossyd: the first plan failed: %s (ending the mission)\n",
-                     b.status().c_str());
-        end_reason = "back_end_error";
-        break;
-      }
-      if (b->send) send(b->command);
-    }
-    if (!closed) continue;
-    const auto back_end0 = WallClock::now();
-    Result<mission::BackEndResult> b = pipeline.RunBackEnd(stamp);
-    fill_back_end_status();
-    back_end_last_s = std::chrono::duration<double>(WallClock::now() - back_end0).count();
-    back_end_max_s = std::max(back_end_max_s, back_end_last_s);
-    if (back_end_s.size() < back_end_s.capacity()) back_end_s.push_back(back_end_last_s);
-    if (back_end_last_s > deadline_s) ++deadline_overruns;
-    publish(true);
-    if (!b.ok()) {
-      std::fprintf(stderr, "glossyd: back end failed at submap %u: %s (ending the mission)\n",
-                   pipeline.Submaps(), b.status().c_str());
-      end_reason = "back_end_error";
-      break;
-    }
-    u_r_history.push_back(pipeline.LastUr());
-    if (b->send) send(b->command);
-    {
-      // The checkpoint of this submap (docs/runtime.md); resuming, first the one to meet.
-      Checkpoint k;
-      k.config_hash = full_hash;
-      k.backend = static_cast<std::uint32_t>(c.hal.backend);
-      k.pace = static_cast<std::uint32_t>(hal_thread.Pace());
-      k.submaps = pipeline.Submaps();
-      k.samples = samples;
-      k.commands = commands_sent;
-      Digest state;
-      state.Add(StateDigest(pipeline));
-      state.Add(commands_digest.Value());
-      k.digest = state.Value();
-      std::uint64_t dropped = 0;
-      for (std::size_t q = 0; q < hal::kStreamCount; ++q)
-        dropped += hal_thread.QueueStats(q).overflows;
-      if (dropped > 0) k.flags |= kCheckpointDropped;
-      if (options.resume && !resume_met && k.submaps == options.resume->submaps) {
-        const Checkpoint& want = *options.resume;
-        if (k.samples != want.samples || k.commands != want.commands || k.digest != want.digest) {
-          std::fprintf(stderr,
-                       "glossyd: resume: the mission flown again differs from %s at submap %u "
-                       "(samples %llu/%llu, commands %u/%u, state digest %016llx/%016llx): the "
-                       "world, the log or the build changed (ending the mission)\n",
-                       checkpoint_path.c_str(), k.submaps,
-                       static_cast<unsigned long long>(k.samples),
-                       static_cast<unsigned long long>(want.samples), k.commands, want.commands,
-                       static_cast<unsigned long long>(k.digest),
-                       static_cast<unsigned long long>(want.digest));
-          end_reason = "resume_mismatch";
-          resume_failed = true;
-          break;
-        }
-        std::fprintf(stderr,
-                     "glossyd: resume: submaps 1-%u flown again match the checkpoint (state "
-                     "digest %016llx); going on\n",
-                     k.submaps, static_cast<unsigned long long>(k.digest));
-        resume_met = true;
-      }
-      // Resuming, the checkpoint stays the killed mission's until the mission meets it.
-      const std::array<std::byte, kCheckpointBytes> bytes = EncodeCheckpoint(k);
-      if (!options.resume || resume_met) {
-        if (Status s = WriteFileAtomically(
-                checkpoint_path,
-                std::string_view(reinterpret_cast<const char*>(bytes.data()), bytes.size()));
-            !s.ok()) {
-          std::fprintf(stderr, "glossyd: checkpoint: %s\n", s.c_str());
-          ++checkpoint_failures;
-        }
-      }
-    }
-    if (options.progress) {
-      const double wall = std::chrono::duration<double>(WallClock::now() - wall0).count();
-      std::fprintf(stderr,
-                   "glossyd: submap %u/%llu U_r %.3f mode %s loop closures %llu/%llu elapsed "
-                   "%.1f s (sim %.0f s)\n",
-                   pipeline.Submaps(), static_cast<unsigned long long>(c.mission.submaps),
-                   pipeline.LastUr(), std::string(policy::ActionName(b->action)).c_str(),
-                   static_cast<unsigned long long>(pipeline.Loops().Stats().accepted),
-                   static_cast<unsigned long long>(pipeline.Loops().Stats().attempted), wall,
-                   static_cast<double>(last_stamp - first_stamp) * 1e-6);
-    }
-    if (b->action == policy::Action::kComplete) {
-      end_reason = "exploration_complete";
-      break;
-    }
-    if (pipeline.Submaps() >= c.mission.submaps) break;
+    const bool start_due = !start_posted && pipeline.StartPending();
+    if (!closed && !start_due) continue;
+    start_posted = true;
+    back_end_thread.Post();  // inline: the back end runs here and now
+    if (wait_for_back_end) back_end_thread.WaitIdle();
+    if (wait_for_back_end && board.back_end.publishes() != back_end_taken) publish();
   }
-  hal_thread.Stop();  // the backend is this thread's again; queued commands are sent
+  back_end_thread.Stop();  // its current submap finishes; the ones waiting are not processed
+  hal_thread.Stop();       // the backend is this thread's again; queued commands are sent
   if (options.resume && !resume_met && !resume_failed) {
     std::fprintf(stderr,
                  "glossyd: resume: the mission flown again ended (%s) at submap %u, before the "
@@ -923,12 +1010,21 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   timings += "],\"runtime\":{\"pace\":\"" + std::string(HalPaceName(hal_thread.Pace())) +
              "\",\"deadline_s\":" + Num(deadline_s) + ",\"back_end_max_s\":" + Num(back_end_max_s) +
              ",\"back_end_p99_s\":" + Num(Percentile(back_end_s, 0.99)) +
-             ",\"deadline_overruns\":" + std::to_string(deadline_overruns) + ",\"queues\":{";
+             ",\"deadline_overruns\":" + std::to_string(deadline_overruns) +
+             ",\"decisions_held\":" + std::to_string(decisions_held) +
+             ",\"samples_after_end\":" + std::to_string(samples_after_end) + ",\"queues\":{";
   for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i) {
     const alloc::ResourceStats q = hal_thread.QueueStats(i);
     AppendFormat(timings, "%s\"%s\":{\"capacity\":%llu,\"high_water\":%llu,\"overflows\":%llu}",
                  i > 0 ? "," : "", HalThread::QueueName(i),
                  static_cast<unsigned long long>(q.capacity),
+                 static_cast<unsigned long long>(q.high_water),
+                 static_cast<unsigned long long>(q.overflows));
+  }
+  {
+    const alloc::ResourceStats q = pipeline.SubmapQueue();
+    AppendFormat(timings, ",\"%s\":{\"capacity\":%llu,\"high_water\":%llu,\"overflows\":%llu}",
+                 kSubmapQueueName, static_cast<unsigned long long>(q.capacity),
                  static_cast<unsigned long long>(q.high_water),
                  static_cast<unsigned long long>(q.overflows));
   }
@@ -1048,9 +1144,10 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       replaying ? std::to_string(command_check.Stats().differing).c_str() : "null",
       Escaped(dir).c_str(), wall_s);
   std::fflush(stdout);
-  ended = true;  // the outputs are written
+  ended = true;  // the outputs are written (both ends have stopped: this thread publishes all)
   fill_back_end_status();
-  publish(true);
+  publish_back_end();
+  publish();
   if (server.running() && options.linger_s > 0 && end_reason != "signal") {
     // The outputs are written; the status stays up for the operator (SIGINT/SIGTERM ends it).
     const auto until = WallClock::now() + std::chrono::duration_cast<WallClock::duration>(

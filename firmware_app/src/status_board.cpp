@@ -11,7 +11,7 @@ namespace glossy::firmware_app {
 Status PlanStatus(const config::Config& c, alloc::MemoryPlan& plan) {
   GLOSSY_RETURN_IF_ERROR(plan.Add(StatusBoard::kLine, sizeof(StatusBoard) + alignof(StatusBoard),
                                   "the published snapshot, history and top view, each with "
-                                  "the writer's copy"));
+                                  "the writer's copy, and the back end's part of the snapshot"));
   if (c.web.enabled) {
     GLOSSY_RETURN_IF_ERROR(web::StatusServer::AddToPlan(web::ServerOptionsFromConfig(c), plan));
   }

@@ -7,8 +7,10 @@
 # back end met its deadline. MODE restart: the vehicle is killed once glossyd has closed its
 # first submap and a new one started 2 s later: the mission must go on and count the restart.
 # MODE burst: glossyd's sonar queue holds 4 scans while the vehicle sends TIME_SCALE times the
-# sonar's rate, so each back end overflows it: the oldest scans are dropped and counted, nothing
-# blocks, and the mission completes its submaps.
+# sonar's rate: nothing blocks, the mission completes its submaps, and every scan is accounted
+# for (delivered or rejected; what the queue drops is counted). Since the back end has its own
+# thread the front end keeps up with 10x and the queue does not overflow (before, each back end
+# overflowed it); its high water and drops are printed.
 # Usage: dds_mission.sh GLOSSY GLOSSYD OUT_DIR SUBMAPS TIME_SCALE [plain|restart|burst]
 set -euo pipefail
 glossy=$1 glossyd=$2 out=$3 submaps=$4 scale=$5 mode=${6:-plain}
@@ -71,8 +73,9 @@ if received < 2 or rejected != 0:
 streams = rt["streams"]
 if mode == "burst":
     sonar_q = rt["queues"]["queue.sonar"]
-    if sonar_q["overflows"] == 0 or sonar_q["high_water"] != sonar_q["capacity"]:
-        problems.append(f"the burst did not overflow queue.sonar: {sonar_q}")
+    if sonar_q["high_water"] > sonar_q["capacity"] or (
+            sonar_q["overflows"] > 0 and sonar_q["high_water"] != sonar_q["capacity"]):
+        problems.append(f"queue.sonar's figures do not add up: {sonar_q}")
     s = streams["sonar"]
     if s["delivered"] + s["rejected"] != s["received"]:
         problems.append(f"sonar samples unaccounted for: {s}")

@@ -73,7 +73,7 @@ TEST(MemoryLayout, SizesFollowTheCapacities) {
   // The mission's store holds every submap's returns (12 B a point) and a few records each.
   const std::size_t grown = Bytes(large, "mission.store") - Bytes(small, "mission.store");
   EXPECT_GE(grown, 10u * 100u * 96u * 12u);
-  EXPECT_LT(grown, 10u * (100u * 96u * 12u + 1024u));
+  EXPECT_LT(grown, 10u * (100u * 96u * 12u + 2048u));
   EXPECT_GT(Bytes(large, "map.submaps"), Bytes(small, "map.submaps"));
   alloc::MemoryPlan deep;
   ASSERT_TRUE(PlanMemory(Default({"queues.sonar_depth=64"}), deep).ok());

@@ -12,6 +12,10 @@
 #              every command sent (at least one) is the log's, none left unsent, no log error
 #   scaling    DIRS = one mission of at least 25 submaps: the front end's median time per scan in
 #              submaps 20–25 is within 1.5x of that in submaps 1–5
+#   behind     DIRS = one paced mission whose back end cannot keep up: it ends after its submaps,
+#              its back end overran its deadline and the policy held at least once, no sensor
+#              queue dropped a sample (the front end kept taking them while the back end worked);
+#              the submaps that did not fit the hand-over queue are reported
 string(REPLACE "|" ";" dirs "${DIRS}")
 
 function(read_json dir file out)
@@ -181,6 +185,29 @@ elseif(MODE STREQUAL "scaling")
   if(NOT rc EQUAL 0)
     message(FATAL_ERROR "per-scan time grew: ${l} ms in submaps 20-25 against ${e} ms in 1-5")
   endif()
+elseif(MODE STREQUAL "behind")
+  list(GET dirs 0 dir)
+  read_json("${dir}" metrics.json m)
+  read_json("${dir}" timings.json t)
+  string(JSON end GET "${m}" end)
+  string(JSON overruns GET "${t}" runtime deadline_overruns)
+  string(JSON held GET "${t}" runtime decisions_held)
+  string(JSON refused GET "${t}" runtime queues queue.submaps overflows)
+  message(STATUS "${dir}: end ${end}, ${overruns} deadline overruns, ${held} decisions held, "
+                 "${refused} submaps refused")
+  if(NOT end STREQUAL "submaps")
+    message(FATAL_ERROR "${dir}: the mission ended '${end}', not after its submaps")
+  endif()
+  if(overruns LESS 1 OR held LESS 1)
+    message(FATAL_ERROR "${dir}: the back end was never behind (overruns ${overruns}, held "
+                        "${held}): the test's time scale does not load it")
+  endif()
+  foreach(q queue.dvl queue.attitude queue.depth queue.sonar queue.status)
+    string(JSON drops GET "${t}" runtime queues ${q} overflows)
+    if(NOT drops EQUAL 0)
+      message(FATAL_ERROR "${dir}: ${q} dropped ${drops} samples while the back end was behind")
+    endif()
+  endforeach()
 else()
   message(FATAL_ERROR "unknown MODE '${MODE}'")
 endif()

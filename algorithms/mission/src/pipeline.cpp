@@ -102,6 +102,7 @@ PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::
   o.anchor = SubmapAnchorFromConfig(c);
   o.beams_per_scan = cap.beams_per_scan;
   o.max_submaps = cap.max_submaps;
+  o.submap_queue_depth = c.queues.submap_depth;
   o.max_factors = cap.max_factors;
   o.max_factor_blocks = cap.max_factor_blocks;
   o.max_keypoints = cap.max_keypoints_per_submap;
@@ -226,8 +227,12 @@ Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
   GLOSSY_RETURN_IF_ERROR(builder_.Init(builder, o.scans_per_submap, o.beams_per_scan, o.anchor));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(point_pool_, o.max_submaps * points));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(scan_end_pool_, o.max_submaps * o.scans_per_submap));
-  GLOSSY_RETURN_IF_ERROR(records_.Init(store, o.max_submaps));
-  GLOSSY_RETURN_IF_ERROR(clouds_.Init(store, o.max_submaps));
+  if (o.submap_queue_depth == 0) {
+    return Status::Error(ErrorCode::kInvalidArgument,
+                         "pipeline: queues.submap_depth must be at least 1");
+  }
+  GLOSSY_RETURN_IF_ERROR(store.AllocateInto(records_, o.max_submaps));
+  GLOSSY_RETURN_IF_ERROR(store.AllocateInto(clouds_, o.max_submaps));
   GLOSSY_RETURN_IF_ERROR(batch_.Init(store, o.max_submaps));
   GLOSSY_RETURN_IF_ERROR(bases_.Init(store, o.max_submaps));
   Result<std::span<mapping::SubmapMap>> raw = [&]() -> Result<std::span<mapping::SubmapMap>> {
@@ -262,17 +267,25 @@ Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
 
 bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   dr_.OnSample(s);
+  ++samples_;
+  if (initialized_ && dr_.Ready() && !start_ready_.load(std::memory_order_relaxed)) {
+    // The first plan starts where the vehicle is at the sample that made dead reckoning ready.
+    start_stamp_us_ = std::visit([](const auto& x) { return x.stamp_us; }, s);
+    start_dr_ = dr_.Pose3At(start_stamp_us_);
+    start_ready_.store(true, std::memory_order_release);
+  }
   const auto* scan = std::get_if<hal::SonarScan>(&s);
-  if (scan == nullptr || !initialized_ || failed_) return false;
+  if (scan == nullptr || !initialized_ || Failed()) return false;
   if (first_stamp_us_ < 0) first_stamp_us_ = scan->stamp_us;
   last_stamp_us_ = scan->stamp_us;
   if (!dr_.Ready()) {
     ++scans_before_ready_;
     return false;
   }
-  const std::size_t k = records_.size();
-  if (k >= options_.max_submaps || closed_pending_) {
-    // capacities.max_submaps reached, or the back end has not taken the last submap yet.
+  const std::size_t k = closed_.load(std::memory_order_relaxed);  // this thread writes it
+  if (k >= options_.max_submaps ||
+      k - processed_.load(std::memory_order_acquire) >= options_.submap_queue_depth) {
+    // capacities.max_submaps reached, or submap_queue_depth submaps wait for the back end.
     if (scans_in_current_ == 0 && !refusing_) ++submaps_refused_;
     refusing_ = true;
     return false;
@@ -299,7 +312,8 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   // The slot holds scans_per_submap full scans, as the builder does: nothing is cut.
   const std::size_t scans = std::min(m.scan_ends.size(), ends.size());
   std::copy_n(m.scan_ends.begin(), scans, ends.begin());
-  SubmapRecord r;
+  SubmapRecord& r = records_[k];
+  r = SubmapRecord{};
   r.index = static_cast<std::uint32_t>(k);
   r.base_stamp_us = m.base_stamp_us;
   r.scans = m.scans;
@@ -308,11 +322,15 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   r.points = slot.first(n);
   r.scan_ends = ends.first(scans);
   r.viewpoint = m.mean_origin;
-  (void)records_.PushBack(r);  // capacity checked above
-  (void)clouds_.PushBack(SubmapCloud{r.points, r.viewpoint, r.scan_ends,
-                                     static_cast<std::uint32_t>(builder_.AnchorScan())});
+  r.close_stamp_us = scan->stamp_us;
+  r.dr_close = vehicle;
+  r.samples = samples_;
+  clouds_[k] = SubmapCloud{r.points, r.viewpoint, r.scan_ends,
+                           static_cast<std::uint32_t>(builder_.AnchorScan())};
   scans_in_current_ = 0;
-  closed_pending_ = true;
+  // The record and its cloud, points and map are the back end's from here on.
+  closed_.store(static_cast<std::uint32_t>(k + 1), std::memory_order_release);
+  backlog_high_water_ = std::max(backlog_high_water_, Backlog());
   return true;
 }
 
@@ -374,16 +392,17 @@ Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
   GLOSSY_RETURN_IF_ERROR(loops_.AddSubmap(r.index, clouds_[r.index]));
   if (!options_.loop_closures) return Status::Ok();
   Result<std::size_t> added =
-      loops_.Close(r.index, clouds_.span(), graph_, solver_, [&](const LoopAttempt& a) {
-        ++e.loop_attempts;
-        last_attempt_ = a;
-        has_last_attempt_ = true;
-        if (a.accepted) {
-          ++e.loop_accepted;
-          policy_.OnLoopClosure(a.candidate);
-        }
-        if (sink_ != nullptr) sink_->OnLoopAttempt(a);
-      });
+      loops_.Close(r.index, std::span<const SubmapCloud>(clouds_).first(r.index + 1), graph_,
+                   solver_, [&](const LoopAttempt& a) {
+                     ++e.loop_attempts;
+                     last_attempt_ = a;
+                     has_last_attempt_ = true;
+                     if (a.accepted) {
+                       ++e.loop_accepted;
+                       policy_.OnLoopClosure(a.candidate);
+                     }
+                     if (sink_ != nullptr) sink_->OnLoopAttempt(a);
+                   });
   if (!added.ok()) return added.status();
   if (*added > 0) {
     slam::IncrementalOptions inc;
@@ -397,50 +416,54 @@ Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
 
 void Pipeline::FuseMap(SubmapEvent& e) {
   batch_.Clear();
-  for (std::uint32_t i = 0; i < records_.size(); ++i) {
+  const std::uint32_t n = e.index + 1;  // the submaps processed, this one included
+  for (std::uint32_t i = 0; i < n; ++i) {
     (void)batch_.PushBack(
         mapping::SubmapAt{i, &maps_[i], graph_.value(i) * records_[i].map_in_base});
   }
   e.moved_or_new =
       map_.FuseAll(batch_.span(), options_.refusion_tolerance_m, options_.refusion_tolerance_rad);
-  if (options_.initial_free_space_submaps > 0 &&
-      records_.size() >= options_.initial_free_space_submaps) {
+  if (options_.initial_free_space_submaps > 0 && n >= options_.initial_free_space_submaps) {
     map_.ReleaseInitialFreeSpace();
   }
   cc_->Update(map_);
   e.map = map_.Counts();
 }
 
-Result<BackEndResult> Pipeline::Start(std::int64_t stamp_us) {
-  if (!initialized_ || !dr_.Ready()) {
+Result<BackEndResult> Pipeline::Start() {
+  if (!initialized_ || !start_ready_.load(std::memory_order_acquire)) {
     return Status::Error(ErrorCode::kFailedPrecondition,
                          "pipeline: Start needs dead reckoning (attitude, depth and DVL)");
   }
-  started_ = true;
+  started_.store(true, std::memory_order_release);
   const auto t0 = Clock::now();
-  Result<BackEndResult> r = Decide(stamp_us);
+  Result<BackEndResult> r = Decide(start_stamp_us_, start_dr_);
   timing_[static_cast<std::size_t>(Stage::kPolicy)].Add(MsSince(t0));
   return r;
 }
 
-Result<BackEndResult> Pipeline::RunBackEnd(std::int64_t stamp_us) {
-  if (failed_) {
+Result<BackEndResult> Pipeline::RunBackEnd() {
+  if (Failed()) {
     return Status::Error(ErrorCode::kFailedPrecondition,
                          "pipeline: the back end failed before; no further submap is processed");
   }
-  Result<BackEndResult> r = RunStages(stamp_us);
+  if (Backlog() == 0) {
+    return Status::Error(ErrorCode::kFailedPrecondition, "pipeline: no closed submap to process");
+  }
+  Result<BackEndResult> r = RunStages();
   // A stage that failed leaves the submap half processed (its record without a pose, or a
   // pose without its map): the pipeline stops taking submaps rather than mis-index them.
-  if (!r.ok()) failed_ = true;
+  if (!r.ok()) failed_.store(true, std::memory_order_release);
+  processed_.fetch_add(1, std::memory_order_acq_rel);
   return r;
 }
 
-Result<BackEndResult> Pipeline::RunStages(std::int64_t stamp_us) {
-  if (!closed_pending_) {
-    return Status::Error(ErrorCode::kFailedPrecondition, "pipeline: no closed submap to process");
-  }
-  closed_pending_ = false;
-  SubmapRecord& r = records_[records_.size() - 1];
+alloc::ResourceStats Pipeline::SubmapQueue() const noexcept {
+  return {options_.submap_queue_depth, Backlog(), backlog_high_water_, submaps_refused_};
+}
+
+Result<BackEndResult> Pipeline::RunStages() {
+  SubmapRecord& r = records_[Processed()];
   SubmapEvent e;
   e.index = r.index;
   e.base_stamp_us = r.base_stamp_us;
@@ -485,7 +508,7 @@ Result<BackEndResult> Pipeline::RunStages(std::int64_t stamp_us) {
   d_opt_ = slam::DOptimality(sigma_r_);
   u_r_ = slam::UncertaintyRatio(sigma_r_, options_.policy.allowed_d_opt);
   bases_.Clear();
-  for (std::uint32_t i = 0; i < records_.size(); ++i) (void)bases_.PushBack(graph_.value(i));
+  for (std::uint32_t i = 0; i <= r.index; ++i) (void)bases_.PushBack(graph_.value(i));
   correction_ = graph_.value(r.index) * r.dr_base.Inverse();
   graph_ms += MsSince(t);
   timing_[static_cast<std::size_t>(Stage::kPoseGraph)].Add(graph_ms);
@@ -500,21 +523,23 @@ Result<BackEndResult> Pipeline::RunStages(std::int64_t stamp_us) {
   if (sink_ != nullptr) sink_->OnSubmap(e);
 
   t = Clock::now();
-  Result<BackEndResult> out = Decide(stamp_us);
+  Result<BackEndResult> out = Decide(r.close_stamp_us, r.dr_close);
   timing_[static_cast<std::size_t>(Stage::kPolicy)].Add(MsSince(t));
   return out;
 }
 
-Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us) {
+Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us, const geometry::Pose3& dr_now) {
   policy::DecisionInputs in;
-  in.submaps = static_cast<std::uint32_t>(records_.size());
-  const geometry::Pose3 now = correction_ * dr_.Pose3At(stamp_us);
+  // The submaps processed so far (Start: none; RunStages: up to the one it works on).
+  in.submaps = static_cast<std::uint32_t>(bases_.size());
+  const geometry::Pose3 now = correction_ * dr_now;
   in.current = ToPlan(now);
   in.u_r = u_r_;
   in.bases = bases_.span();
   in.index = &index_;
-  if (!records_.empty()) {
-    const std::uint32_t k = static_cast<std::uint32_t>(records_.size() - 1);
+  in.behind = Backlog() > 0 ? Backlog() - 1 : 0;  // closed submaps waiting behind this one
+  if (in.submaps > 0) {
+    const std::uint32_t k = in.submaps - 1;
     in.x_r = graph_.value(k);
     in.sigma_r = sigma_r_tangent_;  // the marginal RunStages computed after the last update
   } else {
@@ -590,8 +615,8 @@ void Pipeline::FillHistory(status::History& h) const noexcept {
     status::SubmapPoint& p = h.submaps[h.count];
     p = status::SubmapPoint{};
     p.submap = static_cast<std::uint32_t>(h.count + h.not_kept);
-    p.elapsed_s =
-        first_stamp_us_ < 0 ? 0.0 : static_cast<double>(last_stamp_us_ - first_stamp_us_) * 1e-6;
+    // Mission time when the submap closed (first_stamp_us_ is set before the first close).
+    p.elapsed_s = static_cast<double>(records_[p.submap].close_stamp_us - first_stamp_us_) * 1e-6;
     p.u_r = u_r_;
     p.d_sigma_r = d_opt_;
     const std::uint64_t before = h.count > 0 ? h.submaps[h.count - 1].loop_closures_total : 0;
@@ -656,8 +681,8 @@ void Pipeline::FillProgress(status::Snapshot& s) const noexcept {
 void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
   s.mission.method.Set(config::PolicyMethodName(options_.policy.method));
   s.mission.mode = ModeOf(last_action_);
-  if (!started_) s.mission.mode = status::Mode::kStarting;
-  FillProgress(s);
+  const bool started = started_.load(std::memory_order_relaxed);
+  if (!started) s.mission.mode = status::Mode::kStarting;
   s.uncertainty.d_sigma_r = d_opt_;
   s.uncertainty.d_sigma_allow = options_.policy.allowed_d_opt;
   s.uncertainty.u_r = u_r_;
@@ -665,7 +690,7 @@ void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
     for (int j = 0; j < 3; ++j)
       s.uncertainty.sigma_r_xyh[static_cast<std::size_t>(3 * i + j)] = sigma_r_(i, j);
   const policy::Decision& d = policy_.Last();
-  s.decision.made = started_;
+  s.decision.made = started;
   s.decision.at_submap = d.at_submap;
   s.decision.count = static_cast<std::uint32_t>(
       std::min<std::size_t>(d.candidate_count, status::RevisitDecision::kMaxCandidates));

@@ -391,6 +391,13 @@ Result<const Decision*> Policy::Decide(const DecisionInputs& in, planning::NbvPl
       options_.method == Method::kOurs || options_.method == Method::kRandomRevisit;
   const bool over = in.u_r > 1;  // Algorithm 1's trigger, U_r(t) > 1
   d.triggered = revisits && over;
+  d.behind = in.behind;
+  if (in.behind > 0) {
+    // The back end is behind: no planning now (it is the back end's last stage), nothing ended.
+    d.action = Action::kHold;
+    d.reason = "back_end_behind";
+    return &decision_;
+  }
   Context ctx{in, planner, cc, false, {}};
 
   // An ongoing revisit: ended, or kept with a new path from here to the same target.

@@ -20,11 +20,17 @@ namespace glossy::firmware_app {
 
 struct StatusBoard {
   static constexpr const char* kLine = "status.board";
+  // Served: the snapshot is published by the front end, the history and the top view by the
+  // back end.
   status::Publisher<status::Snapshot> snapshot;
   status::Publisher<status::History> history;
   status::Publisher<status::TopView> top_view;
-  // The writer's copies, filled and then published.
-  status::Snapshot snapshot_draft;
+  // The back end's part of the snapshot, published for the front end, which takes the latest
+  // one into its own copy (so neither end waits for the other) and adds what moves per scan.
+  status::Publisher<status::Snapshot> back_end;
+  // The writers' copies, filled and then published.
+  status::Snapshot snapshot_draft;  // the front end's
+  status::Snapshot back_end_draft;  // the back end's
   status::History history_draft;
   status::TopView top_view_draft;
 

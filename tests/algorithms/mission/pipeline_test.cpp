@@ -98,10 +98,10 @@ TEST(Pipeline, FrontEndClosesSubmapsWithoutAllocatingAndTheBackEndBuildsEq3) {
       true_at[hal::StampOf(s)] = hal::ToPose3(f.truth.Scan().vehicle);
     }
     if (std::holds_alternative<hal::SonarScan>(s) && f.pipeline.Ready()) ++scans;
-    const std::int64_t stamp = hal::StampOf(s);
     if (!started && f.pipeline.Ready()) {
       started = true;
-      Result<mission::BackEndResult> b = f.pipeline.Start(stamp);
+      ASSERT_TRUE(f.pipeline.StartPending());
+      Result<mission::BackEndResult> b = f.pipeline.Start();
       ASSERT_TRUE(b.ok()) << b.status().c_str();
       ASSERT_TRUE(b->send);
       ASSERT_TRUE(commands.Send(b->command).ok());
@@ -109,7 +109,9 @@ TEST(Pipeline, FrontEndClosesSubmapsWithoutAllocatingAndTheBackEndBuildsEq3) {
     if (!submap_closed) continue;
     ++closed;
     EXPECT_EQ(scans, 20u * closed);
-    Result<mission::BackEndResult> b = f.pipeline.RunBackEnd(stamp);
+    EXPECT_EQ(f.pipeline.Backlog(), 1u);
+    Result<mission::BackEndResult> b = f.pipeline.RunBackEnd();
+    EXPECT_EQ(f.pipeline.Backlog(), 0u);
     ASSERT_TRUE(b.ok()) << b.status().c_str();
     if (b->send) {
       EXPECT_GT(b->command.count, 0);
@@ -151,6 +153,72 @@ TEST(Pipeline, FrontEndClosesSubmapsWithoutAllocatingAndTheBackEndBuildsEq3) {
   }
   // The first plan and one decision per submap.
   EXPECT_EQ(sink.actions.size(), 5u);
+}
+
+// The front end goes on while the back end is behind: closed submaps wait for it (at most
+// queues.submap_depth, here 2), the scans after that are refused and the refused submap counted,
+// and the decision for a submap with another one waiting behind it holds (no new path) so that
+// the back end can catch up.
+TEST(Pipeline, FrontEndGoesOnWhileTheBackEndIsBehind) {
+  Fixture f({"capacities.scans_per_submap=20", "queues.submap_depth=2"});
+  CountingSink sink;
+  f.pipeline.SetEventSink(&sink);
+  hal::SensorSample s;
+  hal::SensorSource& sensors = f.sim;
+  hal::CommandSink& commands = f.sim;
+  bool started = false;
+  std::uint32_t closed = 0;
+  std::uint32_t refused_scans = 0;
+  while (refused_scans < 30) {
+    ASSERT_EQ(sensors.Next(s, 0).outcome, hal::NextOutcome::kSample);
+    const bool closed_now = f.pipeline.OnSample(s);
+    if (!started && f.pipeline.StartPending()) {
+      started = true;
+      Result<mission::BackEndResult> b = f.pipeline.Start();
+      ASSERT_TRUE(b.ok()) << b.status().c_str();
+      ASSERT_TRUE(commands.Send(b->command).ok());
+    }
+    closed += closed_now ? 1 : 0;
+    if (closed == 2 && !closed_now && std::holds_alternative<hal::SonarScan>(s)) ++refused_scans;
+  }
+  EXPECT_EQ(f.pipeline.Submaps(), 2u);
+  EXPECT_EQ(f.pipeline.Backlog(), 2u);
+  EXPECT_EQ(f.pipeline.ScansInCurrent(), 0u);
+  alloc::ResourceStats q = f.pipeline.SubmapQueue();
+  EXPECT_EQ(q.capacity, 2u);
+  EXPECT_EQ(q.used, 2u);
+  EXPECT_EQ(q.high_water, 2u);
+  EXPECT_EQ(q.overflows, 1u);  // one refused submap, however many of its scans
+  EXPECT_EQ(f.pipeline.SubmapsRefused(), 1u);
+
+  Result<mission::BackEndResult> b0 = f.pipeline.RunBackEnd();
+  ASSERT_TRUE(b0.ok()) << b0.status().c_str();
+  EXPECT_EQ(b0->action, policy::Action::kHold);
+  EXPECT_FALSE(b0->send);
+  EXPECT_EQ(f.pipeline.Policy().Last().reason, "back_end_behind");
+  EXPECT_EQ(f.pipeline.Policy().Last().behind, 1u);
+  EXPECT_EQ(f.pipeline.Policy().Last().at_submap, 1u);
+  Result<mission::BackEndResult> b1 = f.pipeline.RunBackEnd();
+  ASSERT_TRUE(b1.ok()) << b1.status().c_str();
+  EXPECT_NE(b1->action, policy::Action::kHold);
+  EXPECT_EQ(f.pipeline.Policy().Last().behind, 0u);
+  EXPECT_EQ(f.pipeline.Policy().Last().at_submap, 2u);
+  EXPECT_EQ(f.pipeline.Backlog(), 0u);
+  EXPECT_EQ(f.pipeline.Estimated(), 2u);
+  EXPECT_FALSE(f.pipeline.RunBackEnd().ok());  // nothing waits
+  ASSERT_EQ(sink.actions.size(), 3u);          // the first plan and the two submaps
+  EXPECT_EQ(sink.actions[1], policy::Action::kHold);
+
+  // Caught up, the front end takes scans again: the next submap closes after 20 of them.
+  std::uint32_t scans = 0;
+  for (bool closed_now = false; !closed_now;) {
+    ASSERT_EQ(sensors.Next(s, 0).outcome, hal::NextOutcome::kSample);
+    closed_now = f.pipeline.OnSample(s);
+    scans += std::holds_alternative<hal::SonarScan>(s) ? 1 : 0;
+  }
+  EXPECT_EQ(scans, 20u);
+  EXPECT_EQ(f.pipeline.Submaps(), 3u);
+  EXPECT_EQ(f.pipeline.SubmapQueue().high_water, 2u);
 }
 
 TEST(Pipeline, RefusesAVocabularyOfTheWrongSize) {

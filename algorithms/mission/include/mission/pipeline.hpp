@@ -10,11 +10,18 @@
 // happened and why. Everything lives in the memory plan's arenas (AddToPlan names and sizes
 // them); after start-up the per-scan path allocates nothing and does not depend on how many
 // submaps exist.
+//
+// The front end (OnSample) and the back end (Start, RunBackEnd) may run on two threads: each
+// owns its own state, and closed submaps pass from one to the other through their records,
+// counted by two atomics (closed, processed) with at most `submap_queue_depth` closed and not yet
+// processed. The back end never reads dead reckoning: what it needs of the front end (the stamp
+// and the dead-reckoning pose when the submap closed) travels in the record.
 #pragma once
 
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -23,6 +30,7 @@
 
 #include "alloc/fixed_vector.hpp"
 #include "alloc/memory_plan.hpp"
+#include "alloc/resource_stats.hpp"
 #include "alloc/status.hpp"
 #include "config/config.hpp"
 #include "features/cloud_bundle.hpp"
@@ -52,6 +60,9 @@ struct PipelineOptions {
   submap::Anchor anchor = submap::Anchor::kMiddle;  ///< slam.submap_anchor.
   std::size_t beams_per_scan = 96;
   std::size_t max_submaps = 200;
+  /// Closed submaps the back end may have waiting (the one it works on included):
+  /// queues.submap_depth.
+  std::size_t submap_queue_depth = 2;
   std::size_t max_factors = 1200;
   std::size_t max_factor_blocks = 12000;
   std::size_t max_keypoints = 512;
@@ -108,6 +119,11 @@ struct SubmapRecord {
   std::span<const std::uint32_t> scan_ends;  ///< points.size() after each scan.
   Eigen::Vector3f viewpoint = Eigen::Vector3f::Zero();
   std::uint32_t keypoints = 0, descriptors = 0, words = 0;
+  // Front end, at the scan that closed the submap: its stamp, dead reckoning then (for the
+  // decision), and the sensor samples taken so far.
+  std::int64_t close_stamp_us = 0;
+  geometry::Pose3 dr_close;
+  std::uint64_t samples = 0;
 };
 
 /// What the back end did for one closed submap.
@@ -160,36 +176,58 @@ class Pipeline {
   /// Events go to `sink` (nullptr: none).
   void SetEventSink(EventSink* sink) noexcept { sink_ = sink; }
 
-  /// Front end: one sensor sample. Returns true when this sample closed a submap: call
-  /// RunBackEnd before the next sample (lockstep) or hand the submap to the back end.
+  /// Front end: one sensor sample. Returns true when this sample closed a submap: the back end
+  /// has work (RunBackEnd, on this thread before the next sample in lockstep, or on its own).
+  /// Scans are refused (counted) while submap_queue_depth closed submaps wait for the back end.
   bool OnSample(const hal::SensorSample& s) noexcept;
-  /// True once dead reckoning has attitude, depth and DVL.
+  /// Front end: true once dead reckoning has attitude, depth and DVL.
   [[nodiscard]] bool Ready() const noexcept { return dr_.Ready(); }
-  /// The first plan, before any submap (from the initial free space): call once Ready().
-  [[nodiscard]] Result<BackEndResult> Start(std::int64_t stamp_us);
-  /// Back end for the submap just closed.
-  [[nodiscard]] Result<BackEndResult> RunBackEnd(std::int64_t stamp_us);
+  /// Any thread: the first plan is due (the front end became ready) and not made yet.
+  [[nodiscard]] bool StartPending() const noexcept {
+    return start_ready_.load(std::memory_order_acquire) &&
+           !started_.load(std::memory_order_acquire);
+  }
+  /// Back end: the first plan, before any submap (from the initial free space), from the pose at
+  /// the sample that made the front end ready. Call once StartPending().
+  [[nodiscard]] Result<BackEndResult> Start();
+  /// Back end: the oldest closed submap not processed yet (call while Backlog() > 0).
+  [[nodiscard]] Result<BackEndResult> RunBackEnd();
 
-  /// Closed submaps.
+  /// Any thread: closed submaps.
   [[nodiscard]] std::uint32_t Submaps() const noexcept {
-    return static_cast<std::uint32_t>(records_.size());
+    return closed_.load(std::memory_order_acquire);
   }
-  /// Closed submaps that have a pose estimate (all of them unless the back end failed).
+  /// Any thread: closed submaps the back end has finished (or failed on).
+  [[nodiscard]] std::uint32_t Processed() const noexcept {
+    return processed_.load(std::memory_order_acquire);
+  }
+  /// Any thread: closed submaps waiting for the back end, the one it works on included.
+  [[nodiscard]] std::uint32_t Backlog() const noexcept { return Submaps() - Processed(); }
+  /// Any thread: the back end has work (the first plan or a closed submap).
+  [[nodiscard]] bool BackEndDue() const noexcept { return StartPending() || Backlog() > 0; }
+  /// Back end (or once it is idle): closed submaps that have a pose estimate (all processed
+  /// ones unless the back end failed).
   [[nodiscard]] std::uint32_t Estimated() const noexcept {
-    return static_cast<std::uint32_t>(std::min(records_.size(), graph_.num_variables()));
+    return static_cast<std::uint32_t>(std::min<std::size_t>(Processed(), graph_.num_variables()));
   }
-  /// True once a back-end stage failed: no further sample or submap is taken.
-  [[nodiscard]] bool Failed() const noexcept { return failed_; }
-  [[nodiscard]] std::span<const SubmapRecord> Records() const noexcept { return records_.span(); }
-  /// The submap the current scans go into (scans so far; its index is Submaps()).
+  /// Any thread: true once a back-end stage failed: no further sample or submap is taken.
+  [[nodiscard]] bool Failed() const noexcept { return failed_.load(std::memory_order_acquire); }
+  /// The closed submaps' records (the back end fills in keypoints and words of the processed ones).
+  [[nodiscard]] std::span<const SubmapRecord> Records() const noexcept {
+    return std::span<const SubmapRecord>(records_).first(Submaps());
+  }
+  /// Front end: the submap the current scans go into (scans so far; its index is Submaps()).
   [[nodiscard]] std::uint32_t ScansInCurrent() const noexcept { return scans_in_current_; }
+  /// Front end: the submap hand-over as a bounded queue (capacity submap_queue_depth, used =
+  /// backlog, high water, overflows = SubmapsRefused).
+  [[nodiscard]] alloc::ResourceStats SubmapQueue() const noexcept;
   /// Base-pose estimate of closed submap i.
   [[nodiscard]] const geometry::Pose3& Estimate(std::uint32_t i) const noexcept {
     return graph_.value(i);
   }
   /// Correction from the dead-reckoning frame to the estimated world frame (latest submap).
   [[nodiscard]] const geometry::Pose3& Correction() const noexcept { return correction_; }
-  /// Dead reckoning now.
+  /// Front end: dead reckoning now.
   [[nodiscard]] geometry::Pose3 DeadReckoningAt(std::int64_t stamp_us) const noexcept {
     return dr_.Pose3At(stamp_us);
   }
@@ -212,9 +250,9 @@ class Pipeline {
   /// not taken the last one yet), counted once per run of refused scans.
   [[nodiscard]] std::uint64_t SubmapsRefused() const noexcept { return submaps_refused_; }
 
-  /// Fills the back end's part of the status snapshot (and the progress).
+  /// Back end: fills its part of the status snapshot (not the progress).
   void FillSnapshot(status::Snapshot& s) const noexcept;
-  /// Fills only what changes with every scan: submaps, scans, mission time.
+  /// Front end: fills only what changes with every scan: submaps, scans, mission time.
   void FillProgress(status::Snapshot& s) const noexcept;
   /// Brings the per-submap history up to date: call after each back end. Appends the submaps
   /// closed since the last call (with the figures as they are now) and refreshes every kept
@@ -230,8 +268,8 @@ class Pipeline {
   Status UpdateGraph(const SubmapRecord& r, SubmapEvent& e);
   Status CloseLoops(const SubmapRecord& r, SubmapEvent& e);
   void FuseMap(SubmapEvent& e);
-  Result<BackEndResult> Decide(std::int64_t stamp_us);
-  Result<BackEndResult> RunStages(std::int64_t stamp_us);
+  Result<BackEndResult> Decide(std::int64_t stamp_us, const geometry::Pose3& dr_now);
+  Result<BackEndResult> RunStages();
   void Describe(SubmapRecord& r, std::span<std::uint32_t> words_out, std::size_t& words);
 
   PipelineOptions options_;
@@ -245,15 +283,23 @@ class Pipeline {
   std::size_t maps_constructed_ = 0;
   std::span<Eigen::Vector3f> point_pool_;
   std::span<std::uint32_t> scan_end_pool_;  // scans_per_submap per submap
-  alloc::FixedVector<SubmapRecord> records_;
-  alloc::FixedVector<SubmapCloud> clouds_;
+  // Slot i is the front end's until closed_ passes i, then the back end's.
+  std::span<SubmapRecord> records_;
+  std::span<SubmapCloud> clouds_;
   geometry::Pose3 base_inverse_;  // of the current submap's first scan (its map's frame)
   std::uint32_t scans_in_current_ = 0;
-  bool closed_pending_ = false;
-  bool failed_ = false;
+  std::atomic<std::uint32_t> closed_{0};     // written by the front end (release)
+  std::atomic<std::uint32_t> processed_{0};  // written by the back end (release)
+  std::atomic<bool> failed_{false};          // written by the back end
   bool refusing_ = false;  // scans are being refused (a refused submap is counted once)
   std::uint64_t scans_before_ready_ = 0;
   std::uint64_t submaps_refused_ = 0;
+  std::uint64_t samples_ = 0;
+  std::uint32_t backlog_high_water_ = 0;
+  // The first plan's inputs, set by the front end before start_ready_ (release).
+  std::int64_t start_stamp_us_ = 0;
+  geometry::Pose3 start_dr_;
+  std::atomic<bool> start_ready_{false};
   // Back end.
   features::CloudBundle bundle_;
   std::span<std::uint64_t> word_bits_;
@@ -279,7 +325,7 @@ class Pipeline {
   std::int64_t first_stamp_us_ = -1, last_stamp_us_ = 0;
   std::uint64_t scans_ = 0;
   policy::Action last_action_ = policy::Action::kExplore;
-  bool started_ = false;
+  std::atomic<bool> started_{false};  // written by the back end
 };
 
 }  // namespace glossy::mission

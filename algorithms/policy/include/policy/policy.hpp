@@ -59,7 +59,7 @@ enum class Action : std::uint8_t {
   kExplore,   ///< Next-best-view: `path` is the best branch (root first).
   kRevisit,   ///< `path` leads to the chosen candidate's base pose.
   kComplete,  ///< Exploration is complete (no branch worth planner.nbv_min_gain).
-  kHold,      ///< No plan (the start pose is blocked in the map): hold position.
+  kHold,      ///< No new path (the start pose is blocked in the map, or the back end is behind).
 };
 [[nodiscard]] std::string_view ActionName(Action a) noexcept;  ///< "explore", "revisit", …
 
@@ -93,6 +93,7 @@ struct Decision {
   std::int32_t chosen = -1;  ///< Index into candidates, -1 when none.
   std::string_view reason;   ///< Why (static text): "u_r_below_threshold", "no_candidates", …
   double nbv_value = 0;      ///< Best branch value of the next-best-view call (when made).
+  std::uint32_t behind = 0;  ///< Closed submaps that waited for the back end (DecisionInputs).
   std::span<const planning::PlanPose> path;  ///< Valid until the next Decide.
 };
 
@@ -105,6 +106,11 @@ struct DecisionInputs {
   double u_r = 0;                           ///< U_r of Eq. 5.
   std::span<const geometry::Pose3> bases;   ///< Base pose estimate of every closed submap.
   const saliency::GlossyIndex* index = nullptr;
+  /// Closed submaps already waiting behind this one for the back end: when it is not 0 the back
+  /// end is behind, and the decision holds (kHold, "back_end_behind": no new path, the vehicle
+  /// goes on with the one it has) so that the back end can catch up; an ongoing revisit is kept
+  /// for the next decision.
+  std::uint32_t behind = 0;
 };
 
 /// The policy.
