@@ -746,7 +746,9 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       break;
     }
     if (samples > 0 && last_stamp - first_stamp > max_sim_us) {
+      finish_back_end();  // the submaps closed so far are processed
       end_reason = "max_duration";
+      if (const char* e = back_end_end.load(std::memory_order_acquire)) end_reason = e;
       break;
     }
     bool closed = false;

@@ -695,6 +695,42 @@ TEST(PolicyLifecycle, ContinueReachedLoopClosureUrDropAndBlocked) {
 // Decide allocates nothing of its own. Revisit decisions along the cached tree (free edges)
 // allocate nothing at all; a decision that calls NbvPlanner::Plan allocates exactly what the
 // same Plan call allocates on a twin planner (FCL's contact list on blocked samples).
+// A back end that is behind (DecisionInputs::behind > 0): the decision holds without planning,
+// and an ongoing revisit is neither ended nor counted again; it goes on at the next decision.
+TEST(PolicyLifecycle, BehindHoldsAndKeepsTheRevisit) {
+  World w;
+  PolicyOptions o = TestOptions();
+  o.cooldown_submaps = 100;
+  TestPolicy tp(o);
+  Policy& p = tp.policy;
+  const Decision& d1 = w.Decide(p, 2.0);
+  ASSERT_EQ(d1.action, Action::kRevisit);
+  const auto target = d1.candidates[static_cast<std::size_t>(d1.chosen)].submap;
+  EXPECT_EQ(d1.behind, 0U);
+  const std::uint64_t calls = w.Planner().Stats().calls;
+  DecisionInputs in = w.Inputs(2.0);
+  in.behind = 2;
+  const Result<const Decision*> held = p.Decide(in, w.Planner(), w.scene.cc);
+  ASSERT_TRUE(held.ok()) << held.status().c_str();
+  const Decision& d2 = **held;
+  EXPECT_EQ(d2.action, Action::kHold);
+  EXPECT_EQ(d2.reason, "back_end_behind");
+  EXPECT_EQ(d2.behind, 2U);
+  EXPECT_TRUE(d2.path.empty());
+  EXPECT_EQ(d2.chosen, -1);
+  EXPECT_EQ(d2.ended, -1);
+  EXPECT_EQ(w.Planner().Stats().calls, calls);  // nothing planned
+  EXPECT_TRUE(p.Revisiting());
+  EXPECT_EQ(p.Revisits(), 1U);
+  // Caught up: the same revisit goes on.
+  const Decision& d3 = w.Decide(p, 2.0);
+  EXPECT_EQ(d3.action, Action::kRevisit);
+  EXPECT_TRUE(d3.continuing);
+  ASSERT_EQ(d3.candidate_count, 1U);
+  EXPECT_EQ(d3.candidates[0].submap, target);
+  EXPECT_EQ(p.Revisits(), 1U);
+}
+
 TEST(Policy, DecideAllocatesNothing) {
   World w, twin;  // same map, same planner seed: the same trees
   TestPolicy ours(TestOptions());
