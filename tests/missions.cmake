@@ -55,9 +55,9 @@ glossy_add_mission_check(ours_beats_dead_reckoning compare
 glossy_add_mission(tank_ours_2_long ${tank} ours 2 25 --set planner.nbv_min_gain=0)
 glossy_add_mission_check(per_scan_time_flat scaling MISSIONS tank_ours_2_long)
 
-# Reproducible: the same (configuration, world, seed) twice.
+# Reproducible: the same (configuration, world, seed) twice (lockstep, the default, and asked for).
 glossy_add_mission(tank_ours_7_a ${tank} ours 7 6 --record ${glossy_mission_dir}/tank_ours_7_a.log)
-glossy_add_mission(tank_ours_7_b ${tank} ours 7 6)
+glossy_add_mission(tank_ours_7_b ${tank} ours 7 6 --lockstep)
 glossy_add_mission_check(reproducible identical MISSIONS tank_ours_7_a tank_ours_7_b)
 # The HAL thread in lockstep (the default) gives the mission of the single-threaded reference.
 glossy_add_mission(tank_ours_7_single ${tank} ours 7 6 --single-thread)
@@ -135,6 +135,13 @@ glossy_add_cli_test(glossyd.config_replay_log_missing functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --set hal.backend=\"replay\" --set hal.replay_file=\"/nonexistent.log\"
           --set web.enabled=false --out ${glossy_mission_dir}/cfg_replay_missing
   REGEX "/nonexistent.log")
+glossy_add_cli_test(glossyd.lockstep_or_paced functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --lockstep --time-scale 2 --out ${glossy_mission_dir}/lockstep_paced
+  REGEX "--lockstep steps the mission by its samples; --realtime and --time-scale pace it")
+glossy_add_cli_test(glossyd.lockstep_not_dds functional EXIT 2
+  COMMAND $<TARGET_FILE:glossyd> --lockstep --hal dds --set web.enabled=false
+          --out ${glossy_mission_dir}/lockstep_dds
+  REGEX "--lockstep: the vehicle over DDS \\(hal.backend dds\\) delivers at its own pace")
 glossy_add_cli_test(glossyd.replay_needs_log functional EXIT 2
   COMMAND $<TARGET_FILE:glossyd> --hal replay --out ${glossy_mission_dir}/replay_no_log
   REGEX "--hal replay needs the log to replay")

@@ -22,7 +22,8 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: glossyd [--hal sim | replay LOG | dds] [--world FILE] [--seed N] [--method M]\n"
-    "               [--submaps N] [--out DIR] [--record LOG] [--realtime | --time-scale F]\n"
+    "               [--submaps N] [--out DIR] [--record LOG]\n"
+    "               [--lockstep | --realtime | --time-scale F]\n"
     "               [--linger S] [--single-thread] [--config FILE]\n"
     "               [--set path=value]... [--print-config] [--quiet] [--help]\n"
     "       glossyd --resume DIR [--quiet] [--linger S] [--single-thread]\n"
@@ -44,6 +45,9 @@ constexpr const char* kUsage =
     "  --seed N        hal.seed\n"
     "  --method M      policy.method: ours, no_revisit, random_revisit or dead_reckoning\n"
     "  --submaps N     mission.submaps: end after N submaps (default 25)\n"
+    "  --lockstep      the simulator or log steps only when the mission asks for a sample, and\n"
+    "                  the front end waits for each back end: bit-for-bit reproducible (the\n"
+    "                  default for sim and replay; not with dds)\n"
     "  --realtime      pace the simulator at wall-clock speed, as a vehicle delivers data\n"
     "  --time-scale F  pace it at F times wall-clock speed (0.001 <= F <= 1000); with --hal dds,\n"
     "                  how fast the vehicle runs (for the back end's deadline)\n"
@@ -77,7 +81,7 @@ int main(int argc, char** argv) {
   std::setvbuf(stdout, stdout_buffer, _IOLBF, sizeof stdout_buffer);
 
   firmware_app::ConfigArgs config_args;
-  bool print_config = false, quiet = false, single_thread = false;
+  bool print_config = false, quiet = false, single_thread = false, lockstep = false;
   std::string out_dir, record_log, resume_dir;
   bool mission_option = false;  // anything --resume cannot be combined with
   double time_scale = 0, linger_s = 0;
@@ -101,6 +105,9 @@ int main(int argc, char** argv) {
       single_thread = true;
     } else if (a == "--realtime") {
       time_scale = 1.0;
+      mission_option = true;
+    } else if (a == "--lockstep") {
+      lockstep = true;
       mission_option = true;
     } else if (a == "--resume") {
       if (i + 1 >= argc || argv[i + 1][0] == '\0') {
@@ -183,6 +190,13 @@ int main(int argc, char** argv) {
     config_args.load.file = (std::filesystem::path(resume_dir) / "config.json").string();
     out_dir = resume_dir;
   }
+  if (lockstep && time_scale > 0) {
+    std::fprintf(stderr,
+                 "glossyd: --lockstep steps the mission by its samples; --realtime and "
+                 "--time-scale pace it by the clock: give one of them\n%s",
+                 kUsage);
+    return firmware_app::kExitUsage;
+  }
   if (!record_log.empty() && out_dir.empty()) {
     std::fprintf(stderr, "glossyd: --record needs a mission (--out DIR)\n%s", kUsage);
     return firmware_app::kExitUsage;
@@ -194,6 +208,12 @@ int main(int argc, char** argv) {
   if (print_config) {
     std::printf("%s\n", config::ToJsonString(config).c_str());
     return firmware_app::kExitOk;
+  }
+  if (lockstep && config.hal.backend == config::HalBackend::kDds) {
+    std::fprintf(stderr,
+                 "glossyd: --lockstep: the vehicle over DDS (hal.backend dds) delivers at its own "
+                 "pace and cannot be stepped\n");
+    return firmware_app::kExitUsage;
   }
   alloc::MemoryPlan plan;
   if (!firmware_app::ReserveOrReport("glossyd", config, plan)) return firmware_app::kExitFailure;
@@ -230,7 +250,7 @@ int main(int argc, char** argv) {
     // A replay at the recorded speed (hal.replay_speed) is paced at 1x unless told otherwise.
     if (config.hal.backend == config::HalBackend::kReplay &&
         config.hal.replay_speed == config::ReplaySpeed::kRecorded && time_scale == 0 &&
-        !checkpoint) {
+        !checkpoint && !lockstep) {
       options.time_scale = 1.0;
     }
     return firmware_app::RunMission(config, plan, options, g_stop);
