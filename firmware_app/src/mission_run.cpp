@@ -45,6 +45,9 @@ using WallClock = std::chrono::steady_clock;
 // Longest wait for a sample before the mission loop looks at its stop flag again.
 constexpr std::int64_t kNextTimeoutUs = 100000;
 
+// The policy's reason for a decision held because the back end was behind.
+constexpr std::string_view kBehindReason = "back_end_behind";
+
 // The submap hand-over from the front end to the back end, as the status names it.
 constexpr const char* kSubmapQueueName = "queue.submaps";
 
@@ -559,7 +562,11 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   auto publish = [&]() noexcept {
     status::Snapshot& st = board.snapshot_draft;
     const std::uint64_t n = board.back_end.publishes();
-    if (n != back_end_taken && board.back_end.TryRead(st)) back_end_taken = n;
+    if (n != back_end_taken) {
+      // A copy that kept overlapping the back end's publishes may be partial: not published.
+      if (!board.back_end.TryRead(st)) return;
+      back_end_taken = n;
+    }
     pipeline.FillProgress(st);
     st.heap_allocations_after_seal = alloc::PostSealAllocations();
     if (ended) {
@@ -598,6 +605,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
           back_end_end.store("back_end_error", std::memory_order_release);
           return;
         }
+        if (pipeline.Policy().Last().reason == kBehindReason) ++decisions_held;
         if (b->send) send(b->command);
         continue;
       }
@@ -619,7 +627,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         return;
       }
       u_r_history.push_back(pipeline.LastUr());
-      if (pipeline.Policy().Last().behind > 0) ++decisions_held;
+      if (pipeline.Policy().Last().reason == kBehindReason) ++decisions_held;
       if (b->send) send(b->command);
       {
         // The checkpoint of this submap (docs/runtime.md); resuming, first the one to meet.
@@ -720,7 +728,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   // are taken and left (the submaps are done), so that no queue counts them as dropped.
   std::uint64_t samples_after_end = 0;
   auto finish_back_end = [&]() noexcept {
-    while (!back_end_thread.Idle()) {
+    while (!back_end_thread.Idle() && stop == 0) {
       const hal::NextResult r = hal_thread.Next(sample, kNextTimeoutUs / 10);
       if (r.outcome == hal::NextOutcome::kTimeout) continue;
       if (r.outcome != hal::NextOutcome::kSample) break;
@@ -728,13 +736,11 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       if (const auto* scan = std::get_if<hal::SonarScan>(&sample))
         (void)hal_thread.TrueScanOf(*scan, true_scan);
     }
+    if (stop != 0) back_end_thread.Stop();  // a signal: the current submap only
     back_end_thread.WaitIdle();
   };
   for (;;) {
-    if (stop != 0) {
-      end_reason = "signal";
-      break;
-    }
+    // The back end's end first: a signal that comes with it does not hide it.
     if (const char* e = back_end_end.load(std::memory_order_acquire)) {
       end_reason = e;
       break;
@@ -743,6 +749,10 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       // The last submap is closed: the back end finishes it (and any waiting), then the end.
       finish_back_end();
       if (const char* e = back_end_end.load(std::memory_order_acquire)) end_reason = e;
+      break;
+    }
+    if (stop != 0) {
+      end_reason = "signal";
       break;
     }
     if (samples > 0 && last_stamp - first_stamp > max_sim_us) {
@@ -797,17 +807,21 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       if (has_truth) true_vehicle = true_scan.vehicle;
       ++samples;
       const std::uint32_t submap = pipeline.Submaps();
+      const std::uint64_t taken = pipeline.ScansTaken();
       const auto t0 = WallClock::now();
       closed = pipeline.OnSample(sample);
+      // Only scans that went into a submap are evaluated (not those before dead reckoning was
+      // ready, nor those refused while the back end was behind).
+      const bool mapped = pipeline.ScansTaken() > taken;
       if (is_scan && measure_latency && latency_ms.size() < latency_ms.capacity()) {
         latency_ms.push_back(static_cast<double>(steady.NowUs() - scan->stamp_us) * 1e-3);
       }
-      if (is_scan && pipeline.Ready() && submap < scan_ms_by_submap.size()) {
+      if (mapped && submap < scan_ms_by_submap.size()) {
         scan_ms_by_submap[submap] +=
             std::chrono::duration<double, std::milli>(WallClock::now() - t0).count();
         ++scans_by_submap[submap];
       }
-      if (is_scan && pipeline.Ready() && scans.size() < scans.capacity()) {
+      if (mapped && scans.size() < scans.capacity()) {
         ScanRecord rec;
         rec.stamp_us = scan->stamp_us;
         rec.submap = submap;
@@ -1014,7 +1028,8 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
              ",\"back_end_p99_s\":" + Num(Percentile(back_end_s, 0.99)) +
              ",\"deadline_overruns\":" + std::to_string(deadline_overruns) +
              ",\"decisions_held\":" + std::to_string(decisions_held) +
-             ",\"samples_after_end\":" + std::to_string(samples_after_end) + ",\"queues\":{";
+             ",\"samples_after_end\":" + std::to_string(samples_after_end) +
+             ",\"scans_refused\":" + std::to_string(pipeline.ScansRefused()) + ",\"queues\":{";
   for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i) {
     const alloc::ResourceStats q = hal_thread.QueueStats(i);
     AppendFormat(timings, "%s\"%s\":{\"capacity\":%llu,\"high_water\":%llu,\"overflows\":%llu}",

@@ -287,6 +287,7 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
       k - processed_.load(std::memory_order_acquire) >= options_.submap_queue_depth) {
     // capacities.max_submaps reached, or submap_queue_depth submaps wait for the back end.
     if (scans_in_current_ == 0 && !refusing_) ++submaps_refused_;
+    ++scans_refused_;
     refusing_ = true;
     return false;
   }
@@ -437,7 +438,7 @@ Result<BackEndResult> Pipeline::Start() {
   }
   started_.store(true, std::memory_order_release);
   const auto t0 = Clock::now();
-  Result<BackEndResult> r = Decide(start_stamp_us_, start_dr_);
+  Result<BackEndResult> r = Decide(start_stamp_us_, start_dr_, Backlog());
   timing_[static_cast<std::size_t>(Stage::kPolicy)].Add(MsSince(t0));
   return r;
 }
@@ -523,12 +524,15 @@ Result<BackEndResult> Pipeline::RunStages() {
   if (sink_ != nullptr) sink_->OnSubmap(e);
 
   t = Clock::now();
-  Result<BackEndResult> out = Decide(r.close_stamp_us, r.dr_close);
+  // Closed submaps already waiting behind this one (it is counted in the backlog until done).
+  const std::uint32_t backlog = Backlog();
+  Result<BackEndResult> out = Decide(r.close_stamp_us, r.dr_close, backlog > 0 ? backlog - 1 : 0);
   timing_[static_cast<std::size_t>(Stage::kPolicy)].Add(MsSince(t));
   return out;
 }
 
-Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us, const geometry::Pose3& dr_now) {
+Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us, const geometry::Pose3& dr_now,
+                                       std::uint32_t behind) {
   policy::DecisionInputs in;
   // The submaps processed so far (Start: none; RunStages: up to the one it works on).
   in.submaps = static_cast<std::uint32_t>(bases_.size());
@@ -537,7 +541,7 @@ Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us, const geometry::Po
   in.u_r = u_r_;
   in.bases = bases_.span();
   in.index = &index_;
-  in.behind = Backlog() > 0 ? Backlog() - 1 : 0;  // closed submaps waiting behind this one
+  in.behind = behind;
   if (in.submaps > 0) {
     const std::uint32_t k = in.submaps - 1;
     in.x_r = graph_.value(k);

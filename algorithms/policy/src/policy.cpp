@@ -392,12 +392,14 @@ Result<const Decision*> Policy::Decide(const DecisionInputs& in, planning::NbvPl
   const bool over = in.u_r > 1;  // Algorithm 1's trigger, U_r(t) > 1
   d.triggered = revisits && over;
   d.behind = in.behind;
-  if (in.behind > 0) {
+  if (in.behind > 0 && !held_behind_) {
     // The back end is behind: no planning now (it is the back end's last stage), nothing ended.
+    held_behind_ = true;
     d.action = Action::kHold;
     d.reason = "back_end_behind";
     return &decision_;
   }
+  held_behind_ = false;
   Context ctx{in, planner, cc, false, {}};
 
   // An ongoing revisit: ended, or kept with a new path from here to the same target.

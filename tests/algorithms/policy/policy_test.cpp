@@ -696,7 +696,8 @@ TEST(PolicyLifecycle, ContinueReachedLoopClosureUrDropAndBlocked) {
 // allocate nothing at all; a decision that calls NbvPlanner::Plan allocates exactly what the
 // same Plan call allocates on a twin planner (FCL's contact list on blocked samples).
 // A back end that is behind (DecisionInputs::behind > 0): the decision holds without planning,
-// and an ongoing revisit is neither ended nor counted again; it goes on at the next decision.
+// and an ongoing revisit is neither ended nor counted again; it goes on at the next decision,
+// which plans even if the back end is still behind (never two holds in a row).
 TEST(PolicyLifecycle, BehindHoldsAndKeepsTheRevisit) {
   World w;
   PolicyOptions o = TestOptions();
@@ -722,13 +723,21 @@ TEST(PolicyLifecycle, BehindHoldsAndKeepsTheRevisit) {
   EXPECT_EQ(w.Planner().Stats().calls, calls);  // nothing planned
   EXPECT_TRUE(p.Revisiting());
   EXPECT_EQ(p.Revisits(), 1U);
-  // Caught up: the same revisit goes on.
-  const Decision& d3 = w.Decide(p, 2.0);
+  // Still behind: this one plans, and the same revisit goes on.
+  const Result<const Decision*> next = p.Decide(in, w.Planner(), w.scene.cc);
+  ASSERT_TRUE(next.ok()) << next.status().c_str();
+  const Decision& d3 = **next;
   EXPECT_EQ(d3.action, Action::kRevisit);
   EXPECT_TRUE(d3.continuing);
+  EXPECT_EQ(d3.behind, 2U);
   ASSERT_EQ(d3.candidate_count, 1U);
   EXPECT_EQ(d3.candidates[0].submap, target);
   EXPECT_EQ(p.Revisits(), 1U);
+  // And the next one, behind again, holds again.
+  const Result<const Decision*> again = p.Decide(in, w.Planner(), w.scene.cc);
+  ASSERT_TRUE(again.ok());
+  EXPECT_EQ((*again)->reason, "back_end_behind");
+  EXPECT_TRUE(p.Revisiting());
 }
 
 TEST(Policy, DecideAllocatesNothing) {

@@ -202,7 +202,10 @@ class Pipeline {
     return processed_.load(std::memory_order_acquire);
   }
   /// Any thread: closed submaps waiting for the back end, the one it works on included.
-  [[nodiscard]] std::uint32_t Backlog() const noexcept { return Submaps() - Processed(); }
+  [[nodiscard]] std::uint32_t Backlog() const noexcept {
+    const std::uint32_t processed = Processed();  // first: it never passes closed
+    return Submaps() - processed;
+  }
   /// Any thread: the back end has work (the first plan or a closed submap).
   [[nodiscard]] bool BackEndDue() const noexcept { return StartPending() || Backlog() > 0; }
   /// Back end (or once it is idle): closed submaps that have a pose estimate (all processed
@@ -249,6 +252,10 @@ class Pipeline {
   /// Submaps the pipeline could not take (capacities.max_submaps reached, or the back end had
   /// not taken the last one yet), counted once per run of refused scans.
   [[nodiscard]] std::uint64_t SubmapsRefused() const noexcept { return submaps_refused_; }
+  /// Front end: scans refused for the same reasons (every one of them).
+  [[nodiscard]] std::uint64_t ScansRefused() const noexcept { return scans_refused_; }
+  /// Front end: scans that went into a submap.
+  [[nodiscard]] std::uint64_t ScansTaken() const noexcept { return scans_; }
 
   /// Back end: fills its part of the status snapshot (not the progress).
   void FillSnapshot(status::Snapshot& s) const noexcept;
@@ -268,7 +275,8 @@ class Pipeline {
   Status UpdateGraph(const SubmapRecord& r, SubmapEvent& e);
   Status CloseLoops(const SubmapRecord& r, SubmapEvent& e);
   void FuseMap(SubmapEvent& e);
-  Result<BackEndResult> Decide(std::int64_t stamp_us, const geometry::Pose3& dr_now);
+  Result<BackEndResult> Decide(std::int64_t stamp_us, const geometry::Pose3& dr_now,
+                               std::uint32_t behind);
   Result<BackEndResult> RunStages();
   void Describe(SubmapRecord& r, std::span<std::uint32_t> words_out, std::size_t& words);
 
@@ -294,6 +302,7 @@ class Pipeline {
   bool refusing_ = false;  // scans are being refused (a refused submap is counted once)
   std::uint64_t scans_before_ready_ = 0;
   std::uint64_t submaps_refused_ = 0;
+  std::uint64_t scans_refused_ = 0;
   std::uint64_t samples_ = 0;
   std::uint32_t backlog_high_water_ = 0;
   // The first plan's inputs, set by the front end before start_ready_ (release).

@@ -109,7 +109,8 @@ struct DecisionInputs {
   /// Closed submaps already waiting behind this one for the back end: when it is not 0 the back
   /// end is behind, and the decision holds (kHold, "back_end_behind": no new path, the vehicle
   /// goes on with the one it has) so that the back end can catch up; an ongoing revisit is kept
-  /// for the next decision.
+  /// for the next decision. Never twice in a row: a back end that stays behind still gets a
+  /// plan at every second decision, so the mission does not stall.
   std::uint32_t behind = 0;
 };
 
@@ -171,6 +172,7 @@ class Policy {
   std::span<saliency::Candidate> ranked_;          // TopCandidates, every past submap
   std::span<std::uint32_t> eligible_;              // random_revisit's draw
   std::span<std::int64_t> blocked_until_;          // per submap: skipped while submaps < this
+  bool held_behind_ = false;                       // the last decision held (back end behind)
   std::int32_t target_ = -1;                       // the submap being revisited
   bool target_closed_ = false;                     // OnLoopClosure(target_) since the last Decide
   std::uint64_t revisits_ = 0;
