@@ -96,6 +96,13 @@ add_test(NAME mission.resume
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(mission.resume PROPERTIES LABELS system TIMEOUT 300
                      FIXTURES_REQUIRED mission_tank_ours_7_a)
+# SIGINT in a lockstep mission and SIGTERM in a paced one whose back end is behind: the stage
+# under way finishes, every output is written, exit 0 with end "signal".
+add_test(NAME mission.signal
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/firmware_app/signal_test.sh $<TARGET_FILE:glossyd>
+                 ${glossy_mission_dir}/signal
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+set_tests_properties(mission.signal PROPERTIES LABELS system TIMEOUT 300)
 # A log cut in the middle of a record: the good prefix is flown, the error names the file and
 # the byte, the outputs are written.
 set(cut_log ${glossy_mission_dir}/tank_ours_7_cut.log)
