@@ -3,8 +3,11 @@
 
 #include <arpa/inet.h>
 
+#include <algorithm>
 #include <array>
+#include <cerrno>
 #include <cmath>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <limits>
@@ -69,6 +72,8 @@ void VisitFields(Config_& c, V& v) {
   v.Real("slam.prior_position_variance_m2", c.slam.prior_position_variance_m2, 1e-15, 1e3);
   v.Real("slam.prior_rotation_variance_rad2", c.slam.prior_rotation_variance_rad2, 1e-15, 1e3);
   v.Choice("slam.submap_anchor", c.slam.submap_anchor, kAnchorNames);
+  v.Real("slam.degraded_velocity_sigma_mps", c.slam.degraded_velocity_sigma_mps, 0.0, 10.0);
+  v.Real("slam.attitude_spike_deg", c.slam.attitude_spike_deg, 0.1, 180.0);
 
   v.Integer("saliency.dictionary_size", c.saliency.dictionary_size, 2, 4096);
 
@@ -147,6 +152,7 @@ void VisitFields(Config_& c, V& v) {
   v.Real("hal.sim.range_sigma_m", c.hal.sim.range_sigma_m, 0.0, 1.0);
   v.Real("hal.sim.dropout_probability", c.hal.sim.dropout_probability, 0.0, 1.0);
   v.Real("hal.sim.dvl_bias_fraction", c.hal.sim.dvl_bias_fraction, 0.0, 1.0);
+  v.Text("hal.sim.faults", c.hal.sim.faults);
   v.Real("hal.sim.yaw_white_fraction", c.hal.sim.yaw_white_fraction, 0.0, 0.5);
 
   v.Boolean("web.enabled", c.web.enabled);
@@ -537,6 +543,11 @@ void CheckConsistency(const Config& c, std::vector<ConfigError>& errors) {
   if (c.hal.backend == HalBackend::kReplay && c.hal.replay_file.empty()) {
     errors.push_back({"hal.replay_file", "must name a log when hal.backend is \"replay\""});
   }
+  SimFaults faults;
+  std::string fault_error;
+  if (!ParseSimFaults(c.hal.sim.faults, faults, fault_error)) {
+    errors.push_back({"hal.sim.faults", fault_error});
+  }
   unsigned char buf[16];
   if (inet_pton(AF_INET, c.web.bind_address.c_str(), buf) != 1 &&
       inet_pton(AF_INET6, c.web.bind_address.c_str(), buf) != 1) {
@@ -666,6 +677,90 @@ std::string_view PolicyMethodName(PolicyMethod m) noexcept {
 
 std::string_view HalBackendName(HalBackend b) noexcept {
   return kBackendNames[static_cast<std::size_t>(b)];
+}
+
+namespace {
+constexpr std::array<std::string_view, kSimFaultKindCount> kFaultNames = {
+    "dvl_dropout",    "dvl_lost_lock", "ahrs_spike",   "depth_frozen",
+    "sonar_blackout", "time_jump",     "out_of_order", "duplicate"};
+
+std::string_view Trimmed(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t')) s.remove_suffix(1);
+  return s;
+}
+
+// A finite decimal number in [lo, hi], the whole of `s`.
+bool FaultNumber(std::string_view s, double lo, double hi, double& out) {
+  const std::string text(Trimmed(s));
+  if (text.empty()) return false;
+  char* end = nullptr;
+  errno = 0;
+  out = std::strtod(text.c_str(), &end);
+  return errno == 0 && end == text.c_str() + text.size() && std::isfinite(out) && out >= lo &&
+         out <= hi;
+}
+}  // namespace
+
+std::string_view SimFaultKindName(SimFaultKind k) noexcept {
+  return kFaultNames[static_cast<std::size_t>(k)];
+}
+
+bool ParseSimFaults(std::string_view text, SimFaults& out, std::string& error) {
+  out = SimFaults{};
+  if (Trimmed(text).empty()) return true;
+  std::size_t entry = 0;
+  while (true) {
+    const std::size_t comma = text.find(',');
+    const std::string_view item = Trimmed(text.substr(0, comma));
+    ++entry;
+    const std::string where = "entry " + std::to_string(entry) + " \"" + std::string(item) + "\"";
+    std::array<std::string_view, 5> parts{};
+    std::size_t n = 0;
+    for (std::string_view rest = item; n < parts.size();) {
+      const std::size_t colon = rest.find(':');
+      parts[n++] = rest.substr(0, colon);
+      if (colon == std::string_view::npos) break;
+      rest.remove_prefix(colon + 1);
+    }
+    if (n < 3 || n > 4) {
+      error = where + ": expected kind:start_s:duration_s[:magnitude]";
+      return false;
+    }
+    const std::string_view kind = Trimmed(parts[0]);
+    const auto it = std::find(kFaultNames.begin(), kFaultNames.end(), kind);
+    if (it == kFaultNames.end()) {
+      error = where + ": unknown kind \"" + std::string(kind) +
+              "\" (dvl_dropout, dvl_lost_lock, ahrs_spike, depth_frozen, sonar_blackout, "
+              "time_jump, out_of_order, duplicate)";
+      return false;
+    }
+    SimFault f;
+    f.kind = static_cast<SimFaultKind>(it - kFaultNames.begin());
+    if (!FaultNumber(parts[1], 0, 1e6, f.start_s)) {
+      error = where + ": start_s must be a number of seconds in [0, 1e6]";
+      return false;
+    }
+    if (!FaultNumber(parts[2], 0, 1e6, f.duration_s)) {
+      error = where + ": duration_s must be a number of seconds in [0, 1e6]";
+      return false;
+    }
+    if (n == 4 && !FaultNumber(parts[3], 0, 1e6, f.magnitude)) {
+      error = where + ": magnitude must be a number in [0, 1e6]";
+      return false;
+    }
+    if (f.kind == SimFaultKind::kAhrsSpike && f.magnitude > 180) {
+      error = where + ": an AHRS spike's magnitude is in degrees, at most 180";
+      return false;
+    }
+    if (out.count >= out.items.size()) {
+      error = where + ": more than " + std::to_string(kMaxSimFaults) + " faults";
+      return false;
+    }
+    out.items[out.count++] = f;
+    if (comma == std::string_view::npos) return true;
+    text.remove_prefix(comma + 1);
+  }
 }
 
 }  // namespace glossy::config

@@ -130,7 +130,8 @@ class EventWriter final : public mission::EventSink {
     out_ += "\"s_g\":" + Num(e.glossy_score) + ",\"s_g_min\":" + Num(e.s_g_min) +
             ",\"s_g_max\":" + Num(e.s_g_max) + ",\"chi2\":" + Num(e.chi2) +
             ",\"d_opt\":" + Num(e.d_opt) + ",\"u_r\":" + Num(e.u_r) +
-            ",\"estimate_xyh\":" + Xyh(xyh) + ",\"z\":" + Num(e.estimate.t.z());
+            ",\"estimate_xyh\":" + Xyh(xyh) + ",\"z\":" + Num(e.estimate.t.z()) +
+            ",\"dvl_hold_s\":" + Num(e.dvl_hold_s) + ",\"depth_frozen_s\":" + Num(e.depth_frozen_s);
     AppendFormat(out_,
                  ",\"loop_attempts\":%zu,\"loop_accepted\":%zu,\"fused_moved_or_new\":%zu,\"known_"
                  "voxels\":%" PRIu64 ",\"occupied_voxels\":%" PRIu64 "}\n",
@@ -582,6 +583,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     st.queues[hal_queues].name.Set(kSubmapQueueName);
     st.queues[hal_queues].stats = pipeline.SubmapQueue();
     FillStreams(hal_thread.StreamStats(), last_stamp, st);
+    FillDeadReckoningFaults(pipeline.Navigation(), st);
     st.version = status_version.fetch_add(1, std::memory_order_relaxed) + 1;
     board.snapshot.Publish(st);
   };
@@ -998,6 +1000,18 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
 
   metrics.pop_back();  // "}\n"
   metrics.pop_back();
+  {
+    // What dead reckoning made of sensor faults (docs/reliability.md, "Sensor faults").
+    const nav::DeadReckoning& nav = pipeline.Navigation();
+    AppendFormat(metrics,
+                 ",\"dead_reckoning\":{\"dvl_without_lock\":%llu,\"attitude_spikes\":%llu,"
+                 "\"frozen_depth_readings\":%llu,",
+                 static_cast<unsigned long long>(nav.LostLock()),
+                 static_cast<unsigned long long>(nav.AttitudeSpikes()),
+                 static_cast<unsigned long long>(nav.FrozenReadings()));
+    metrics += "\"held_s\":" + Num(nav.HoldSecondsAt(last_stamp)) +
+               ",\"depth_frozen_s\":" + Num(nav.DepthFrozenSeconds()) + "}";
+  }
   metrics += ",\"collision_list\":[";
   for (std::size_t i = 0; i < collision_list.size(); ++i) {
     const Collision& k = collision_list[i];

@@ -64,4 +64,19 @@ void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
   }
 }
 
+void FillDeadReckoningFaults(const nav::DeadReckoning& dr, status::Snapshot& s) noexcept {
+  const auto add = [&](hal::Stream stream, std::string_view name, std::uint64_t count) {
+    const auto i = static_cast<std::uint32_t>(stream);
+    if (i >= s.stream_count) return;
+    status::StreamHealth& h = s.streams[i];
+    if (h.reason_count >= h.rejected.size()) return;
+    status::NamedCount& n = h.rejected[h.reason_count++];
+    n.name.Set(name);
+    n.count = count;
+  };
+  add(hal::Stream::kDvl, "no_bottom_lock", dr.LostLock());
+  add(hal::Stream::kAttitude, "spike", dr.AttitudeSpikes());
+  add(hal::Stream::kDepth, "frozen", dr.FrozenReadings());
+}
+
 }  // namespace glossy::firmware_app

@@ -3,7 +3,9 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <new>
+#include <numbers>
 
 #include "alloc/checked_size.hpp"
 #include "geometry/projections.hpp"
@@ -103,6 +105,9 @@ PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::
   o.beams_per_scan = cap.beams_per_scan;
   o.max_submaps = cap.max_submaps;
   o.submap_queue_depth = c.queues.submap_depth;
+  o.degraded_velocity_sigma_mps = c.slam.degraded_velocity_sigma_mps;
+  o.attitude_spike_rad = c.slam.attitude_spike_deg * std::numbers::pi / 180.0;
+  o.dvl_period_us = std::llround(1e6 / c.hal.dvl_rate_hz);
   o.max_factors = cap.max_factors;
   o.max_factor_blocks = cap.max_factor_blocks;
   o.max_keypoints = cap.max_keypoints_per_submap;
@@ -224,6 +229,7 @@ Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
 
   const std::size_t points = PointsPerSubmap(o);
   dr_ = nav::DeadReckoning(o.start_m.x(), o.start_m.y());
+  dr_.Configure(o.dvl_period_us, o.attitude_spike_rad);
   GLOSSY_RETURN_IF_ERROR(builder_.Init(builder, o.scans_per_submap, o.beams_per_scan, o.anchor));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(point_pool_, o.max_submaps * points));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(scan_end_pool_, o.max_submaps * o.scans_per_submap));
@@ -296,6 +302,10 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   if (scans_in_current_ == 0) {
     base_inverse_ = vehicle.Inverse();
   }
+  if (scans_in_current_ == builder_.AnchorScan()) {
+    anchor_hold_s_ = dr_.HoldSecondsAt(scan->stamp_us);
+    anchor_frozen_s_ = dr_.DepthFrozenSeconds();
+  }
   const bool closed = builder_.AddScan(*scan, vehicle);
   const geometry::Pose3 in_base = base_inverse_ * vehicle;
   (void)maps_[k].InsertScan(*scan, in_base * hal::MountPose(scan->fan));
@@ -326,6 +336,8 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   r.close_stamp_us = scan->stamp_us;
   r.dr_close = vehicle;
   r.samples = samples_;
+  r.hold_at_base_s = anchor_hold_s_;
+  r.frozen_at_base_s = anchor_frozen_s_;
   clouds_[k] = SubmapCloud{r.points, r.viewpoint, r.scan_ends,
                            static_cast<std::uint32_t>(builder_.AnchorScan())};
   scans_in_current_ = 0;
@@ -372,12 +384,22 @@ Status Pipeline::UpdateGraph(const SubmapRecord& r, SubmapEvent& e) {
     GLOSSY_RETURN_IF_ERROR(graph_.AddFactor(*prior));
   } else {
     const SubmapRecord& prev = records_[k - 1];
-    Result<slam::Factor> odo = slam::MakeOdometryXYH(
-        k - 1, k, geometry::RelativeXYH(prev.dr_base, r.dr_base), options_.odometry_xyh_variance);
+    // Dead reckoning held its velocity (no DVL) or its depth (frozen) for part of the interval:
+    // what it says about the motion then is only as good as a constant-velocity guess.
+    e.dvl_hold_s = std::max(0.0, r.hold_at_base_s - prev.hold_at_base_s);
+    e.depth_frozen_s = std::max(0.0, r.frozen_at_base_s - prev.frozen_at_base_s);
+    const double sigma = options_.degraded_velocity_sigma_mps;
+    slam::Vec3 psi = options_.odometry_xyh_variance;
+    const double held = (sigma * e.dvl_hold_s) * (sigma * e.dvl_hold_s);
+    psi[0] += held;
+    psi[1] += held;
+    slam::Vec3 phi = options_.absolute_zpr_variance;
+    phi[0] += (sigma * e.depth_frozen_s) * (sigma * e.depth_frozen_s);
+    Result<slam::Factor> odo =
+        slam::MakeOdometryXYH(k - 1, k, geometry::RelativeXYH(prev.dr_base, r.dr_base), psi);
     if (!odo.ok()) return odo.status();
     GLOSSY_RETURN_IF_ERROR(graph_.AddFactor(*odo));
-    Result<slam::Factor> zpr =
-        slam::MakeAbsoluteZPR(k, geometry::AbsoluteZPR(r.dr_base), options_.absolute_zpr_variance);
+    Result<slam::Factor> zpr = slam::MakeAbsoluteZPR(k, geometry::AbsoluteZPR(r.dr_base), phi);
     if (!zpr.ok()) return zpr.status();
     GLOSSY_RETURN_IF_ERROR(graph_.AddFactor(*zpr));
   }

@@ -1,18 +1,45 @@
 // SPDX-License-Identifier: MIT
 #include "nav/dead_reckoning.hpp"
 
+#include <cmath>
+
 namespace glossy::nav {
 
 void DeadReckoning::OnAttitude(const hal::AttitudeSample& s) noexcept {
+  if (have_attitude_ && spike_rad_ > 0 && s.stamp_us - last_attitude_us_ <= 1000000 &&
+      spikes_in_row_ < 4 &&
+      (std::fabs(geometry::WrapAngle(s.yaw_rad - yaw_)) > spike_rad_ ||
+       std::fabs(s.roll_rad - roll_) > spike_rad_ ||
+       std::fabs(s.pitch_rad - pitch_) > spike_rad_)) {
+    ++spikes_;
+    ++spikes_in_row_;
+    return;
+  }
+  spikes_in_row_ = 0;
   roll_ = s.roll_rad;
   pitch_ = s.pitch_rad;
   yaw_ = s.yaw_rad;
+  last_attitude_us_ = s.stamp_us;
   have_attitude_ = true;
 }
 
 void DeadReckoning::OnDepth(const hal::DepthSample& s) noexcept {
+  if (have_depth_ && s.depth_m == z_) {
+    frozen_s_ += static_cast<double>(s.stamp_us - last_depth_us_) * 1e-6;
+    ++frozen_readings_;
+  }
   z_ = s.depth_m;
+  last_depth_us_ = s.stamp_us;
   have_depth_ = true;
+}
+
+double DeadReckoning::HoldSecondsAt(std::int64_t stamp_us) const noexcept {
+  if (!have_dvl_) return hold_s_;
+  const double gap = static_cast<double>(stamp_us - last_dvl_us_) * 1e-6;
+  const double period = static_cast<double>(dvl_period_us_) * 1e-6;
+  if (gap <= 0) return hold_s_;
+  if (!last_locked_) return hold_s_ + gap;
+  return gap > 1.5 * period ? hold_s_ + gap - period : hold_s_;
 }
 
 void DeadReckoning::OnDvl(const hal::DvlSample& s) noexcept {
@@ -29,10 +56,17 @@ void DeadReckoning::OnDvl(const hal::DvlSample& s) noexcept {
     const double dt = static_cast<double>(s.stamp_us - last_dvl_us_) * 1e-6;
     x_ += 0.5 * (vwx_ + vw.x()) * dt;
     y_ += 0.5 * (vwy_ + vw.y()) * dt;
+    const double period = static_cast<double>(dvl_period_us_) * 1e-6;
+    if (!last_locked_ || !s.bottom_lock) {
+      hold_s_ += dt;  // one end of the interval had its velocity held
+    } else if (dt > 1.5 * period) {
+      hold_s_ += dt - period;  // a gap in the samples
+    }
   }
   vwx_ = vw.x();
   vwy_ = vw.y();
   last_dvl_us_ = s.stamp_us;
+  last_locked_ = s.bottom_lock;
   have_dvl_ = true;
 }
 

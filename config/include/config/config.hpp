@@ -65,6 +65,12 @@ struct SlamConfig {
   double prior_rotation_variance_rad2 = 0;  ///< Σ_0 rotation block.
   /// "middle" (default) or "first": the scan whose vehicle pose is a closed submap's base.
   SubmapAnchor submap_anchor = SubmapAnchor::kMiddle;
+  /// σ of the vehicle's velocity while dead reckoning holds it (no DVL lock, no DVL samples, a
+  /// frozen depth sensor): the odometry's Ψ (x, y) and the ZPR's Φ (z) grow by (σ · hold)².
+  double degraded_velocity_sigma_mps = 0;
+  /// An AHRS sample whose roll, pitch or yaw jumps further than this from the last one is a
+  /// spike: dead reckoning ignores it (counted), unless five come in a row.
+  double attitude_spike_deg = 0;
 };
 
 /// saliency: the bag of 3D words.
@@ -166,7 +172,39 @@ struct SimConfig {
   double dropout_probability = 0;  ///< Chance that a beam that hit returns nothing.
   double dvl_bias_fraction = 0;    ///< Share of Ψ's x/y variance given to the DVL bias.
   double yaw_white_fraction = 0;   ///< Share of Ψ's heading variance given to white AHRS noise.
+  /// Injected sensor faults, "kind:start_s:duration_s[:magnitude]" separated by commas
+  /// (ParseSimFaults; docs/reliability.md); empty: none.
+  std::string faults;
 };
+
+/// A sensor fault the simulator injects (hal.sim.faults).
+enum class SimFaultKind : std::uint8_t {
+  kDvlDropout,     ///< No DVL samples.
+  kDvlLostLock,    ///< DVL samples without bottom lock (velocity invalid).
+  kAhrsSpike,      ///< Every 10th attitude sample off by `magnitude` degrees (default 30).
+  kDepthFrozen,    ///< The pressure sensor repeats its reading from the fault's start.
+  kSonarBlackout,  ///< Scans without any return.
+  kTimeJump,       ///< Every stamp from start_s on jumps `magnitude` s ahead (default 5).
+  kOutOfOrder,     ///< Every other sample of each stream stamped before the previous one.
+  kDuplicate,      ///< Every sample sent twice.
+};
+inline constexpr std::size_t kSimFaultKindCount = 8;
+/// "dvl_dropout", "dvl_lost_lock", "ahrs_spike", "depth_frozen", "sonar_blackout", "time_jump",
+/// "out_of_order", "duplicate".
+[[nodiscard]] std::string_view SimFaultKindName(SimFaultKind k) noexcept;
+struct SimFault {
+  SimFaultKind kind = SimFaultKind::kDvlDropout;
+  double start_s = 0, duration_s = 0;  ///< Simulated time from the start of the mission.
+  double magnitude = 0;                ///< 0: the kind's default.
+};
+inline constexpr std::size_t kMaxSimFaults = 16;
+struct SimFaults {
+  std::array<SimFault, kMaxSimFaults> items{};
+  std::size_t count = 0;
+};
+/// Parses hal.sim.faults. On error, `error` says which entry is wrong and why (the caller names
+/// the field).
+[[nodiscard]] bool ParseSimFaults(std::string_view text, SimFaults& out, std::string& error);
 
 /// How a log is replayed.
 enum class ReplaySpeed : std::uint8_t { kFast, kRecorded };

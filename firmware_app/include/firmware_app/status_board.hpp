@@ -11,6 +11,7 @@
 #include "alloc/status.hpp"
 #include "config/config.hpp"
 #include "hal/interfaces.hpp"
+#include "nav/dead_reckoning.hpp"
 #include "status/history.hpp"
 #include "status/publisher.hpp"
 #include "status/snapshot.hpp"
@@ -49,5 +50,9 @@ void FillMemory(const alloc::MemoryPlan& plan, status::Snapshot& s) noexcept;
 /// Sensor health from a source's stream counters, ages relative to `now_us` (sensor clock).
 void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
                  std::int64_t now_us, status::Snapshot& s) noexcept;
+
+/// Adds to a stream's refusals what dead reckoning refused or flagged of it (after
+/// FillStreams): DVL samples without bottom lock, AHRS spikes, frozen depth readings.
+void FillDeadReckoningFaults(const nav::DeadReckoning& dr, status::Snapshot& s) noexcept;
 
 }  // namespace glossy::firmware_app

@@ -65,6 +65,8 @@ SimOptions SimOptionsFromConfig(const config::Config& c) {
   o.noise.range_sigma_m = s.range_sigma_m;
   o.noise.dropout_probability = s.dropout_probability;
   o.seed = c.hal.seed;
+  std::string error;  // checked when the configuration was loaded
+  if (!config::ParseSimFaults(s.faults, o.faults, error)) o.faults = config::SimFaults{};
   return o;
 }
 
@@ -213,6 +215,37 @@ void SimHal::Emit(const hal::SensorSample& s) noexcept {
   GLOSSY_ASSERT(queued, "SimHal pending queue overflow (capacity %zu)", pending_.capacity());
 }
 
+const config::SimFault* SimHal::Active(config::SimFaultKind kind) const noexcept {
+  const double t = static_cast<double>(time_us_) * 1e-6;
+  for (std::size_t i = 0; i < options_.faults.count; ++i) {
+    const config::SimFault& f = options_.faults.items[i];
+    if (f.kind == kind && t >= f.start_s && t < f.start_s + f.duration_s) return &f;
+  }
+  return nullptr;
+}
+
+std::int64_t SimHal::JumpUs() const noexcept {
+  const double t = static_cast<double>(time_us_) * 1e-6;
+  std::int64_t jump = 0;
+  for (std::size_t i = 0; i < options_.faults.count; ++i) {
+    const config::SimFault& f = options_.faults.items[i];
+    if (f.kind == config::SimFaultKind::kTimeJump && t >= f.start_s)
+      jump += std::llround((f.magnitude > 0 ? f.magnitude : 5.0) * 1e6);
+  }
+  return jump;
+}
+
+std::int64_t SimHal::Ordered(hal::Stream, std::int64_t stamp, std::int64_t period_us,
+                             std::uint32_t seq) const noexcept {
+  if (Active(config::SimFaultKind::kOutOfOrder) == nullptr || seq % 2 == 0) return stamp;
+  return stamp - 2 * period_us;  // before the previous sample of its stream
+}
+
+void SimHal::Send(const hal::SensorSample& s) noexcept {
+  Emit(s);
+  if (Active(config::SimFaultKind::kDuplicate) != nullptr) Emit(s);
+}
+
 void SimHal::CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept {
   const hal::SonarFan& fan = options_.fan;
   scan.fan = fan;
@@ -259,7 +292,8 @@ void SimHal::Step() noexcept {
   const double dt = static_cast<double>(options_.physics_step_us) * 1e-6;
   Move(dt);
   time_us_ += options_.physics_step_us;
-  const std::int64_t stamp = Stamp();
+  const std::int64_t stamp = Stamp() + JumpUs();
+  using Kind = config::SimFaultKind;
   const NoiseModel& nz = options_.noise;
   const Mat3 Rv = geometry::FromEulerZYX(state_.roll_rad, state_.pitch_rad, state_.yaw_rad);
   auto next_seq = [&](hal::Stream s) { return seq_[static_cast<int>(s)]++; };
@@ -282,7 +316,13 @@ void SimHal::Step() noexcept {
     ++rays_;
     d.bottom_lock = world_.Cast(state_.position, Rv.col(2), 30.0, hit);
     d.altitude_m = d.bottom_lock ? hit.distance_m : 0.0;
-    Emit(d);
+    if (Active(Kind::kDvlLostLock) != nullptr) {
+      d.bottom_lock = false;  // a DVL without lock reports no velocity
+      d.altitude_m = 0;
+      d.vx_mps = d.vy_mps = d.vz_mps = 0;
+    }
+    d.stamp_us = Ordered(hal::Stream::kDvl, stamp, options_.dvl_period_us, d.seq);
+    if (Active(Kind::kDvlDropout) == nullptr) Send(d);
   }
   if (time_us_ % options_.attitude_period_us == 0) {
     const double dts = static_cast<double>(options_.attitude_period_us) * 1e-6;
@@ -302,7 +342,13 @@ void SimHal::Step() noexcept {
         0.3 * kDeg * (2 * std::numbers::pi / 11.0) * std::cos(2 * std::numbers::pi * t / 11.0) +
         nz.rate_sigma_rps * Gauss();
     a.yaw_rate_rps = state_.yaw_rate_rps + nz.rate_sigma_rps * Gauss();
-    Emit(a);
+    if (const config::SimFault* f = Active(Kind::kAhrsSpike); f != nullptr && a.seq % 10 == 0) {
+      const double spike = (f->magnitude > 0 ? f->magnitude : 30.0) * kDeg;
+      a.yaw_rad = geometry::WrapAngle(a.yaw_rad + spike);
+      a.roll_rad += spike;
+    }
+    a.stamp_us = Ordered(hal::Stream::kAttitude, stamp, options_.attitude_period_us, a.seq);
+    Send(a);
     if (truth_ != nullptr) {
       hal::TruePose tp;
       tp.stamp_us = stamp;
@@ -319,7 +365,14 @@ void SimHal::Step() noexcept {
     d.seq = next_seq(hal::Stream::kDepth);
     d.pressure_pa =
         hal::PressureAtDepth(state_.position.z() + nz.depth_sigma_m * Gauss(), options_.validation);
-    Emit(d);
+    if (Active(Kind::kDepthFrozen) != nullptr && have_pressure_) {
+      d.pressure_pa = last_pressure_pa_;  // stuck at its reading from before the fault
+    } else {
+      last_pressure_pa_ = d.pressure_pa;
+      have_pressure_ = true;
+    }
+    d.stamp_us = Ordered(hal::Stream::kDepth, stamp, options_.depth_period_us, d.seq);
+    Send(d);
   }
   if (time_us_ % options_.sonar_period_us == 0) {
     hal::SonarScan scan;
@@ -327,13 +380,23 @@ void SimHal::Step() noexcept {
     scan.stamp_us = truth.stamp_us = stamp;
     scan.seq = truth.seq = next_seq(hal::Stream::kSonar);
     CastScan(scan, truth);
-    Emit(scan);
+    if (Active(Kind::kSonarBlackout) != nullptr) {
+      // A blind sonar: no return, and so nothing true seen either.
+      for (std::size_t k = 0; k < static_cast<std::size_t>(scan.fan.beam_count); ++k) {
+        scan.range_m[k] = hal::SonarScan::kNoReturn;
+        scan.intensity[k] = 0;
+        truth.hit[k] = 0;
+      }
+    }
+    scan.stamp_us = truth.stamp_us =
+        Ordered(hal::Stream::kSonar, stamp, options_.sonar_period_us, scan.seq);
+    Send(scan);
     if (truth_ != nullptr) truth_->OnTrueScan(truth);
   }
   if (time_us_ % options_.status_period_us == 0) {
     status_.stamp_us = stamp;
     status_.seq = next_seq(hal::Stream::kStatus);
-    Emit(status_);
+    Send(status_);
   }
 }
 

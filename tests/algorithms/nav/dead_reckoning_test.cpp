@@ -119,6 +119,63 @@ TEST(DeadReckoning, LostBottomLockHoldsTheLastVelocityAndIsCounted) {
   EXPECT_NEAR(dr.PoseAt(5'000'000).y_m, 0.0, 1e-12);
 }
 
+// Held time (the odometry's Ψ grows with it): intervals that begin or end without bottom lock,
+// the part of a gap between DVL samples beyond one period, and a gap still open.
+TEST(DeadReckoning, HeldSecondsCountLostLockAndGaps) {
+  DeadReckoning dr;
+  dr.Configure(200000, 0);
+  dr.OnDepth(Depth(0, 1));
+  dr.OnAttitude(Attitude(0, 0));
+  for (int k = 0; k <= 10; ++k) dr.OnDvl(Dvl(k * 200000, 0.25));  // 2 s at 5 Hz
+  EXPECT_EQ(dr.HoldSecondsAt(2'000'000), 0.0);
+  EXPECT_EQ(dr.HoldSecondsAt(2'250'000), 0.0);  // within 1.5 periods of the last sample
+  // 3 s without lock (15 samples): every interval ending or beginning without lock is held.
+  for (int k = 1; k <= 15; ++k) dr.OnDvl(Dvl(2'000'000 + k * 200000, 0, 0, 0, false));
+  EXPECT_NEAR(dr.HoldSecondsAt(5'000'000), 3.0, 1e-9);
+  EXPECT_NEAR(dr.HoldSecondsAt(5'100'000), 3.1, 1e-9);  // the open interval, still no lock
+  dr.OnDvl(Dvl(5'200'000, 0.25));                       // lock again: that interval too
+  EXPECT_NEAR(dr.HoldSecondsAt(5'200'000), 3.2, 1e-9);
+  // A dropout: no sample for 4 s, then one; the 4 s less one period are held.
+  EXPECT_NEAR(dr.HoldSecondsAt(9'200'000), 3.2 + 3.8, 1e-9);  // open
+  dr.OnDvl(Dvl(9'200'000, 0.25));
+  EXPECT_NEAR(dr.HoldSecondsAt(9'200'000), 3.2 + 3.8, 1e-9);  // closed, the same
+  EXPECT_NEAR(dr.HoldSecondsAt(9'400'000), 7.0, 1e-9);
+  // Over the dropout the position went on at the held velocity (0.25 m/s in x).
+  EXPECT_NEAR(dr.PoseAt(9'200'000).x_m, 0.25 * 9.2, 1e-9);
+}
+
+// AHRS spikes are ignored and counted; five in a row are taken (the sensor moved on).
+TEST(DeadReckoning, AttitudeSpikesAreIgnoredUnlessTheyPersist) {
+  DeadReckoning dr;
+  dr.Configure(200000, 10 * std::numbers::pi / 180);
+  dr.OnAttitude(Attitude(0, 0.1));
+  dr.OnAttitude(Attitude(50000, 0.1 + 0.5));  // a 29 degree spike in yaw
+  EXPECT_EQ(dr.AttitudeSpikes(), 1u);
+  EXPECT_DOUBLE_EQ(dr.PoseAt(0).yaw_rad, 0.1);
+  dr.OnAttitude(Attitude(100000, 0.1, 0, 0.4));  // in roll
+  EXPECT_EQ(dr.AttitudeSpikes(), 2u);
+  dr.OnAttitude(Attitude(150000, 0.11));  // a normal change is taken
+  EXPECT_DOUBLE_EQ(dr.PoseAt(0).yaw_rad, 0.11);
+  for (int k = 0; k < 5; ++k) dr.OnAttitude(Attitude(200000 + k * 50000, 1.0));
+  EXPECT_EQ(dr.AttitudeSpikes(), 6u);  // four refused, the fifth taken
+  EXPECT_DOUBLE_EQ(dr.PoseAt(0).yaw_rad, 1.0);
+  // After a second without attitude any value is taken.
+  dr.OnAttitude(Attitude(2'000'000, -1.0));
+  EXPECT_DOUBLE_EQ(dr.PoseAt(0).yaw_rad, -1.0);
+  EXPECT_EQ(dr.AttitudeSpikes(), 6u);
+}
+
+// A depth sensor that repeats its reading exactly is frozen: its seconds and readings counted.
+TEST(DeadReckoning, FrozenDepthIsTimed) {
+  DeadReckoning dr;
+  dr.OnDepth(Depth(0, 2.0));
+  dr.OnDepth(Depth(100000, 2.0001));
+  EXPECT_EQ(dr.DepthFrozenSeconds(), 0.0);
+  for (int k = 2; k <= 12; ++k) dr.OnDepth(Depth(k * 100000, 2.0001));
+  EXPECT_NEAR(dr.DepthFrozenSeconds(), 1.1, 1e-12);
+  EXPECT_EQ(dr.FrozenReadings(), 11u);
+}
+
 TEST(DeadReckoning, SamplesAllocateNothing) {
   DeadReckoning dr;
   hal::SensorSample a = Attitude(0, 0.3), d = Depth(0, 1), v = Dvl(0, 0.2), s = hal::SonarScan{};

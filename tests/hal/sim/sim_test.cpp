@@ -166,6 +166,124 @@ TEST(SimHal, DropoutsAreCountedAndReportedAsNoReturn) {
   EXPECT_NEAR(fraction, 0.2, 0.03) << sim.Dropouts() << " of " << hits << " hits";
 }
 
+// Each injected fault (hal.sim.faults) does what it says in its window and nothing outside it,
+// and what the HAL boundary refuses of it is counted by reason.
+struct FaultRun {
+  std::uint64_t dvl = 0, dvl_unlocked = 0, scans = 0, blank_scans = 0, spikes = 0;
+  std::uint64_t depth = 0, depth_repeats = 0;
+  std::int64_t first_stamp = 0, largest_step_us = 0;
+  std::array<std::uint64_t, hal::kRejectReasonCount> rejected{};
+};
+
+// 12 s of the simulator with `faults` (a window from 4 to 8 s), counting what falls in it.
+FaultRun RunFaults(const std::string& faults) {
+  config::Config c = DefaultConfig({"hal.sim.faults=\"" + faults + "\""});
+  SimOptions o = SimOptionsFromConfig(c);
+  o.duration_us = 12000000;
+  SimHal sim(TankWorld(), o);
+  hal::SensorSample s;
+  FaultRun r;
+  double last_depth = -1, last_yaw = 0;
+  std::int64_t last_stamp = 0;
+  bool first = true;
+  while (sim.Next(s, 0).outcome == hal::NextOutcome::kSample) {
+    const std::int64_t stamp = hal::StampOf(s);
+    if (first) r.first_stamp = stamp;
+    if (!first) r.largest_step_us = std::max(r.largest_step_us, stamp - last_stamp);
+    first = false;
+    last_stamp = std::max(last_stamp, stamp);
+    const double t = static_cast<double>(sim.SimTimeUs()) * 1e-6;
+    const bool in = t >= 4.0 && t < 8.0;  // the fault's window, [start, start + duration)
+    if (const auto* d = std::get_if<hal::DvlSample>(&s); d && in) {
+      ++r.dvl;
+      if (!d->bottom_lock) ++r.dvl_unlocked;
+    } else if (const auto* a = std::get_if<hal::AttitudeSample>(&s); a && in) {
+      if (std::fabs(geometry::WrapAngle(a->yaw_rad - last_yaw)) > 0.3) ++r.spikes;
+      last_yaw = a->yaw_rad;
+    } else if (const auto* p = std::get_if<hal::DepthSample>(&s); p && in) {
+      ++r.depth;
+      if (p->depth_m == last_depth) ++r.depth_repeats;
+      last_depth = p->depth_m;
+    } else if (const auto* sc = std::get_if<hal::SonarScan>(&s); sc && in) {
+      ++r.scans;
+      bool any = false;
+      for (std::size_t i = 0; i < sc->fan.beam_count; ++i)
+        any = any || sc->range_m[i] != hal::SonarScan::kNoReturn;
+      if (!any) ++r.blank_scans;
+    }
+    if (const auto* a = std::get_if<hal::AttitudeSample>(&s); a && !in) last_yaw = a->yaw_rad;
+    if (const auto* p = std::get_if<hal::DepthSample>(&s); p && !in) last_depth = p->depth_m;
+  }
+  for (std::size_t k = 0; k < hal::kStreamCount; ++k)
+    for (int i = 0; i < hal::kRejectReasonCount; ++i)
+      r.rejected[static_cast<std::size_t>(i)] += static_cast<const hal::SensorSource&>(sim)
+                                                     .Stats(static_cast<hal::Stream>(k))
+                                                     .rejected[static_cast<std::size_t>(i)];
+  return r;
+}
+
+TEST(SimFaults, EachFaultActsInItsWindowOnly) {
+  const FaultRun clean = RunFaults("");
+  EXPECT_EQ(clean.dvl, 20u);  // 4 s at 5 Hz
+  EXPECT_EQ(clean.dvl_unlocked, 0u);
+  EXPECT_EQ(clean.blank_scans, 0u);
+  EXPECT_EQ(clean.depth_repeats, 0u);
+  EXPECT_EQ(clean.spikes, 0u);
+  for (std::size_t i = 0; i < clean.rejected.size(); ++i)
+    EXPECT_EQ(clean.rejected[i], 0u) << hal::RejectReasonName(static_cast<hal::RejectReason>(i));
+
+  EXPECT_EQ(RunFaults("dvl_dropout:4:4").dvl, 0u);
+  const FaultRun lost = RunFaults("dvl_lost_lock:4:4");
+  EXPECT_EQ(lost.dvl, 20u);
+  EXPECT_EQ(lost.dvl_unlocked, 20u);
+  const FaultRun frozen = RunFaults("depth_frozen:4:4");
+  // Every reading in the window repeats the last one before it.
+  EXPECT_EQ(frozen.depth, 40u);
+  EXPECT_EQ(frozen.depth_repeats, frozen.depth);
+  const FaultRun blind = RunFaults("sonar_blackout:4:4");
+  EXPECT_EQ(blind.blank_scans, blind.scans);
+  EXPECT_EQ(blind.scans, 40u);
+  // Spikes on every 10th of the 80 attitude samples, each there and back.
+  const FaultRun spiky = RunFaults("ahrs_spike:4:4:30");
+  EXPECT_EQ(spiky.spikes, 16u);
+  // Out of order and duplicated samples are refused at the HAL boundary as time_backwards.
+  const auto backwards = static_cast<std::size_t>(hal::RejectReason::kTimeBackwards);
+  const FaultRun shuffled = RunFaults("out_of_order:4:4");
+  EXPECT_GE(shuffled.rejected[backwards], 80u);  // about half of the 188 samples of 4 s
+  const FaultRun twice = RunFaults("duplicate:4:4");
+  EXPECT_EQ(twice.rejected[backwards], 188u);  // every sample of the 4 s once more
+  // A time jump moves every later stamp ahead: the largest step between samples is the jump.
+  const FaultRun jumped = RunFaults("time_jump:4:0:3");
+  EXPECT_GE(jumped.largest_step_us, 3000000);
+  EXPECT_LT(clean.largest_step_us, 200001);
+}
+
+TEST(SimFaults, BadFaultListsNameTheEntry) {
+  config::SimFaults f;
+  std::string error;
+  EXPECT_TRUE(config::ParseSimFaults(" dvl_dropout:60:20 , ahrs_spike:100:10:45", f, error));
+  ASSERT_EQ(f.count, 2u);
+  EXPECT_EQ(f.items[1].kind, config::SimFaultKind::kAhrsSpike);
+  EXPECT_EQ(f.items[1].magnitude, 45.0);
+  EXPECT_EQ(f.items[0].start_s, 60.0);
+  EXPECT_FALSE(config::ParseSimFaults("dvl_dropout:60", f, error));
+  EXPECT_NE(error.find("entry 1 \"dvl_dropout:60\": expected kind:start_s:duration_s"),
+            std::string::npos)
+      << error;
+  EXPECT_FALSE(config::ParseSimFaults("dvl_dropout:1:2,gremlins:1:2", f, error));
+  EXPECT_NE(error.find("entry 2 \"gremlins:1:2\": unknown kind"), std::string::npos) << error;
+  EXPECT_FALSE(config::ParseSimFaults("depth_frozen:-1:2", f, error));
+  EXPECT_NE(error.find("start_s must be"), std::string::npos) << error;
+  EXPECT_FALSE(config::ParseSimFaults("depth_frozen:1:nan", f, error));
+  EXPECT_NE(error.find("duration_s must be"), std::string::npos) << error;
+  EXPECT_FALSE(config::ParseSimFaults("ahrs_spike:1:2:400", f, error));
+  EXPECT_NE(error.find("at most 180"), std::string::npos) << error;
+  // In a configuration, the error names the field.
+  const config::LoadResult c = config::LoadConfig({"", {"hal.sim.faults=\"sonar_blackout:5\""}});
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.Message().find("hal.sim.faults"), std::string::npos) << c.Message();
+}
+
 std::vector<std::byte> RecordSurvey(const std::string& path, std::uint64_t seed) {
   const config::Config c = DefaultConfig();
   SimOptions o = SimOptionsFromConfig(c);

@@ -70,6 +70,11 @@ struct PipelineOptions {
   slam::Vec3 odometry_xyh_variance = slam::Vec3::Zero();  ///< Ψ.
   slam::Vec3 absolute_zpr_variance = slam::Vec3::Zero();  ///< Φ.
   slam::Vec6 prior_variances = slam::Vec6::Zero();        ///< Σ_0 (translation, rotation).
+  /// Sensor faults (slam.degraded_velocity_sigma_mps, slam.attitude_spike_deg, hal.dvl_rate_hz):
+  /// Ψ (x, y) grows by (σ · held seconds)² and Φ (z) by (σ · frozen-depth seconds)².
+  double degraded_velocity_sigma_mps = 0;
+  double attitude_spike_rad = 0;
+  std::int64_t dvl_period_us = 200000;
   Eigen::Vector3d vehicle_box_m = Eigen::Vector3d::Zero();
   double refusion_tolerance_m = 0.05, refusion_tolerance_rad = 0.01;
   std::size_t initial_free_space_submaps = 0;  ///< Then GlobalMap::ReleaseInitialFreeSpace.
@@ -124,6 +129,9 @@ struct SubmapRecord {
   std::int64_t close_stamp_us = 0;
   geometry::Pose3 dr_close;
   std::uint64_t samples = 0;
+  // Dead reckoning's fault figures at the base scan (cumulative): seconds with a held velocity,
+  // seconds of frozen depth.
+  double hold_at_base_s = 0, frozen_at_base_s = 0;
 };
 
 /// What the back end did for one closed submap.
@@ -135,6 +143,9 @@ struct SubmapEvent {
   double s_g_min = 0, s_g_max = 0;  ///< Over all submaps then.
   std::size_t loop_attempts = 0, loop_accepted = 0;
   double chi2 = 0;  ///< Of the whole graph after the update(s).
+  /// Since the previous base: seconds dead reckoning held the velocity (no DVL lock or no DVL
+  /// samples) and seconds the depth sensor was frozen; Ψ and Φ of this submap grew with them.
+  double dvl_hold_s = 0, depth_frozen_s = 0;
   double d_opt = 0, u_r = 0;
   slam::Mat3 sigma_r = slam::Mat3::Zero();
   geometry::Pose3 estimate;      ///< Base pose after the update(s).
@@ -230,6 +241,8 @@ class Pipeline {
   }
   /// Correction from the dead-reckoning frame to the estimated world frame (latest submap).
   [[nodiscard]] const geometry::Pose3& Correction() const noexcept { return correction_; }
+  /// Front end: dead reckoning (its fault counters: lost lock, spikes, frozen depth).
+  [[nodiscard]] const nav::DeadReckoning& Navigation() const noexcept { return dr_; }
   /// Front end: dead reckoning now.
   [[nodiscard]] geometry::Pose3 DeadReckoningAt(std::int64_t stamp_us) const noexcept {
     return dr_.Pose3At(stamp_us);
@@ -295,6 +308,7 @@ class Pipeline {
   std::span<SubmapRecord> records_;
   std::span<SubmapCloud> clouds_;
   geometry::Pose3 base_inverse_;  // of the current submap's first scan (its map's frame)
+  double anchor_hold_s_ = 0, anchor_frozen_s_ = 0;  // dead reckoning's at the anchor scan
   std::uint32_t scans_in_current_ = 0;
   std::atomic<std::uint32_t> closed_{0};     // written by the front end (release)
   std::atomic<std::uint32_t> processed_{0};  // written by the back end (release)

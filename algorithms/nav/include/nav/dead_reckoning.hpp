@@ -17,6 +17,16 @@ class DeadReckoning {
   /// Starts at `x_m`, `y_m` (the vehicle's start, or the origin).
   explicit DeadReckoning(double x_m = 0, double y_m = 0) noexcept : x_(x_m), y_(y_m) {}
 
+  /// Fault handling (docs/reliability.md, "Sensor faults"). `dvl_period_us`: the DVL's nominal
+  /// period; a longer gap between its samples is held time. `attitude_spike_rad` (0: off): an
+  /// AHRS sample whose roll, pitch or yaw is further than this from the last one, within 1 s of
+  /// it, is a spike and is ignored (counted), unless it is the fifth in a row (then the sensor
+  /// has really moved on, and it is taken).
+  void Configure(std::int64_t dvl_period_us, double attitude_spike_rad) noexcept {
+    dvl_period_us_ = dvl_period_us;
+    spike_rad_ = attitude_spike_rad;
+  }
+
   void OnAttitude(const hal::AttitudeSample& s) noexcept;
   void OnDepth(const hal::DepthSample& s) noexcept;
   /// Integrates from the previous DVL sample; samples without bottom lock reuse the last
@@ -33,6 +43,17 @@ class DeadReckoning {
   [[nodiscard]] geometry::Pose3 Pose3At(std::int64_t stamp_us) const noexcept;
   /// DVL samples without bottom lock so far.
   [[nodiscard]] std::uint64_t LostLock() const noexcept { return lost_lock_; }
+  /// Seconds integrated with a held velocity up to `stamp_us`: intervals that begin or end
+  /// without bottom lock, and the part of a gap between DVL samples beyond one period (the
+  /// gap still open at `stamp_us` included).
+  [[nodiscard]] double HoldSecondsAt(std::int64_t stamp_us) const noexcept;
+  /// AHRS samples ignored as spikes.
+  [[nodiscard]] std::uint64_t AttitudeSpikes() const noexcept { return spikes_; }
+  /// Seconds the depth sensor repeated its reading exactly (a frozen sensor: a live one's noise
+  /// never gives the same value twice).
+  [[nodiscard]] double DepthFrozenSeconds() const noexcept { return frozen_s_; }
+  /// Depth readings that repeated the one before exactly.
+  [[nodiscard]] std::uint64_t FrozenReadings() const noexcept { return frozen_readings_; }
 
  private:
   double x_ = 0, y_ = 0, z_ = 0;
@@ -41,6 +62,15 @@ class DeadReckoning {
   std::int64_t last_dvl_us_ = 0;
   bool have_attitude_ = false, have_depth_ = false, have_dvl_ = false;
   std::uint64_t lost_lock_ = 0;
+  std::int64_t dvl_period_us_ = 0;
+  double spike_rad_ = 0;
+  bool last_locked_ = true;  // the last DVL sample had bottom lock
+  double hold_s_ = 0;        // closed intervals
+  std::uint64_t spikes_ = 0;
+  int spikes_in_row_ = 0;
+  std::int64_t last_attitude_us_ = 0, last_depth_us_ = 0;
+  double frozen_s_ = 0;
+  std::uint64_t frozen_readings_ = 0;
   double last_vx_ = 0, last_vy_ = 0, last_vz_ = 0;  // last body velocity with lock
 };
 

@@ -56,6 +56,7 @@ struct SimOptions {
   std::uint64_t seed = 1;
   std::int64_t start_stamp_us = 1000000;  ///< Stamp of simulated time 0.
   std::int64_t duration_us = 0;           ///< End of stream after this much time (0: never).
+  config::SimFaults faults;               ///< Injected sensor faults (hal.sim.faults).
 };
 
 /// SimOptions from a configuration (rates rounded to whole physics steps).
@@ -101,6 +102,15 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   void Move(double dt) noexcept;
   void Emit(const hal::SensorSample& s) noexcept;
   [[nodiscard]] std::int64_t Stamp() const noexcept { return options_.start_stamp_us + time_us_; }
+  // The fault of `kind` under way now (simulated time), or nullptr.
+  [[nodiscard]] const config::SimFault* Active(config::SimFaultKind kind) const noexcept;
+  // How far time_jump faults have moved the stamps by now.
+  [[nodiscard]] std::int64_t JumpUs() const noexcept;
+  // A sample's stamp under out_of_order: every other one before the stream's previous stamp.
+  [[nodiscard]] std::int64_t Ordered(hal::Stream s, std::int64_t stamp, std::int64_t period_us,
+                                     std::uint32_t seq) const noexcept;
+  // Emit, twice under duplicate.
+  void Send(const hal::SensorSample& s) noexcept;
   [[nodiscard]] hal::PoseXyzRpy TruePoseNow() const noexcept;
 
   const World& world_;
@@ -124,8 +134,10 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   std::uint64_t rays_ = 0;
   std::uint64_t dropouts_ = 0;
   hal::TruthSink* truth_ = nullptr;
-  // Samples due but not yet delivered (at most one per stream per step).
-  static constexpr std::size_t kPending = 8;
+  double last_pressure_pa_ = 0;  // the reading a frozen depth sensor repeats
+  bool have_pressure_ = false;
+  // Samples due but not yet delivered (at most one per stream per step, twice that duplicated).
+  static constexpr std::size_t kPending = 2 * 8;
   alloc::InlineRing<hal::SensorSample, kPending> pending_;
 };
 
