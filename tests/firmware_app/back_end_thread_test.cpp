@@ -16,6 +16,7 @@
 #include "alloc/memory_plan.hpp"
 #include "hal/sim/sim_hal.hpp"
 #include "mission/pipeline.hpp"
+#include "random_vocabulary.hpp"
 #include "sim_support.hpp"
 #include "status/snapshot.hpp"
 
@@ -130,22 +131,13 @@ class PipelineBackEnd final : public BackEndThread::Work {
   BackEndThread& t_;
 };
 
-saliency::Vocabulary RandomVocabulary(std::size_t words) {
-  std::mt19937_64 rng(7);
-  std::uniform_real_distribution<float> u(0.0F, 1.0F);
-  std::vector<float> d(4 * words * features::kShotSize);
-  for (float& v : d) v = u(rng);
-  Result<saliency::Vocabulary> v = saliency::Vocabulary::Build(d, features::kShotSize, words, 1);
-  EXPECT_TRUE(v.ok()) << v.status().c_str();
-  return std::move(v).value();
-}
-
 TEST(BackEndThread, PipelineFrontEndGoesOnWhileTheBackEndWorks) {
   const config::Config c =
       glossy::testing::DefaultConfig({"capacities.scans_per_submap=20", "queues.submap_depth=2"});
   const mission::PipelineOptions o =
       mission::PipelineOptionsFromConfig(c, glossy::testing::TankWorld().start_position);
-  const saliency::Vocabulary vocabulary = RandomVocabulary(c.saliency.dictionary_size);
+  const saliency::Vocabulary vocabulary =
+      glossy::testing::RandomVocabulary(c.saliency.dictionary_size);
   alloc::MemoryPlan plan;
   ASSERT_TRUE(mission::Pipeline::AddToPlan(o, plan).ok());
   ASSERT_TRUE(plan.Reserve(c.memory.budget_bytes, false).ok());

@@ -15,28 +15,17 @@
 #include "hal/sonar_geometry.hpp"
 #include "hal/truth.hpp"
 #include "no_allocation.hpp"
+#include "random_vocabulary.hpp"
 #include "sim_support.hpp"
 
 namespace glossy {
 namespace {
 
-// A vocabulary of `words` words over random SHOT-sized descriptors (the pipeline needs one of
-// the configured size; which words a submap gets does not matter here).
-saliency::Vocabulary RandomVocabulary(std::size_t words) {
-  std::mt19937_64 rng(7);
-  std::uniform_real_distribution<float> u(0.0F, 1.0F);
-  std::vector<float> d(4 * words * features::kShotSize);
-  for (float& v : d) v = u(rng);
-  Result<saliency::Vocabulary> v = saliency::Vocabulary::Build(d, features::kShotSize, words, 1);
-  EXPECT_TRUE(v.ok()) << v.status().c_str();
-  return std::move(v).value();
-}
-
 struct Fixture {
   explicit Fixture(std::vector<std::string> sets)
       : config(testing::DefaultConfig(std::move(sets))),
         options(mission::PipelineOptionsFromConfig(config, testing::TankWorld().start_position)),
-        vocabulary(RandomVocabulary(config.saliency.dictionary_size)),
+        vocabulary(glossy::testing::RandomVocabulary(config.saliency.dictionary_size)),
         sim(testing::TankWorld(), hal::sim::SimOptionsFromConfig(config)) {
     EXPECT_TRUE(mission::Pipeline::AddToPlan(options, plan).ok());
     const Status r = plan.Reserve(config.memory.budget_bytes, false);
@@ -227,7 +216,7 @@ TEST(Pipeline, RefusesAVocabularyOfTheWrongSize) {
   alloc::MemoryPlan plan;
   ASSERT_TRUE(mission::Pipeline::AddToPlan(o, plan).ok());
   ASSERT_TRUE(plan.Reserve(c.memory.budget_bytes, false).ok());
-  const saliency::Vocabulary v = RandomVocabulary(10);
+  const saliency::Vocabulary v = glossy::testing::RandomVocabulary(10);
   mission::Pipeline p;
   const Status s = p.Init(o, plan, v);
   ASSERT_FALSE(s.ok());
