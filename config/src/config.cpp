@@ -73,7 +73,8 @@ void VisitFields(Config_& c, V& v) {
   v.Real("slam.prior_rotation_variance_rad2", c.slam.prior_rotation_variance_rad2, 1e-15, 1e3);
   v.Choice("slam.submap_anchor", c.slam.submap_anchor, kAnchorNames);
   v.Real("slam.degraded_velocity_sigma_mps", c.slam.degraded_velocity_sigma_mps, 0.0, 10.0);
-  v.Real("slam.attitude_spike_deg", c.slam.attitude_spike_deg, 0.1, 180.0);
+  v.Real("slam.attitude_spike_deg", c.slam.attitude_spike_deg, 0.0, 180.0);
+  v.Integer("slam.frozen_depth_readings", c.slam.frozen_depth_readings, 0, 1000000);
 
   v.Integer("saliency.dictionary_size", c.saliency.dictionary_size, 2, 4096);
 

@@ -583,7 +583,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     st.queues[hal_queues].name.Set(kSubmapQueueName);
     st.queues[hal_queues].stats = pipeline.SubmapQueue();
     FillStreams(hal_thread.StreamStats(), last_stamp, st);
-    FillDeadReckoningFaults(pipeline.Navigation(), st);
+    FillFrontEndFaults(pipeline.Navigation(), pipeline.BlankScans(), st);
     st.version = status_version.fetch_add(1, std::memory_order_relaxed) + 1;
     board.snapshot.Publish(st);
   };
@@ -1005,10 +1005,11 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     const nav::DeadReckoning& nav = pipeline.Navigation();
     AppendFormat(metrics,
                  ",\"dead_reckoning\":{\"dvl_without_lock\":%llu,\"attitude_spikes\":%llu,"
-                 "\"frozen_depth_readings\":%llu,",
+                 "\"frozen_depth_readings\":%llu,\"scans_without_return\":%llu,",
                  static_cast<unsigned long long>(nav.LostLock()),
                  static_cast<unsigned long long>(nav.AttitudeSpikes()),
-                 static_cast<unsigned long long>(nav.FrozenReadings()));
+                 static_cast<unsigned long long>(nav.FrozenReadings()),
+                 static_cast<unsigned long long>(pipeline.BlankScans()));
     metrics += "\"held_s\":" + Num(nav.HoldSecondsAt(last_stamp)) +
                ",\"depth_frozen_s\":" + Num(nav.DepthFrozenSeconds()) + "}";
   }

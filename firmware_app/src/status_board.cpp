@@ -64,7 +64,8 @@ void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
   }
 }
 
-void FillDeadReckoningFaults(const nav::DeadReckoning& dr, status::Snapshot& s) noexcept {
+void FillFrontEndFaults(const nav::DeadReckoning& dr, std::uint64_t blank_scans,
+                        status::Snapshot& s) noexcept {
   const auto add = [&](hal::Stream stream, std::string_view name, std::uint64_t count) {
     const auto i = static_cast<std::uint32_t>(stream);
     if (i >= s.stream_count) return;
@@ -77,6 +78,7 @@ void FillDeadReckoningFaults(const nav::DeadReckoning& dr, status::Snapshot& s) 
   add(hal::Stream::kDvl, "no_bottom_lock", dr.LostLock());
   add(hal::Stream::kAttitude, "spike", dr.AttitudeSpikes());
   add(hal::Stream::kDepth, "frozen", dr.FrozenReadings());
+  add(hal::Stream::kSonar, "no_return", blank_scans);
 }
 
 }  // namespace glossy::firmware_app

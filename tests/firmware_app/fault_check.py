@@ -62,6 +62,8 @@ def main():
     if "depth_frozen" in kinds:
         if dr["frozen_depth_readings"] == 0 or not any(e["depth_frozen_s"] > 0.5 for e in subs):
             problems.append("the frozen depth sensor was not counted in any submap")
+    if "sonar_blackout" in kinds and dr["scans_without_return"] == 0:
+        problems.append("no scan without a return was counted")
     streams = t["runtime"]["streams"]
     rejected = sum(s["rejected"] for s in streams.values())
     if kinds & {"out_of_order", "duplicate"} and rejected == 0:

@@ -19,6 +19,7 @@
 #include "mapping/from_config.hpp"
 #include "mapping/global_map.hpp"
 #include "mapping/submap_map.hpp"
+#include "mission/from_config.hpp"
 #include "nav/dead_reckoning.hpp"
 #include "planning/from_config.hpp"
 #include "submap/submap_builder.hpp"
@@ -175,6 +176,7 @@ int Map(int argc, char** argv) {
   if (use_truth) replay.SetTruthSink(&truth);
   hal::SensorSource& sensors = replay;
   nav::DeadReckoning dr;
+  mission::ConfigureDeadReckoning(c, dr);  // as the mission's
   std::vector<std::unique_ptr<mapping::SubmapMap>> submaps;
   std::vector<geometry::Pose3> bases;
   alloc::Arena& global_arena = *plan.Get("map.global");

@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "mission/from_config.hpp"
 
+#include <cmath>
+#include <numbers>
+
 namespace glossy::mission {
 
 features::DescribeOptions DescribeOptionsFromConfig(const config::Config& c) {
@@ -10,6 +13,12 @@ features::DescribeOptions DescribeOptionsFromConfig(const config::Config& c) {
   o.harris.threshold = static_cast<float>(c.features.harris_threshold);
   o.shot_radius_m = static_cast<float>(c.features.shot_radius_m);
   return o;
+}
+
+void ConfigureDeadReckoning(const config::Config& c, nav::DeadReckoning& dr) noexcept {
+  dr.Configure(std::llround(1e6 / c.hal.dvl_rate_hz),
+               c.slam.attitude_spike_deg * std::numbers::pi / 180.0,
+               static_cast<std::uint32_t>(c.slam.frozen_depth_readings));
 }
 
 submap::Anchor SubmapAnchorFromConfig(const config::Config& c) noexcept {

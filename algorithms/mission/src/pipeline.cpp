@@ -108,6 +108,7 @@ PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::
   o.degraded_velocity_sigma_mps = c.slam.degraded_velocity_sigma_mps;
   o.attitude_spike_rad = c.slam.attitude_spike_deg * std::numbers::pi / 180.0;
   o.dvl_period_us = std::llround(1e6 / c.hal.dvl_rate_hz);
+  o.frozen_depth_readings = static_cast<std::uint32_t>(c.slam.frozen_depth_readings);
   o.max_factors = cap.max_factors;
   o.max_factor_blocks = cap.max_factor_blocks;
   o.max_keypoints = cap.max_keypoints_per_submap;
@@ -229,7 +230,7 @@ Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
 
   const std::size_t points = PointsPerSubmap(o);
   dr_ = nav::DeadReckoning(o.start_m.x(), o.start_m.y());
-  dr_.Configure(o.dvl_period_us, o.attitude_spike_rad);
+  dr_.Configure(o.dvl_period_us, o.attitude_spike_rad, o.frozen_depth_readings);
   GLOSSY_RETURN_IF_ERROR(builder_.Init(builder, o.scans_per_submap, o.beams_per_scan, o.anchor));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(point_pool_, o.max_submaps * points));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(scan_end_pool_, o.max_submaps * o.scans_per_submap));
@@ -308,7 +309,16 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   }
   const bool closed = builder_.AddScan(*scan, vehicle);
   const geometry::Pose3 in_base = base_inverse_ * vehicle;
-  (void)maps_[k].InsertScan(*scan, in_base * hal::MountPose(scan->fan));
+  // A scan without a single return says nothing: a blind (failed) sonar looks the same as open
+  // water, and its beams would clear the map to max range through walls seen before.
+  bool any_return = false;
+  for (std::size_t b = 0; b < scan->fan.beam_count && !any_return; ++b)
+    any_return = scan->range_m[b] != hal::SonarScan::kNoReturn;
+  if (any_return) {
+    (void)maps_[k].InsertScan(*scan, in_base * hal::MountPose(scan->fan));
+  } else {
+    ++blank_scans_;
+  }
   (void)maps_[k].InsertVehicle(in_base, options_.vehicle_box_m);
   ++scans_in_current_;
   ++scans_;

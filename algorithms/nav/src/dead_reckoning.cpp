@@ -6,25 +6,33 @@
 namespace glossy::nav {
 
 void DeadReckoning::OnAttitude(const hal::AttitudeSample& s) noexcept {
-  if (have_attitude_ && spike_rad_ > 0 && s.stamp_us - last_attitude_us_ <= 1000000 &&
-      spikes_in_row_ < 4 &&
-      (std::fabs(geometry::WrapAngle(s.yaw_rad - yaw_)) > spike_rad_ ||
-       std::fabs(s.roll_rad - roll_) > spike_rad_ ||
-       std::fabs(s.pitch_rad - pitch_) > spike_rad_)) {
-    ++spikes_;
-    ++spikes_in_row_;
-    return;
+  const double dt = static_cast<double>(s.stamp_us - last_attitude_us_) * 1e-6;
+  if (have_attitude_ && spike_rad_ > 0 && dt <= 1.0 && spikes_in_row_ < 4) {
+    // Off from where the last attitude and its rates put this one (a turn is not a spike).
+    const auto off = [&](double now, double last, double rate) {
+      return std::fabs(geometry::WrapAngle(now - (last + rate * dt))) > spike_rad_;
+    };
+    if (off(s.yaw_rad, yaw_, yaw_rate_) || off(s.roll_rad, roll_, roll_rate_) ||
+        off(s.pitch_rad, pitch_, pitch_rate_)) {
+      ++spikes_;
+      ++spikes_in_row_;
+      return;
+    }
   }
   spikes_in_row_ = 0;
   roll_ = s.roll_rad;
   pitch_ = s.pitch_rad;
   yaw_ = s.yaw_rad;
+  roll_rate_ = s.roll_rate_rps;
+  pitch_rate_ = s.pitch_rate_rps;
+  yaw_rate_ = s.yaw_rate_rps;
   last_attitude_us_ = s.stamp_us;
   have_attitude_ = true;
 }
 
 void DeadReckoning::OnDepth(const hal::DepthSample& s) noexcept {
-  if (have_depth_ && s.depth_m == z_) {
+  repeats_ = have_depth_ && s.depth_m == z_ ? repeats_ + 1 : 0;
+  if (frozen_after_ > 0 && repeats_ >= frozen_after_) {
     frozen_s_ += static_cast<double>(s.stamp_us - last_depth_us_) * 1e-6;
     ++frozen_readings_;
   }
@@ -39,7 +47,7 @@ double DeadReckoning::HoldSecondsAt(std::int64_t stamp_us) const noexcept {
   const double period = static_cast<double>(dvl_period_us_) * 1e-6;
   if (gap <= 0) return hold_s_;
   if (!last_locked_) return hold_s_ + gap;
-  return gap > 1.5 * period ? hold_s_ + gap - period : hold_s_;
+  return period > 0 && gap > 1.5 * period ? hold_s_ + gap - period : hold_s_;
 }
 
 void DeadReckoning::OnDvl(const hal::DvlSample& s) noexcept {
@@ -58,8 +66,9 @@ void DeadReckoning::OnDvl(const hal::DvlSample& s) noexcept {
     y_ += 0.5 * (vwy_ + vw.y()) * dt;
     const double period = static_cast<double>(dvl_period_us_) * 1e-6;
     if (!last_locked_ || !s.bottom_lock) {
+      // (held whatever the period: the velocity of one end was not measured)
       hold_s_ += dt;  // one end of the interval had its velocity held
-    } else if (dt > 1.5 * period) {
+    } else if (period > 0 && dt > 1.5 * period) {
       hold_s_ += dt - period;  // a gap in the samples
     }
   }

@@ -71,6 +71,9 @@ struct SlamConfig {
   /// An AHRS sample whose roll, pitch or yaw jumps further than this from the last one is a
   /// spike: dead reckoning ignores it (counted), unless five come in a row.
   double attitude_spike_deg = 0;
+  /// After this many depth readings in a row that repeat the one before exactly, the depth
+  /// sensor counts as frozen (0: never).
+  std::uint64_t frozen_depth_readings = 0;
 };
 
 /// saliency: the bag of 3D words.

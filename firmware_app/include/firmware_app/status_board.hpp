@@ -51,8 +51,11 @@ void FillMemory(const alloc::MemoryPlan& plan, status::Snapshot& s) noexcept;
 void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
                  std::int64_t now_us, status::Snapshot& s) noexcept;
 
-/// Adds to a stream's refusals what dead reckoning refused or flagged of it (after
-/// FillStreams): DVL samples without bottom lock, AHRS spikes, frozen depth readings.
-void FillDeadReckoningFaults(const nav::DeadReckoning& dr, status::Snapshot& s) noexcept;
+/// Adds to a stream's refusals what the front end refused or flagged of the samples the HAL
+/// accepted (after FillStreams; docs/status-api.md): DVL samples without bottom lock (their
+/// velocity unused), AHRS spikes (ignored), frozen depth readings, scans without a return (not
+/// mapped).
+void FillFrontEndFaults(const nav::DeadReckoning& dr, std::uint64_t blank_scans,
+                        status::Snapshot& s) noexcept;
 
 }  // namespace glossy::firmware_app

@@ -123,7 +123,7 @@ TEST(DeadReckoning, LostBottomLockHoldsTheLastVelocityAndIsCounted) {
 // the part of a gap between DVL samples beyond one period, and a gap still open.
 TEST(DeadReckoning, HeldSecondsCountLostLockAndGaps) {
   DeadReckoning dr;
-  dr.Configure(200000, 0);
+  dr.Configure(200000, 0, 0);
   dr.OnDepth(Depth(0, 1));
   dr.OnAttitude(Attitude(0, 0));
   for (int k = 0; k <= 10; ++k) dr.OnDvl(Dvl(k * 200000, 0.25));  // 2 s at 5 Hz
@@ -147,7 +147,7 @@ TEST(DeadReckoning, HeldSecondsCountLostLockAndGaps) {
 // AHRS spikes are ignored and counted; five in a row are taken (the sensor moved on).
 TEST(DeadReckoning, AttitudeSpikesAreIgnoredUnlessTheyPersist) {
   DeadReckoning dr;
-  dr.Configure(200000, 10 * std::numbers::pi / 180);
+  dr.Configure(200000, 10 * std::numbers::pi / 180, 0);
   dr.OnAttitude(Attitude(0, 0.1));
   dr.OnAttitude(Attitude(50000, 0.1 + 0.5));  // a 29 degree spike in yaw
   EXPECT_EQ(dr.AttitudeSpikes(), 1u);
@@ -165,15 +165,44 @@ TEST(DeadReckoning, AttitudeSpikesAreIgnoredUnlessTheyPersist) {
   EXPECT_EQ(dr.AttitudeSpikes(), 6u);
 }
 
-// A depth sensor that repeats its reading exactly is frozen: its seconds and readings counted.
+// A turn at the rate the AHRS reports is not a spike, even at 1 Hz, and angles wrap at ±π.
+TEST(DeadReckoning, ATurnAtItsReportedRateIsNotASpike) {
+  DeadReckoning dr;
+  dr.Configure(200000, 10 * std::numbers::pi / 180, 0);
+  const double rate = 15 * std::numbers::pi / 180;  // the vehicle's maximum yaw rate
+  for (int k = 0; k < 30; ++k) {
+    hal::AttitudeSample a = Attitude(k * 1000000, geometry::WrapAngle(3.0 + rate * k));
+    a.yaw_rate_rps = rate;
+    dr.OnAttitude(a);
+  }
+  EXPECT_EQ(dr.AttitudeSpikes(), 0u);  // through ±π too
+  EXPECT_NEAR(dr.PoseAt(0).yaw_rad, geometry::WrapAngle(3.0 + rate * 29), 1e-12);
+  hal::AttitudeSample spike = Attitude(29'500'000, geometry::WrapAngle(3.0 + rate * 29.5 + 0.5));
+  spike.yaw_rate_rps = rate;
+  dr.OnAttitude(spike);
+  EXPECT_EQ(dr.AttitudeSpikes(), 1u);
+}
+
+// A depth sensor that repeats its reading exactly, more than slam.frozen_depth_readings times
+// in a row, is frozen: its seconds and readings from then on are counted. A few repeats (a
+// quantised sensor at a steady depth) are not.
 TEST(DeadReckoning, FrozenDepthIsTimed) {
   DeadReckoning dr;
+  dr.Configure(200000, 0, 5);
   dr.OnDepth(Depth(0, 2.0));
   dr.OnDepth(Depth(100000, 2.0001));
+  for (int k = 2; k <= 5; ++k) dr.OnDepth(Depth(k * 100000, 2.0001));  // 4 repeats
   EXPECT_EQ(dr.DepthFrozenSeconds(), 0.0);
-  for (int k = 2; k <= 12; ++k) dr.OnDepth(Depth(k * 100000, 2.0001));
-  EXPECT_NEAR(dr.DepthFrozenSeconds(), 1.1, 1e-12);
-  EXPECT_EQ(dr.FrozenReadings(), 11u);
+  EXPECT_EQ(dr.FrozenReadings(), 0u);
+  for (int k = 6; k <= 12; ++k) dr.OnDepth(Depth(k * 100000, 2.0001));  // repeats 5 to 11
+  EXPECT_NEAR(dr.DepthFrozenSeconds(), 0.7, 1e-12);
+  EXPECT_EQ(dr.FrozenReadings(), 7u);
+  dr.OnDepth(Depth(1'300'000, 2.0002));  // a new reading ends it
+  dr.OnDepth(Depth(1'400'000, 2.0002));
+  EXPECT_EQ(dr.FrozenReadings(), 7u);
+  DeadReckoning off;  // 0: never frozen
+  for (int k = 0; k < 100; ++k) off.OnDepth(Depth(k * 100000, 3.0));
+  EXPECT_EQ(off.FrozenReadings(), 0u);
 }
 
 TEST(DeadReckoning, SamplesAllocateNothing) {

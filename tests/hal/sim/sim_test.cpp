@@ -172,6 +172,10 @@ struct FaultRun {
   std::uint64_t dvl = 0, dvl_unlocked = 0, scans = 0, blank_scans = 0, spikes = 0;
   std::uint64_t depth = 0, depth_repeats = 0;
   std::int64_t first_stamp = 0, largest_step_us = 0;
+  // Outside the window: samples delivered and a sum of their values (DVL vx, yaw, depth, the
+  // middle beam's range), which must be the clean run's.
+  std::uint64_t outside = 0;
+  double outside_sum = 0;
   std::array<std::uint64_t, hal::kRejectReasonCount> rejected{};
 };
 
@@ -213,6 +217,14 @@ FaultRun RunFaults(const std::string& faults) {
     }
     if (const auto* a = std::get_if<hal::AttitudeSample>(&s); a && !in) last_yaw = a->yaw_rad;
     if (const auto* p = std::get_if<hal::DepthSample>(&s); p && !in) last_depth = p->depth_m;
+    if (!in) {
+      ++r.outside;
+      if (const auto* d = std::get_if<hal::DvlSample>(&s)) r.outside_sum += d->vx_mps;
+      if (const auto* a = std::get_if<hal::AttitudeSample>(&s)) r.outside_sum += a->yaw_rad;
+      if (const auto* p = std::get_if<hal::DepthSample>(&s)) r.outside_sum += p->depth_m;
+      if (const auto* sc = std::get_if<hal::SonarScan>(&s))
+        r.outside_sum += static_cast<double>(sc->range_m[48]);
+    }
   }
   for (std::size_t k = 0; k < hal::kStreamCount; ++k)
     for (int i = 0; i < hal::kRejectReasonCount; ++i)
@@ -252,6 +264,14 @@ TEST(SimFaults, EachFaultActsInItsWindowOnly) {
   EXPECT_GE(shuffled.rejected[backwards], 80u);  // about half of the 188 samples of 4 s
   const FaultRun twice = RunFaults("duplicate:4:4");
   EXPECT_EQ(twice.rejected[backwards], 188u);  // every sample of the 4 s once more
+  // Outside their window the faults change nothing (the same noise is drawn with or without).
+  for (const char* f :
+       {"dvl_dropout:4:4", "dvl_lost_lock:4:4", "depth_frozen:4:4", "sonar_blackout:4:4",
+        "ahrs_spike:4:4", "out_of_order:4:4", "duplicate:4:4"}) {
+    const FaultRun r = RunFaults(f);
+    EXPECT_EQ(r.outside, clean.outside) << f;
+    EXPECT_EQ(r.outside_sum, clean.outside_sum) << f;
+  }
   // A time jump moves every later stamp ahead: the largest step between samples is the jump.
   const FaultRun jumped = RunFaults("time_jump:4:0:3");
   EXPECT_GE(jumped.largest_step_us, 3000000);

@@ -3,6 +3,7 @@
 
 #include "config/config.hpp"
 #include "features/describe.hpp"
+#include "nav/dead_reckoning.hpp"
 #include "submap/submap_builder.hpp"
 
 namespace glossy::mission {
@@ -15,5 +16,9 @@ namespace glossy::mission {
 /// slam.submap_anchor as the submap builder's anchor (the pipeline and `glossy vocab build`
 /// build the same clouds).
 [[nodiscard]] submap::Anchor SubmapAnchorFromConfig(const config::Config& c) noexcept;
+
+/// Dead reckoning's fault handling from the configuration (hal.dvl_rate_hz,
+/// slam.attitude_spike_deg, slam.frozen_depth_readings): the pipeline's and the tools' alike.
+void ConfigureDeadReckoning(const config::Config& c, nav::DeadReckoning& dr) noexcept;
 
 }  // namespace glossy::mission

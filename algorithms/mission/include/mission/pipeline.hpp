@@ -75,6 +75,7 @@ struct PipelineOptions {
   double degraded_velocity_sigma_mps = 0;
   double attitude_spike_rad = 0;
   std::int64_t dvl_period_us = 200000;
+  std::uint32_t frozen_depth_readings = 0;  ///< slam.frozen_depth_readings (0: never frozen).
   Eigen::Vector3d vehicle_box_m = Eigen::Vector3d::Zero();
   double refusion_tolerance_m = 0.05, refusion_tolerance_rad = 0.01;
   std::size_t initial_free_space_submaps = 0;  ///< Then GlobalMap::ReleaseInitialFreeSpace.
@@ -267,6 +268,8 @@ class Pipeline {
   [[nodiscard]] std::uint64_t SubmapsRefused() const noexcept { return submaps_refused_; }
   /// Front end: scans refused for the same reasons (every one of them).
   [[nodiscard]] std::uint64_t ScansRefused() const noexcept { return scans_refused_; }
+  /// Front end: scans without any return (not inserted into the submap's map).
+  [[nodiscard]] std::uint64_t BlankScans() const noexcept { return blank_scans_; }
   /// Front end: scans that went into a submap.
   [[nodiscard]] std::uint64_t ScansTaken() const noexcept { return scans_; }
 
@@ -317,6 +320,7 @@ class Pipeline {
   std::uint64_t scans_before_ready_ = 0;
   std::uint64_t submaps_refused_ = 0;
   std::uint64_t scans_refused_ = 0;
+  std::uint64_t blank_scans_ = 0;
   std::uint64_t samples_ = 0;
   std::uint32_t backlog_high_water_ = 0;
   // The first plan's inputs, set by the front end before start_ready_ (release).

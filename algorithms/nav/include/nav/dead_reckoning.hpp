@@ -17,14 +17,18 @@ class DeadReckoning {
   /// Starts at `x_m`, `y_m` (the vehicle's start, or the origin).
   explicit DeadReckoning(double x_m = 0, double y_m = 0) noexcept : x_(x_m), y_(y_m) {}
 
-  /// Fault handling (docs/reliability.md, "Sensor faults"). `dvl_period_us`: the DVL's nominal
-  /// period; a longer gap between its samples is held time. `attitude_spike_rad` (0: off): an
-  /// AHRS sample whose roll, pitch or yaw is further than this from the last one, within 1 s of
-  /// it, is a spike and is ignored (counted), unless it is the fifth in a row (then the sensor
-  /// has really moved on, and it is taken).
-  void Configure(std::int64_t dvl_period_us, double attitude_spike_rad) noexcept {
+  /// Fault handling (docs/reliability.md, "Sensor faults"); without it none (the tools'
+  /// default). `dvl_period_us` (0: off): the DVL's nominal period; a longer gap between its
+  /// samples is held time. `attitude_spike_rad` (0: off): an AHRS sample whose roll, pitch or yaw
+  /// is further than this from where the last one taken (within 1 s) and its rates put it is a
+  /// spike and is ignored (counted), unless it is the fifth in a row (then the sensor has really
+  /// moved on, and it is taken). `frozen_depth_readings` (0: off): after this many depth
+  /// readings in a row that repeat the one before exactly, the sensor counts as frozen.
+  void Configure(std::int64_t dvl_period_us, double attitude_spike_rad,
+                 std::uint32_t frozen_depth_readings) noexcept {
     dvl_period_us_ = dvl_period_us;
     spike_rad_ = attitude_spike_rad;
+    frozen_after_ = frozen_depth_readings;
   }
 
   void OnAttitude(const hal::AttitudeSample& s) noexcept;
@@ -49,10 +53,10 @@ class DeadReckoning {
   [[nodiscard]] double HoldSecondsAt(std::int64_t stamp_us) const noexcept;
   /// AHRS samples ignored as spikes.
   [[nodiscard]] std::uint64_t AttitudeSpikes() const noexcept { return spikes_; }
-  /// Seconds the depth sensor repeated its reading exactly (a frozen sensor: a live one's noise
-  /// never gives the same value twice).
+  /// Seconds the depth sensor counted as frozen: from the Configure'd number of exact repeats
+  /// in a row on (a quantised sensor at a steady depth repeats a few times; a stuck one forever).
   [[nodiscard]] double DepthFrozenSeconds() const noexcept { return frozen_s_; }
-  /// Depth readings that repeated the one before exactly.
+  /// Depth readings taken while the sensor counted as frozen.
   [[nodiscard]] std::uint64_t FrozenReadings() const noexcept { return frozen_readings_; }
 
  private:
@@ -71,7 +75,9 @@ class DeadReckoning {
   std::int64_t last_attitude_us_ = 0, last_depth_us_ = 0;
   double frozen_s_ = 0;
   std::uint64_t frozen_readings_ = 0;
-  double last_vx_ = 0, last_vy_ = 0, last_vz_ = 0;  // last body velocity with lock
+  std::uint32_t frozen_after_ = 0, repeats_ = 0;
+  double roll_rate_ = 0, pitch_rate_ = 0, yaw_rate_ = 0;  // of the last attitude taken
+  double last_vx_ = 0, last_vy_ = 0, last_vz_ = 0;        // last body velocity with lock
 };
 
 }  // namespace glossy::nav
