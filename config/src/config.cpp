@@ -703,10 +703,6 @@ bool FaultNumber(std::string_view s, double lo, double hi, double& out) {
 }
 }  // namespace
 
-std::string_view SimFaultKindName(SimFaultKind k) noexcept {
-  return kFaultNames[static_cast<std::size_t>(k)];
-}
-
 bool ParseSimFaults(std::string_view text, SimFaults& out, std::string& error) {
   out = SimFaults{};
   if (Trimmed(text).empty()) return true;

@@ -45,9 +45,6 @@ using WallClock = std::chrono::steady_clock;
 // Longest wait for a sample before the mission loop looks at its stop flag again.
 constexpr std::int64_t kNextTimeoutUs = 100000;
 
-// The policy's reason for a decision held because the back end was behind.
-constexpr std::string_view kBehindReason = "back_end_behind";
-
 // The submap hand-over from the front end to the back end, as the status names it.
 constexpr const char* kSubmapQueueName = "queue.submaps";
 
@@ -519,7 +516,6 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   // The back end's figures: written by the back-end thread, read once it has stopped.
   double back_end_last_s = 0, back_end_max_s = 0;
   std::uint64_t deadline_overruns = 0;
-  std::uint64_t decisions_held = 0;  // held because the back end was behind (policy told)
   bool resume_failed = false, resume_met = false;
   std::uint64_t checkpoint_failures = 0;
   // Set by the back end when it ends the mission (a static text: the end reason).
@@ -607,7 +603,6 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
           back_end_end.store("back_end_error", std::memory_order_release);
           return;
         }
-        if (pipeline.Policy().Last().reason == kBehindReason) ++decisions_held;
         if (b->send) send(b->command);
         continue;
       }
@@ -629,7 +624,6 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         return;
       }
       u_r_history.push_back(pipeline.LastUr());
-      if (pipeline.Policy().Last().reason == kBehindReason) ++decisions_held;
       if (b->send) send(b->command);
       {
         // The checkpoint of this submap (docs/runtime.md); resuming, first the one to meet.
@@ -801,7 +795,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       }
       const auto* scan = std::get_if<hal::SonarScan>(&sample);
       const bool is_scan = scan != nullptr;
-      stamp = std::visit([](const auto& x) { return x.stamp_us; }, sample);
+      stamp = hal::StampOf(sample);
       last_stamp = stamp;
       if (samples == 0) first_stamp = stamp;
       if (const auto* status = std::get_if<hal::VehicleStatus>(&sample)) vehicle = *status;
@@ -1042,24 +1036,18 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
              "\",\"deadline_s\":" + Num(deadline_s) + ",\"back_end_max_s\":" + Num(back_end_max_s) +
              ",\"back_end_p99_s\":" + Num(Percentile(back_end_s, 0.99)) +
              ",\"deadline_overruns\":" + std::to_string(deadline_overruns) +
-             ",\"decisions_held\":" + std::to_string(decisions_held) +
+             ",\"decisions_held\":" + std::to_string(pipeline.Policy().HeldBehind()) +
              ",\"samples_after_end\":" + std::to_string(samples_after_end) +
              ",\"scans_refused\":" + std::to_string(pipeline.ScansRefused()) + ",\"queues\":{";
-  for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i) {
-    const alloc::ResourceStats q = hal_thread.QueueStats(i);
+  const auto append_queue = [&](bool first, const char* name, const alloc::ResourceStats& q) {
     AppendFormat(timings, "%s\"%s\":{\"capacity\":%llu,\"high_water\":%llu,\"overflows\":%llu}",
-                 i > 0 ? "," : "", HalThread::QueueName(i),
-                 static_cast<unsigned long long>(q.capacity),
+                 first ? "" : ",", name, static_cast<unsigned long long>(q.capacity),
                  static_cast<unsigned long long>(q.high_water),
                  static_cast<unsigned long long>(q.overflows));
-  }
-  {
-    const alloc::ResourceStats q = pipeline.SubmapQueue();
-    AppendFormat(timings, ",\"%s\":{\"capacity\":%llu,\"high_water\":%llu,\"overflows\":%llu}",
-                 kSubmapQueueName, static_cast<unsigned long long>(q.capacity),
-                 static_cast<unsigned long long>(q.high_water),
-                 static_cast<unsigned long long>(q.overflows));
-  }
+  };
+  for (std::size_t i = 0; i < hal_thread.QueueCount(); ++i)
+    append_queue(i == 0, HalThread::QueueName(i), hal_thread.QueueStats(i));
+  append_queue(false, kSubmapQueueName, pipeline.SubmapQueue());
   timings += "},\"streams\":{";
   const std::array<hal::StreamStats, hal::kStreamCount> streams = hal_thread.StreamStats();
   for (std::size_t k = 0; k < hal::kStreamCount; ++k) {

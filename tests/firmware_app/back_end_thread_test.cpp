@@ -116,13 +116,12 @@ class PipelineBackEnd final : public BackEndThread::Work {
       if (p_.Backlog() == 0) return;
       const Result<mission::BackEndResult> b = p_.RunBackEnd();
       if (!b.ok()) errors.fetch_add(1);
-      if (b.ok() && b->action == policy::Action::kHold) holds.fetch_add(1);
       p_.FillSnapshot(snapshot);  // the back end's part of the status, on its thread
       p_.FillHistory(history);
       processed.fetch_add(1);
     }
   }
-  std::atomic<int> errors{0}, holds{0}, processed{0};
+  std::atomic<int> errors{0}, processed{0};
   status::Snapshot snapshot;
   status::History history;
 

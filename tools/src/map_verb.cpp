@@ -176,7 +176,7 @@ int Map(int argc, char** argv) {
   if (use_truth) replay.SetTruthSink(&truth);
   hal::SensorSource& sensors = replay;
   nav::DeadReckoning dr;
-  mission::ConfigureDeadReckoning(c, dr);  // as the mission's
+  dr.Configure(mission::DeadReckoningFaultsFromConfig(c));  // as the mission's
   std::vector<std::unique_ptr<mapping::SubmapMap>> submaps;
   std::vector<geometry::Pose3> bases;
   alloc::Arena& global_arena = *plan.Get("map.global");

@@ -129,7 +129,7 @@ Result<std::size_t> ForEachSubmap(const std::string& path, const config::Config&
   GLOSSY_RETURN_IF_ERROR(
       builder.Init(arena, scans, hal::kMaxBeams, mission::SubmapAnchorFromConfig(c)));
   nav::DeadReckoning dr;
-  mission::ConfigureDeadReckoning(c, dr);  // as the mission's
+  dr.Configure(mission::DeadReckoningFaultsFromConfig(c));  // as the mission's
   std::size_t submaps = 0;
   hal::SensorSample s;
   for (;;) {

@@ -15,10 +15,10 @@ features::DescribeOptions DescribeOptionsFromConfig(const config::Config& c) {
   return o;
 }
 
-void ConfigureDeadReckoning(const config::Config& c, nav::DeadReckoning& dr) noexcept {
-  dr.Configure(std::llround(1e6 / c.hal.dvl_rate_hz),
-               c.slam.attitude_spike_deg * std::numbers::pi / 180.0,
-               static_cast<std::uint32_t>(c.slam.frozen_depth_readings));
+nav::FaultOptions DeadReckoningFaultsFromConfig(const config::Config& c) noexcept {
+  return {std::llround(1e6 / c.hal.dvl_rate_hz),
+          c.slam.attitude_spike_deg * std::numbers::pi / 180.0,
+          static_cast<std::uint32_t>(c.slam.frozen_depth_readings)};
 }
 
 submap::Anchor SubmapAnchorFromConfig(const config::Config& c) noexcept {

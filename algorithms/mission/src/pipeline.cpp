@@ -106,9 +106,7 @@ PipelineOptions PipelineOptionsFromConfig(const config::Config& c, const Eigen::
   o.max_submaps = cap.max_submaps;
   o.submap_queue_depth = c.queues.submap_depth;
   o.degraded_velocity_sigma_mps = c.slam.degraded_velocity_sigma_mps;
-  o.attitude_spike_rad = c.slam.attitude_spike_deg * std::numbers::pi / 180.0;
-  o.dvl_period_us = std::llround(1e6 / c.hal.dvl_rate_hz);
-  o.frozen_depth_readings = static_cast<std::uint32_t>(c.slam.frozen_depth_readings);
+  o.dead_reckoning = DeadReckoningFaultsFromConfig(c);
   o.max_factors = cap.max_factors;
   o.max_factor_blocks = cap.max_factor_blocks;
   o.max_keypoints = cap.max_keypoints_per_submap;
@@ -230,7 +228,7 @@ Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
 
   const std::size_t points = PointsPerSubmap(o);
   dr_ = nav::DeadReckoning(o.start_m.x(), o.start_m.y());
-  dr_.Configure(o.dvl_period_us, o.attitude_spike_rad, o.frozen_depth_readings);
+  dr_.Configure(o.dead_reckoning);
   GLOSSY_RETURN_IF_ERROR(builder_.Init(builder, o.scans_per_submap, o.beams_per_scan, o.anchor));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(point_pool_, o.max_submaps * points));
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(scan_end_pool_, o.max_submaps * o.scans_per_submap));
@@ -277,7 +275,7 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
   ++samples_;
   if (initialized_ && dr_.Ready() && !start_ready_.load(std::memory_order_relaxed)) {
     // The first plan starts where the vehicle is at the sample that made dead reckoning ready.
-    start_stamp_us_ = std::visit([](const auto& x) { return x.stamp_us; }, s);
+    start_stamp_us_ = hal::StampOf(s);
     start_dr_ = dr_.Pose3At(start_stamp_us_);
     start_ready_.store(true, std::memory_order_release);
   }

@@ -7,10 +7,10 @@ namespace glossy::nav {
 
 void DeadReckoning::OnAttitude(const hal::AttitudeSample& s) noexcept {
   const double dt = static_cast<double>(s.stamp_us - last_attitude_us_) * 1e-6;
-  if (have_attitude_ && spike_rad_ > 0 && dt <= 1.0 && spikes_in_row_ < 4) {
+  if (have_attitude_ && faults_.attitude_spike_rad > 0 && dt <= 1.0 && spikes_in_row_ < 4) {
     // Off from where the last attitude and its rates put this one (a turn is not a spike).
     const auto off = [&](double now, double last, double rate) {
-      return std::fabs(geometry::WrapAngle(now - (last + rate * dt))) > spike_rad_;
+      return std::fabs(geometry::WrapAngle(now - (last + rate * dt))) > faults_.attitude_spike_rad;
     };
     if (off(s.yaw_rad, yaw_, yaw_rate_) || off(s.roll_rad, roll_, roll_rate_) ||
         off(s.pitch_rad, pitch_, pitch_rate_)) {
@@ -32,7 +32,7 @@ void DeadReckoning::OnAttitude(const hal::AttitudeSample& s) noexcept {
 
 void DeadReckoning::OnDepth(const hal::DepthSample& s) noexcept {
   repeats_ = have_depth_ && s.depth_m == z_ ? repeats_ + 1 : 0;
-  if (frozen_after_ > 0 && repeats_ >= frozen_after_) {
+  if (faults_.frozen_depth_readings > 0 && repeats_ >= faults_.frozen_depth_readings) {
     frozen_s_ += static_cast<double>(s.stamp_us - last_depth_us_) * 1e-6;
     ++frozen_readings_;
   }
@@ -44,7 +44,7 @@ void DeadReckoning::OnDepth(const hal::DepthSample& s) noexcept {
 double DeadReckoning::HoldSecondsAt(std::int64_t stamp_us) const noexcept {
   if (!have_dvl_) return hold_s_;
   const double gap = static_cast<double>(stamp_us - last_dvl_us_) * 1e-6;
-  const double period = static_cast<double>(dvl_period_us_) * 1e-6;
+  const double period = static_cast<double>(faults_.dvl_period_us) * 1e-6;
   if (gap <= 0) return hold_s_;
   if (!last_locked_) return hold_s_ + gap;
   return period > 0 && gap > 1.5 * period ? hold_s_ + gap - period : hold_s_;
@@ -64,7 +64,7 @@ void DeadReckoning::OnDvl(const hal::DvlSample& s) noexcept {
     const double dt = static_cast<double>(s.stamp_us - last_dvl_us_) * 1e-6;
     x_ += 0.5 * (vwx_ + vw.x()) * dt;
     y_ += 0.5 * (vwy_ + vw.y()) * dt;
-    const double period = static_cast<double>(dvl_period_us_) * 1e-6;
+    const double period = static_cast<double>(faults_.dvl_period_us) * 1e-6;
     if (!last_locked_ || !s.bottom_lock) {
       // (held whatever the period: the velocity of one end was not measured)
       hold_s_ += dt;  // one end of the interval had its velocity held

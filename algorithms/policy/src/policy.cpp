@@ -395,6 +395,7 @@ Result<const Decision*> Policy::Decide(const DecisionInputs& in, planning::NbvPl
   if (in.behind > 0 && !held_behind_) {
     // The back end is behind: no planning now (it is the back end's last stage), nothing ended.
     held_behind_ = true;
+    ++held_behind_count_;
     d.action = Action::kHold;
     d.reason = "back_end_behind";
     return &decision_;

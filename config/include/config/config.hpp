@@ -192,9 +192,6 @@ enum class SimFaultKind : std::uint8_t {
   kDuplicate,      ///< Every sample sent twice.
 };
 inline constexpr std::size_t kSimFaultKindCount = 8;
-/// "dvl_dropout", "dvl_lost_lock", "ahrs_spike", "depth_frozen", "sonar_blackout", "time_jump",
-/// "out_of_order", "duplicate".
-[[nodiscard]] std::string_view SimFaultKindName(SimFaultKind k) noexcept;
 struct SimFault {
   SimFaultKind kind = SimFaultKind::kDvlDropout;
   double start_s = 0, duration_s = 0;  ///< Simulated time from the start of the mission.

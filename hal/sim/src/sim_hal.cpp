@@ -210,7 +210,8 @@ void SimHal::Move(double dt) noexcept {
 }
 
 void SimHal::Emit(const hal::SensorSample& s) noexcept {
-  // At most one sample per stream per step, so the ring never fills: a refusal is a bug.
+  // At most one sample per stream per step (two when duplicated), so the ring never fills: a
+  // refusal is a bug.
   const bool queued = pending_.TryPush(s);
   GLOSSY_ASSERT(queued, "SimHal pending queue overflow (capacity %zu)", pending_.capacity());
 }
@@ -235,7 +236,7 @@ std::int64_t SimHal::JumpUs() const noexcept {
   return jump;
 }
 
-std::int64_t SimHal::Ordered(hal::Stream, std::int64_t stamp, std::int64_t period_us,
+std::int64_t SimHal::Ordered(std::int64_t stamp, std::int64_t period_us,
                              std::uint32_t seq) const noexcept {
   if (Active(config::SimFaultKind::kOutOfOrder) == nullptr || seq % 2 == 0) return stamp;
   return stamp - 2 * period_us;  // before the previous sample of its stream
@@ -321,7 +322,7 @@ void SimHal::Step() noexcept {
       d.altitude_m = 0;
       d.vx_mps = d.vy_mps = d.vz_mps = 0;
     }
-    d.stamp_us = Ordered(hal::Stream::kDvl, stamp, options_.dvl_period_us, d.seq);
+    d.stamp_us = Ordered(stamp, options_.dvl_period_us, d.seq);
     if (Active(Kind::kDvlDropout) == nullptr) Send(d);
   }
   if (time_us_ % options_.attitude_period_us == 0) {
@@ -347,7 +348,7 @@ void SimHal::Step() noexcept {
       a.yaw_rad = geometry::WrapAngle(a.yaw_rad + spike);
       a.roll_rad += spike;
     }
-    a.stamp_us = Ordered(hal::Stream::kAttitude, stamp, options_.attitude_period_us, a.seq);
+    a.stamp_us = Ordered(stamp, options_.attitude_period_us, a.seq);
     Send(a);
     if (truth_ != nullptr) {
       hal::TruePose tp;
@@ -371,7 +372,7 @@ void SimHal::Step() noexcept {
       last_pressure_pa_ = d.pressure_pa;
       have_pressure_ = true;
     }
-    d.stamp_us = Ordered(hal::Stream::kDepth, stamp, options_.depth_period_us, d.seq);
+    d.stamp_us = Ordered(stamp, options_.depth_period_us, d.seq);
     Send(d);
   }
   if (time_us_ % options_.sonar_period_us == 0) {
@@ -388,8 +389,7 @@ void SimHal::Step() noexcept {
         truth.hit[k] = 0;
       }
     }
-    scan.stamp_us = truth.stamp_us =
-        Ordered(hal::Stream::kSonar, stamp, options_.sonar_period_us, scan.seq);
+    scan.stamp_us = truth.stamp_us = Ordered(stamp, options_.sonar_period_us, scan.seq);
     Send(scan);
     if (truth_ != nullptr) truth_->OnTrueScan(truth);
   }

@@ -123,7 +123,7 @@ TEST(DeadReckoning, LostBottomLockHoldsTheLastVelocityAndIsCounted) {
 // the part of a gap between DVL samples beyond one period, and a gap still open.
 TEST(DeadReckoning, HeldSecondsCountLostLockAndGaps) {
   DeadReckoning dr;
-  dr.Configure(200000, 0, 0);
+  dr.Configure({200000, 0, 0});
   dr.OnDepth(Depth(0, 1));
   dr.OnAttitude(Attitude(0, 0));
   for (int k = 0; k <= 10; ++k) dr.OnDvl(Dvl(k * 200000, 0.25));  // 2 s at 5 Hz
@@ -147,7 +147,7 @@ TEST(DeadReckoning, HeldSecondsCountLostLockAndGaps) {
 // AHRS spikes are ignored and counted; five in a row are taken (the sensor moved on).
 TEST(DeadReckoning, AttitudeSpikesAreIgnoredUnlessTheyPersist) {
   DeadReckoning dr;
-  dr.Configure(200000, 10 * std::numbers::pi / 180, 0);
+  dr.Configure({200000, 10 * std::numbers::pi / 180, 0});
   dr.OnAttitude(Attitude(0, 0.1));
   dr.OnAttitude(Attitude(50000, 0.1 + 0.5));  // a 29 degree spike in yaw
   EXPECT_EQ(dr.AttitudeSpikes(), 1u);
@@ -168,7 +168,7 @@ TEST(DeadReckoning, AttitudeSpikesAreIgnoredUnlessTheyPersist) {
 // A turn at the rate the AHRS reports is not a spike, even at 1 Hz, and angles wrap at ±π.
 TEST(DeadReckoning, ATurnAtItsReportedRateIsNotASpike) {
   DeadReckoning dr;
-  dr.Configure(200000, 10 * std::numbers::pi / 180, 0);
+  dr.Configure({200000, 10 * std::numbers::pi / 180, 0});
   const double rate = 15 * std::numbers::pi / 180;  // the vehicle's maximum yaw rate
   for (int k = 0; k < 30; ++k) {
     hal::AttitudeSample a = Attitude(k * 1000000, geometry::WrapAngle(3.0 + rate * k));
@@ -188,7 +188,7 @@ TEST(DeadReckoning, ATurnAtItsReportedRateIsNotASpike) {
 // quantised sensor at a steady depth) are not.
 TEST(DeadReckoning, FrozenDepthIsTimed) {
   DeadReckoning dr;
-  dr.Configure(200000, 0, 5);
+  dr.Configure({200000, 0, 5});
   dr.OnDepth(Depth(0, 2.0));
   dr.OnDepth(Depth(100000, 2.0001));
   for (int k = 2; k <= 5; ++k) dr.OnDepth(Depth(k * 100000, 2.0001));  // 4 repeats

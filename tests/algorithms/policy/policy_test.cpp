@@ -738,6 +738,7 @@ TEST(PolicyLifecycle, BehindHoldsAndKeepsTheRevisit) {
   ASSERT_TRUE(again.ok());
   EXPECT_EQ((*again)->reason, "back_end_behind");
   EXPECT_TRUE(p.Revisiting());
+  EXPECT_EQ(p.HeldBehind(), 2U);
 }
 
 TEST(Policy, DecideAllocatesNothing) {

@@ -19,6 +19,6 @@ namespace glossy::mission {
 
 /// Dead reckoning's fault handling from the configuration (hal.dvl_rate_hz,
 /// slam.attitude_spike_deg, slam.frozen_depth_readings): the pipeline's and the tools' alike.
-void ConfigureDeadReckoning(const config::Config& c, nav::DeadReckoning& dr) noexcept;
+[[nodiscard]] nav::FaultOptions DeadReckoningFaultsFromConfig(const config::Config& c) noexcept;
 
 }  // namespace glossy::mission

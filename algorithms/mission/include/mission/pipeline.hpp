@@ -70,12 +70,10 @@ struct PipelineOptions {
   slam::Vec3 odometry_xyh_variance = slam::Vec3::Zero();  ///< Ψ.
   slam::Vec3 absolute_zpr_variance = slam::Vec3::Zero();  ///< Φ.
   slam::Vec6 prior_variances = slam::Vec6::Zero();        ///< Σ_0 (translation, rotation).
-  /// Sensor faults (slam.degraded_velocity_sigma_mps, slam.attitude_spike_deg, hal.dvl_rate_hz):
-  /// Ψ (x, y) grows by (σ · held seconds)² and Φ (z) by (σ · frozen-depth seconds)².
+  /// Sensor faults: Ψ (x, y) grows by (σ · held seconds)² and Φ (z) by (σ · frozen-depth
+  /// seconds)² (slam.degraded_velocity_sigma_mps); dead reckoning's own handling of them.
   double degraded_velocity_sigma_mps = 0;
-  double attitude_spike_rad = 0;
-  std::int64_t dvl_period_us = 200000;
-  std::uint32_t frozen_depth_readings = 0;  ///< slam.frozen_depth_readings (0: never frozen).
+  nav::FaultOptions dead_reckoning;
   Eigen::Vector3d vehicle_box_m = Eigen::Vector3d::Zero();
   double refusion_tolerance_m = 0.05, refusion_tolerance_rad = 0.01;
   std::size_t initial_free_space_submaps = 0;  ///< Then GlobalMap::ReleaseInitialFreeSpace.
@@ -218,8 +216,6 @@ class Pipeline {
     const std::uint32_t processed = Processed();  // first: it never passes closed
     return Submaps() - processed;
   }
-  /// Any thread: the back end has work (the first plan or a closed submap).
-  [[nodiscard]] bool BackEndDue() const noexcept { return StartPending() || Backlog() > 0; }
   /// Back end (or once it is idle): closed submaps that have a pose estimate (all processed
   /// ones unless the back end failed).
   [[nodiscard]] std::uint32_t Estimated() const noexcept {

@@ -11,25 +11,28 @@
 
 namespace glossy::nav {
 
+/// Dead reckoning's fault handling (docs/reliability.md, "Sensor faults"); the defaults handle
+/// none (the value of a DeadReckoning never configured).
+struct FaultOptions {
+  /// The DVL's nominal period (0: off): a longer gap between its samples is held time.
+  std::int64_t dvl_period_us = 0;
+  /// (0: off) An AHRS sample whose roll, pitch or yaw is further than this from where the last
+  /// one taken (within 1 s) and its rates put it is a spike and is ignored (counted), unless it
+  /// is the fifth in a row (then the sensor has really moved on, and it is taken).
+  double attitude_spike_rad = 0;
+  /// (0: off) After this many depth readings in a row that repeat the one before exactly, the
+  /// sensor counts as frozen.
+  std::uint32_t frozen_depth_readings = 0;
+};
+
 /// The integrator.
 class DeadReckoning {
  public:
   /// Starts at `x_m`, `y_m` (the vehicle's start, or the origin).
   explicit DeadReckoning(double x_m = 0, double y_m = 0) noexcept : x_(x_m), y_(y_m) {}
 
-  /// Fault handling (docs/reliability.md, "Sensor faults"); without it none (the tools'
-  /// default). `dvl_period_us` (0: off): the DVL's nominal period; a longer gap between its
-  /// samples is held time. `attitude_spike_rad` (0: off): an AHRS sample whose roll, pitch or yaw
-  /// is further than this from where the last one taken (within 1 s) and its rates put it is a
-  /// spike and is ignored (counted), unless it is the fifth in a row (then the sensor has really
-  /// moved on, and it is taken). `frozen_depth_readings` (0: off): after this many depth
-  /// readings in a row that repeat the one before exactly, the sensor counts as frozen.
-  void Configure(std::int64_t dvl_period_us, double attitude_spike_rad,
-                 std::uint32_t frozen_depth_readings) noexcept {
-    dvl_period_us_ = dvl_period_us;
-    spike_rad_ = attitude_spike_rad;
-    frozen_after_ = frozen_depth_readings;
-  }
+  /// Fault handling (FaultOptions); without it none.
+  void Configure(const FaultOptions& o) noexcept { faults_ = o; }
 
   void OnAttitude(const hal::AttitudeSample& s) noexcept;
   void OnDepth(const hal::DepthSample& s) noexcept;
@@ -66,8 +69,7 @@ class DeadReckoning {
   std::int64_t last_dvl_us_ = 0;
   bool have_attitude_ = false, have_depth_ = false, have_dvl_ = false;
   std::uint64_t lost_lock_ = 0;
-  std::int64_t dvl_period_us_ = 0;
-  double spike_rad_ = 0;
+  FaultOptions faults_;
   bool last_locked_ = true;  // the last DVL sample had bottom lock
   double hold_s_ = 0;        // closed intervals
   std::uint64_t spikes_ = 0;
@@ -75,7 +77,7 @@ class DeadReckoning {
   std::int64_t last_attitude_us_ = 0, last_depth_us_ = 0;
   double frozen_s_ = 0;
   std::uint64_t frozen_readings_ = 0;
-  std::uint32_t frozen_after_ = 0, repeats_ = 0;
+  std::uint32_t repeats_ = 0;
   double roll_rate_ = 0, pitch_rate_ = 0, yaw_rate_ = 0;  // of the last attitude taken
   double last_vx_ = 0, last_vy_ = 0, last_vz_ = 0;        // last body velocity with lock
 };

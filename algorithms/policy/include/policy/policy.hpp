@@ -138,6 +138,8 @@ class Policy {
   [[nodiscard]] bool Revisiting() const noexcept { return target_ >= 0; }
   /// Revisits started so far (a continued one counts once).
   [[nodiscard]] std::uint64_t Revisits() const noexcept { return revisits_; }
+  /// Decisions that held because the back end was behind (DecisionInputs::behind).
+  [[nodiscard]] std::uint64_t HeldBehind() const noexcept { return held_behind_count_; }
   /// The last decision (what Decide returned).
   [[nodiscard]] const Decision& Last() const noexcept { return decision_; }
 
@@ -173,8 +175,9 @@ class Policy {
   std::span<std::uint32_t> eligible_;              // random_revisit's draw
   std::span<std::int64_t> blocked_until_;          // per submap: skipped while submaps < this
   bool held_behind_ = false;                       // the last decision held (back end behind)
-  std::int32_t target_ = -1;                       // the submap being revisited
-  bool target_closed_ = false;                     // OnLoopClosure(target_) since the last Decide
+  std::uint64_t held_behind_count_ = 0;
+  std::int32_t target_ = -1;    // the submap being revisited
+  bool target_closed_ = false;  // OnLoopClosure(target_) since the last Decide
   std::uint64_t revisits_ = 0;
   std::mt19937_64 rng_;
 };

@@ -107,7 +107,7 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   // How far time_jump faults have moved the stamps by now.
   [[nodiscard]] std::int64_t JumpUs() const noexcept;
   // A sample's stamp under out_of_order: every other one before the stream's previous stamp.
-  [[nodiscard]] std::int64_t Ordered(hal::Stream s, std::int64_t stamp, std::int64_t period_us,
+  [[nodiscard]] std::int64_t Ordered(std::int64_t stamp, std::int64_t period_us,
                                      std::uint32_t seq) const noexcept;
   // Emit, twice under duplicate.
   void Send(const hal::SensorSample& s) noexcept;
