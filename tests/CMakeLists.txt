@@ -241,8 +241,10 @@ endforeach()
 # glossyd's two-process mission over DDS (the vehicle is `glossy sim --dds`), in the loopback-only
 # namespace: 3 submaps at 2x (a 5 s deadline) with nothing dropped and every deadline met; a
 # vehicle that restarts mid-mission, at 4x; and a burst of 10x the sensor rates into a sonar
-# queue of 4 (exit 77: skipped where no namespace can be made).
-foreach(t "mission:3:2:plain" "mission_restart:4:4:restart" "mission_burst:3:10:burst")
+# queue of 4; and a vehicle that publishes malformed samples, each refused for its reason (exit 77:
+# skipped where no namespace can be made).
+foreach(t "mission:3:2:plain" "mission_restart:4:4:restart" "mission_burst:3:10:burst"
+        "mission_malformed:3:4:malformed")
   string(REPLACE ":" ";" parts "${t}")
   list(GET parts 0 name)
   list(GET parts 1 submaps)

@@ -96,13 +96,15 @@ add_test(NAME mission.resume
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
 set_tests_properties(mission.resume PROPERTIES LABELS system TIMEOUT 300
                      FIXTURES_REQUIRED mission_tank_ours_7_a)
-# Sensor faults (issue 16): a 20 s DVL dropout, and then every other fault in one mission, each
+# Sensor faults (issue 16): a 20 s DVL dropout and later 10 s of malformed samples, and then every
+# other fault in one mission, each
 # against tank_ours_1 (the same mission until the first fault): the mission completes, dead
 # reckoning holds and says so, Ψ (and so U_r) grows with the hold, and the rest is counted.
-glossy_add_mission(tank_ours_1_dvl ${tank} ours 1 8 --set hal.sim.faults=\"dvl_dropout:30:20\")
+glossy_add_mission(tank_ours_1_dvl ${tank} ours 1 8
+  --set hal.sim.faults=\"dvl_dropout:30:20,malformed:60:10\")
 glossy_add_mission(tank_ours_1_faults ${tank} ours 1 12
   --set hal.sim.faults=\"ahrs_spike:20:10,depth_frozen:40:15,sonar_blackout:60:10,time_jump:75:0:3,out_of_order:85:5,duplicate:95:5,dvl_lost_lock:105:15\")
-foreach(f "dvl:dvl_dropout" "faults:ahrs_spike,depth_frozen,sonar_blackout,time_jump,out_of_order,duplicate,dvl_lost_lock")
+foreach(f "dvl:dvl_dropout,malformed" "faults:ahrs_spike,depth_frozen,sonar_blackout,time_jump,out_of_order,duplicate,dvl_lost_lock")
   string(REPLACE ":" ";" parts "${f}")
   list(GET parts 0 name)
   list(GET parts 1 kinds)

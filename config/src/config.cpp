@@ -683,7 +683,7 @@ std::string_view HalBackendName(HalBackend b) noexcept {
 namespace {
 constexpr std::array<std::string_view, kSimFaultKindCount> kFaultNames = {
     "dvl_dropout",    "dvl_lost_lock", "ahrs_spike",   "depth_frozen",
-    "sonar_blackout", "time_jump",     "out_of_order", "duplicate"};
+    "sonar_blackout", "time_jump",     "out_of_order", "duplicate", "malformed"};
 
 std::string_view Trimmed(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
@@ -702,6 +702,14 @@ bool FaultNumber(std::string_view s, double lo, double hi, double& out) {
          out <= hi;
 }
 }  // namespace
+
+const SimFault* ActiveFault(const SimFaults& faults, SimFaultKind kind, double t_s) noexcept {
+  for (std::size_t i = 0; i < faults.count; ++i) {
+    const SimFault& f = faults.items[i];
+    if (f.kind == kind && t_s >= f.start_s && t_s < f.start_s + f.duration_s) return &f;
+  }
+  return nullptr;
+}
 
 bool ParseSimFaults(std::string_view text, SimFaults& out, std::string& error) {
   out = SimFaults{};
@@ -729,7 +737,7 @@ bool ParseSimFaults(std::string_view text, SimFaults& out, std::string& error) {
     if (it == kFaultNames.end()) {
       error = where + ": unknown kind \"" + std::string(kind) +
               "\" (dvl_dropout, dvl_lost_lock, ahrs_spike, depth_frozen, sonar_blackout, "
-              "time_jump, out_of_order, duplicate)";
+              "time_jump, out_of_order, duplicate, malformed)";
       return false;
     }
     SimFault f;

@@ -1061,7 +1061,13 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         static_cast<unsigned long long>(st.TotalRejected()),
         static_cast<unsigned long long>(st.missed), static_cast<unsigned long long>(st.gaps),
         static_cast<unsigned long long>(st.restarts));
-    timings += Num(static_cast<double>(st.largest_gap_us) * 1e-6) + "}";
+    timings += Num(static_cast<double>(st.largest_gap_us) * 1e-6) + ",\"reasons\":{";
+    for (std::size_t r = 0; r < hal::kRejectReasonCount; ++r) {
+      AppendFormat(timings, "%s\"%s\":%llu", r > 0 ? "," : "",
+                   hal::RejectReasonName(static_cast<hal::RejectReason>(r)),
+                   static_cast<unsigned long long>(st.rejected[r]));
+    }
+    timings += "}}";
   }
   timings += "}";
   if (measure_latency) {

@@ -10,14 +10,19 @@
 # sonar's rate: nothing blocks, the mission completes its submaps, and every scan is accounted
 # for (delivered or rejected; what the queue drops is counted). Since the back end has its own
 # thread the front end keeps up with 10x and the queue does not overflow (before, each back end
-# overflowed it); its high water and drops are printed.
-# Usage: dds_mission.sh GLOSSY GLOSSYD OUT_DIR SUBMAPS TIME_SCALE [plain|restart|burst]
+# overflowed it); its high water and drops are printed. MODE malformed: from 3 s to 13 s of
+# simulated time the vehicle spoils every 5th sample of each stream after its own HAL boundary
+# (NaN and absurd values, wrong beam counts: hal.sim.faults' `malformed`): the mission completes,
+# and glossyd refuses exactly the spoiled samples, each for the reason the vehicle reports.
+# Usage: dds_mission.sh GLOSSY GLOSSYD OUT_DIR SUBMAPS TIME_SCALE [plain|restart|burst|malformed]
 set -euo pipefail
 glossy=$1 glossyd=$2 out=$3 submaps=$4 scale=$5 mode=${6:-plain}
 restart=0
 [ "$mode" = restart ] && restart=1
 extra=()
 [ "$mode" = burst ] && extra=(--set queues.sonar_depth=4)
+vehicle_extra=()
+[ "$mode" = malformed ] && vehicle_extra=(--set 'hal.sim.faults="malformed:3:10"')
 rm -rf "$out"
 mkdir -p "$out"
 vehicle=
@@ -26,7 +31,7 @@ trap cleanup EXIT
 
 start_vehicle() {
   "$glossy" sim --dds --time-scale "$scale" --wait-subscriber 30 --duration 3600 --seed 3 \
-    >"$out/vehicle$1.json" 2>"$out/vehicle$1.log" &
+    "${vehicle_extra[@]}" >"$out/vehicle$1.json" 2>"$out/vehicle$1.log" &
   vehicle=$!
 }
 
@@ -83,7 +88,17 @@ else:
     for name, q in rt["queues"].items():
         if q["overflows"] != 0:
             problems.append(f"{name} dropped {q['overflows']}")
-if mode == "burst":
+if mode == "malformed":
+    spoiled = vehicles[0]["malformed"]
+    for name, s in streams.items():
+        want = spoiled[name]
+        if s["missed"] != 0:
+            problems.append(f"stream {name} missed {s['missed']}: the counts cannot be compared")
+        elif s["reasons"] != want:
+            problems.append(f"stream {name}: refused {s['reasons']}, the vehicle spoiled {want}")
+        elif sum(want.values()) == 0:
+            problems.append(f"stream {name}: the vehicle spoiled nothing")
+if mode in ("burst", "malformed"):
     pass
 elif restart:
     if streams["sonar"]["restarts"] < 1:

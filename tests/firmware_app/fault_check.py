@@ -11,7 +11,8 @@ can be compared with CLEAN's submap of the same index. Checks:
 - FAULTY completed its submaps, without a collision or a per-scan heap allocation;
 - dead reckoning held its velocity and the odometry says so (dvl_hold_s > 0 in some submap);
 - that submap's U_r is larger than CLEAN's at the same index (Ψ grew with the hold);
-- the counters of metrics.json's dead_reckoning and the HAL's refusals show each kind used.
+- the counters of metrics.json's dead_reckoning and the HAL's refusals show each kind used
+  (malformed: every stream refused samples for each reason hal::sim::Malform gives it).
 """
 import json
 import os
@@ -68,6 +69,17 @@ def main():
     rejected = sum(s["rejected"] for s in streams.values())
     if kinds & {"out_of_order", "duplicate"} and rejected == 0:
         problems.append("no out-of-order or duplicated sample was refused")
+    if "malformed" in kinds:
+        expected = {"dvl": ["non_finite", "out_of_range"],
+                    "attitude": ["non_finite", "out_of_range"],
+                    "depth": ["non_finite", "out_of_range"],
+                    "sonar": ["bad_beam_count", "out_of_range", "non_finite"],
+                    "status": ["out_of_range"]}
+        for name, reasons in expected.items():
+            got = streams[name]["reasons"]
+            missing = [r for r in reasons if got.get(r, 0) == 0]
+            if missing:
+                problems.append(f"stream {name} refused none for {missing}: {got}")
     print(f"fault_check: samples refused at the HAL boundary: {rejected}")
     if problems:
         print("fault_check: FAIL " + "; ".join(problems))

@@ -63,6 +63,14 @@ int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::S
   // continues forward in time (at --time-scale 1).
   const std::int64_t wall0 = clock.NowUs();
   o.start_stamp_us = wall0;
+  // `malformed` spoils what the vehicle publishes, after the simulator's own HAL boundary (which
+  // would refuse the samples): the other end's boundary is the one on trial.
+  config::SimFaults malformed, kept;
+  for (std::size_t i = 0; i < o.faults.count; ++i) {
+    config::SimFaults& to = o.faults.items[i].kind == config::SimFaultKind::kMalformed ? malformed : kept;
+    to.items[to.count++] = o.faults.items[i];
+  }
+  o.faults = kept;
   hal::sim::SimHal simhal(world, o);
   hal::SensorSource& sensors = simhal;
   hal::CommandSink& commands = simhal;
@@ -79,6 +87,8 @@ int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::S
     simhal.SetTruthSink(&rec);
   }
   std::uint64_t published[hal::kStreamCount] = {};
+  std::uint64_t spoiled[hal::kStreamCount][hal::kRejectReasonCount] = {};
+  std::uint64_t spoiled_count[hal::kStreamCount] = {};
   std::uint64_t publish_errors = 0, commands_received = 0, commands_rejected = 0;
   bool external = false;
   std::uint32_t loops = 0;
@@ -103,8 +113,14 @@ int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::S
     const double sim_us = static_cast<double>(hal::StampOf(s) - o.start_stamp_us);
     SleepUntil(wall0 + static_cast<std::int64_t>(sim_us / dds.time_scale), clock);
     if (g_stop.load()) break;
+    const auto k = static_cast<std::size_t>(hal::StreamOf(s));
+    if (config::ActiveFault(malformed, config::SimFaultKind::kMalformed, sim_us * 1e-6) !=
+            nullptr &&
+        hal::sim::MalformDue(s)) {
+      ++spoiled[k][static_cast<std::size_t>(hal::sim::Malform(s, spoiled_count[k]++))];
+    }
     if (link.Publish(s).ok()) {
-      ++published[static_cast<int>(hal::StreamOf(s))];
+      ++published[k];
     } else {
       ++publish_errors;
     }
@@ -117,6 +133,17 @@ int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::S
   for (int k = 0; k < hal::kStreamCount; ++k) {
     std::printf("%s\"%s\":%llu", k == 0 ? "" : ",", hal::StreamName(static_cast<hal::Stream>(k)),
                 static_cast<unsigned long long>(published[k]));
+  }
+  // What was spoiled, per stream and the reason the receiver must give.
+  std::printf("},\"malformed\":{");
+  for (int k = 0; k < hal::kStreamCount; ++k) {
+    std::printf("%s\"%s\":{", k == 0 ? "" : ",", hal::StreamName(static_cast<hal::Stream>(k)));
+    for (int r = 0; r < hal::kRejectReasonCount; ++r) {
+      std::printf("%s\"%s\":%llu", r == 0 ? "" : ",",
+                  hal::RejectReasonName(static_cast<hal::RejectReason>(r)),
+                  static_cast<unsigned long long>(spoiled[k][r]));
+    }
+    std::printf("}");
   }
   std::printf(
       "},\"publish_errors\":%llu,\"commands_received\":%llu,\"commands_rejected\":%llu,"

@@ -190,8 +190,9 @@ enum class SimFaultKind : std::uint8_t {
   kTimeJump,       ///< Every stamp from start_s on jumps `magnitude` s ahead (default 5).
   kOutOfOrder,     ///< Every other sample of each stream stamped before the previous one.
   kDuplicate,      ///< Every sample sent twice.
+  kMalformed,      ///< Every 5th sample of each stream malformed (hal::sim::Malform).
 };
-inline constexpr std::size_t kSimFaultKindCount = 8;
+inline constexpr std::size_t kSimFaultKindCount = 9;
 struct SimFault {
   SimFaultKind kind = SimFaultKind::kDvlDropout;
   double start_s = 0, duration_s = 0;  ///< Simulated time from the start of the mission.
@@ -202,6 +203,9 @@ struct SimFaults {
   std::array<SimFault, kMaxSimFaults> items{};
   std::size_t count = 0;
 };
+/// The fault of `kind` under way at `t_s` (simulated seconds from the start), or nullptr.
+[[nodiscard]] const SimFault* ActiveFault(const SimFaults& faults, SimFaultKind kind,
+                                          double t_s) noexcept;
 /// Parses hal.sim.faults. On error, `error` says which entry is wrong and why (the caller names
 /// the field).
 [[nodiscard]] bool ParseSimFaults(std::string_view text, SimFaults& out, std::string& error);

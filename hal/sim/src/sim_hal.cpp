@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "geometry/se3.hpp"
@@ -217,12 +218,7 @@ void SimHal::Emit(const hal::SensorSample& s) noexcept {
 }
 
 const config::SimFault* SimHal::Active(config::SimFaultKind kind) const noexcept {
-  const double t = static_cast<double>(time_us_) * 1e-6;
-  for (std::size_t i = 0; i < options_.faults.count; ++i) {
-    const config::SimFault& f = options_.faults.items[i];
-    if (f.kind == kind && t >= f.start_s && t < f.start_s + f.duration_s) return &f;
-  }
-  return nullptr;
+  return config::ActiveFault(options_.faults, kind, static_cast<double>(time_us_) * 1e-6);
 }
 
 std::int64_t SimHal::JumpUs() const noexcept {
@@ -243,8 +239,15 @@ std::int64_t SimHal::Ordered(std::int64_t stamp, std::int64_t period_us,
 }
 
 void SimHal::Send(const hal::SensorSample& s) noexcept {
-  Emit(s);
-  if (Active(config::SimFaultKind::kDuplicate) != nullptr) Emit(s);
+  const hal::SensorSample* out = &s;
+  hal::SensorSample bad;
+  if (Active(config::SimFaultKind::kMalformed) != nullptr && MalformDue(s)) {
+    bad = s;
+    (void)Malform(bad, malformed_[static_cast<std::size_t>(hal::StreamOf(s))]++);
+    out = &bad;
+  }
+  Emit(*out);
+  if (Active(config::SimFaultKind::kDuplicate) != nullptr) Emit(*out);
 }
 
 void SimHal::CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept {
@@ -422,6 +425,49 @@ Status SimHal::DoSend(const hal::Trajectory& command) noexcept {
   status_.waypoint_index = 0;
   status_.idle = false;
   return Status::Ok();
+}
+
+bool MalformDue(const hal::SensorSample& sample) noexcept {
+  return std::visit([](const auto& v) { return v.seq % kMalformEvery == 0; }, sample);
+}
+
+hal::RejectReason Malform(hal::SensorSample& sample, std::uint64_t n) noexcept {
+  using R = hal::RejectReason;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const bool even = n % 2 == 0;
+  if (auto* d = std::get_if<hal::DvlSample>(&sample)) {
+    d->vx_mps = even ? nan : 1000.0;
+    return even ? R::kNonFinite : R::kOutOfRange;
+  }
+  if (auto* a = std::get_if<hal::AttitudeSample>(&sample)) {
+    if (even) {
+      a->roll_rad = nan;
+    } else {
+      a->yaw_rate_rps = 100.0;
+    }
+    return even ? R::kNonFinite : R::kOutOfRange;
+  }
+  if (auto* p = std::get_if<hal::DepthSample>(&sample)) {
+    p->pressure_pa = even ? nan : -1.0;
+    return even ? R::kNonFinite : R::kOutOfRange;
+  }
+  if (auto* sc = std::get_if<hal::SonarScan>(&sample)) {
+    switch (n % 3) {
+      case 0:
+        sc->fan.beam_count = static_cast<std::uint16_t>(sc->fan.beam_count / 2);
+        return R::kBadBeamCount;
+      case 1:
+        sc->range_m[0] = 1.0e6F;
+        return R::kOutOfRange;
+      default:
+        sc->intensity[0] = std::numeric_limits<float>::quiet_NaN();
+        return R::kNonFinite;
+    }
+  }
+  auto& v = std::get<hal::VehicleStatus>(sample);
+  v.collision = true;
+  v.collisions = 0;
+  return R::kOutOfRange;
 }
 
 }  // namespace glossy::hal::sim

@@ -264,10 +264,22 @@ TEST(SimFaults, EachFaultActsInItsWindowOnly) {
   EXPECT_GE(shuffled.rejected[backwards], 80u);  // about half of the 188 samples of 4 s
   const FaultRun twice = RunFaults("duplicate:4:4");
   EXPECT_EQ(twice.rejected[backwards], 188u);  // every sample of the 4 s once more
+  // Malformed: every 5th sample of each stream in the window, each refused for its reason: of
+  // 20 DVL, 80 attitude, 40 depth samples and 40 scans, 4, 16, 8 and 8 are spoiled, half of the
+  // first three NaN and half out of range, the scans in turn with half the beams, an absurd
+  // range and a NaN intensity; 1 or 2 of the 8 vehicle status samples count a collision 0 times.
+  const FaultRun bad = RunFaults("malformed:4:4");
+  EXPECT_EQ(bad.rejected[static_cast<std::size_t>(hal::RejectReason::kNonFinite)], 2u + 8 + 4 + 2);
+  EXPECT_EQ(bad.rejected[static_cast<std::size_t>(hal::RejectReason::kBadBeamCount)], 3u);
+  const std::uint64_t out_of_range =
+      bad.rejected[static_cast<std::size_t>(hal::RejectReason::kOutOfRange)];
+  EXPECT_GE(out_of_range, 2u + 8 + 4 + 3 + 1);
+  EXPECT_LE(out_of_range, 2u + 8 + 4 + 3 + 2);
+  EXPECT_EQ(bad.rejected[backwards], 0u);
   // Outside their window the faults change nothing (the same noise is drawn with or without).
   for (const char* f :
        {"dvl_dropout:4:4", "dvl_lost_lock:4:4", "depth_frozen:4:4", "sonar_blackout:4:4",
-        "ahrs_spike:4:4", "out_of_order:4:4", "duplicate:4:4"}) {
+        "ahrs_spike:4:4", "out_of_order:4:4", "duplicate:4:4", "malformed:4:4"}) {
     const FaultRun r = RunFaults(f);
     EXPECT_EQ(r.outside, clean.outside) << f;
     EXPECT_EQ(r.outside_sum, clean.outside_sum) << f;

@@ -62,6 +62,18 @@ struct SimOptions {
 /// SimOptions from a configuration (rates rounded to whole physics steps).
 [[nodiscard]] SimOptions SimOptionsFromConfig(const config::Config& c);
 
+/// Under the `malformed` fault every kMalformEvery-th sample of each stream (by its sequence
+/// number) is malformed.
+inline constexpr std::uint32_t kMalformEvery = 5;
+/// True when `sample` is one the `malformed` fault spoils.
+[[nodiscard]] bool MalformDue(const hal::SensorSample& sample) noexcept;
+/// Spoils `sample` the way the n-th malformed sample of its stream is spoiled (the ways cycle:
+/// DVL a NaN or a 1 km/s velocity; attitude a NaN roll or a 100 rad/s yaw rate; depth a NaN or
+/// a negative pressure; sonar half the beams, a 1,000 km range or a NaN intensity; vehicle
+/// status a collision counted 0 times) and returns the reason the HAL boundary must refuse it
+/// for. glossy sim --dds publishes such samples after its own boundary, to try glossyd's.
+hal::RejectReason Malform(hal::SensorSample& sample, std::uint64_t n) noexcept;
+
 /// The simulated vehicle: state and a hovering kinematic model with a waypoint follower.
 struct VehicleState {
   Vec3 position = Vec3::Zero();
@@ -133,6 +145,7 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   static constexpr std::int64_t kGiveUpBlockedUs = 2000000;
   std::uint64_t rays_ = 0;
   std::uint64_t dropouts_ = 0;
+  std::array<std::uint64_t, hal::kStreamCount> malformed_{};
   hal::TruthSink* truth_ = nullptr;
   double last_pressure_pa_ = 0;  // the reading a frozen depth sensor repeats
   bool have_pressure_ = false;
