@@ -682,8 +682,8 @@ std::string_view HalBackendName(HalBackend b) noexcept {
 
 namespace {
 constexpr std::array<std::string_view, kSimFaultKindCount> kFaultNames = {
-    "dvl_dropout",    "dvl_lost_lock", "ahrs_spike",   "depth_frozen",
-    "sonar_blackout", "time_jump",     "out_of_order", "duplicate", "malformed"};
+    "dvl_dropout", "dvl_lost_lock", "ahrs_spike", "depth_frozen", "sonar_blackout",
+    "time_jump",   "out_of_order",  "duplicate",  "malformed"};
 
 std::string_view Trimmed(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);

@@ -67,7 +67,8 @@ int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::S
   // would refuse the samples): the other end's boundary is the one on trial.
   config::SimFaults malformed, kept;
   for (std::size_t i = 0; i < o.faults.count; ++i) {
-    config::SimFaults& to = o.faults.items[i].kind == config::SimFaultKind::kMalformed ? malformed : kept;
+    config::SimFaults& to =
+        o.faults.items[i].kind == config::SimFaultKind::kMalformed ? malformed : kept;
     to.items[to.count++] = o.faults.items[i];
   }
   o.faults = kept;
