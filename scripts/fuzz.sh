@@ -11,7 +11,7 @@ seconds=${1:-20}
 shift || true
 targets=("$@")
 if [ ${#targets[@]} -eq 0 ]; then
-  targets=(log_reader config world survey mesh cloud g2o vocabulary checkpoint)
+  targets=(log_reader config world survey mesh cloud g2o vocabulary checkpoint status_server)
 fi
 
 CC=clang CXX=clang++ cmake -S . -B build-fuzz -DGLOSSY_FUZZ=ON -DGLOSSY_SANITIZE=ON \
@@ -52,6 +52,14 @@ fi
 s=$(seed checkpoint)
 ./build/firmware_app/glossyd --submaps 1 --quiet --set web.enabled=false --out "$work/mission" \
   >/dev/null 2>&1 && cp "$work/mission/checkpoint.bin" "$s/"
+
+# The status server: requests as clients send them (each seed is one connection's bytes).
+s=$(seed status_server)
+for r in "GET /api/status" "GET /metrics" "GET /api/history" "GET /api/map" "GET /" "HEAD /app.js"; do
+  printf '%s HTTP/1.1\r\nHost: 127.0.0.1\r\nAccept: */*\r\n\r\n' "$r" >"$s/$(echo "$r" | tr -c 'A-Za-z0-9' _)"
+done
+printf 'POST /api/status HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Length: 4\r\n\r\nabcd' >"$s/post"
+printf 'GET /api/status?x=1 HTTP/1.0\r\n\r\n' >"$s/http10_query"
 
 for t in "${targets[@]}"; do
   time_s=$seconds

@@ -264,7 +264,8 @@ endforeach()
 if(GLOSSY_FUZZ)
   foreach(pair IN ITEMS log_reader:glossy_hal_replay config:glossy_config world:glossy_hal_sim
                         survey:glossy_hal_sim mesh:glossy_hal_sim cloud:glossy_features g2o:glossy_slam
-                        vocabulary:glossy_saliency checkpoint:glossy_runtime)
+                        vocabulary:glossy_saliency checkpoint:glossy_runtime
+                        status_server:glossy_web)
     string(REPLACE ":" ";" pair "${pair}")
     list(GET pair 0 target)
     list(GET pair 1 library)

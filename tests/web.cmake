@@ -20,6 +20,13 @@ if(GLOSSY_PYTHON3)
                    $<TARGET_FILE:glossyd> --clients 200 --duration 30 --out ${glossy_web_dir}/load
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(web.load PROPERTIES LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
+  # Hostile clients (issue 16): slow readers, 200 idle connections, oversized and unterminated
+  # headers, a burst of 1,000 short connections, one after the other while a mission flies.
+  add_test(NAME web.hostile
+           COMMAND ${GLOSSY_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/web/hostile_test.py
+                   $<TARGET_FILE:glossyd> --out ${glossy_web_dir}/hostile
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(web.hostile PROPERTIES LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
 else()
   message(WARNING "web tests: /usr/bin/python3 not found (scripts/setup.sh installs it)")
 endif()
