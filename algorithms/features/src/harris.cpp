@@ -3,6 +3,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 
 namespace glossy::features {
@@ -84,6 +85,7 @@ std::size_t HarrisKeypoints(const KdTree& cloud, std::span<const Normal> normals
   const auto pts = cloud.points();
   out.Clear();
   std::size_t found = 0;
+  bool replaced = false;
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const float r = responses[i];
     if (!pts[i].allFinite() || !std::isfinite(r) || r < o.threshold) continue;
@@ -118,7 +120,21 @@ std::size_t HarrisKeypoints(const KdTree& cloud, std::span<const Normal> normals
       }
     }
     ++found;
-    (void)out.PushBack(k);
+    if (!out.PushBack(k)) {
+      // Full (counted as an overflow): the strongest are kept, so a capacity set small keeps
+      // the most distinctive keypoints instead of those of the first scans.
+      Keypoint* weakest = std::min_element(out.begin(), out.end(), [](const auto& a, const auto& b) {
+        return a.response < b.response;
+      });
+      if (weakest != out.end() && k.response > weakest->response) {
+        *weakest = k;
+        replaced = true;
+      }
+    }
+  }
+  if (replaced) {
+    std::sort(out.begin(), out.end(),
+              [](const Keypoint& a, const Keypoint& b) { return a.index < b.index; });
   }
   return found;
 }

@@ -3,6 +3,9 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <vector>
+
 #include "features/cloud_bundle.hpp"
 #include "no_allocation.hpp"
 
@@ -92,6 +95,38 @@ TEST(Harris, APlaneHasNoResponseAndACornerIsFoundAndRefined) {
   all.refine = false;
   alloc::InlineVector<Keypoint, 2000> many;
   EXPECT_GT(HarrisKeypoints(c.tree, c.normals, all, c.scratch, c.responses, many), n);
+}
+
+TEST(Harris, AFullCapacityKeepsTheStrongestInIndexOrder) {
+  Cloud c(Corner());
+  HarrisOptions o;
+  o.radius = 0.15f;
+  o.non_max_suppression = false;
+  o.refine = false;
+  alloc::InlineVector<Keypoint, 2000> all;
+  const std::size_t n = HarrisKeypoints(c.tree, c.normals, o, c.scratch, c.responses, all);
+  ASSERT_GT(n, 20u);
+  ASSERT_EQ(all.size(), n);
+  // Brute force: the 10 strongest of all (ties broken by index, as a stable order would).
+  std::vector<Keypoint> sorted(all.begin(), all.end());
+  std::stable_sort(sorted.begin(), sorted.end(),
+                   [](const Keypoint& a, const Keypoint& b) { return a.response > b.response; });
+  const float tenth = sorted[9].response;
+  alloc::InlineVector<Keypoint, 10> few;
+  EXPECT_EQ(HarrisKeypoints(c.tree, c.normals, o, c.scratch, c.responses, few), n);
+  ASSERT_EQ(few.size(), 10u);
+  EXPECT_EQ(few.Stats().overflows, n - 10);
+  for (std::size_t i = 0; i < few.size(); ++i) {
+    EXPECT_GE(few[i].response, tenth) << i;
+    if (i > 0) EXPECT_LT(few[i - 1].index, few[i].index);
+  }
+  // Every keypoint stronger than the tenth is kept.
+  for (const Keypoint& k : sorted) {
+    if (!(k.response > tenth)) break;
+    const bool kept = std::any_of(few.begin(), few.end(),
+                                  [&](const Keypoint& f) { return f.index == k.index; });
+    EXPECT_TRUE(kept) << k.index;
+  }
 }
 
 TEST(Harris, KeypointsDoNotAllocate) {

@@ -42,7 +42,8 @@ void HarrisResponses(const KdTree& cloud, std::span<const Normal> normals, const
 
 /// Keypoints of the tree's cloud in index order: responses, threshold, non-maximum suppression
 /// within the radius, refinement. `responses` is scratch of one float per point. Returns how
-/// many keypoints there are; those beyond out's capacity are counted in its overflow.
+/// many keypoints there are; those beyond out's capacity are counted in its overflow, and then
+/// the strongest (by response) are kept, still in index order.
 std::size_t HarrisKeypoints(const KdTree& cloud, std::span<const Normal> normals,
                             const HarrisOptions& o, alloc::FixedVector<std::uint32_t>& scratch,
                             std::span<float> responses, alloc::FixedVector<Keypoint>& out);
