@@ -204,3 +204,38 @@ glossy_add_cli_test(glossyd.web_cannot_bind functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --submaps 1 --out ${glossy_mission_dir}/cannot_bind
           --set web.bind_address=192.0.2.1 --set web.port=0
   REGEX "status server: cannot listen on 192.0.2.1:0")
+
+# Capacities set small on purpose (issue 16; docs/reliability.md, "Capacities"): each mission
+# degrades by its rule, says so in metrics.json's capacities (and the status), and is the clean
+# tank_ours_1 until the capacity first matters. A Cholesky factor too small for the (10, 4) loop
+# closure's fill refuses it and goes on; one too small for the chain ends the mission cleanly
+# (capacity_exhausted) with its outputs; no room for loop closures refuses them; a small keypoint
+# capacity keeps the strongest.
+glossy_add_mission(tank_ours_1_blocks ${tank} ours 1 12 --set capacities.max_factor_blocks=12)
+glossy_add_mission(tank_ours_1_chain ${tank} ours 1 12 --set capacities.max_factor_blocks=5)
+glossy_add_mission(tank_ours_1_closures ${tank} ours 1 12 --set capacities.max_loop_closures=0)
+glossy_add_mission(tank_ours_1_keypoints ${tank} ours 1 12
+  --set capacities.max_keypoints_per_submap=330)
+foreach(c "blocks:factor_blocks:submaps:tank_ours_1" "chain:factor_blocks:capacity_exhausted:"
+          "closures:loop_closures:submaps:tank_ours_1"
+          "keypoints:keypoints_per_submap:submaps:tank_ours_1")
+  string(REPLACE ":" ";" parts "${c}")
+  list(GET parts 0 name)
+  list(GET parts 1 capacity)
+  list(GET parts 2 end)
+  list(LENGTH parts n)
+  set(clean "")
+  set(fixtures mission_tank_ours_1_${name})
+  if(n GREATER 3)
+    list(GET parts 3 clean_name)
+    if(clean_name)
+      set(clean ${glossy_mission_dir}/${clean_name})
+      list(APPEND fixtures mission_${clean_name})
+    endif()
+  endif()
+  add_test(NAME mission.check.capacity_${name}
+           COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/firmware_app/capacity_check.py
+                   ${glossy_mission_dir}/tank_ours_1_${name} ${capacity} ${end} ${clean})
+  set_tests_properties(mission.check.capacity_${name} PROPERTIES LABELS system TIMEOUT 60
+                       FIXTURES_REQUIRED "${fixtures}")
+endforeach()

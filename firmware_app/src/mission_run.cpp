@@ -48,6 +48,12 @@ constexpr std::int64_t kNextTimeoutUs = 100000;
 // The submap hand-over from the front end to the back end, as the status names it.
 constexpr const char* kSubmapQueueName = "queue.submaps";
 
+// Why a failed back end ended the mission: a capacity it could not do without
+// (docs/reliability.md, "Capacities") or any other error.
+const char* BackEndEnd(const Status& s) noexcept {
+  return s.code() == ErrorCode::kCapacityExceeded ? "capacity_exhausted" : "back_end_error";
+}
+
 // The mission's back end (a lambda) as the back-end thread's work.
 template <class F>
 class BackEndWork final : public BackEndThread::Work {
@@ -600,7 +606,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
         if (!b.ok()) {
           std::fprintf(stderr, "glossyd: the first plan failed: %s (ending the mission)\n",
                        b.status().c_str());
-          back_end_end.store("back_end_error", std::memory_order_release);
+          back_end_end.store(BackEndEnd(b.status()), std::memory_order_release);
           return;
         }
         if (b->send) send(b->command);
@@ -620,7 +626,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       if (!b.ok()) {
         std::fprintf(stderr, "glossyd: back end failed at submap %u: %s (ending the mission)\n",
                      index + 1, b.status().c_str());
-        back_end_end.store("back_end_error", std::memory_order_release);
+        back_end_end.store(BackEndEnd(b.status()), std::memory_order_release);
         return;
       }
       u_r_history.push_back(pipeline.LastUr());
@@ -1006,6 +1012,24 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
                  static_cast<unsigned long long>(pipeline.BlankScans()));
     metrics += "\"held_s\":" + Num(nav.HoldSecondsAt(last_stamp)) +
                ",\"depth_frozen_s\":" + Num(nav.DepthFrozenSeconds()) + "}";
+  }
+  {
+    // The capacities' use, and what was refused for them (docs/reliability.md, "Capacities").
+    auto caps = std::make_unique<status::Snapshot>();
+    pipeline.FillCapacities(*caps);
+    metrics += ",\"capacities\":{";
+    for (std::uint32_t i = 0; i < caps->capacity_count; ++i) {
+      const status::Capacity& k = caps->capacities[i];
+      AppendFormat(metrics,
+                   "%s\"%.*s\":{\"capacity\":%llu,\"used\":%llu,\"high_water\":%llu,"
+                   "\"refused\":%llu}",
+                   i > 0 ? "," : "", static_cast<int>(k.name.view().size()), k.name.view().data(),
+                   static_cast<unsigned long long>(k.stats.capacity),
+                   static_cast<unsigned long long>(k.stats.used),
+                   static_cast<unsigned long long>(k.stats.high_water),
+                   static_cast<unsigned long long>(k.stats.overflows));
+    }
+    metrics += "}";
   }
   metrics += ",\"collision_list\":[";
   for (std::size_t i = 0; i < collision_list.size(); ++i) {

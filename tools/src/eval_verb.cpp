@@ -233,7 +233,7 @@ void Collect(Run& run, int status, std::string_view world) {
     run.reason = s.c_str();
     return;
   }
-  if (m->end == "back_end_error" || m->end == "signal") {
+  if (m->end == "back_end_error" || m->end == "capacity_exhausted" || m->end == "signal") {
     run.reason = metrics_path + ": the mission ended with " + m->end;
     return;
   }

@@ -309,6 +309,7 @@
     renderCoverage(obj(s.map));
     renderMemory(obj(s.memory));
     renderQueues(arr(s.queues));
+    renderCapacities(arr(s.capacities));
     renderStages(arr(s.stages));
     renderSensors(arr(s.sensors));
     const srv = obj(s.server);
@@ -445,6 +446,28 @@
         wrap,
         count(q.high_water),
         {text: count(q.dropped), cls: q.dropped > 0 ? 'warn' : ''},
+      ]);
+    }));
+  }
+
+  // The mission's fixed capacities: a full one (its peak at the capacity) is marked, with
+  // what the mission does about it.
+  function renderCapacities(capacities) {
+    if (capacities.length === 0) {
+      fillTable('capacities', [emptyRow(6, 'no capacities yet')]);
+      return;
+    }
+    fillTable('capacities', capacities.map((raw) => {
+      const c = obj(raw);
+      const wrap = el('span', null, 'gauge');
+      wrap.append(gauge(c.used, c.capacity, count(c.used) + ' of ' + count(c.capacity)));
+      return tr([
+        str(c.name),
+        count(c.used) + ' / ' + count(c.capacity),
+        wrap,
+        {text: count(c.high_water), cls: c.full === true ? 'warn' : ''},
+        {text: count(c.refused), cls: c.refused > 0 ? 'warn' : ''},
+        {text: str(c.rule), cls: c.full === true ? 'warn' : ''},
       ]);
     }));
   }

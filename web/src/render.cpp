@@ -296,6 +296,22 @@ void RenderStatus(const status::Snapshot& s, const ServerCounters& server, JsonW
   }
   w.EndArray();
 
+  w.Key("capacities");
+  w.BeginArray();
+  for (const status::Capacity& c :
+       Used(s.capacities.data(), s.capacity_count, s.capacities.size())) {
+    w.BeginObject();
+    w.String("name", c.name.view());
+    w.Uint("capacity", c.stats.capacity);
+    w.Uint("used", c.stats.used);
+    w.Uint("high_water", c.stats.high_water);
+    w.Uint("refused", c.stats.overflows);
+    w.Bool("full", c.stats.overflows > 0 || c.stats.high_water >= c.stats.capacity);
+    w.String("rule", c.rule.view());
+    w.EndObject();
+  }
+  w.EndArray();
+
   w.Key("stages");
   w.BeginArray();
   for (const status::StageTiming& t : Used(s.stages.data(), s.stage_count, s.stages.size())) {
@@ -561,6 +577,23 @@ void RenderMetrics(const status::Snapshot& s, const ServerCounters& server,
                        : f == 2 ? D(q.stats.high_water)
                                 : D(q.stats.overflows);
       Sample(out, queue_families[f].name, {{"queue", q.name.view()}}, v);
+    }
+  }
+
+  const auto capacities = Used(s.capacities.data(), s.capacity_count, s.capacities.size());
+  const MemoryFamily capacity_families[] = {
+      {"glossy_capacity_items", "gauge", "A mission capacity (capacities.*)."},
+      {"glossy_capacity_used_items", "gauge", "Its use now."},
+      {"glossy_capacity_high_water_items", "gauge", "Its high-water mark."},
+      {"glossy_capacity_refused_total", "counter", "Items refused because it was full."}};
+  for (std::size_t f = 0; f < std::size(capacity_families); ++f) {
+    Family(out, capacity_families[f].name, capacity_families[f].type, capacity_families[f].help);
+    for (const status::Capacity& c : capacities) {
+      const double v = f == 0   ? D(c.stats.capacity)
+                       : f == 1 ? D(c.stats.used)
+                       : f == 2 ? D(c.stats.high_water)
+                                : D(c.stats.overflows);
+      Sample(out, capacity_families[f].name, {{"capacity", c.name.view()}}, v);
     }
   }
 

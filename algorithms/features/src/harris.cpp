@@ -123,9 +123,9 @@ std::size_t HarrisKeypoints(const KdTree& cloud, std::span<const Normal> normals
     if (!out.PushBack(k)) {
       // Full (counted as an overflow): the strongest are kept, so a capacity set small keeps
       // the most distinctive keypoints instead of those of the first scans.
-      Keypoint* weakest = std::min_element(out.begin(), out.end(), [](const auto& a, const auto& b) {
-        return a.response < b.response;
-      });
+      Keypoint* weakest =
+          std::min_element(out.begin(), out.end(),
+                           [](const auto& a, const auto& b) { return a.response < b.response; });
       if (weakest != out.end() && k.response > weakest->response) {
         *weakest = k;
         replaced = true;

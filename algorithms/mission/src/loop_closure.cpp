@@ -98,6 +98,13 @@ std::string_view LoopRejectionName(LoopRejection r) noexcept {
   return "unknown";
 }
 
+void LoopCloser::RefuseAccepted(std::size_t n) noexcept {
+  if (n > stats_.accepted) n = static_cast<std::size_t>(stats_.accepted);
+  stats_.accepted -= n;
+  stats_.by_reason[static_cast<std::size_t>(LoopRejection::kNone)] -= n;
+  stats_.by_reason[static_cast<std::size_t>(LoopRejection::kCapacity)] += n;
+}
+
 LoopClosureOptions LoopClosureOptionsFromConfig(const config::Config& c) {
   const config::LoopClosureConfig& l = c.loop_closure;
   LoopClosureOptions o;

@@ -414,7 +414,11 @@ Status Pipeline::UpdateGraph(const SubmapRecord& r, SubmapEvent& e) {
   slam::IncrementalOptions inc;
   inc.compute_chi2 = true;
   Result<slam::UpdateSummary> u = solver_.Update(graph_, inc);
-  if (!u.ok()) return u.status();
+  if (!u.ok()) {
+    // The chain itself does not fit: the error ends the mission (capacity_exhausted).
+    if (u.status().code() == ErrorCode::kCapacityExceeded) ++factor_blocks_refused_;
+    return u.status();
+  }
   e.chi2 = u->chi2;
   return Status::Ok();
 }
@@ -422,25 +426,47 @@ Status Pipeline::UpdateGraph(const SubmapRecord& r, SubmapEvent& e) {
 Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
   GLOSSY_RETURN_IF_ERROR(loops_.AddSubmap(r.index, clouds_[r.index]));
   if (!options_.loop_closures) return Status::Ok();
+  // The attempts are held until the solver has taken the accepted ones: one it cannot hold is
+  // refused after all, and the events and the policy must hear that, not "accepted".
+  const std::size_t factors_before = graph_.num_factors();
+  std::size_t attempts = 0;
   Result<std::size_t> added =
       loops_.Close(r.index, std::span<const SubmapCloud>(clouds_).first(r.index + 1), graph_,
                    solver_, [&](const LoopAttempt& a) {
-                     ++e.loop_attempts;
-                     last_attempt_ = a;
-                     has_last_attempt_ = true;
-                     if (a.accepted) {
-                       ++e.loop_accepted;
-                       policy_.OnLoopClosure(a.candidate);
-                     }
-                     if (sink_ != nullptr) sink_->OnLoopAttempt(a);
+                     if (attempts < attempts_.size()) attempts_[attempts++] = a;
                    });
   if (!added.ok()) return added.status();
   if (*added > 0) {
     slam::IncrementalOptions inc;
     inc.compute_chi2 = true;
     Result<slam::UpdateSummary> u = solver_.Update(graph_, inc);
+    if (!u.ok() && u.status().code() == ErrorCode::kCapacityExceeded) {
+      // The rule of a full Cholesky factor (capacities.max_factor_blocks): the closures' fill
+      // does not fit, so they are refused (capacity) and the graph is as before them; the
+      // solver starts afresh. If even that does not fit, the error ends the mission.
+      graph_.TruncateFactors(factors_before);
+      loops_.RefuseAccepted(*added);
+      for (std::size_t i = 0; i < attempts; ++i) {
+        if (!attempts_[i].accepted) continue;
+        attempts_[i].accepted = false;
+        attempts_[i].reason = LoopRejection::kCapacity;
+      }
+      factor_blocks_refused_ += *added;
+      u = solver_.Update(graph_, inc);
+    }
     if (!u.ok()) return u.status();
     e.chi2 = u->chi2;
+  }
+  for (std::size_t i = 0; i < attempts; ++i) {
+    const LoopAttempt& a = attempts_[i];
+    ++e.loop_attempts;
+    last_attempt_ = a;
+    has_last_attempt_ = true;
+    if (a.accepted) {
+      ++e.loop_accepted;
+      policy_.OnLoopClosure(a.candidate);
+    }
+    if (sink_ != nullptr) sink_->OnLoopAttempt(a);
   }
   return Status::Ok();
 }
@@ -528,6 +554,8 @@ Result<BackEndResult> Pipeline::RunStages() {
 
   t = Clock::now();
   GLOSSY_RETURN_IF_ERROR(CloseLoops(r, e));
+  factor_blocks_high_water_ =
+      std::max<std::uint64_t>(factor_blocks_high_water_, solver_.factor().num_blocks());
   timing_[static_cast<std::size_t>(Stage::kLoopClosures)].Add(MsSince(t));
 
   // Σ_r of the newest pose (Eq. 4) and U_r (Eq. 5).
@@ -712,6 +740,33 @@ void Pipeline::FillProgress(status::Snapshot& s) const noexcept {
       first_stamp_us_ < 0 ? 0.0 : static_cast<double>(last_stamp_us_ - first_stamp_us_) * 1e-6;
 }
 
+void Pipeline::FillCapacities(status::Snapshot& s) const noexcept {
+  s.capacity_count = 0;
+  auto add = [&](std::string_view name, std::string_view rule, const alloc::ResourceStats& st) {
+    if (s.capacity_count >= s.capacities.size()) return;
+    status::Capacity& c = s.capacities[s.capacity_count++];
+    c.name.Set(name);
+    c.rule.Set(rule);
+    c.stats = st;
+  };
+  const std::uint32_t n = processed_.load(std::memory_order_relaxed);
+  add("submaps", "mission.submaps may not exceed it", {options_.max_submaps, n, n, 0});
+  add("factors", "further loop closures refused", graph_.FactorStats());
+  const LoopClosureStats& loops = loops_.Stats();
+  add("loop_closures", "further loop closures refused",
+      {options_.loop_closure.max_loop_closures, loops.accepted, loops.accepted,
+       loops.by_reason[static_cast<std::size_t>(LoopRejection::kCapacity)]});
+  add("factor_blocks", "closures refused; chain full: mission ends",
+      {options_.max_factor_blocks, solver_.factor().num_blocks(), factor_blocks_high_water_,
+       factor_blocks_refused_});
+  const alloc::ResourceStats k = bundle_.keypoints().Stats();
+  add("keypoints_per_submap", "the strongest kept",
+      {k.capacity, n > 0 ? records_[n - 1].keypoints : 0, k.high_water, k.overflows});
+  // Not listed: a submap map's observations, sized from capacities.scans_per_submap (a scan
+  // and a vehicle box per scan), cannot overflow; the global map's OctoMap is bounded by
+  // map.volume (its heap bound in the memory lines).
+}
+
 void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
   s.mission.method.Set(config::PolicyMethodName(options_.policy.method));
   s.mission.mode = ModeOf(last_action_);
@@ -751,6 +806,7 @@ void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
     n.name.Set(LoopRejectionName(static_cast<LoopRejection>(k)));
     n.count = loops.by_reason[static_cast<std::size_t>(k)];
   }
+  FillCapacities(s);
   s.loop_closures.has_last = has_last_attempt_;
   if (has_last_attempt_) {
     auto& l = s.loop_closures.last;

@@ -115,6 +115,12 @@ struct Queue {
   alloc::ResourceStats stats;  ///< Items: capacity, depth, high-water, dropped.
 };
 
+/// One of the mission's fixed capacities (capacities.*) and what happens when it is full.
+struct Capacity {
+  Name name;                   ///< "factors", "factor_blocks", ...
+  Name rule;                   ///< What the mission does when it is full (docs/reliability.md).
+  alloc::ResourceStats stats;  ///< Capacity, use, high-water, refused (items of its kind).
+};
 /// One back-end stage's timing (per closed submap).
 struct StageTiming {
   Name name;
@@ -139,6 +145,7 @@ struct Snapshot {
   static constexpr std::size_t kMaxQueues = 12;
   static constexpr std::size_t kMaxStages = 12;
   static constexpr std::size_t kMaxStreams = 8;
+  static constexpr std::size_t kMaxCapacities = 8;
 
   std::uint64_t version = 0;  ///< Set by the publisher: 1 for the first publish, then +1.
   Mission mission;
@@ -155,6 +162,8 @@ struct Snapshot {
   std::array<StageTiming, kMaxStages> stages{};
   std::uint32_t stream_count = 0;
   std::array<StreamHealth, kMaxStreams> streams{};
+  std::uint32_t capacity_count = 0;
+  std::array<Capacity, kMaxCapacities> capacities{};
 };
 
 static_assert(std::is_trivially_copyable_v<Snapshot>, "snapshots are copied word by word");

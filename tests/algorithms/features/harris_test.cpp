@@ -118,13 +118,15 @@ TEST(Harris, AFullCapacityKeepsTheStrongestInIndexOrder) {
   EXPECT_EQ(few.Stats().overflows, n - 10);
   for (std::size_t i = 0; i < few.size(); ++i) {
     EXPECT_GE(few[i].response, tenth) << i;
-    if (i > 0) EXPECT_LT(few[i - 1].index, few[i].index);
+    if (i > 0) {
+      EXPECT_LT(few[i - 1].index, few[i].index);
+    }
   }
   // Every keypoint stronger than the tenth is kept.
   for (const Keypoint& k : sorted) {
     if (!(k.response > tenth)) break;
-    const bool kept = std::any_of(few.begin(), few.end(),
-                                  [&](const Keypoint& f) { return f.index == k.index; });
+    const bool kept =
+        std::any_of(few.begin(), few.end(), [&](const Keypoint& f) { return f.index == k.index; });
     EXPECT_TRUE(kept) << k.index;
   }
 }

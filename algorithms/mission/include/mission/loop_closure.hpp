@@ -143,6 +143,9 @@ class LoopCloser {
                             OnAttempt&& on_attempt);
 
   [[nodiscard]] const LoopClosureStats& Stats() const noexcept { return stats_; }
+  /// Counts `n` closures Close accepted as refused for capacity instead (their factors were
+  /// taken out of the graph again: the solver could not hold them).
+  void RefuseAccepted(std::size_t n) noexcept;
 
  private:
   struct Scored {

@@ -271,6 +271,8 @@ class Pipeline {
 
   /// Back end: fills its part of the status snapshot (not the progress).
   void FillSnapshot(status::Snapshot& s) const noexcept;
+  /// Back end: the capacities' use and rules (part of FillSnapshot; metrics.json has them too).
+  void FillCapacities(status::Snapshot& s) const noexcept;
   /// Front end: fills only what changes with every scan: submaps, scans, mission time.
   void FillProgress(status::Snapshot& s) const noexcept;
   /// Brings the per-submap history up to date: call after each back end. Appends the submaps
@@ -344,6 +346,11 @@ class Pipeline {
   std::uint32_t trajectory_id_ = 0;
   LoopAttempt last_attempt_{};
   bool has_last_attempt_ = false;
+  // One submap's loop-closure attempts, held until the solver took the accepted ones
+  // (loop_closure.max_candidates is at most 64).
+  std::array<LoopAttempt, 64> attempts_{};
+  std::uint64_t factor_blocks_refused_ = 0;  // closures refused, and a chain update that failed
+  std::uint64_t factor_blocks_high_water_ = 0;
   std::array<StageTime, kStageCount> timing_{};
   std::int64_t first_stamp_us_ = -1, last_stamp_us_ = 0;
   std::uint64_t scans_ = 0;

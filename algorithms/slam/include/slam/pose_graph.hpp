@@ -32,6 +32,11 @@ class PoseGraph {
 
   /// Appends a factor; its variables must exist.
   [[nodiscard]] Status AddFactor(const Factor& factor);
+  /// Removes the factors added after the first `count` (a no-op when there are not more). A
+  /// solver that saw them must start afresh (PoseGraphSolver::Update does after a failed call).
+  void TruncateFactors(std::size_t count) noexcept {
+    if (count < num_factors_) num_factors_ = count;
+  }
 
   [[nodiscard]] std::size_t num_variables() const { return num_variables_; }
   [[nodiscard]] std::size_t num_factors() const { return num_factors_; }
