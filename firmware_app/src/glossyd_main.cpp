@@ -216,6 +216,7 @@ int main(int argc, char** argv) {
     return firmware_app::kExitUsage;
   }
   alloc::MemoryPlan plan;
+  const std::size_t rss_before_plan = firmware_app::ResidentBytes();
   if (!firmware_app::ReserveOrReport("glossyd", config, plan)) return firmware_app::kExitFailure;
   const std::uint64_t hash = config::ConfigHash(config);
   if (!out_dir.empty()) {
@@ -233,6 +234,7 @@ int main(int argc, char** argv) {
                  config.hal.world_file.c_str(), static_cast<unsigned long long>(config.hal.seed),
                  plan.FormatTable().c_str());
     firmware_app::MissionRunOptions options;
+    options.rss_before_plan_bytes = rss_before_plan;
     options.out_dir = out_dir;
     options.progress = !quiet;
     options.time_scale = time_scale;

@@ -598,6 +598,8 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   // --single-thread; the front end waits for it after every submap in lockstep.
   std::vector<double> back_end_s;  // wall-clock time of each back end
   back_end_s.reserve(c.mission.submaps + 1);
+  std::vector<std::size_t> rss_bytes;  // resident memory after each back end
+  rss_bytes.reserve(c.mission.submaps + 1);
   BackEndThread back_end_thread;
   auto run_back_end = [&]() noexcept {
     while (!back_end_thread.Stopping() && back_end_end.load(std::memory_order_relaxed) == nullptr) {
@@ -621,6 +623,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       back_end_last_s = std::chrono::duration<double>(WallClock::now() - back_end0).count();
       back_end_max_s = std::max(back_end_max_s, back_end_last_s);
       if (back_end_s.size() < back_end_s.capacity()) back_end_s.push_back(back_end_last_s);
+      if (rss_bytes.size() < rss_bytes.capacity()) rss_bytes.push_back(ResidentBytes());
       if (back_end_last_s > deadline_s) ++deadline_overruns;
       publish_back_end();
       if (!b.ok()) {
@@ -1098,6 +1101,24 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     timings += ",\"sample_to_front_end_ms\":{\"p50\":" + Num(Percentile(latency_ms, 0.5)) +
                ",\"p99\":" + Num(Percentile(latency_ms, 0.99)) +
                ",\"max\":" + Num(Percentile(latency_ms, 1.0)) + "}";
+  }
+  {
+    // Resident memory after each back end against the plan (docs/reliability.md, "Long
+    // missions"): what the process had before the plan, plus the plan's budget, bounds it.
+    constexpr double kMiB = 1024.0 * 1024.0;
+    std::size_t max_rss = 0;
+    for (std::size_t b : rss_bytes) max_rss = std::max(max_rss, b);
+    timings += "},\"memory\":{\"rss_before_plan_mib\":" +
+               Num(static_cast<double>(options.rss_before_plan_bytes) / kMiB) +
+               ",\"plan_budgeted_mib\":" + Num(static_cast<double>(plan.BudgetedBytes()) / kMiB) +
+               ",\"rss_max_mib\":" + Num(static_cast<double>(max_rss) / kMiB) +
+               ",\"rss_mib_per_submap\":[";
+    for (std::size_t i = 0; i < rss_bytes.size(); ++i)
+      timings += (i > 0 ? "," : "") + Num(static_cast<double>(rss_bytes[i]) / kMiB);
+    timings += "],\"back_end_s_per_submap\":[";
+    for (std::size_t i = 0; i < back_end_s.size(); ++i)
+      timings += (i > 0 ? "," : "") + Num(back_end_s[i]);
+    timings += "]";
   }
   timings += "},\"wall_s\":" + Num(wall_s) +
              ",\"post_seal_heap_allocations\":" + std::to_string(post_seal) + "}\n";

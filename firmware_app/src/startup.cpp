@@ -1,6 +1,9 @@
 // SPDX-License-Identifier: MIT
 #include "firmware_app/startup.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <cstring>
 
@@ -47,6 +50,20 @@ bool ReserveOrReport(const char* program, const config::Config& config, alloc::M
     return false;
   }
   return true;
+}
+
+std::size_t ResidentBytes() noexcept {
+  const int fd = ::open("/proc/self/statm", O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return 0;
+  char text[128];
+  const ssize_t n = ::read(fd, text, sizeof text - 1);
+  ::close(fd);
+  if (n <= 0) return 0;
+  text[n] = '\0';
+  // "size resident shared text lib data dt", in pages.
+  unsigned long long size = 0, resident = 0;
+  if (std::sscanf(text, "%llu %llu", &size, &resident) != 2) return 0;
+  return static_cast<std::size_t>(resident) * static_cast<std::size_t>(::sysconf(_SC_PAGESIZE));
 }
 
 }  // namespace glossy::firmware_app

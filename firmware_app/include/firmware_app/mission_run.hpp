@@ -39,6 +39,10 @@ struct MissionRunOptions {
   /// Resuming (glossyd --resume): the checkpoint the rebuilt mission must meet; the run is
   /// lockstep and out_dir is the mission's directory.
   std::optional<Checkpoint> resume;
+  /// The process's resident bytes before the memory plan was reserved (ResidentBytes): with
+  /// the plan's budget, what the resident memory sampled after each submap is judged against
+  /// (timings.json `memory`).
+  std::size_t rss_before_plan_bytes = 0;
 };
 
 /// The configuration's hash with what cannot change a lockstep mission's decisions at fixed

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -29,5 +30,9 @@ struct ConfigArgs {
 /// Plans and reserves glossyd's memory for `config`; on failure prints why to stderr.
 [[nodiscard]] bool ReserveOrReport(const char* program, const config::Config& config,
                                    alloc::MemoryPlan& plan);
+
+/// The process's resident memory in bytes now (Linux /proc/self/statm; 0 when unreadable).
+/// Allocates nothing (a read into a stack buffer), so the back end can sample it per submap.
+[[nodiscard]] std::size_t ResidentBytes() noexcept;
 
 }  // namespace glossy::firmware_app

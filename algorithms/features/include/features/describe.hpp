@@ -32,9 +32,9 @@ struct DescribeOptions {
 /// o.normal_radius_m facing `viewpoint`, Harris3D keypoints with o.harris, then SHOT352 (frame
 /// and descriptor with o.shot_radius_m) at each keypoint, calling
 /// `on_descriptor(const ShotDescriptor&)` for every valid one in keypoint order. Returns how
-/// many descriptors were passed on. Keypoints beyond the bundle's keypoint capacity are dropped (the strongest kept)
-/// and counted in bundle.keypoints().Stats().overflows. Allocates nothing itself: `bundle` is
-/// sized by the caller (CloudBundle::RequiredBytes).
+/// many descriptors were passed on. Keypoints beyond the bundle's keypoint capacity are dropped
+/// (the strongest kept) and counted in bundle.keypoints().Stats().overflows. Allocates nothing
+/// itself: `bundle` is sized by the caller (CloudBundle::RequiredBytes).
 template <class OnDescriptor>
 [[nodiscard]] Result<std::size_t> Describe(CloudBundle& bundle,
                                            std::span<const Eigen::Vector3f> points,
