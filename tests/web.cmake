@@ -27,6 +27,12 @@ if(GLOSSY_PYTHON3)
                    $<TARGET_FILE:glossyd> --out ${glossy_web_dir}/hostile
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties(web.hostile PROPERTIES LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
+  # The status shows sensor faults while they happen (issue 16).
+  add_test(NAME web.faults
+           COMMAND ${GLOSSY_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/web/faults_status_test.py
+                   $<TARGET_FILE:glossyd> --out ${glossy_web_dir}/faults
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties(web.faults PROPERTIES LABELS system TIMEOUT 90)
 else()
   message(WARNING "web tests: /usr/bin/python3 not found (scripts/setup.sh installs it)")
 endif()

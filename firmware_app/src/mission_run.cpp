@@ -585,7 +585,8 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     st.queues[hal_queues].name.Set(kSubmapQueueName);
     st.queues[hal_queues].stats = pipeline.SubmapQueue();
     FillStreams(hal_thread.StreamStats(), last_stamp, st);
-    FillFrontEndFaults(pipeline.Navigation(), pipeline.BlankScans(), st);
+    FillFrontEndFaults(pipeline.Navigation(), pipeline.BlankScans(), pipeline.BlankScansInRow(),
+                       last_stamp, st);
     st.version = status_version.fetch_add(1, std::memory_order_relaxed) + 1;
     board.snapshot.Publish(st);
   };

@@ -65,6 +65,7 @@ void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
 }
 
 void FillFrontEndFaults(const nav::DeadReckoning& dr, std::uint64_t blank_scans,
+                        std::uint64_t blank_in_row, std::int64_t now_us,
                         status::Snapshot& s) noexcept {
   const auto add = [&](hal::Stream stream, std::string_view name, std::uint64_t count) {
     const auto i = static_cast<std::uint32_t>(stream);
@@ -79,6 +80,30 @@ void FillFrontEndFaults(const nav::DeadReckoning& dr, std::uint64_t blank_scans,
   add(hal::Stream::kAttitude, "spike", dr.AttitudeSpikes());
   add(hal::Stream::kDepth, "frozen", dr.FrozenReadings());
   add(hal::Stream::kSonar, "no_return", blank_scans);
+
+  s.fault_count = 0;
+  const auto fault = [&](std::string_view name, bool active, std::uint64_t count, double seconds) {
+    if (s.fault_count >= s.faults.size()) return;
+    status::Fault& f = s.faults[s.fault_count++];
+    f.name.Set(name);
+    f.active = active;
+    f.count = count;
+    f.seconds = seconds;
+  };
+  fault("dvl_hold", dr.HoldingAt(now_us), dr.LostLock(), dr.HoldSecondsAt(now_us));
+  fault("depth_frozen", dr.DepthFrozen(), dr.FrozenReadings(), dr.DepthFrozenSeconds());
+  fault("attitude_spikes", dr.LastSpikeUs() > 0 && now_us - dr.LastSpikeUs() < 1000000,
+        dr.AttitudeSpikes(), 0);
+  fault("sonar_blind", blank_in_row >= kBlindScans, blank_scans, 0);
+  std::uint64_t silent = 0;
+  double oldest = 0;
+  for (std::uint32_t i = 0; i < s.stream_count; ++i) {
+    if (s.streams[i].age_s > 1.0) {
+      ++silent;
+      oldest = std::max(oldest, s.streams[i].age_s);
+    }
+  }
+  fault("streams_silent", silent > 0, silent, oldest);
 }
 
 }  // namespace glossy::firmware_app

@@ -310,6 +310,7 @@
     renderMemory(obj(s.memory));
     renderQueues(arr(s.queues));
     renderCapacities(arr(s.capacities));
+    renderFaults(arr(s.faults));
     renderStages(arr(s.stages));
     renderSensors(arr(s.sensors));
     const srv = obj(s.server);
@@ -446,6 +447,24 @@
         wrap,
         count(q.high_water),
         {text: count(q.dropped), cls: q.dropped > 0 ? 'warn' : ''},
+      ]);
+    }));
+  }
+
+  // Sensor faults as the mission sees them: one under way is marked.
+  function renderFaults(faults) {
+    if (faults.length === 0) {
+      fillTable('faults', [emptyRow(4, 'no sensor data yet')]);
+      return;
+    }
+    fillTable('faults', faults.map((raw) => {
+      const f = obj(raw);
+      const active = f.active === true;
+      return tr([
+        {text: str(f.name), cls: active ? 'warn' : ''},
+        {text: active ? 'active' : 'no', cls: active ? 'warn' : ''},
+        count(f.count),
+        fixed(f.seconds, 1),
       ]);
     }));
   }

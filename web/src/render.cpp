@@ -296,6 +296,18 @@ void RenderStatus(const status::Snapshot& s, const ServerCounters& server, JsonW
   }
   w.EndArray();
 
+  w.Key("faults");
+  w.BeginArray();
+  for (const status::Fault& f : Used(s.faults.data(), s.fault_count, s.faults.size())) {
+    w.BeginObject();
+    w.String("name", f.name.view());
+    w.Bool("active", f.active);
+    w.Uint("count", f.count);
+    w.Number("seconds", f.seconds);
+    w.EndObject();
+  }
+  w.EndArray();
+
   w.Key("capacities");
   w.BeginArray();
   for (const status::Capacity& c :
@@ -577,6 +589,19 @@ void RenderMetrics(const status::Snapshot& s, const ServerCounters& server,
                        : f == 2 ? D(q.stats.high_water)
                                 : D(q.stats.overflows);
       Sample(out, queue_families[f].name, {{"queue", q.name.view()}}, v);
+    }
+  }
+
+  const auto faults = Used(s.faults.data(), s.fault_count, s.faults.size());
+  const MemoryFamily fault_families[] = {
+      {"glossy_fault_active", "gauge", "1 while the sensor fault is under way."},
+      {"glossy_fault_samples_total", "counter", "Samples the fault concerned."},
+      {"glossy_fault_seconds_total", "counter", "Time the fault lasted."}};
+  for (std::size_t f = 0; f < std::size(fault_families); ++f) {
+    Family(out, fault_families[f].name, fault_families[f].type, fault_families[f].help);
+    for (const status::Fault& k : faults) {
+      const double v = f == 0 ? (k.active ? 1.0 : 0.0) : f == 1 ? D(k.count) : k.seconds;
+      Sample(out, fault_families[f].name, {{"fault", k.name.view()}}, v);
     }
   }
 

@@ -314,8 +314,10 @@ bool Pipeline::OnSample(const hal::SensorSample& s) noexcept {
     any_return = scan->range_m[b] != hal::SonarScan::kNoReturn;
   if (any_return) {
     (void)maps_[k].InsertScan(*scan, in_base * hal::MountPose(scan->fan));
+    blank_in_row_ = 0;
   } else {
     ++blank_scans_;
+    ++blank_in_row_;
   }
   (void)maps_[k].InsertVehicle(in_base, options_.vehicle_box_m);
   ++scans_in_current_;

@@ -16,6 +16,7 @@ void DeadReckoning::OnAttitude(const hal::AttitudeSample& s) noexcept {
         off(s.pitch_rad, pitch_, pitch_rate_)) {
       ++spikes_;
       ++spikes_in_row_;
+      last_spike_us_ = s.stamp_us;
       return;
     }
   }
@@ -39,6 +40,14 @@ void DeadReckoning::OnDepth(const hal::DepthSample& s) noexcept {
   z_ = s.depth_m;
   last_depth_us_ = s.stamp_us;
   have_depth_ = true;
+}
+
+bool DeadReckoning::HoldingAt(std::int64_t stamp_us) const noexcept {
+  if (!have_dvl_) return false;
+  if (!last_locked_) return true;
+  const double gap = static_cast<double>(stamp_us - last_dvl_us_) * 1e-6;
+  const double period = static_cast<double>(faults_.dvl_period_us) * 1e-6;
+  return period > 0 && gap > 1.5 * period;
 }
 
 double DeadReckoning::HoldSecondsAt(std::int64_t stamp_us) const noexcept {

@@ -54,8 +54,16 @@ void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
 /// Adds to a stream's refusals what the front end refused or flagged of the samples the HAL
 /// accepted (after FillStreams; docs/status-api.md): DVL samples without bottom lock (their
 /// velocity unused), AHRS spikes (ignored), frozen depth readings, scans without a return (not
-/// mapped).
+/// mapped). And the faults under way at `now_us` (sensor clock), each with its count and
+/// duration: dead reckoning holding its velocity, a frozen depth sensor, AHRS spikes in the last
+/// second, a sonar without a return for kBlindScans scans in a row (`blank_in_row`), streams
+/// silent for over a second.
 void FillFrontEndFaults(const nav::DeadReckoning& dr, std::uint64_t blank_scans,
+                        std::uint64_t blank_in_row, std::int64_t now_us,
                         status::Snapshot& s) noexcept;
+
+/// Scans in a row without a return before the sonar counts as blind (1 s at 10 Hz: open water
+/// gives a blank scan now and then).
+inline constexpr std::uint64_t kBlindScans = 10;
 
 }  // namespace glossy::firmware_app

@@ -115,6 +115,13 @@ struct Queue {
   alloc::ResourceStats stats;  ///< Items: capacity, depth, high-water, dropped.
 };
 
+/// A sensor fault as the mission sees it (docs/reliability.md, "Sensor faults").
+struct Fault {
+  Name name;                ///< "dvl_hold", "depth_frozen", "attitude_spikes", ...
+  bool active = false;      ///< Under way now.
+  std::uint64_t count = 0;  ///< Samples it concerned so far (its unit in docs/status-api.md).
+  double seconds = 0;       ///< Time it lasted so far (0 where it has no duration).
+};
 /// One of the mission's fixed capacities (capacities.*) and what happens when it is full.
 struct Capacity {
   Name name;                   ///< "factors", "factor_blocks", ...
@@ -146,6 +153,7 @@ struct Snapshot {
   static constexpr std::size_t kMaxStages = 12;
   static constexpr std::size_t kMaxStreams = 8;
   static constexpr std::size_t kMaxCapacities = 8;
+  static constexpr std::size_t kMaxFaults = 8;
 
   std::uint64_t version = 0;  ///< Set by the publisher: 1 for the first publish, then +1.
   Mission mission;
@@ -164,6 +172,8 @@ struct Snapshot {
   std::array<StreamHealth, kMaxStreams> streams{};
   std::uint32_t capacity_count = 0;
   std::array<Capacity, kMaxCapacities> capacities{};
+  std::uint32_t fault_count = 0;
+  std::array<Fault, kMaxFaults> faults{};
 };
 
 static_assert(std::is_trivially_copyable_v<Snapshot>, "snapshots are copied word by word");

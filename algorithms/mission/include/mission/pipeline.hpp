@@ -266,6 +266,8 @@ class Pipeline {
   [[nodiscard]] std::uint64_t ScansRefused() const noexcept { return scans_refused_; }
   /// Front end: scans without any return (not inserted into the submap's map).
   [[nodiscard]] std::uint64_t BlankScans() const noexcept { return blank_scans_; }
+  /// Scans in a row without any return, up to the last one (0: it had one).
+  [[nodiscard]] std::uint64_t BlankScansInRow() const noexcept { return blank_in_row_; }
   /// Front end: scans that went into a submap.
   [[nodiscard]] std::uint64_t ScansTaken() const noexcept { return scans_; }
 
@@ -319,6 +321,7 @@ class Pipeline {
   std::uint64_t submaps_refused_ = 0;
   std::uint64_t scans_refused_ = 0;
   std::uint64_t blank_scans_ = 0;
+  std::uint64_t blank_in_row_ = 0;
   std::uint64_t samples_ = 0;
   std::uint32_t backlog_high_water_ = 0;
   // The first plan's inputs, set by the front end before start_ready_ (release).

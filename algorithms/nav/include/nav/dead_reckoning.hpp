@@ -61,6 +61,15 @@ class DeadReckoning {
   [[nodiscard]] double DepthFrozenSeconds() const noexcept { return frozen_s_; }
   /// Depth readings taken while the sensor counted as frozen.
   [[nodiscard]] std::uint64_t FrozenReadings() const noexcept { return frozen_readings_; }
+  /// True when dead reckoning is holding its velocity at `stamp_us`: the last DVL sample had
+  /// no bottom lock, or none came for more than 1.5 periods.
+  [[nodiscard]] bool HoldingAt(std::int64_t stamp_us) const noexcept;
+  /// True while the depth sensor counts as frozen (its last readings repeat).
+  [[nodiscard]] bool DepthFrozen() const noexcept {
+    return faults_.frozen_depth_readings > 0 && repeats_ >= faults_.frozen_depth_readings;
+  }
+  /// The stamp of the last attitude sample ignored as a spike (0: none).
+  [[nodiscard]] std::int64_t LastSpikeUs() const noexcept { return last_spike_us_; }
 
  private:
   double x_ = 0, y_ = 0, z_ = 0;
@@ -74,6 +83,7 @@ class DeadReckoning {
   double hold_s_ = 0;        // closed intervals
   std::uint64_t spikes_ = 0;
   int spikes_in_row_ = 0;
+  std::int64_t last_spike_us_ = 0;
   std::int64_t last_attitude_us_ = 0, last_depth_us_ = 0;
   double frozen_s_ = 0;
   std::uint64_t frozen_readings_ = 0;
