@@ -68,6 +68,9 @@ glossy_add_mission_check(threads_identical identical MISSIONS tank_ours_7_a tank
 # the overruns are counted, the policy holds, and submaps that find the hand-over full are
 # refused and counted.
 glossy_add_mission(tank_ours_7_behind ${tank} ours 7 8 --time-scale 200)
+# Alone: at 200x the front end keeps up with the sensors only when it has a core of its own (the
+# check failed once in a parallel ctest, not again in three runs beside one other mission).
+set_tests_properties(mission.run.tank_ours_7_behind PROPERTIES RUN_SERIAL TRUE)
 glossy_add_mission_check(back_end_behind behind MISSIONS tank_ours_7_behind)
 
 # Replay (issue 13): the recorded mission flown again from its log gives the same events, graph
