@@ -243,15 +243,17 @@ foreach(c "blocks:factor_blocks:submaps:tank_ours_1" "chain:factor_blocks:capaci
                        FIXTURES_REQUIRED "${fixtures}")
 endforeach()
 
-# A long mission in a larger world (issue 16): 200 submaps in config/worlds/channel.json (a
+# A long mission in a larger world (issue 16): 200 submaps in tests/data/worlds/channel.json (a
 # 100 x 14 m harbour channel, 4 m deep) with the map volume set to the world's bounds and the
 # budget to its plan; 200 for certain (no exploration complete with a minimum gain of 0). Its
 # resident memory stays within the plan, the per-scan path allocates nothing, and back-end time
 # per submap does not grow faster than linearly (tests/firmware_app/long_mission_check.py prints
 # the curve for docs/reliability.md).
-glossy_add_mission(channel_ours_1_long config/worlds/channel.json ours 1 200
+glossy_add_mission(channel_ours_1_long tests/data/worlds/channel.json ours 1 200
   --set "map.volume_min_m=[-51,-8,-0.5]" --set "map.volume_max_m=[51,8,4.5]"
   --set planner.nbv_min_gain=0 --set memory.budget_bytes=805306368)
+# Alone: the check compares its back-end times over the mission, which other tests would skew.
+set_tests_properties(mission.run.channel_ours_1_long PROPERTIES RUN_SERIAL TRUE)
 add_test(NAME mission.check.long_mission
          COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/firmware_app/long_mission_check.py
                  ${glossy_mission_dir}/channel_ours_1_long 200)

@@ -32,7 +32,7 @@ if(GLOSSY_PYTHON3)
            COMMAND ${GLOSSY_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/web/faults_status_test.py
                    $<TARGET_FILE:glossyd> --out ${glossy_web_dir}/faults
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  set_tests_properties(web.faults PROPERTIES LABELS system TIMEOUT 90)
+  set_tests_properties(web.faults PROPERTIES LABELS system TIMEOUT 90 RUN_SERIAL TRUE)
 else()
   message(WARNING "web tests: /usr/bin/python3 not found (scripts/setup.sh installs it)")
 endif()

@@ -562,6 +562,8 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   // published a new one) with what moves with every scan (progress, sensor health, queues).
   // Allocates nothing (it runs on the per-scan path every few scans).
   std::uint64_t back_end_taken = 0;
+  const std::array<double, hal::kStreamCount> silent_after =
+      SilentAfter(hal::SensorPeriodsFromConfig(c));
   auto publish = [&]() noexcept {
     status::Snapshot& st = board.snapshot_draft;
     const std::uint64_t n = board.back_end.publishes();
@@ -586,7 +588,7 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     st.queues[hal_queues].stats = pipeline.SubmapQueue();
     FillStreams(hal_thread.StreamStats(), last_stamp, st);
     FillFrontEndFaults(pipeline.Navigation(), pipeline.BlankScans(), pipeline.BlankScansInRow(),
-                       last_stamp, st);
+                       last_stamp, silent_after, st);
     st.version = status_version.fetch_add(1, std::memory_order_relaxed) + 1;
     board.snapshot.Publish(st);
   };
@@ -1112,6 +1114,8 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     timings += "},\"memory\":{\"rss_before_plan_mib\":" +
                Num(static_cast<double>(options.rss_before_plan_bytes) / kMiB) +
                ",\"plan_budgeted_mib\":" + Num(static_cast<double>(plan.BudgetedBytes()) / kMiB) +
+               ",\"plan_heap_bounds_mib\":" +
+               Num(static_cast<double>(plan.HeapBoundBytes()) / kMiB) +
                ",\"rss_max_mib\":" + Num(static_cast<double>(max_rss) / kMiB) +
                ",\"rss_mib_per_submap\":[";
     for (std::size_t i = 0; i < rss_bytes.size(); ++i)

@@ -64,8 +64,18 @@ void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
   }
 }
 
+std::array<double, hal::kStreamCount> SilentAfter(const hal::SensorPeriods& p) noexcept {
+  const std::int64_t periods[hal::kStreamCount] = {p.dvl_us, p.attitude_us, p.depth_us, p.sonar_us,
+                                                   p.status_us};
+  std::array<double, hal::kStreamCount> out{};
+  for (std::size_t k = 0; k < out.size(); ++k)
+    out[k] = std::max(1.0, 3.0 * static_cast<double>(periods[k]) * 1e-6);
+  return out;
+}
+
 void FillFrontEndFaults(const nav::DeadReckoning& dr, std::uint64_t blank_scans,
                         std::uint64_t blank_in_row, std::int64_t now_us,
+                        const std::array<double, hal::kStreamCount>& silent_after_s,
                         status::Snapshot& s) noexcept {
   const auto add = [&](hal::Stream stream, std::string_view name, std::uint64_t count) {
     const auto i = static_cast<std::uint32_t>(stream);
@@ -97,10 +107,13 @@ void FillFrontEndFaults(const nav::DeadReckoning& dr, std::uint64_t blank_scans,
   fault("sonar_blind", blank_in_row >= kBlindScans, blank_scans, 0);
   std::uint64_t silent = 0;
   double oldest = 0;
-  for (std::uint32_t i = 0; i < s.stream_count; ++i) {
-    if (s.streams[i].age_s > 1.0) {
+  for (std::uint32_t i = 0; i < s.stream_count && i < silent_after_s.size(); ++i) {
+    const double age = s.streams[i].age_s;
+    // A stream that never delivered is silent once the mission is that old.
+    const double quiet = age >= 0 ? age : s.mission.elapsed_s;
+    if (quiet > silent_after_s[i]) {
       ++silent;
-      oldest = std::max(oldest, s.streams[i].age_s);
+      oldest = std::max(oldest, quiet);
     }
   }
   fault("streams_silent", silent > 0, silent, oldest);

@@ -13,7 +13,9 @@ Checks, from DIR/metrics.json and DIR/timings.json (`memory`, sampled after ever
   budget (arenas and heap bounds) plus SLACK_MIB for what no plan line covers (thread stacks,
   the C library's per-thread arenas);
 - resident memory after the first tenth of the mission grew by less than the plan's heap
-  bounds allow (the arenas are touched at start);
+  bounds plus SLACK_MIB (the arenas are touched at start, so later growth is the libraries'
+  heap, which the bounds budget). Both bounds are the plan's, and loose: the OctoMap's bound is
+  its worst case, a fully known volume;
 - back-end time per submap: the median over the last quarter of the submaps is at most
   MAX_RATIO times the median over the second quarter. Linear growth from 0 gives 7/3 (2.3),
   quadratic 49/9 (5.4).
@@ -51,6 +53,15 @@ def main():
                         f"{bound:.1f} MiB (before the plan {mem['rss_before_plan_mib']:.1f} + "
                         f"plan {mem['plan_budgeted_mib']:.1f} + {SLACK_MIB})")
     n = len(be)
+    if n >= 10 and len(rss) == n:
+        grown = mem["rss_max_mib"] - rss[n // 10]
+        allowed = mem["plan_heap_bounds_mib"] + SLACK_MIB
+        print(f"long_mission_check: resident memory grew {grown:.1f} MiB after submap {n // 10} "
+              f"(heap bounds {mem['plan_heap_bounds_mib']:.1f} MiB + {SLACK_MIB})")
+        if grown > allowed:
+            problems.append(f"resident memory grew {grown:.1f} MiB after the first tenth, over "
+                            f"the plan's heap bounds {mem['plan_heap_bounds_mib']:.1f} MiB + "
+                            f"{SLACK_MIB}")
     if n < 8 or len(rss) != n:
         problems.append(f"{n} back-end times, {len(rss)} memory samples")
     else:

@@ -5,12 +5,13 @@
     faults_status_test.py GLOSSYD [--out DIR]
 
 Starts GLOSSYD on a paced simulated mission (4 submaps at 5x) whose simulator injects, from
-12 s to 22 s of mission time, a DVL dropout, a sonar blackout and a frozen depth sensor
+12 s to 30 s of mission time, a DVL dropout, a sonar blackout and a frozen depth sensor
 (hal.sim.faults), and polls /api/status every 0.1 s. Passes when, in the status's `faults`:
 - before the window (mission time < 11 s) no fault is active;
-- inside it (from 15 s, when 2 s of frozen readings have passed, to 21 s) dvl_hold, sonar_blind
-  and depth_frozen are each seen active, their seconds growing (sonar_blind: its count);
-- after it (from 24 s) dvl_hold, sonar_blind and depth_frozen are inactive again, their counts
+- inside it (from 15 s, when 2 s of frozen readings have passed, to 29 s: 2.8 s of wall
+  clock) dvl_hold, sonar_blind and depth_frozen are each seen active in at least two polls,
+  their seconds growing (sonar_blind: its count);
+- after it (from 32 s) dvl_hold, sonar_blind and depth_frozen are inactive again, their counts
   kept;
 and glossyd ends with exit code 0 on SIGTERM. Standard library only; bounded (60 s), 127.0.0.1.
 """
@@ -26,7 +27,7 @@ import time
 from glossyd_child import GlossydChild
 from load_test import Failed, get_status
 
-WINDOW = (12.0, 22.0)
+WINDOW = (12.0, 30.0)
 WATCHED = ("dvl_hold", "sonar_blind", "depth_frozen")
 
 

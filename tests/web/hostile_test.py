@@ -153,12 +153,13 @@ async def phase_idle(port, n, phase_s):
             refused += 1
             s.close()
     await asyncio.sleep(phase_s)
-    # How many the server closed by itself meanwhile (a read returns b"" or resets).
+    # How many the server answered or closed by itself meanwhile (a read returns its answer,
+    # b"" or a reset).
     closed_by_server = 0
     for s in socks:
         try:
-            if s.recv(1) == b"":
-                closed_by_server += 1
+            s.recv(1)
+            closed_by_server += 1
         except BlockingIOError:
             pass
         except OSError:
@@ -169,7 +170,8 @@ async def phase_idle(port, n, phase_s):
 
 
 async def exchange(port, payload, read_timeout=5.0, shut=True):
-    """Sends payload, returns the status code of the answer (0: closed without one)."""
+    """Sends payload, returns the status code of the answer (0: closed without one, -1: neither
+    an answer nor a close within read_timeout)."""
     loop = asyncio.get_running_loop()
     s = raw_socket()
     try:
@@ -185,17 +187,23 @@ async def exchange(port, payload, read_timeout=5.0, shut=True):
                 pass
         data = b""
         t0 = time.monotonic()
-        while time.monotonic() - t0 < read_timeout:
+        closed = False
+        while not closed:
+            left = read_timeout - (time.monotonic() - t0)
+            if left <= 0:
+                break
             try:
-                chunk = await asyncio.wait_for(loop.sock_recv(s, 65536), read_timeout)
-            except (ConnectionResetError, asyncio.TimeoutError):
+                chunk = await asyncio.wait_for(loop.sock_recv(s, 65536), left)
+            except ConnectionResetError:
+                closed = True
                 break
-            if not chunk:
+            except asyncio.TimeoutError:
                 break
+            closed = not chunk
             data += chunk
         if data.startswith(b"HTTP/1.1 ") and len(data) >= 12:
             return int(data[9:12])
-        return 0
+        return 0 if closed else -1
     finally:
         s.close()
 
@@ -314,7 +322,12 @@ def main():
                 raise Failed("the mission did not start within 20 s")
             time.sleep(0.1)
         os.nice(10)  # the clients stand for other machines: below glossyd's mission threads
-        phases, process = asyncio.run(run_phases(port, args, child.proc.pid))
+        # Bounded here as well: the alarm's exception may land in a task of the loop instead.
+        try:
+            phases, process = asyncio.run(asyncio.wait_for(run_phases(port, args, child.proc.pid),
+                                                           120))
+        except asyncio.TimeoutError:
+            raise Failed("the phases did not end within 120 s")
         if child.proc.poll() is not None:
             raise Failed(f"glossyd exited during the phases with {child.proc.returncode}")
         after = get_status(port)
@@ -352,7 +365,9 @@ def main():
         for name, r in phases["headers"].items():
             if not isinstance(r, dict) or "status" not in r:
                 continue
-            if r["status"] not in (0, 400, 413, 414, 431):
+            if r["status"] == -1:
+                f.append(f"headers {name}: neither answered nor closed within {CUTOFF_S} s")
+            elif r["status"] not in (0, 400, 413, 414, 431):
                 f.append(f"headers {name}: answered {r['status']} (a 4xx refusal expected)")
             if r["s"] > CUTOFF_S:
                 f.append(f"headers {name}: took {r['s']} s")

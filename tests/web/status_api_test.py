@@ -82,6 +82,7 @@ COUNTERS = {
     "glossy_sensor_rejected_total": ("stream", "reason"),
     "glossy_web_requests_total": (),
     "glossy_web_errors_total": (),
+    "glossy_capacity_refused_total": ("capacity",),
 }
 GAUGES = {
     "glossy_mission_elapsed_seconds": (),
@@ -104,6 +105,12 @@ GAUGES = {
     "glossy_stage_mean_seconds": ("stage",),
     "glossy_stage_max_seconds": ("stage",),
     "glossy_sensor_age_seconds": ("stream",),
+    "glossy_capacity_items": ("capacity",),
+    "glossy_capacity_used_items": ("capacity",),
+    "glossy_capacity_high_water_items": ("capacity",),
+    "glossy_fault_active": ("fault",),
+    "glossy_fault_samples": ("fault",),
+    "glossy_fault_seconds": ("fault",),
 }
 MODES = ["starting", "explore", "revisit", "hold", "done"]
 

@@ -115,13 +115,15 @@ int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::S
     SleepUntil(wall0 + static_cast<std::int64_t>(sim_us / dds.time_scale), clock);
     if (g_stop.load()) break;
     const auto k = static_cast<std::size_t>(hal::StreamOf(s));
+    int spoiled_for = -1;  // the reason the receiver must refuse it for, when spoiled
     if (config::ActiveFault(malformed, config::SimFaultKind::kMalformed, sim_us * 1e-6) !=
             nullptr &&
         hal::sim::MalformDue(s)) {
-      ++spoiled[k][static_cast<std::size_t>(hal::sim::Malform(s, spoiled_count[k]++))];
+      spoiled_for = static_cast<int>(hal::sim::Malform(s, spoiled_count[k]++));
     }
     if (link.Publish(s).ok()) {
       ++published[k];
+      if (spoiled_for >= 0) ++spoiled[k][static_cast<std::size_t>(spoiled_for)];
     } else {
       ++publish_errors;
     }

@@ -318,7 +318,7 @@ void RenderStatus(const status::Snapshot& s, const ServerCounters& server, JsonW
     w.Uint("used", c.stats.used);
     w.Uint("high_water", c.stats.high_water);
     w.Uint("refused", c.stats.overflows);
-    w.Bool("full", c.stats.overflows > 0 || c.stats.high_water >= c.stats.capacity);
+    w.Bool("full", c.stats.overflows > 0);
     w.String("rule", c.rule.view());
     w.EndObject();
   }
@@ -595,8 +595,10 @@ void RenderMetrics(const status::Snapshot& s, const ServerCounters& server,
   const auto faults = Used(s.faults.data(), s.fault_count, s.faults.size());
   const MemoryFamily fault_families[] = {
       {"glossy_fault_active", "gauge", "1 while the sensor fault is under way."},
-      {"glossy_fault_samples_total", "counter", "Samples the fault concerned."},
-      {"glossy_fault_seconds_total", "counter", "Time the fault lasted."}};
+      {"glossy_fault_samples", "gauge",
+       "Samples the fault concerned (streams_silent: streams now)."},
+      {"glossy_fault_seconds", "gauge",
+       "Time the fault lasted (streams_silent: the longest silence now)."}};
   for (std::size_t f = 0; f < std::size(fault_families); ++f) {
     Family(out, fault_families[f].name, fault_families[f].type, fault_families[f].help);
     for (const status::Fault& k : faults) {

@@ -413,9 +413,7 @@ Status Pipeline::UpdateGraph(const SubmapRecord& r, SubmapEvent& e) {
     if (!zpr.ok()) return zpr.status();
     GLOSSY_RETURN_IF_ERROR(graph_.AddFactor(*zpr));
   }
-  slam::IncrementalOptions inc;
-  inc.compute_chi2 = true;
-  Result<slam::UpdateSummary> u = solver_.Update(graph_, inc);
+  Result<slam::UpdateSummary> u = UpdateSolver();
   if (!u.ok()) {
     // The chain itself does not fit: the error ends the mission (capacity_exhausted).
     if (u.status().code() == ErrorCode::kCapacityExceeded) ++factor_blocks_refused_;
@@ -423,6 +421,20 @@ Status Pipeline::UpdateGraph(const SubmapRecord& r, SubmapEvent& e) {
   }
   e.chi2 = u->chi2;
   return Status::Ok();
+}
+
+Result<slam::UpdateSummary> Pipeline::UpdateSolver() {
+  slam::IncrementalOptions inc;
+  inc.compute_chi2 = true;
+  Result<slam::UpdateSummary> u = solver_.Update(graph_, inc);
+  if (!u.ok() && u.status().code() == ErrorCode::kCapacityExceeded) {
+    // Between batch steps new variables go at the end of the old elimination order, which
+    // fills more than a fresh one: the update after a failed one is a batch step (a new
+    // ordering), which may hold the factor.
+    u = solver_.Update(graph_, inc);
+  }
+  if (u.ok()) factor_blocks_used_ = solver_.factor().num_blocks();
+  return u;
 }
 
 Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
@@ -437,11 +449,9 @@ Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
                    solver_, [&](const LoopAttempt& a) {
                      if (attempts < attempts_.size()) attempts_[attempts++] = a;
                    });
-  if (!added.ok()) return added.status();
-  if (*added > 0) {
-    slam::IncrementalOptions inc;
-    inc.compute_chi2 = true;
-    Result<slam::UpdateSummary> u = solver_.Update(graph_, inc);
+  Status status = added.status();
+  if (added.ok() && *added > 0) {
+    Result<slam::UpdateSummary> u = UpdateSolver();
     if (!u.ok() && u.status().code() == ErrorCode::kCapacityExceeded) {
       // The rule of a full Cholesky factor (capacities.max_factor_blocks): the closures' fill
       // does not fit, so they are refused (capacity) and the graph is as before them; the
@@ -454,11 +464,15 @@ Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
         attempts_[i].reason = LoopRejection::kCapacity;
       }
       factor_blocks_refused_ += *added;
-      u = solver_.Update(graph_, inc);
+      u = UpdateSolver();
     }
-    if (!u.ok()) return u.status();
-    e.chi2 = u->chi2;
+    if (u.ok()) {
+      e.chi2 = u->chi2;
+    } else {
+      status = u.status();
+    }
   }
+  // Every attempt is told, also when an error ends the mission here.
   for (std::size_t i = 0; i < attempts; ++i) {
     const LoopAttempt& a = attempts_[i];
     ++e.loop_attempts;
@@ -470,7 +484,7 @@ Status Pipeline::CloseLoops(const SubmapRecord& r, SubmapEvent& e) {
     }
     if (sink_ != nullptr) sink_->OnLoopAttempt(a);
   }
-  return Status::Ok();
+  return status;
 }
 
 void Pipeline::FuseMap(SubmapEvent& e) {
@@ -556,8 +570,7 @@ Result<BackEndResult> Pipeline::RunStages() {
 
   t = Clock::now();
   GLOSSY_RETURN_IF_ERROR(CloseLoops(r, e));
-  factor_blocks_high_water_ =
-      std::max<std::uint64_t>(factor_blocks_high_water_, solver_.factor().num_blocks());
+  factor_blocks_high_water_ = std::max(factor_blocks_high_water_, factor_blocks_used_);
   timing_[static_cast<std::size_t>(Stage::kLoopClosures)].Add(MsSince(t));
 
   // Σ_r of the newest pose (Eq. 4) and U_r (Eq. 5).
@@ -758,8 +771,8 @@ void Pipeline::FillCapacities(status::Snapshot& s) const noexcept {
   add("loop_closures", "further loop closures refused",
       {options_.loop_closure.max_loop_closures, loops.accepted, loops.accepted,
        loops.by_reason[static_cast<std::size_t>(LoopRejection::kCapacity)]});
-  add("factor_blocks", "closures refused; chain full: mission ends",
-      {options_.max_factor_blocks, solver_.factor().num_blocks(), factor_blocks_high_water_,
+  add("factor_blocks", "closures refused; else the mission ends",
+      {options_.max_factor_blocks, factor_blocks_used_, factor_blocks_high_water_,
        factor_blocks_refused_});
   const alloc::ResourceStats k = bundle_.keypoints().Stats();
   add("keypoints_per_submap", "the strongest kept",

@@ -10,6 +10,7 @@
 #include "alloc/memory_plan.hpp"
 #include "alloc/status.hpp"
 #include "config/config.hpp"
+#include "hal/from_config.hpp"
 #include "hal/interfaces.hpp"
 #include "nav/dead_reckoning.hpp"
 #include "status/history.hpp"
@@ -57,10 +58,16 @@ void FillStreams(const std::array<hal::StreamStats, hal::kStreamCount>& streams,
 /// mapped). And the faults under way at `now_us` (sensor clock), each with its count and
 /// duration: dead reckoning holding its velocity, a frozen depth sensor, AHRS spikes in the last
 /// second, a sonar without a return for kBlindScans scans in a row (`blank_in_row`), streams
-/// silent for over a second.
+/// silent for longer than `silent_after_s` (per stream, in hal::Stream order) or that have
+/// delivered nothing `silent_after_s` into the mission (after FillProgress).
 void FillFrontEndFaults(const nav::DeadReckoning& dr, std::uint64_t blank_scans,
                         std::uint64_t blank_in_row, std::int64_t now_us,
+                        const std::array<double, hal::kStreamCount>& silent_after_s,
                         status::Snapshot& s) noexcept;
+
+/// When a stream counts as silent: 3 of its nominal periods, at least 1 s.
+[[nodiscard]] std::array<double, hal::kStreamCount> SilentAfter(
+    const hal::SensorPeriods& periods) noexcept;
 
 /// Scans in a row without a return before the sonar counts as blind (1 s at 10 Hz: open water
 /// gives a blank scan now and then).

@@ -289,6 +289,9 @@ class Pipeline {
 
  private:
   Status UpdateGraph(const SubmapRecord& r, SubmapEvent& e);
+  // solver_.Update, once more when the factor's blocks did not suffice (the second is a batch
+  // step with a fresh ordering); records the blocks used.
+  Result<slam::UpdateSummary> UpdateSolver();
   Status CloseLoops(const SubmapRecord& r, SubmapEvent& e);
   void FuseMap(SubmapEvent& e);
   Result<BackEndResult> Decide(std::int64_t stamp_us, const geometry::Pose3& dr_now,
@@ -354,6 +357,7 @@ class Pipeline {
   std::array<LoopAttempt, 64> attempts_{};
   std::uint64_t factor_blocks_refused_ = 0;  // closures refused, and a chain update that failed
   std::uint64_t factor_blocks_high_water_ = 0;
+  std::uint64_t factor_blocks_used_ = 0;  // after the last successful update
   std::array<StageTime, kStageCount> timing_{};
   std::int64_t first_stamp_us_ = -1, last_stamp_us_ = 0;
   std::uint64_t scans_ = 0;
