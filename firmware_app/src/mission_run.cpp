@@ -1111,13 +1111,13 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
     constexpr double kMiB = 1024.0 * 1024.0;
     std::size_t max_rss = 0;
     for (std::size_t b : rss_bytes) max_rss = std::max(max_rss, b);
-    timings += "},\"memory\":{\"rss_before_plan_mib\":" +
-               Num(static_cast<double>(options.rss_before_plan_bytes) / kMiB) +
-               ",\"plan_budgeted_mib\":" + Num(static_cast<double>(plan.BudgetedBytes()) / kMiB) +
-               ",\"plan_heap_bounds_mib\":" +
-               Num(static_cast<double>(plan.HeapBoundBytes()) / kMiB) +
-               ",\"rss_max_mib\":" + Num(static_cast<double>(max_rss) / kMiB) +
-               ",\"rss_mib_per_submap\":[";
+    timings +=
+        "},\"memory\":{\"rss_before_plan_mib\":" +
+        Num(static_cast<double>(options.rss_before_plan_bytes) / kMiB) +
+        ",\"plan_budgeted_mib\":" + Num(static_cast<double>(plan.BudgetedBytes()) / kMiB) +
+        ",\"plan_heap_bounds_mib\":" + Num(static_cast<double>(plan.HeapBoundBytes()) / kMiB) +
+        ",\"rss_max_mib\":" + Num(static_cast<double>(max_rss) / kMiB) +
+        ",\"rss_mib_per_submap\":[";
     for (std::size_t i = 0; i < rss_bytes.size(); ++i)
       timings += (i > 0 ? "," : "") + Num(static_cast<double>(rss_bytes[i]) / kMiB);
     timings += "],\"back_end_s_per_submap\":[";
