@@ -154,6 +154,12 @@ glossy_add_cli_test(glossyd.mission_bad_method functional EXIT 1
 glossy_add_cli_test(glossyd.mission_missing_world functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --world nowhere.json --out ${glossy_mission_dir}/missing_world
   REGEX "nowhere.json")
+# A world larger than the map volume is flown, and the operator is told it is explored only
+# within the volume.
+glossy_add_cli_test(glossyd.world_beyond_map_volume functional
+  COMMAND $<TARGET_FILE:glossyd> --world tests/data/worlds/channel.json --submaps 1 --quiet
+          --set web.enabled=false --out ${glossy_mission_dir}/world_beyond_volume
+  REGEX "\"submaps\":1,.*warning: tests/data/worlds/channel.json reaches beyond the map volume \\(\\[-51, -8, -0.5\\] to \\[51, 8, 4.5\\] against map.volume_min_m \\[-5, -5, -0.5\\], map.volume_max_m \\[5, 5, 3.25\\]\\): only the volume is mapped and explored")
 glossy_add_cli_test(glossyd.mission_unknown_hal functional EXIT 1
   COMMAND $<TARGET_FILE:glossyd> --hal moon --out ${glossy_mission_dir}/moon
   REGEX "hal.backend: expected one of sim, replay, dds")

@@ -347,6 +347,23 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
 
   hal::sim::World world;
   if (Status s = hal::sim::LoadWorld(c.hal.world_file, world); !s.ok()) return fail(s.c_str());
+  // The map and the planner stay within the map volume: a world that reaches beyond it is
+  // explored only within it (docs/reliability.md, "Long missions").
+  for (int a = 0; a < 3; ++a) {
+    if (world.bounds_min[a] < c.map.volume_min_m[a] - 1e-9 ||
+        world.bounds_max[a] > c.map.volume_max_m[a] + 1e-9) {
+      std::fprintf(stderr,
+                   "glossyd: warning: %s reaches beyond the map volume ([%g, %g, %g] to "
+                   "[%g, %g, %g] against map.volume_min_m [%g, %g, %g], map.volume_max_m "
+                   "[%g, %g, %g]): only the volume is mapped and explored\n",
+                   c.hal.world_file.c_str(), world.bounds_min.x(), world.bounds_min.y(),
+                   world.bounds_min.z(), world.bounds_max.x(), world.bounds_max.y(),
+                   world.bounds_max.z(), c.map.volume_min_m[0], c.map.volume_min_m[1],
+                   c.map.volume_min_m[2], c.map.volume_max_m[0], c.map.volume_max_m[1],
+                   c.map.volume_max_m[2]);
+      break;
+    }
+  }
   Result<saliency::Vocabulary> vocabulary = saliency::Vocabulary::Load(c.features.vocabulary_file);
   if (!vocabulary.ok()) {
     return fail("features.vocabulary_file: " + std::string(vocabulary.status().c_str()));
