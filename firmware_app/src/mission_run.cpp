@@ -1038,11 +1038,11 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
   }
   {
     // The capacities' use, and what was refused for them (docs/reliability.md, "Capacities").
-    auto caps = std::make_unique<status::Snapshot>();
-    pipeline.FillCapacities(*caps);
+    std::array<status::Capacity, status::Snapshot::kMaxCapacities> caps{};
+    const std::uint32_t n = pipeline.FillCapacities(caps);
     metrics += ",\"capacities\":{";
-    for (std::uint32_t i = 0; i < caps->capacity_count; ++i) {
-      const status::Capacity& k = caps->capacities[i];
+    for (std::uint32_t i = 0; i < n; ++i) {
+      const status::Capacity& k = caps[i];
       AppendFormat(metrics,
                    "%s\"%.*s\":{\"capacity\":%llu,\"used\":%llu,\"high_water\":%llu,"
                    "\"refused\":%llu}",

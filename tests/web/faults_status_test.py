@@ -19,7 +19,6 @@ and glossyd ends with exit code 0 on SIGTERM. Standard library only; bounded (60
 import argparse
 import os
 import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -67,10 +66,8 @@ def main():
             if s["mission"]["mode"] == "done":
                 break
             time.sleep(0.1)
-        child.proc.send_signal(signal.SIGTERM)
-        try:
-            rc = child.proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
+        rc = child.terminate(15)
+        if rc is None:
             raise Failed("glossyd still running 15 s after SIGTERM")
         if rc != 0:
             problems.append(f"glossyd exited {rc} on SIGTERM")

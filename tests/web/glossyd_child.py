@@ -7,6 +7,7 @@ ended by its own PID only."""
 import collections
 import os
 import re
+import signal
 import subprocess
 import threading
 
@@ -52,6 +53,15 @@ class GlossydChild:
 
     def tail(self):
         return "\n".join("    " + line for line in self.stderr_tail)
+
+    def terminate(self, timeout=15):
+        """SIGTERM to this child (by its PID); its exit code, or None when it still runs after
+        `timeout` s."""
+        self.proc.send_signal(signal.SIGTERM)
+        try:
+            return self.proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            return None
 
     def kill(self):
         if self.proc.poll() is None:

@@ -37,13 +37,12 @@ import json
 import os
 import signal
 import socket
-import subprocess
 import sys
 import tempfile
 import time
 
 from glossyd_child import GlossydChild
-from load_test import Failed, get_status
+from load_test import Failed, get_status, mission_health_failures
 
 HOST = "127.0.0.1"
 CUTOFF_S = 10.0
@@ -331,10 +330,8 @@ def main():
         if child.proc.poll() is not None:
             raise Failed(f"glossyd exited during the phases with {child.proc.returncode}")
         after = get_status(port)
-        child.proc.send_signal(signal.SIGTERM)
-        try:
-            rc = child.proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
+        rc = child.terminate(15)
+        if rc is None:
             raise Failed("glossyd still running 15 s after SIGTERM")
         m0, m = before["mission"], after["mission"]
         report.update({"phases": phases, "process": process, "glossyd_exit_code": rc,
@@ -346,15 +343,7 @@ def main():
             f.append("the mission ended before the phases did")
         if m["submaps"] <= m0["submaps"]:
             f.append("no submap closed during the phases: the deadline check would be vacuous")
-        if m["deadline_overruns"] != 0 or not m["back_end_max_s"] < m["deadline_s"]:
-            f.append(f"deadlines: {m['deadline_overruns']} overruns, back end max "
-                     f"{m['back_end_max_s']} s, deadline {m['deadline_s']} s")
-        for s in after["sensors"]:
-            if s["missed"] != 0:
-                f.append(f"sensor {s['name']} missed {s['missed']}")
-        for q in after["queues"]:
-            if q["dropped"] != 0:
-                f.append(f"queue {q['name']} dropped {q['dropped']}")
+        f += mission_health_failures(after)
         for name, r in phases.items():
             if r["recovered_after_s"] is None:
                 f.append(f"after {name}: no 200 within {RECOVER_S} s")

@@ -37,7 +37,6 @@ import os
 import re
 import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import time
@@ -98,6 +97,25 @@ def cpu_delta(before, after):
     return {k: round(after.get(k, 0) - before.get(k, 0), 2)
             for k in sorted(set(before) | set(after), key=lambda k: -(after.get(k, 0) -
                                                                       before.get(k, 0)))}
+
+
+def mission_health_failures(status):
+    """What is wrong with a mission under load, from its /api/status: a deadline overrun or a
+    back end not below its deadline, a sensor sample missed, a queue that dropped."""
+    m = status["mission"]
+    fails = []
+    dl, bem = m["deadline_s"], m["back_end_max_s"]
+    if m["deadline_overruns"] != 0:
+        fails.append(f"deadline_overruns = {m['deadline_overruns']} (deadline {dl} s)")
+    if dl is None or bem is None or not bem < dl:
+        fails.append(f"back_end_max_s {bem} is not below deadline_s {dl}")
+    for s in status["sensors"]:
+        if s["missed"] != 0:
+            fails.append(f"sensor {s['name']} missed {s['missed']} sample(s)")
+    for q in status["queues"]:
+        if q["dropped"] != 0:
+            fails.append(f"queue {q['name']} dropped {q['dropped']} item(s)")
+    return fails
 
 
 def get_status(port, timeout=5.0, attempts=3):
@@ -316,10 +334,8 @@ def main():
                          f"(requests {tally.started}, errors {dict(tally.errors)})")
         after = get_status(port)
         wall_after = time.monotonic()
-        child.proc.send_signal(signal.SIGTERM)
-        try:
-            rc = child.proc.wait(timeout=15)
-        except subprocess.TimeoutExpired:
+        rc = child.terminate(15)
+        if rc is None:
             raise Failed("glossyd still running 15 s after SIGTERM")
 
         # Figures.
@@ -397,17 +413,7 @@ def main():
         if m["submaps"] <= m0["submaps"]:
             fails.append(f"no submap closed during the load (submaps {m0['submaps']} -> "
                          f"{m['submaps']}): the deadline check would be vacuous")
-        dl, bem = m["deadline_s"], m["back_end_max_s"]
-        if m["deadline_overruns"] != 0:
-            fails.append(f"deadline_overruns = {m['deadline_overruns']} (deadline {dl} s)")
-        if dl is None or bem is None or not bem < dl:
-            fails.append(f"back_end_max_s {bem} is not below deadline_s {dl}")
-        for s in after["sensors"]:
-            if s["missed"] != 0:
-                fails.append(f"sensor {s['name']} missed {s['missed']} sample(s)")
-        for q in after["queues"]:
-            if q["dropped"] != 0:
-                fails.append(f"queue {q['name']} dropped {q['dropped']} item(s)")
+        fails += mission_health_failures(after)
         if rc != 0:
             fails.append(f"glossyd exited {rc} on SIGTERM (0 expected)")
         report["pass"] = not fails

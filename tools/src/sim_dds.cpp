@@ -116,7 +116,9 @@ int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::S
     if (g_stop.load()) break;
     const auto k = static_cast<std::size_t>(hal::StreamOf(s));
     int spoiled_for = -1;  // the reason the receiver must refuse it for, when spoiled
-    if (config::ActiveFault(malformed, config::SimFaultKind::kMalformed, sim_us * 1e-6) !=
+    // Simulated time as the simulator's own faults see it (time_jump moves the stamps only).
+    if (config::ActiveFault(malformed, config::SimFaultKind::kMalformed,
+                            static_cast<double>(simhal.SimTimeUs()) * 1e-6) !=
             nullptr &&
         hal::sim::MalformDue(s)) {
       spoiled_for = static_cast<int>(hal::sim::Malform(s, spoiled_count[k]++));

@@ -469,8 +469,8 @@
     }));
   }
 
-  // The mission's fixed capacities: a full one (its peak at the capacity) is marked, with
-  // what the mission does about it.
+  // The mission's fixed capacities: a full one (something was refused for it, its rule
+  // applied) is marked, with what the mission does about it.
   function renderCapacities(capacities) {
     if (capacities.length === 0) {
       fillTable('capacities', [emptyRow(6, 'no capacities yet')]);

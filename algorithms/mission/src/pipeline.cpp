@@ -7,6 +7,7 @@
 #include <new>
 #include <numbers>
 
+#include "alloc/assert.hpp"
 #include "alloc/checked_size.hpp"
 #include "geometry/projections.hpp"
 #include "hal/sonar_geometry.hpp"
@@ -755,11 +756,13 @@ void Pipeline::FillProgress(status::Snapshot& s) const noexcept {
       first_stamp_us_ < 0 ? 0.0 : static_cast<double>(last_stamp_us_ - first_stamp_us_) * 1e-6;
 }
 
-void Pipeline::FillCapacities(status::Snapshot& s) const noexcept {
-  s.capacity_count = 0;
+std::uint32_t Pipeline::FillCapacities(std::span<status::Capacity> out) const noexcept {
+  std::uint32_t count = 0;
   auto add = [&](std::string_view name, std::string_view rule, const alloc::ResourceStats& st) {
-    if (s.capacity_count >= s.capacities.size()) return;
-    status::Capacity& c = s.capacities[s.capacity_count++];
+    GLOSSY_ASSERT(rule.size() <= status::Name::kCapacity, "capacity rule '%.*s' is cut",
+                  static_cast<int>(rule.size()), rule.data());
+    if (count >= out.size()) return;
+    status::Capacity& c = out[count++];
     c.name.Set(name);
     c.rule.Set(rule);
     c.stats = st;
@@ -780,6 +783,7 @@ void Pipeline::FillCapacities(status::Snapshot& s) const noexcept {
   // Not listed: a submap map's observations, sized from capacities.scans_per_submap (a scan
   // and a vehicle box per scan), cannot overflow; the global map's OctoMap is bounded by
   // map.volume (its heap bound in the memory lines).
+  return count;
 }
 
 void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
@@ -821,7 +825,7 @@ void Pipeline::FillSnapshot(status::Snapshot& s) const noexcept {
     n.name.Set(LoopRejectionName(static_cast<LoopRejection>(k)));
     n.count = loops.by_reason[static_cast<std::size_t>(k)];
   }
-  FillCapacities(s);
+  s.capacity_count = FillCapacities(s.capacities);
   s.loop_closures.has_last = has_last_attempt_;
   if (has_last_attempt_) {
     auto& l = s.loop_closures.last;

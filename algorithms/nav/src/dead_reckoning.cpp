@@ -42,21 +42,20 @@ void DeadReckoning::OnDepth(const hal::DepthSample& s) noexcept {
   have_depth_ = true;
 }
 
-bool DeadReckoning::HoldingAt(std::int64_t stamp_us) const noexcept {
-  if (!have_dvl_) return false;
-  if (!last_locked_) return true;
+double DeadReckoning::OpenHoldSeconds(std::int64_t stamp_us) const noexcept {
   const double gap = static_cast<double>(stamp_us - last_dvl_us_) * 1e-6;
   const double period = static_cast<double>(faults_.dvl_period_us) * 1e-6;
-  return period > 0 && gap > 1.5 * period;
+  if (!have_dvl_ || gap <= 0) return 0;
+  if (!last_locked_) return gap;
+  return period > 0 && gap > 1.5 * period ? gap - period : 0;
+}
+
+bool DeadReckoning::HoldingAt(std::int64_t stamp_us) const noexcept {
+  return have_dvl_ && (!last_locked_ || OpenHoldSeconds(stamp_us) > 0);
 }
 
 double DeadReckoning::HoldSecondsAt(std::int64_t stamp_us) const noexcept {
-  if (!have_dvl_) return hold_s_;
-  const double gap = static_cast<double>(stamp_us - last_dvl_us_) * 1e-6;
-  const double period = static_cast<double>(faults_.dvl_period_us) * 1e-6;
-  if (gap <= 0) return hold_s_;
-  if (!last_locked_) return hold_s_ + gap;
-  return period > 0 && gap > 1.5 * period ? hold_s_ + gap - period : hold_s_;
+  return hold_s_ + OpenHoldSeconds(stamp_us);
 }
 
 void DeadReckoning::OnDvl(const hal::DvlSample& s) noexcept {

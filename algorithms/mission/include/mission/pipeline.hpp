@@ -273,8 +273,9 @@ class Pipeline {
 
   /// Back end: fills its part of the status snapshot (not the progress).
   void FillSnapshot(status::Snapshot& s) const noexcept;
-  /// Back end: the capacities' use and rules (part of FillSnapshot; metrics.json has them too).
-  void FillCapacities(status::Snapshot& s) const noexcept;
+  /// Back end: the capacities' use and rules into `out` (at most its size); returns how many.
+  /// Part of FillSnapshot; metrics.json has them too.
+  std::uint32_t FillCapacities(std::span<status::Capacity> out) const noexcept;
   /// Front end: fills only what changes with every scan: submaps, scans, mission time.
   void FillProgress(status::Snapshot& s) const noexcept;
   /// Brings the per-submap history up to date: call after each back end. Appends the submaps

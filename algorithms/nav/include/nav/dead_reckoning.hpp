@@ -72,6 +72,10 @@ class DeadReckoning {
   [[nodiscard]] std::int64_t LastSpikeUs() const noexcept { return last_spike_us_; }
 
  private:
+  // Held seconds of the DVL interval still open at `stamp_us` (since the last sample): all of
+  // it after a sample without lock, the part beyond one period of a gap, else 0.
+  [[nodiscard]] double OpenHoldSeconds(std::int64_t stamp_us) const noexcept;
+
   double x_ = 0, y_ = 0, z_ = 0;
   double roll_ = 0, pitch_ = 0, yaw_ = 0;
   double vwx_ = 0, vwy_ = 0;  // world velocity at the last DVL sample
