@@ -118,8 +118,7 @@ int RunSimDds(const config::Config& c, const hal::sim::World& world, hal::sim::S
     int spoiled_for = -1;  // the reason the receiver must refuse it for, when spoiled
     // Simulated time as the simulator's own faults see it (time_jump moves the stamps only).
     if (config::ActiveFault(malformed, config::SimFaultKind::kMalformed,
-                            static_cast<double>(simhal.SimTimeUs()) * 1e-6) !=
-            nullptr &&
+                            static_cast<double>(simhal.SimTimeUs()) * 1e-6) != nullptr &&
         hal::sim::MalformDue(s)) {
       spoiled_for = static_cast<int>(hal::sim::Malform(s, spoiled_count[k]++));
     }
