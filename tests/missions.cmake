@@ -42,14 +42,23 @@ endfunction()
 set(tank config/worlds/tank.json)
 set(harbour config/worlds/harbour.json)
 
-# The paper's comparison in the tank, seed 1, 25 submaps: ours revisits, closes loops and ends
-# with a lower cloud-to-cloud error and a lower final U_r than dead reckoning. (Issue 12 asks
-# for at least 5 accepted loop closures here; this seed gives fewer, see docs/loop-closures.md,
-# so the check asks for one.)
+# The paper's comparison in the tank, seed 1, 25 submaps: ours revisits, accepts at least 5 loop
+# closures and ends with a lower cloud-to-cloud error and a lower final U_r than dead reckoning.
 glossy_add_mission(tank_ours_1 ${tank} ours 1 25)
 glossy_add_mission(tank_dead_reckoning_1 ${tank} dead_reckoning 1 25)
 glossy_add_mission_check(ours_beats_dead_reckoning compare
-  MISSIONS tank_ours_1 tank_dead_reckoning_1 VARS MIN_LOOPS=1)
+  MISSIONS tank_ours_1 tank_dead_reckoning_1 VARS MIN_LOOPS=5)
+# Over seeds 1-5 of ours and random_revisit in the tank, 25 submaps each, at least 95 % of the
+# accepted loop closures are correct (0.1 m and 2 degrees against the truth).
+glossy_add_mission(tank_random_revisit_1 ${tank} random_revisit 1 25)
+set(correct_missions tank_ours_1 tank_random_revisit_1)
+foreach(seed 2 3 4 5)
+  foreach(method ours random_revisit)
+    glossy_add_mission(tank_${method}_${seed} ${tank} ${method} ${seed} 25)
+    list(APPEND correct_missions tank_${method}_${seed})
+  endforeach()
+endforeach()
+glossy_add_mission_check(loop_closures_correct correct MISSIONS ${correct_missions})
 # The front end's cost per scan does not grow with the mission: 25 submaps for certain (the
 # planner never declares exploration complete with a minimum gain of 0).
 glossy_add_mission(tank_ours_2_long ${tank} ours 2 25 --set planner.nbv_min_gain=0)
@@ -136,11 +145,9 @@ set_tests_properties(glossyd.replay_cut_log PROPERTIES FIXTURES_REQUIRED mission
 
 # Every method completes in the tank and in the harbour without a collision and without a heap
 # allocation on the per-scan path.
-set(safe_missions tank_ours_1 tank_dead_reckoning_1)
-foreach(method no_revisit random_revisit)
-  glossy_add_mission(tank_${method}_1 ${tank} ${method} 1 10)
-  list(APPEND safe_missions tank_${method}_1)
-endforeach()
+set(safe_missions ${correct_missions} tank_dead_reckoning_1)
+glossy_add_mission(tank_no_revisit_1 ${tank} no_revisit 1 10)
+list(APPEND safe_missions tank_no_revisit_1)
 foreach(method ours no_revisit random_revisit dead_reckoning)
   glossy_add_mission(harbour_${method}_1 ${harbour} ${method} 1 10)
   list(APPEND safe_missions harbour_${method}_1)
@@ -216,14 +223,14 @@ glossy_add_cli_test(glossyd.web_cannot_bind functional EXIT 1
 
 # Capacities set small on purpose (issue 16; docs/reliability.md, "Capacities"): each mission
 # degrades by its rule, says so in metrics.json's capacities (and the status), and is the clean
-# tank_ours_1 until the capacity first matters. A Cholesky factor too small for the (10, 4) loop
-# closure's fill refuses it and goes on; one too small for the chain ends the mission cleanly
+# tank_ours_1 until the capacity first matters. A Cholesky factor too small for the fill of the
+# first loop closure (13, 5) refuses it and goes on; one too small for the chain ends the mission cleanly
 # (capacity_exhausted) with its outputs; no room for loop closures refuses them; a small keypoint
 # capacity keeps the strongest.
-glossy_add_mission(tank_ours_1_blocks ${tank} ours 1 12 --set capacities.max_factor_blocks=12)
+glossy_add_mission(tank_ours_1_blocks ${tank} ours 1 16 --set capacities.max_factor_blocks=16)
 glossy_add_mission(tank_ours_1_chain ${tank} ours 1 12 --set capacities.max_factor_blocks=5)
-glossy_add_mission(tank_ours_1_closures ${tank} ours 1 12 --set capacities.max_loop_closures=0)
-glossy_add_mission(tank_ours_1_keypoints ${tank} ours 1 12
+glossy_add_mission(tank_ours_1_closures ${tank} ours 1 16 --set capacities.max_loop_closures=0)
+glossy_add_mission(tank_ours_1_keypoints ${tank} ours 1 16
   --set capacities.max_keypoints_per_submap=330)
 foreach(c "blocks:factor_blocks:submaps:tank_ours_1" "chain:factor_blocks:capacity_exhausted:"
           "closures:loop_closures:submaps:tank_ours_1"

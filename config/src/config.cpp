@@ -33,6 +33,7 @@ constexpr std::array<std::string_view, 4> kPolicyNames = {"ours", "no_revisit", 
 constexpr std::array<std::string_view, 3> kBackendNames = {"sim", "replay", "dds"};
 constexpr std::array<std::string_view, 2> kReplaySpeedNames = {"fast", "recorded"};
 constexpr std::array<std::string_view, 2> kAnchorNames = {"middle", "first"};
+constexpr std::array<std::string_view, 2> kSimDriftNames = {"per_submap", "continuous"};
 
 // Visits every field with its path and admissible range. One list drives reading, writing,
 // the set of known keys and the documentation of ranges, so they cannot drift apart.
@@ -152,6 +153,7 @@ void VisitFields(Config_& c, V& v) {
   v.Real("hal.sim.collision_radius_m", c.hal.sim.collision_radius_m, 0.0, 10.0);
   v.Real("hal.sim.range_sigma_m", c.hal.sim.range_sigma_m, 0.0, 1.0);
   v.Real("hal.sim.dropout_probability", c.hal.sim.dropout_probability, 0.0, 1.0);
+  v.Choice("hal.sim.drift_model", c.hal.sim.drift_model, kSimDriftNames);
   v.Real("hal.sim.dvl_bias_fraction", c.hal.sim.dvl_bias_fraction, 0.0, 1.0);
   v.Text("hal.sim.faults", c.hal.sim.faults);
   v.Real("hal.sim.yaw_white_fraction", c.hal.sim.yaw_white_fraction, 0.0, 0.5);

@@ -180,50 +180,7 @@ std::uint32_t NbvPlanner::PathGain(std::span<const PlanPose> path) noexcept {
   return count;
 }
 
-NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
-  ++stats_.calls;
-  NbvStep step;
-  // Keep the tree when the vehicle is where the last call sent it; otherwise start again.
-  const std::int32_t here = nodes_.size() == 0 ? -1 : Nearest(current.position);
-  if (here < 0 ||
-      (nodes_[static_cast<std::size_t>(here)].pose.position - current.position).norm() > 0.3) {
-    Reset(current);
-  } else {
-    Reroot(here);
-    nodes_[static_cast<std::size_t>(here)].pose = current;
-    // A kept node outside the depth limits (the old root: where the vehicle started, above the
-    // shallowest allowed depth) is not a place to go back to: it dies with its subtree.
-    for (std::size_t i = 0; i < nodes_.size(); ++i) {
-      const double z = nodes_[i].pose.position.z();
-      if (static_cast<std::int32_t>(i) != here && (z < z_lo_ - 1e-9 || z > z_hi_ + 1e-9))
-        nodes_[i].dead = true;
-    }
-    if (nodes_.size() + static_cast<std::size_t>(options_.iterations) > nodes_.capacity()) {
-      // Full: keep only the root (the tree regrows around the vehicle).
-      ++stats_.capacity_resets;
-      Reset(current);
-    }
-  }
-  if (cc.CheckPose(current) != Blocked::kNo) {
-    // The vehicle sits where the map says it cannot be (e.g. unobserved water around it): no
-    // edge could leave it. Say so instead of claiming that exploration is complete.
-    step.start_blocked = true;
-    step.next = current;
-    step.nodes = nodes_.size();
-    return step;
-  }
-  // The map changed since the gains were computed. As Bircher et al. do, the rest of the
-  // previous best branch is re-evaluated against the new map; every other kept edge is kept for
-  // its geometry (extension, revisit paths) with its stale gain dropped.
-  for (std::size_t i = 0; i < nodes_.size(); ++i) nodes_[i].gain = 0;
-  if (best_ >= 0 && static_cast<std::size_t>(best_) < nodes_.size()) {
-    for (std::int32_t cur = best_; nodes_[static_cast<std::size_t>(cur)].parent >= 0;
-         cur = nodes_[static_cast<std::size_t>(cur)].parent) {
-      TreeNode& t = nodes_[static_cast<std::size_t>(cur)];
-      t.gain = EdgeGain(nodes_[static_cast<std::size_t>(t.parent)].pose, t.pose);
-    }
-  }
-  Recompute();
+void NbvPlanner::Grow(CollisionChecker& cc, NbvStep& step) {
   const mapping::GlobalMapOptions& m = map_->Options();
   double running_best = 0;
   for (std::size_t i = 0; i < nodes_.size(); ++i)
@@ -283,6 +240,9 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
     (void)nodes_.PushBack(node);
     ++step.added;
   }
+}
+
+std::int32_t NbvPlanner::CheckedBest(CollisionChecker& cc) {
   // The best branch, its edges re-checked against the current map (kept edges were checked
   // against an older one): a blocked edge kills its subtree and the next best is taken.
   std::int32_t best = -1;
@@ -301,6 +261,67 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
     }
     if (!blocked) break;
     Recompute();
+  }
+  return best;
+}
+
+NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
+  ++stats_.calls;
+  NbvStep step;
+  // Keep the tree when the vehicle is where the last call sent it; otherwise start again.
+  const std::int32_t here = nodes_.size() == 0 ? -1 : Nearest(current.position);
+  if (here < 0 ||
+      (nodes_[static_cast<std::size_t>(here)].pose.position - current.position).norm() > 0.3) {
+    Reset(current);
+  } else {
+    Reroot(here);
+    nodes_[static_cast<std::size_t>(here)].pose = current;
+    // A kept node outside the depth limits (the old root: where the vehicle started, above the
+    // shallowest allowed depth) is not a place to go back to: it dies with its subtree.
+    for (std::size_t i = 0; i < nodes_.size(); ++i) {
+      const double z = nodes_[i].pose.position.z();
+      if (static_cast<std::int32_t>(i) != here && (z < z_lo_ - 1e-9 || z > z_hi_ + 1e-9))
+        nodes_[i].dead = true;
+    }
+    if (nodes_.size() + static_cast<std::size_t>(options_.iterations) > nodes_.capacity()) {
+      // Full: keep only the root (the tree regrows around the vehicle).
+      ++stats_.capacity_resets;
+      Reset(current);
+    }
+  }
+  if (cc.CheckPose(current) != Blocked::kNo) {
+    // The vehicle sits where the map says it cannot be (e.g. unobserved water around it): no
+    // edge could leave it. Say so instead of claiming that exploration is complete.
+    step.start_blocked = true;
+    step.next = current;
+    step.nodes = nodes_.size();
+    return step;
+  }
+  // The map changed since the gains were computed. As Bircher et al. do, the rest of the
+  // previous best branch is re-evaluated against the new map; every other kept edge is kept for
+  // its geometry (extension, revisit paths) with its stale gain dropped.
+  for (std::size_t i = 0; i < nodes_.size(); ++i) nodes_[i].gain = 0;
+  if (best_ >= 0 && static_cast<std::size_t>(best_) < nodes_.size()) {
+    for (std::int32_t cur = best_; nodes_[static_cast<std::size_t>(cur)].parent >= 0;
+         cur = nodes_[static_cast<std::size_t>(cur)].parent) {
+      TreeNode& t = nodes_[static_cast<std::size_t>(cur)];
+      t.gain = EdgeGain(nodes_[static_cast<std::size_t>(t.parent)].pose, t.pose);
+    }
+  }
+  Recompute();
+  Grow(cc, step);
+  const std::uint64_t dead_before = stats_.dead_edges;
+  std::int32_t best = CheckedBest(cc);
+  if ((best < 0 || nodes_[static_cast<std::size_t>(best)].value < options_.min_gain) &&
+      stats_.dead_edges > dead_before) {
+    // Nothing worth going to is left, and kept edges died on the way: the new nodes may have
+    // hung off kept ones that the grown map now blocks (and died with them). Begin again from
+    // the vehicle alone, where the start check passed, before calling exploration complete.
+    ++stats_.regrown;
+    Reset(current);
+    Recompute();
+    Grow(cc, step);
+    best = CheckedBest(cc);
   }
   best_ = best;
   step.nodes = nodes_.size();

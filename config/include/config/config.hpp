@@ -162,6 +162,9 @@ struct SonarConfig {
   double rate_hz = 0;       ///< Scans per second; a submap lasts scans_per_submap / this.
 };
 
+/// hal.sim.drift_model (docs/hal.md, "Noise calibration").
+enum class SimDrift : std::uint8_t { kPerSubmap, kContinuous };
+
 /// hal.sim: the simulator's step, vehicle limits and noise (calibrated against slam.*).
 struct SimConfig {
   double physics_rate_hz = 0;  ///< Sensor rates (hal.*_rate_hz) are rounded to whole steps.
@@ -173,8 +176,11 @@ struct SimConfig {
   double collision_radius_m = 0;   ///< The vehicle stops this far from a surface.
   double range_sigma_m = 0;        ///< σ_r of the sonar ranges.
   double dropout_probability = 0;  ///< Chance that a beam that hit returns nothing.
-  double dvl_bias_fraction = 0;    ///< Share of Ψ's x/y variance given to the DVL bias.
-  double yaw_white_fraction = 0;   ///< Share of Ψ's heading variance given to white AHRS noise.
+  /// How dead reckoning's error over a submap (Ψ) builds up: kPerSubmap (the paper's simulation)
+  /// adds it as one step between submaps, kContinuous as DVL and AHRS random walks.
+  SimDrift drift_model = SimDrift::kPerSubmap;
+  double dvl_bias_fraction = 0;  ///< kContinuous: share of Ψ's x/y variance given to the DVL bias.
+  double yaw_white_fraction = 0;  ///< Share of Ψ's heading variance given to white AHRS noise.
   /// Injected sensor faults, "kind:start_s:duration_s[:magnitude]" separated by commas
   /// (ParseSimFaults; docs/reliability.md); empty: none.
   std::string faults;

@@ -23,16 +23,25 @@ double Clamp(double v, double limit) { return std::clamp(v, -limit, limit); }
 
 NoiseModel Calibrate(const config::Vec3& xyh_variance, const config::Vec3& zpr_variance,
                      double submap_duration_s, double dvl_rate_hz, double bias_fraction,
-                     double yaw_white_fraction) {
+                     double yaw_white_fraction, config::SimDrift drift,
+                     std::uint32_t scans_per_submap) {
   NoiseModel n;
   const double T = submap_duration_s;
   // x and y share one isotropic model; Ψ's x and y entries are equal in Table III (use the mean).
   const double psi_xy = 0.5 * (xyh_variance[0] + xyh_variance[1]);
-  n.dvl_bias_sigma_mps = std::sqrt(bias_fraction * psi_xy) / T;
-  n.dvl_white_sigma_mps = std::sqrt((1.0 - bias_fraction) * psi_xy * dvl_rate_hz / T);
   const double psi_h = xyh_variance[2];
   n.yaw_white_sigma_rad = std::sqrt(0.5 * yaw_white_fraction * psi_h);
-  n.yaw_walk_rad2_per_s = (1.0 - yaw_white_fraction) * psi_h / T;
+  if (drift == config::SimDrift::kPerSubmap) {
+    // One step per submap carries all of Ψ: dead reckoning is exact within a submap, as the
+    // paper's simulation assumes ("within a submap, there is limited local odometry drift").
+    n.steps_every_scans = scans_per_submap;
+    n.dvl_step_sigma_mps = std::sqrt(psi_xy) * dvl_rate_hz;
+    n.yaw_step_sigma_rad = std::sqrt((1.0 - yaw_white_fraction) * psi_h);
+  } else {
+    n.dvl_bias_sigma_mps = std::sqrt(bias_fraction * psi_xy) / T;
+    n.dvl_white_sigma_mps = std::sqrt((1.0 - bias_fraction) * psi_xy * dvl_rate_hz / T);
+    n.yaw_walk_rad2_per_s = (1.0 - yaw_white_fraction) * psi_h / T;
+  }
   n.depth_sigma_m = std::sqrt(zpr_variance[0]);
   n.pitch_sigma_rad = std::sqrt(zpr_variance[1]);
   n.roll_sigma_rad = std::sqrt(zpr_variance[2]);
@@ -62,7 +71,12 @@ SimOptions SimOptionsFromConfig(const config::Config& c) {
                           static_cast<double>(o.sonar_period_us) * 1e-6;
   o.noise = Calibrate(c.slam.odometry_xyh_variance, c.slam.absolute_zpr_variance, submap_s,
                       1e6 / static_cast<double>(o.dvl_period_us), s.dvl_bias_fraction,
-                      s.yaw_white_fraction);
+                      s.yaw_white_fraction, s.drift_model,
+                      static_cast<std::uint32_t>(c.capacities.scans_per_submap));
+  // Two DVL periods in whole scans, at least one, and inside a submap.
+  const std::int64_t lead = (2 * o.dvl_period_us + o.sonar_period_us - 1) / o.sonar_period_us;
+  o.noise.dvl_step_lead_scans = static_cast<std::uint32_t>(std::clamp<std::int64_t>(
+      lead, 1, std::max<std::int64_t>(1, c.capacities.scans_per_submap - 1)));
   o.noise.range_sigma_m = s.range_sigma_m;
   o.noise.dropout_probability = s.dropout_probability;
   o.seed = c.hal.seed;
@@ -248,6 +262,7 @@ void SimHal::Send(const hal::SensorSample& s) noexcept {
   }
   Emit(*out);
   if (Active(config::SimFaultKind::kDuplicate) != nullptr) Emit(*out);
+  sent_[static_cast<std::size_t>(hal::StreamOf(s))] = true;
 }
 
 void SimHal::CastScan(hal::SonarScan& scan, hal::TrueScan& truth) noexcept {
@@ -316,6 +331,11 @@ void SimHal::Step() noexcept {
     d.vx_mps = v_body.x() + dvl_bias_.x() + nz.dvl_white_sigma_mps * Gauss();
     d.vy_mps = v_body.y() + dvl_bias_.y() + nz.dvl_white_sigma_mps * Gauss();
     d.vz_mps = v_body.z() + dvl_bias_.z() + nz.dvl_white_sigma_mps * Gauss();
+    if (dvl_step_due_) {  // integrated over one DVL period: a step of σ_v / f_dvl
+      d.vx_mps += nz.dvl_step_sigma_mps * Gauss();
+      d.vy_mps += nz.dvl_step_sigma_mps * Gauss();
+      dvl_step_due_ = false;
+    }
     RayHit hit;
     ++rays_;
     d.bottom_lock = world_.Cast(state_.position, Rv.col(2), 30.0, hit);
@@ -331,6 +351,10 @@ void SimHal::Step() noexcept {
   if (time_us_ % options_.attitude_period_us == 0) {
     const double dts = static_cast<double>(options_.attitude_period_us) * 1e-6;
     yaw_drift_rad_ += std::sqrt(nz.yaw_walk_rad2_per_s * dts) * Gauss();
+    if (yaw_step_due_) {
+      yaw_drift_rad_ += nz.yaw_step_sigma_rad * Gauss();
+      yaw_step_due_ = false;
+    }
     const double t = static_cast<double>(time_us_) * 1e-6;
     hal::AttitudeSample a;
     a.stamp_us = stamp;
@@ -395,6 +419,15 @@ void SimHal::Step() noexcept {
     scan.stamp_us = truth.stamp_us = Ordered(stamp, options_.sonar_period_us, scan.seq);
     Send(scan);
     if (truth_ != nullptr) truth_->OnTrueScan(truth);
+    // Dead reckoning can place a scan once DVL, attitude and depth have each arrived; the
+    // pipeline's submaps are runs of steps_every_scans such scans from the first one.
+    const auto sent = [&](hal::Stream st) { return sent_[static_cast<std::size_t>(st)]; };
+    if (nz.steps_every_scans > 0 && sent(hal::Stream::kDvl) && sent(hal::Stream::kAttitude) &&
+        sent(hal::Stream::kDepth)) {
+      const std::uint32_t next = ++scans_since_ready_ % nz.steps_every_scans;  // next's index
+      if (next == 0) yaw_step_due_ = true;  // this was the submap's last scan
+      if (next == nz.steps_every_scans - nz.dvl_step_lead_scans) dvl_step_due_ = true;
+    }
   }
   if (time_us_ % options_.status_period_us == 0) {
     status_.stamp_us = stamp;

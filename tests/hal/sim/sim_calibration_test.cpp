@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: MIT
 // The simulator's noise is calibrated to Table III: over many submaps, the covariance of the
-// dead-reckoned per-submap XYH odometry error matches Ψ and the ZPR error matches Φ (±20 %).
+// dead-reckoned per-submap XYH odometry error matches Ψ and the ZPR error matches Φ (±20 %),
+// under either drift model (hal.sim.drift_model).
 #include <gtest/gtest.h>
 
 #include <Eigen/Core>
@@ -22,8 +23,13 @@ void CheckWithin20Percent(const char* what, double measured, double expected) {
   EXPECT_LT(measured, 1.2 * expected) << what << ": " << measured << " vs " << expected;
 }
 
-TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
-  const config::Config c = glossy::testing::DefaultConfig();
+// Flies 1000 submaps of alternating lawnmower and perimeter surveys under `drift` and
+// dead-reckons them; submaps are runs of scans_per_submap scans from the first one dead
+// reckoning can place, as the pipeline makes them. Returns the variance of the within-submap
+// x/y drift (base scan to middle scan, per axis) through `mid_xy_variance`.
+void CheckCalibration(config::SimDrift drift, double* mid_xy_variance) {
+  config::Config c = glossy::testing::DefaultConfig();
+  c.hal.sim.drift_model = drift;
   SimOptions o = SimOptionsFromConfig(c);
   o.seed = 2024;
   SimHal sim(glossy::testing::TankWorld(), o);
@@ -37,12 +43,13 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
   ASSERT_TRUE(MakeSurvey("lawnmower", glossy::testing::TankWorld(), 0.3, lawnmower).ok());
 
   constexpr int kSubmaps = 1000;
-  nav::DeadReckoning dr(o.fan.beam_count > 0 ? glossy::testing::TankWorld().start_position.x() : 0,
+  nav::DeadReckoning dr(glossy::testing::TankWorld().start_position.x(),
                         glossy::testing::TankWorld().start_position.y());
-  std::vector<Eigen::Vector3d> xyh_err, zpr_err;
+  std::vector<Eigen::Vector3d> xyh_err, zpr_err, mid_err;
   geometry::Pose3 prev_est, prev_true;
   bool have_prev = false;
   std::uint32_t trajectories = 0;
+  std::uint32_t placed = 0;  // scans dead reckoning could place
   hal::SensorSample s;
   double travelled = 0;
   while (static_cast<int>(xyh_err.size()) < kSubmaps) {
@@ -54,10 +61,19 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
     ASSERT_EQ(sensors.Next(s, 0).outcome, hal::NextOutcome::kSample);
     dr.OnSample(s);
     const auto* scan = std::get_if<hal::SonarScan>(&s);
-    if (scan == nullptr || scan->seq % scans_per_submap != 0 || !dr.Ready()) continue;
+    if (scan == nullptr || !dr.Ready()) continue;
+    const std::uint32_t index = placed++ % scans_per_submap;
+    if (index != 0 && index != scans_per_submap / 2) continue;
     ASSERT_EQ(truth.Scan().seq, scan->seq);
     const geometry::Pose3 est = dr.Pose3At(scan->stamp_us);
     const geometry::Pose3 tru = hal::ToPose3(truth.Scan().vehicle);
+    if (index != 0) {  // the middle scan: drift since this submap's first scan
+      if (have_prev) {
+        mid_err.push_back(geometry::RelativeXYH(prev_est, est) -
+                          geometry::RelativeXYH(prev_true, tru));
+      }
+      continue;
+    }
     zpr_err.push_back(geometry::AbsoluteZPR(est) - geometry::AbsoluteZPR(tru));
     if (have_prev) {
       Eigen::Vector3d e =
@@ -82,6 +98,7 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
   };
   const Eigen::Matrix3d psi = covariance(xyh_err);
   const Eigen::Matrix3d phi = covariance(zpr_err);
+  const Eigen::Matrix3d mid = covariance(mid_err);
   CheckWithin20Percent("Psi x", psi(0, 0), c.slam.odometry_xyh_variance[0]);
   CheckWithin20Percent("Psi y", psi(1, 1), c.slam.odometry_xyh_variance[1]);
   CheckWithin20Percent("Psi heading", psi(2, 2), c.slam.odometry_xyh_variance[2]);
@@ -90,12 +107,34 @@ TEST(SimCalibration, SubmapOdometryErrorMatchesPsiAndZprErrorMatchesPhi) {
   CheckWithin20Percent("Phi roll", phi(2, 2), c.slam.absolute_zpr_variance[2]);
   // Off-diagonal terms are small (the model is diagonal, as Ψ and Φ are).
   EXPECT_LT(std::fabs(psi(0, 1)) / std::sqrt(psi(0, 0) * psi(1, 1)), 0.2);
-  std::printf("Psi diag %.4g %.4g %.4g (Table III %.4g %.4g %.4g)\n", psi(0, 0), psi(1, 1),
-              psi(2, 2), c.slam.odometry_xyh_variance[0], c.slam.odometry_xyh_variance[1],
-              c.slam.odometry_xyh_variance[2]);
+  *mid_xy_variance = 0.5 * (mid(0, 0) + mid(1, 1));
+  std::printf(
+      "%s: Psi diag %.4g %.4g %.4g (Table III %.4g %.4g %.4g), within-submap drift to "
+      "the middle scan %.3g m^2 %.3g rad^2\n",
+      drift == config::SimDrift::kPerSubmap ? "per_submap" : "continuous", psi(0, 0), psi(1, 1),
+      psi(2, 2), c.slam.odometry_xyh_variance[0], c.slam.odometry_xyh_variance[1],
+      c.slam.odometry_xyh_variance[2], *mid_xy_variance, mid(2, 2));
   std::printf("Phi diag %.4g %.4g %.4g (Table III %.4g %.4g %.4g)\n", phi(0, 0), phi(1, 1),
               phi(2, 2), c.slam.absolute_zpr_variance[0], c.slam.absolute_zpr_variance[1],
               c.slam.absolute_zpr_variance[2]);
+}
+
+// Continuous drift: half a submap's random walk lies between the base and the middle scan.
+TEST(SimCalibration, ContinuousDriftMatchesPsiPerSubmapAndDriftsWithin) {
+  double mid = 0;
+  CheckCalibration(config::SimDrift::kContinuous, &mid);
+  const double psi = glossy::testing::DefaultConfig().slam.odometry_xyh_variance[0];
+  EXPECT_GT(mid, 0.3 * psi);
+  EXPECT_LT(mid, 0.7 * psi);
+}
+
+// Per-submap drift (the paper's simulation): the same Ψ between submaps, and none within one
+// beyond the AHRS's white heading noise.
+TEST(SimCalibration, PerSubmapDriftMatchesPsiPerSubmapAndHoldsWithin) {
+  double mid = 0;
+  CheckCalibration(config::SimDrift::kPerSubmap, &mid);
+  const double psi = glossy::testing::DefaultConfig().slam.odometry_xyh_variance[0];
+  EXPECT_LT(mid, 0.01 * psi);
 }
 
 }  // namespace

@@ -75,6 +75,7 @@ struct NbvStats {
   std::uint64_t blocked_edges = 0;
   std::uint64_t capacity_resets = 0;  ///< Tree pruned to its best branch when full.
   std::uint64_t dead_edges = 0;       ///< Kept edges found blocked by the grown map.
+  std::uint64_t regrown = 0;  ///< Calls whose every branch died: the tree began again there.
   std::uint64_t gain_rays = 0;
 };
 
@@ -115,6 +116,12 @@ class NbvPlanner {
   void Recompute();  // cost and value of every node, top-down
   std::int32_t Nearest(const Eigen::Vector3d& p) const noexcept;  // alive nodes only
   std::int32_t Best() const noexcept;
+  // Samples new nodes (options_.iterations, up to max_iterations while no branch is worth
+  // min_gain); counts them in step.added.
+  void Grow(CollisionChecker& cc, NbvStep& step);
+  // The best alive branch whose edges are all free in the current map (blocked edges die with
+  // their subtrees), or −1.
+  std::int32_t CheckedBest(CollisionChecker& cc);
   void BeginGain() noexcept;
   void SweepPose(const PlanPose& pose, std::uint32_t& count) noexcept;
 

@@ -24,6 +24,18 @@ struct NoiseModel {
   double dvl_bias_tau_s = 300;     ///< Bias correlation time.
   double yaw_white_sigma_rad = 0;  ///< Per AHRS sample.
   double yaw_walk_rad2_per_s = 0;  ///< Heading random walk (gyro drift) variance rate.
+  /// Per-submap drift (config::SimDrift::kPerSubmap): submaps are runs of `steps_every_scans`
+  /// sonar scans from the first one dead reckoning can place. Before each submap after the
+  /// first, one DVL sample's body x and y velocity is off by one draw of σ =
+  /// `dvl_step_sigma_mps` (the first DVL sample after the scan `dvl_step_lead_scans` before the
+  /// submap's first: dead reckoning's trapezoid and extrapolation spread a velocity error over
+  /// two DVL periods, which must end before that scan) and the AHRS heading error steps by one
+  /// draw of `yaw_step_sigma_rad` (the first attitude sample after the previous submap's last
+  /// scan). No drift in between. steps_every_scans 0: continuous drift only.
+  std::uint32_t steps_every_scans = 0;
+  std::uint32_t dvl_step_lead_scans = 1;
+  double dvl_step_sigma_mps = 0;
+  double yaw_step_sigma_rad = 0;
   double roll_sigma_rad = 0, pitch_sigma_rad = 0;
   double depth_sigma_m = 0;      ///< Depth equivalent of the pressure noise.
   double rate_sigma_rps = 1e-4;  ///< Body-rate noise.
@@ -31,14 +43,17 @@ struct NoiseModel {
   double dropout_probability = 0;
 };
 
-/// Noise such that over one submap (`submap_duration_s`) dead reckoning from DVL at
-/// `dvl_rate_hz` and AHRS drifts by Ψ = diag(xyh_variance) and ZPR samples scatter by Φ:
+/// Noise such that over one submap (`submap_duration_s`, `scans_per_submap` scans) dead
+/// reckoning from DVL at `dvl_rate_hz` and AHRS drifts by Ψ = diag(xyh_variance) and ZPR
+/// samples scatter by Φ. Continuous drift:
 ///   Ψ_xy = σ_w² T / f_dvl + σ_b² T²   (split by `bias_fraction`),
 ///   Ψ_h  = q T + 2 σ_ψ²                (white share `yaw_white_fraction`).
+/// Per-submap drift: Ψ_xy = σ_v² / f_dvl² (one DVL sample off by σ_v), Ψ_h = σ_s² + 2 σ_ψ².
 [[nodiscard]] NoiseModel Calibrate(const config::Vec3& xyh_variance,
                                    const config::Vec3& zpr_variance, double submap_duration_s,
                                    double dvl_rate_hz, double bias_fraction,
-                                   double yaw_white_fraction);
+                                   double yaw_white_fraction, config::SimDrift drift,
+                                   std::uint32_t scans_per_submap);
 
 /// Everything SimHal needs, usually from the configuration.
 struct SimOptions {
@@ -131,6 +146,11 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   VehicleState state_;
   Vec3 dvl_bias_ = Vec3::Zero();
   double yaw_drift_rad_ = 0;
+  // Per-submap drift: scans since dead reckoning could use them, and the steps not yet taken.
+  std::uint32_t scans_since_ready_ = 0;
+  std::array<bool, hal::kStreamCount> sent_{};
+  bool dvl_step_due_ = false;
+  bool yaw_step_due_ = false;
   std::int64_t time_us_ = 0;
   std::array<std::uint32_t, hal::kStreamCount> seq_{};
   hal::Trajectory trajectory_{};
