@@ -213,6 +213,52 @@ TEST(Nbv, KeptEdgesThatTheMapNowBlocksAreNotExecuted) {
   EXPECT_GT(planner.Stats().dead_edges, 0U);
 }
 
+// Every kept branch becomes blocked (an obstacle on each, away from the vehicle): new nodes
+// that hang off the kept subtrees die with them. The planner must not call that
+// "exploration complete" while free edges leave the vehicle: it regrows from the vehicle alone.
+TEST(Nbv, ATreeWhoseEveryBranchDiedIsRegrownFromTheVehicle) {
+  Scene s;
+  s.LookAround({0, 0, 1.5});
+  NbvOptions o;
+  o.fan = Fan();
+  TestPlanner tp(o, s.map);
+  ASSERT_TRUE(tp.ok);
+  NbvPlanner& planner = tp.planner;
+  const PlanPose current{{0, 0, 1.5}, 0};
+  // A dense tree: the vehicle stays at the root, so each call keeps the tree and adds to it, and
+  // a new node's nearest is then almost never the root itself.
+  for (int call = 0; call < 10; ++call) ASSERT_FALSE(planner.Plan(current, s.cc).complete);
+  // Block every branch where it first reaches 0.7 m from the vehicle: a 0.3 m cube of occupied
+  // voxels on each node at 0.7 m or more whose parent is nearer (the vehicle's box stays free).
+  mapping::OwnedSubmapMap blocks(0.15, {20000, 0});
+  const std::span<const TreeNode> nodes = planner.Nodes();
+  const auto from_root = [&](const TreeNode& n) {
+    return (n.pose.position - current.position).norm();
+  };
+  int blocked = 0;
+  for (const TreeNode& n : nodes) {
+    if (n.parent < 0 || from_root(n) < 0.7 ||
+        from_root(nodes[static_cast<std::size_t>(n.parent)]) >= 0.7)
+      continue;
+    for (double x = -0.15; x <= 0.15; x += 0.075)
+      for (double y = -0.15; y <= 0.15; y += 0.075)
+        for (double z = -0.15; z <= 0.15; z += 0.075)
+          for (int k = 0; k < 5; ++k)
+            ASSERT_TRUE(blocks.InsertVoxel(n.pose.position + Eigen::Vector3d(x, y, z), true));
+    ++blocked;
+  }
+  ASSERT_GT(blocked, 0);
+  s.map.Fuse(static_cast<std::uint32_t>(s.submaps.size()), blocks, geometry::Pose3::Identity());
+  s.cc.Update(s.map);
+  ASSERT_EQ(s.cc.CheckPose(current), Blocked::kNo);
+  const NbvStep second = planner.Plan(current, s.cc);
+  ASSERT_FALSE(second.start_blocked);
+  ASSERT_FALSE(second.complete) << "free edges leave the vehicle; regrown "
+                                << planner.Stats().regrown;
+  EXPECT_EQ(s.cc.CheckEdge(current, second.next), Blocked::kNo);
+  EXPECT_GT(planner.Stats().regrown, 0U);
+}
+
 TEST(Collision, TheVehiclesOwnBoxIsFreeAtAnyHeading) {
   for (double yaw : {0.0, 0.3, 0.785, 2.0}) {
     Scene s;
