@@ -135,7 +135,8 @@ struct LoopClosureConfig {
   Vec3 covariance_floor_xyh{};  ///< Γ is never tighter than this (m², m², rad²).
   /// Γ gains drift_scale × Ψ × (ū_c + ū_q), ū where in its submap (in submap durations from
   /// the base scan) a cloud's overlap was seen: dead reckoning drifts inside a submap and no
-  /// rigid fit removes that distortion (docs/loop-closures.md §10). 0: no drift term.
+  /// rigid fit removes that distortion (docs/loop-closures.md §10). 0: no drift term (the
+  /// default: the simulator's per-submap drift leaves none inside a submap, §11).
   double drift_scale = 0;
   double normal_radius_m = 0;  ///< Target normals for point-to-plane ICP and degeneracy.
 };

@@ -75,6 +75,28 @@ struct TestPlanner {
   }
 };
 
+// The scene after a look around from (0, 0, 1.5), and a default planner on its map.
+std::unique_ptr<TestPlanner> LookedAround(Scene& s) {
+  s.LookAround({0, 0, 1.5});
+  NbvOptions o;
+  o.fan = Fan();
+  return std::make_unique<TestPlanner>(o, s.map);
+}
+
+// Fuses a new submap of occupied voxels into the scene's map: a box of half extents `half`
+// around each of `centres` (sampled every 0.075 m, five hits each).
+void Occupy(Scene& s, const std::vector<Eigen::Vector3d>& centres, const Eigen::Vector3d& half) {
+  mapping::OwnedSubmapMap m(0.15, {20000, 0});
+  for (const Eigen::Vector3d& c : centres)
+    for (double x = -half.x(); x <= half.x() + 1e-9; x += 0.075)
+      for (double y = -half.y(); y <= half.y() + 1e-9; y += 0.075)
+        for (double z = -half.z(); z <= half.z() + 1e-9; z += 0.075)
+          for (int k = 0; k < 5; ++k)
+            ASSERT_TRUE(m.InsertVoxel(c + Eigen::Vector3d(x, y, z), true));
+  s.map.Fuse(static_cast<std::uint32_t>(s.submaps.size()), m, geometry::Pose3::Identity());
+  s.cc.Update(s.map);
+}
+
 TEST(Collision, WallsRejectUnknownRejectsKnownFreeAccepts) {
   Scene s;
   const PlanPose start{{0, 0, 1.5}, 0};
@@ -182,27 +204,16 @@ TEST(Nbv, ExplorationObservesMostOfTheRoomAndTerminates) {
 
 TEST(Nbv, KeptEdgesThatTheMapNowBlocksAreNotExecuted) {
   Scene s;
-  s.LookAround({0, 0, 1.5});
-  NbvOptions o;
-  o.fan = Fan();
-  TestPlanner tp(o, s.map);
-  ASSERT_TRUE(tp.ok);
-  NbvPlanner& planner = tp.planner;
+  const std::unique_ptr<TestPlanner> tp = LookedAround(s);
+  ASSERT_TRUE(tp->ok);
+  NbvPlanner& planner = tp->planner;
   const PlanPose current{{0, 0, 1.5}, 0};
   const NbvStep first = planner.Plan(current, s.cc);
   ASSERT_FALSE(first.complete);
   // An obstacle appears near the far end of the edge the planner chose.
   ASSERT_GT((first.next.position - current.position).norm(), 0.7);
-  mapping::OwnedSubmapMap wall(0.15, {125, 0});
   const Eigen::Vector3d mid = current.position + 0.95 * (first.next.position - current.position);
-  for (double d = -0.15; d <= 0.15; d += 0.075) {
-    for (double e = -0.15; e <= 0.15; e += 0.075) {
-      const Eigen::Vector3d q = mid + Eigen::Vector3d(d, e, 0);
-      for (int k = 0; k < 5; ++k) ASSERT_TRUE(wall.InsertVoxel(q, true));
-    }
-  }
-  s.map.Fuse(static_cast<std::uint32_t>(s.submaps.size()), wall, geometry::Pose3::Identity());
-  s.cc.Update(s.map);
+  Occupy(s, {mid}, Eigen::Vector3d(0.15, 0.15, 0));
   ASSERT_NE(s.cc.CheckEdge(current, first.next), Blocked::kNo);
   ASSERT_EQ(s.cc.CheckPose(current), Blocked::kNo);
   const NbvStep second = planner.Plan(current, s.cc);
@@ -218,38 +229,27 @@ TEST(Nbv, KeptEdgesThatTheMapNowBlocksAreNotExecuted) {
 // "exploration complete" while free edges leave the vehicle: it regrows from the vehicle alone.
 TEST(Nbv, ATreeWhoseEveryBranchDiedIsRegrownFromTheVehicle) {
   Scene s;
-  s.LookAround({0, 0, 1.5});
-  NbvOptions o;
-  o.fan = Fan();
-  TestPlanner tp(o, s.map);
-  ASSERT_TRUE(tp.ok);
-  NbvPlanner& planner = tp.planner;
+  const std::unique_ptr<TestPlanner> tp = LookedAround(s);
+  ASSERT_TRUE(tp->ok);
+  NbvPlanner& planner = tp->planner;
   const PlanPose current{{0, 0, 1.5}, 0};
   // A dense tree: the vehicle stays at the root, so each call keeps the tree and adds to it, and
   // a new node's nearest is then almost never the root itself.
   for (int call = 0; call < 10; ++call) ASSERT_FALSE(planner.Plan(current, s.cc).complete);
   // Block every branch where it first reaches 0.7 m from the vehicle: a 0.3 m cube of occupied
   // voxels on each node at 0.7 m or more whose parent is nearer (the vehicle's box stays free).
-  mapping::OwnedSubmapMap blocks(0.15, {20000, 0});
   const std::span<const TreeNode> nodes = planner.Nodes();
   const auto from_root = [&](const TreeNode& n) {
     return (n.pose.position - current.position).norm();
   };
-  int blocked = 0;
+  std::vector<Eigen::Vector3d> frontier;
   for (const TreeNode& n : nodes) {
-    if (n.parent < 0 || from_root(n) < 0.7 ||
-        from_root(nodes[static_cast<std::size_t>(n.parent)]) >= 0.7)
-      continue;
-    for (double x = -0.15; x <= 0.15; x += 0.075)
-      for (double y = -0.15; y <= 0.15; y += 0.075)
-        for (double z = -0.15; z <= 0.15; z += 0.075)
-          for (int k = 0; k < 5; ++k)
-            ASSERT_TRUE(blocks.InsertVoxel(n.pose.position + Eigen::Vector3d(x, y, z), true));
-    ++blocked;
+    if (n.parent >= 0 && from_root(n) >= 0.7 &&
+        from_root(nodes[static_cast<std::size_t>(n.parent)]) < 0.7)
+      frontier.push_back(n.pose.position);
   }
-  ASSERT_GT(blocked, 0);
-  s.map.Fuse(static_cast<std::uint32_t>(s.submaps.size()), blocks, geometry::Pose3::Identity());
-  s.cc.Update(s.map);
+  ASSERT_FALSE(frontier.empty());
+  Occupy(s, frontier, Eigen::Vector3d(0.15, 0.15, 0.15));
   ASSERT_EQ(s.cc.CheckPose(current), Blocked::kNo);
   const NbvStep second = planner.Plan(current, s.cc);
   ASSERT_FALSE(second.start_blocked);

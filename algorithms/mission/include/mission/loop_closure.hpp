@@ -46,7 +46,7 @@ struct LoopClosureOptions {
   /// Γ gains drift_xyh × (ū_c + ū_q) after the floor, ū the mean |time from the base scan| of
   /// a cloud's overlapping points in submap durations: dead reckoning drifts inside a submap
   /// like a random walk of variance Ψ per submap, and no rigid fit removes that distortion
-  /// (loop_closure.drift_scale × Ψ; docs/loop-closures.md §9–10).
+  /// (loop_closure.drift_scale × Ψ; docs/loop-closures.md §9–11).
   slam::Vec3 drift_xyh = slam::Vec3::Zero();
   /// Loop-closure factors this closer may add in all (capacities.max_loop_closures), so that
   /// closures never take the factor capacity the odometry of later submaps needs.
