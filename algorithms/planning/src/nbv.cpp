@@ -320,6 +320,7 @@ NbvStep NbvPlanner::Plan(const PlanPose& current, CollisionChecker& cc) {
     ++stats_.regrown;
     Reset(current);
     Recompute();
+    step.added = 0;  // the nodes of the first growth are gone with the tree
     Grow(cc, step);
     best = CheckedBest(cc);
   }

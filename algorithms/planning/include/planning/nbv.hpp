@@ -75,7 +75,9 @@ struct NbvStats {
   std::uint64_t blocked_edges = 0;
   std::uint64_t capacity_resets = 0;  ///< Tree pruned to its best branch when full.
   std::uint64_t dead_edges = 0;       ///< Kept edges found blocked by the grown map.
-  std::uint64_t regrown = 0;  ///< Calls whose every branch died: the tree began again there.
+  /// Calls that found no branch worth min_gain after kept edges died in them: the tree began
+  /// again at the vehicle and grew once more.
+  std::uint64_t regrown = 0;
   std::uint64_t gain_rays = 0;
 };
 
