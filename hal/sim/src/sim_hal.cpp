@@ -35,6 +35,10 @@ NoiseModel Calibrate(const config::Vec3& xyh_variance, const config::Vec3& zpr_v
     // One step per submap carries all of Ψ: dead reckoning is exact within a submap, as the
     // paper's simulation assumes ("within a submap, there is limited local odometry drift").
     n.steps_every_scans = scans_per_submap;
+    // Two DVL periods in whole scans (rounded up), at least one, and inside a submap.
+    const double periods = 2.0 * scans_per_submap / (dvl_rate_hz * T);
+    n.dvl_step_lead_scans = static_cast<std::uint32_t>(
+        std::clamp(std::ceil(periods - 1e-9), 1.0, std::max(1.0, scans_per_submap - 1.0)));
     n.dvl_step_sigma_mps = std::sqrt(psi_xy) * dvl_rate_hz;
     n.yaw_step_sigma_rad = std::sqrt((1.0 - yaw_white_fraction) * psi_h);
   } else {
@@ -73,10 +77,6 @@ SimOptions SimOptionsFromConfig(const config::Config& c) {
                       1e6 / static_cast<double>(o.dvl_period_us), s.dvl_bias_fraction,
                       s.yaw_white_fraction, s.drift_model,
                       static_cast<std::uint32_t>(c.capacities.scans_per_submap));
-  // Two DVL periods in whole scans, at least one, and inside a submap.
-  const std::int64_t lead = (2 * o.dvl_period_us + o.sonar_period_us - 1) / o.sonar_period_us;
-  o.noise.dvl_step_lead_scans = static_cast<std::uint32_t>(std::clamp<std::int64_t>(
-      lead, 1, std::max<std::int64_t>(1, c.capacities.scans_per_submap - 1)));
   o.noise.range_sigma_m = s.range_sigma_m;
   o.noise.dropout_probability = s.dropout_probability;
   o.seed = c.hal.seed;
