@@ -224,14 +224,14 @@ glossy_add_cli_test(glossyd.web_cannot_bind functional EXIT 1
 # Capacities set small on purpose (issue 16; docs/reliability.md, "Capacities"): each mission
 # degrades by its rule, says so in metrics.json's capacities (and the status), and is the clean
 # tank_ours_1 until the capacity first matters. A Cholesky factor too small for the fill of the
-# first loop closure (13, 5) refuses it and goes on; one too small for the chain ends the mission cleanly
+# first loop closure (15, 7) refuses it and goes on; one too small for the chain ends the mission cleanly
 # (capacity_exhausted) with its outputs; no room for loop closures refuses them; a small keypoint
 # capacity keeps the strongest.
 glossy_add_mission(tank_ours_1_blocks ${tank} ours 1 16 --set capacities.max_factor_blocks=16)
 glossy_add_mission(tank_ours_1_chain ${tank} ours 1 12 --set capacities.max_factor_blocks=5)
 glossy_add_mission(tank_ours_1_closures ${tank} ours 1 16 --set capacities.max_loop_closures=0)
 glossy_add_mission(tank_ours_1_keypoints ${tank} ours 1 16
-  --set capacities.max_keypoints_per_submap=330)
+  --set capacities.max_keypoints_per_submap=250)
 foreach(c "blocks:factor_blocks:submaps:tank_ours_1" "chain:factor_blocks:capacity_exhausted:"
           "closures:loop_closures:submaps:tank_ours_1"
           "keypoints:keypoints_per_submap:submaps:tank_ours_1")

@@ -98,6 +98,7 @@ void VisitFields(Config_& c, V& v) {
   v.Integer("policy.exclude_recent_submaps", c.policy.exclude_recent_submaps, 1, 1000);
   v.Integer("policy.revisit_cooldown_submaps", c.policy.revisit_cooldown_submaps, 0, 100000);
   v.Real("policy.revisit_reached_m", c.policy.revisit_reached_m, 0.05, 100.0);
+  v.Real("policy.revisit_reached_deg", c.policy.revisit_reached_deg, 1.0, 180.0);
 
   v.Real("features.normal_radius_m", c.features.normal_radius_m, 0.01, 10.0);
   v.Real("features.harris_radius_m", c.features.harris_radius_m, 0.01, 10.0);

@@ -144,15 +144,15 @@ class EventWriter final : public mission::EventSink {
     AppendFormat(out_, "{\"event\":\"loop_closure\",\"query\":%u,\"candidate\":%u,\"accepted\":%s,",
                  a.query, a.candidate, a.accepted ? "true" : "false");
     out_ += "\"reason\":\"" + std::string(mission::LoopRejectionName(a.reason)) + "\"";
-    out_ += ",\"predicted_overlap\":" + Num(a.predicted_overlap) +
-            ",\"mahalanobis\":" + Num(a.mahalanobis) +
-            ",\"predicted_xyh\":" + Xyh(a.predicted_xyh) +
-            ",\"measured_xyh\":" + Xyh(a.measured_xyh) + ",\"gamma_diag\":" +
-            Xyh(Eigen::Vector3d(a.covariance(0, 0), a.covariance(1, 1), a.covariance(2, 2))) +
-            ",\"rmse_m\":" + Num(a.rmse_m) + ",\"inlier_ratio\":" + Num(a.inlier_ratio) +
-            ",\"degeneracy\":" + Num(a.degeneracy) +
-            ",\"consistency_chi2\":" + Num(a.consistency_chi2) + ",\"drift_u\":[" +
-            Num(a.drift_u_candidate) + "," + Num(a.drift_u_query) + "]";
+    out_ +=
+        ",\"predicted_overlap\":" + Num(a.predicted_overlap) +
+        ",\"mahalanobis\":" + Num(a.mahalanobis) + ",\"predicted_xyh\":" + Xyh(a.predicted_xyh) +
+        ",\"measured_xyh\":" + Xyh(a.measured_xyh) + ",\"gamma_diag\":" +
+        Xyh(Eigen::Vector3d(a.covariance(0, 0), a.covariance(1, 1), a.covariance(2, 2))) +
+        ",\"rmse_m\":" + Num(a.rmse_m) + ",\"inlier_ratio\":" + Num(a.inlier_ratio) +
+        ",\"degeneracy\":" + Num(a.degeneracy) + ",\"degeneracy_xyh\":" + Num(a.degeneracy_xyh) +
+        ",\"consistency_chi2\":" + Num(a.consistency_chi2) + ",\"drift_u\":[" +
+        Num(a.drift_u_candidate) + "," + Num(a.drift_u_query) + "]";
     AppendFormat(out_, ",\"inliers\":%zu,\"iterations\":%d,\"converged\":%s}\n", a.inliers,
                  a.iterations, a.converged ? "true" : "false");
     if (a.accepted) accepted_.push_back(a);
@@ -165,8 +165,10 @@ class EventWriter final : public mission::EventSink {
     out_ += "\"u_r\":" + Num(d.u_r) + ",\"triggered\":" + (d.triggered ? "true" : "false") +
             ",\"continuing\":" + (d.continuing ? "true" : "false") +
             ",\"nbv_value\":" + Num(d.nbv_value);
-    AppendFormat(out_, ",\"behind\":%u,\"chosen\":%d,\"path_poses\":%zu,\"candidates\":[", d.behind,
-                 d.chosen, d.path.size());
+    AppendFormat(out_, ",\"behind\":%u,\"ended\":%d,\"ended_reason\":\"%.*s\"", d.behind, d.ended,
+                 static_cast<int>(d.ended_reason.size()), d.ended_reason.data());
+    AppendFormat(out_, ",\"chosen\":%d,\"path_poses\":%zu,\"candidates\":[", d.chosen,
+                 d.path.size());
     for (std::size_t i = 0; i < d.candidate_count; ++i) {
       const policy::CandidateTerms& c = d.candidates[i];
       if (i > 0) out_ += ',';

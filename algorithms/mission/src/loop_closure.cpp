@@ -72,6 +72,22 @@ Mat3 FloorCovariance(const Mat3& gamma, const Vec3& floor) {
   return 0.5 * (out + out.transpose());
 }
 
+double XyhDegeneracy(const registration::IcpResult& r) {
+  // x, y and the rotation about z of [δt; δθ], the rotation as the arc at the target's radius.
+  constexpr int kXyh[3] = {0, 1, 5};
+  const double arm = r.radius > 0 ? r.radius : 1.0;
+  Mat3 H;
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      H(i, j) =
+          r.degeneracy_hessian(kXyh[i], kXyh[j]) / ((i == 2 ? arm : 1.0) * (j == 2 ? arm : 1.0));
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(H, Eigen::EigenvaluesOnly);
+  const Vec3 l = eig.eigenvalues();
+  return l[2] > 0 ? l[0] / l[2] : 0.0;
+}
+
 }  // namespace
 
 std::string_view LoopRejectionName(LoopRejection r) noexcept {
@@ -487,6 +503,7 @@ Result<LoopAttempt> LoopCloser::Attempt(std::uint32_t query, const Scored& candi
   a.rmse_m = coarse.rmse;
   a.inlier_ratio = coarse.inlier_ratio;
   a.degeneracy = std::min(ratio(coarse), ratio(fine));
+  a.degeneracy_xyh = std::min(XyhDegeneracy(coarse), XyhDegeneracy(fine));
   a.inliers = static_cast<std::size_t>(
       std::llround(coarse.inlier_ratio * static_cast<double>(source.size())));
   a.iterations = coarse.iterations + (refined ? fine.iterations : 0);

@@ -63,14 +63,14 @@ mapping::SubmapMapCapacity SubmapCapacity(const PipelineOptions& o) noexcept {
   return {(alloc::CheckedSize(2) * o.scans_per_submap).value(), PointsPerSubmap(o)};
 }
 
-// The per-submap records and views, the point pool, the fusion batch and the base poses.
+// The per-submap records and views, the point pool, the fusion batch, the base poses and sweeps.
 alloc::CheckedSize StoreBytes(const PipelineOptions& o) noexcept {
   using C = alloc::CheckedSize;
   const C n(o.max_submaps);
   return n * PointsPerSubmap(o) * sizeof(Eigen::Vector3f) +
          n * C(o.scans_per_submap) * sizeof(std::uint32_t) + n * sizeof(SubmapRecord) +
          n * sizeof(SubmapCloud) + n * sizeof(mapping::SubmapAt) + n * sizeof(geometry::Pose3) +
-         C(6 * 64);
+         n * sizeof(policy::Sweep) + C(7 * 64);
 }
 
 alloc::CheckedSize SubmapMapsBytes(const PipelineOptions& o) noexcept {
@@ -241,6 +241,7 @@ Status Pipeline::Init(const PipelineOptions& o, alloc::MemoryPlan& plan,
   GLOSSY_RETURN_IF_ERROR(store.AllocateInto(clouds_, o.max_submaps));
   GLOSSY_RETURN_IF_ERROR(batch_.Init(store, o.max_submaps));
   GLOSSY_RETURN_IF_ERROR(bases_.Init(store, o.max_submaps));
+  GLOSSY_RETURN_IF_ERROR(sweeps_.Init(store, o.max_submaps));
   Result<std::span<mapping::SubmapMap>> raw = [&]() -> Result<std::span<mapping::SubmapMap>> {
     Result<void*> p = submap_maps.Allocate(o.max_submaps * sizeof(mapping::SubmapMap),
                                            alignof(mapping::SubmapMap));
@@ -584,6 +585,10 @@ Result<BackEndResult> Pipeline::RunStages() {
   u_r_ = slam::UncertaintyRatio(sigma_r_, options_.policy.allowed_d_opt);
   bases_.Clear();
   for (std::uint32_t i = 0; i <= r.index; ++i) (void)bases_.PushBack(graph_.value(i));
+  // The sweep in the base frame: the first scan's pose, and the closing scan's from dead
+  // reckoning (exact within a submap up to its drift).
+  if (sweeps_.size() <= r.index) (void)sweeps_.Resize(r.index + 1);  // max_submaps, as bases_
+  sweeps_[r.index] = policy::Sweep{r.map_in_base, r.dr_base.Inverse() * r.dr_close};
   correction_ = graph_.value(r.index) * r.dr_base.Inverse();
   graph_ms += MsSince(t);
   timing_[static_cast<std::size_t>(Stage::kPoseGraph)].Add(graph_ms);
@@ -614,6 +619,7 @@ Result<BackEndResult> Pipeline::Decide(std::int64_t stamp_us, const geometry::Po
   in.current = ToPlan(now);
   in.u_r = u_r_;
   in.bases = bases_.span();
+  in.sweeps = sweeps_.span().first(std::min(sweeps_.size(), bases_.size()));
   in.index = &index_;
   in.behind = behind;
   if (in.submaps > 0) {

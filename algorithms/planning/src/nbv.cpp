@@ -357,26 +357,35 @@ Status ClampDepth(NbvOptions& o, double surface_z_m, double floor_z_m, double ma
 
 Status NbvPlanner::RevisitPath(const PlanPose& candidate, CollisionChecker& cc,
                                alloc::FixedVector<PlanPose>& out, int* tree_edges) noexcept {
+  return RevisitPath(std::span<const PlanPose>(&candidate, 1), cc, out, tree_edges);
+}
+
+Status NbvPlanner::RevisitPath(std::span<const PlanPose> goal, CollisionChecker& cc,
+                               alloc::FixedVector<PlanPose>& out, int* tree_edges) noexcept {
   out.Clear();
+  if (goal.empty()) return Status::Error(ErrorCode::kInvalidArgument, "revisit: no goal pose");
   if (nodes_.size() == 0)
     return Status::Error(ErrorCode::kFailedPrecondition, "revisit: no tree yet");
-  const std::int32_t target = Nearest(candidate.position);
+  const std::int32_t target = Nearest(goal[0].position);
   // Walk from the target up to the root, then emit in root-first order.
   std::size_t length = 0;
   for (std::int32_t cur = target; cur >= 0; cur = nodes_[static_cast<std::size_t>(cur)].parent)
     ++length;
-  if (length + 1 > out.capacity()) {
+  if (length + goal.size() > out.capacity()) {
     return Status::Error(ErrorCode::kCapacityExceeded, "revisit: path of %zu poses, room for %zu",
-                         length + 1, out.capacity());
+                         length + goal.size(), out.capacity());
   }
   (void)out.Resize(length);  // capacity checked above
   std::size_t k = length;
   for (std::int32_t cur = target; cur >= 0; cur = nodes_[static_cast<std::size_t>(cur)].parent) {
     out[--k] = nodes_[static_cast<std::size_t>(cur)].pose;
   }
-  if ((candidate.position - out[out.size() - 1].position).norm() > 1e-6 ||
-      std::fabs(geometry::WrapAngle(candidate.yaw_rad - out[out.size() - 1].yaw_rad)) > 1e-6) {
-    (void)out.PushBack(candidate);
+  for (const PlanPose& g : goal) {
+    const PlanPose& last = out[out.size() - 1];
+    if ((g.position - last.position).norm() > 1e-6 ||
+        std::fabs(geometry::WrapAngle(g.yaw_rad - last.yaw_rad)) > 1e-6) {
+      (void)out.PushBack(g);  // capacity checked above
+    }
   }
   if (tree_edges != nullptr) *tree_edges = static_cast<int>(length) - 1;
   for (std::size_t e = 0; e + 1 < out.size(); ++e) {

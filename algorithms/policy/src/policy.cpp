@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <numbers>
 
 #include "hal/messages.hpp"
 
@@ -63,6 +64,7 @@ PolicyOptions PolicyOptionsFromConfig(const config::Config& c) {
   o.exclude_recent = static_cast<std::size_t>(c.policy.exclude_recent_submaps);
   o.cooldown_submaps = static_cast<std::size_t>(c.policy.revisit_cooldown_submaps);
   o.reached_m = c.policy.revisit_reached_m;
+  o.reached_rad = c.policy.revisit_reached_deg * std::numbers::pi / 180.0;
   const auto vec = [](const config::Vec3& v) { return slam::Vec3(v[0], v[1], v[2]); };
   o.virtual_odometry.odometry_xyh_variance = vec(c.slam.odometry_xyh_variance);
   o.virtual_odometry.absolute_zpr_variance = vec(c.slam.absolute_zpr_variance);
@@ -73,7 +75,7 @@ PolicyOptions PolicyOptionsFromConfig(const config::Config& c) {
           : 0.0;
   o.max_submaps = static_cast<std::size_t>(c.capacities.max_submaps);
   o.max_path = static_cast<std::size_t>(hal::kMaxWaypoints);
-  o.max_revisit_path = static_cast<std::size_t>(c.capacities.rrt_max_nodes) + 1;
+  o.max_revisit_path = static_cast<std::size_t>(c.capacities.rrt_max_nodes) + kSweepPoses;
   o.seed = c.hal.seed;
   return o;
 }
@@ -104,6 +106,9 @@ Status Policy::Init(alloc::Arena& arena, const PolicyOptions& o) {
   if (!(o.reached_m >= 0)) {
     return Status::Error(ErrorCode::kInvalidArgument, "policy.revisit_reached_m: negative");
   }
+  if (!(o.reached_rad > 0)) {
+    return Status::Error(ErrorCode::kInvalidArgument, "policy.revisit_reached_deg: not positive");
+  }
   const slam::VirtualOdometryModel& m = o.virtual_odometry;
   if (!(m.virtual_velocity_mps > 0) || !(m.reference_duration_s > 0) ||
       !(m.odometry_xyh_variance.array() > 0).all() ||
@@ -112,7 +117,7 @@ Status Policy::Init(alloc::Arena& arena, const PolicyOptions& o) {
                          "policy: virtual odometry needs a positive planner.virtual_velocity_mps, "
                          "submap duration and slam.* variances");
   }
-  if (o.max_submaps < 1 || o.max_path < 1 || o.max_revisit_path < 2) {
+  if (o.max_submaps < 1 || o.max_path < 1 || o.max_revisit_path < 1 + kSweepPoses) {
     return Status::Error(ErrorCode::kInvalidArgument,
                          "policy: max_submaps %zu, max_path %zu, max_revisit_path %zu too small",
                          o.max_submaps, o.max_path, o.max_revisit_path);
@@ -130,6 +135,7 @@ Status Policy::Init(alloc::Arena& arena, const PolicyOptions& o) {
   rng_.seed(o.seed);
   target_ = -1;
   target_closed_ = false;
+  sweep_next_ = 0;
   revisits_ = 0;
   decision_ = Decision{};
   ready_ = true;
@@ -184,13 +190,32 @@ void Policy::EnsureRooted(Context& ctx) {
   decision_.nbv_value = ctx.step.best_value;
 }
 
-Status Policy::Evaluate(Context& ctx, std::uint32_t submap, std::size_t slot) {
+std::size_t Policy::SweepGoal(const DecisionInputs& in, std::uint32_t submap,
+                              std::array<PlanPose, kSweepPoses>& goal) const noexcept {
+  const geometry::Pose3& base = in.bases[submap];
+  if (submap >= in.sweeps.size()) {
+    goal[0] = PlanPoseOf(base);
+    return 1;
+  }
+  const Sweep& s = in.sweeps[submap];
+  goal[0] = PlanPoseOf(base * s.first_in_base);
+  goal[1] = PlanPoseOf(base);
+  goal[2] = PlanPoseOf(base * s.last_in_base);
+  return kSweepPoses;
+}
+
+Status Policy::Evaluate(Context& ctx, std::uint32_t submap, std::size_t slot, std::size_t from) {
   CandidateTerms& t = decision_.candidates[slot];
   t = CandidateTerms{};
   t.submap = submap;
-  const PlanPose target = PlanPoseOf(ctx.in.bases[submap]);
+  std::array<PlanPose, kSweepPoses> goal;
+  const std::size_t n = SweepGoal(ctx.in, submap, goal);
+  from = std::min(from, n - 1);
   int tree_edges = 0;
-  if (!ctx.planner.RevisitPath(target, ctx.cc, scratch_, &tree_edges).ok()) {
+  if (!ctx.planner
+           .RevisitPath(std::span<const PlanPose>(goal.data() + from, n - from), ctx.cc, scratch_,
+                        &tree_edges)
+           .ok()) {
     // No collision-free path along the tree (or one too long to hold): a failed candidate.
     CoolDown(submap, ctx.in.submaps);
     return Status::Ok();
@@ -257,6 +282,7 @@ void Policy::Revisit(std::size_t slot) noexcept {
   if (!d.continuing) {
     target_ = static_cast<std::int32_t>(t.submap);
     target_closed_ = false;
+    sweep_next_ = 0;
     ++revisits_;
   }
 }
@@ -267,6 +293,7 @@ void Policy::EndRevisit(std::uint32_t submaps, std::string_view why) noexcept {
   CoolDown(static_cast<std::uint32_t>(target_), submaps);
   target_ = -1;
   target_closed_ = false;
+  sweep_next_ = 0;
 }
 
 Status Policy::Candidates(Context& ctx) {
@@ -407,18 +434,29 @@ Result<const Decision*> Policy::Decide(const DecisionInputs& in, planning::NbvPl
   if (target_ >= 0) {
     const auto target = static_cast<std::uint32_t>(target_);
     std::string_view end;
+    std::array<PlanPose, kSweepPoses> goal;
+    const std::size_t n = target < in.bases.size() ? SweepGoal(in, target, goal) : 0;
+    // Progress along the sweep: the furthest of its poses not yet passed that the vehicle is at.
+    for (std::size_t j = n; j > sweep_next_; --j) {
+      if ((in.current.position - goal[j - 1].position).norm() <= options_.reached_m &&
+          std::fabs(geometry::WrapAngle(in.current.yaw_rad - goal[j - 1].yaw_rad)) <=
+              options_.reached_rad) {
+        sweep_next_ = j;
+        break;
+      }
+    }
     if (target_closed_) {
       end = "loop_closure";
     } else if (target >= in.bases.size()) {
       end = "target_unknown";
-    } else if ((in.current.position - in.bases[target].t).norm() <= options_.reached_m) {
-      end = "target_reached";
+    } else if (sweep_next_ >= n) {
+      end = "target_reached";  // the sweep flown again (without one: the base pose reached)
     } else if (!over) {
       end = "u_r_below_threshold";
     } else {
       EnsureRooted(ctx);
       d.candidate_count = 1;
-      GLOSSY_RETURN_IF_ERROR(Evaluate(ctx, target, 0));
+      GLOSSY_RETURN_IF_ERROR(Evaluate(ctx, target, 0, sweep_next_));
       if (d.candidates[0].reachable) {
         (void)Score();
         d.continuing = true;

@@ -88,6 +88,9 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
   for (const Eigen::Vector3f& q : tp) c += q.cast<double>();
   c /= static_cast<double>(tp.size());
   r.centre = c;
+  double radius2 = 0;
+  for (const Eigen::Vector3f& q : tp) radius2 += (q.cast<double>() - c).squaredNorm();
+  r.radius = std::sqrt(radius2 / static_cast<double>(tp.size()));
   double prev_mse = -1;
 
   // One pass over the source: accumulate the linear system of the current iteration.
@@ -233,7 +236,8 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
   r.information = r.hessian / sigma2;
   // Sliding along a surface is invisible to the point-to-point Hessian (it holds the pairs
   // fixed), so the degeneracy test uses the point-to-plane one whenever normals are given.
-  Eigen::SelfAdjointEigenSolver<Mat6> eig(target_normals.empty() ? pass.H : pass.H_plane);
+  r.degeneracy_hessian = target_normals.empty() ? pass.H : pass.H_plane;
+  Eigen::SelfAdjointEigenSolver<Mat6> eig(r.degeneracy_hessian);
   r.eigenvalues = eig.eigenvalues();
   const double lmax = r.eigenvalues[5];
   r.degenerate = pass.used < static_cast<std::size_t>(o.min_correspondences) || !(lmax > 0) ||

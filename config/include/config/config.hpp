@@ -108,7 +108,8 @@ struct PolicyConfig {
   double alpha = 0;          ///< Eq. 6 weighting α (0.6).
   std::uint64_t exclude_recent_submaps = 0;    ///< The newest submaps are never candidates.
   std::uint64_t revisit_cooldown_submaps = 0;  ///< A submap revisited or failed is skipped so long.
-  double revisit_reached_m = 0;  ///< A revisit ends when the vehicle is this close to its target.
+  double revisit_reached_m = 0;                ///< A revisit's sweep pose is reached this close …
+  double revisit_reached_deg = 0;  ///< … and with its heading within this many degrees.
 };
 
 /// features: normals, Harris3D and SHOT of a submap's cloud (Section III-A).

@@ -35,10 +35,6 @@ NoiseModel Calibrate(const config::Vec3& xyh_variance, const config::Vec3& zpr_v
     // One step per submap carries all of Ψ: dead reckoning is exact within a submap, as the
     // paper's simulation assumes ("within a submap, there is limited local odometry drift").
     n.steps_every_scans = scans_per_submap;
-    // Two DVL periods in whole scans (rounded up), at least one, and inside a submap.
-    const double periods = 2.0 * scans_per_submap / (dvl_rate_hz * T);
-    n.dvl_step_lead_scans = static_cast<std::uint32_t>(
-        std::clamp(std::ceil(periods - 1e-9), 1.0, std::max(1.0, scans_per_submap - 1.0)));
     n.dvl_step_sigma_mps = std::sqrt(psi_xy) * dvl_rate_hz;
     n.yaw_step_sigma_rad = std::sqrt((1.0 - yaw_white_fraction) * psi_h);
   } else {
@@ -331,10 +327,10 @@ void SimHal::Step() noexcept {
     d.vx_mps = v_body.x() + dvl_bias_.x() + nz.dvl_white_sigma_mps * Gauss();
     d.vy_mps = v_body.y() + dvl_bias_.y() + nz.dvl_white_sigma_mps * Gauss();
     d.vz_mps = v_body.z() + dvl_bias_.z() + nz.dvl_white_sigma_mps * Gauss();
-    if (dvl_step_due_) {  // integrated over one DVL period: a step of σ_v / f_dvl
+    const bool step = dvl_step_due_;
+    if (step) {  // integrated over one DVL period: a step of σ_v / f_dvl
       d.vx_mps += nz.dvl_step_sigma_mps * Gauss();
       d.vy_mps += nz.dvl_step_sigma_mps * Gauss();
-      dvl_step_due_ = false;
     }
     RayHit hit;
     ++rays_;
@@ -346,7 +342,12 @@ void SimHal::Step() noexcept {
       d.vx_mps = d.vy_mps = d.vz_mps = 0;
     }
     d.stamp_us = Ordered(stamp, options_.dvl_period_us, d.seq);
-    if (Active(Kind::kDvlDropout) == nullptr) Send(d);
+    if (Active(Kind::kDvlDropout) == nullptr) {
+      Send(d);
+      // Dead reckoning integrates only locked velocities: a step on a sample without lock (or one
+      // not sent) would be lost, so it waits for the next locked one.
+      if (step && d.bottom_lock) dvl_step_due_ = false;
+    }
   }
   if (time_us_ % options_.attitude_period_us == 0) {
     const double dts = static_cast<double>(options_.attitude_period_us) * 1e-6;
@@ -425,8 +426,7 @@ void SimHal::Step() noexcept {
     if (nz.steps_every_scans > 0 && sent(hal::Stream::kDvl) && sent(hal::Stream::kAttitude) &&
         sent(hal::Stream::kDepth)) {
       const std::uint32_t next = ++scans_since_ready_ % nz.steps_every_scans;  // next's index
-      if (next == 0) yaw_step_due_ = true;  // this was the submap's last scan
-      if (next == nz.steps_every_scans - nz.dvl_step_lead_scans) dvl_step_due_ = true;
+      if (next == 0) yaw_step_due_ = dvl_step_due_ = true;  // this was the submap's last scan
     }
   }
   if (time_us_ % options_.status_period_us == 0) {

@@ -140,6 +140,7 @@ struct World {
   alloc::Arena index_arena;
   saliency::GlossyIndex index;
   std::vector<geometry::Pose3> bases;
+  std::vector<Sweep> sweeps;  // empty, or one per base
   PlanPose current{{0, 0, 1.5}, 0.2};
   slam::Mat6 sigma_r = slam::Mat6::Zero();
   explicit World(const std::vector<std::vector<std::uint32_t>>& words =
@@ -169,6 +170,7 @@ struct World {
     in.sigma_r = sigma_r;
     in.u_r = u_r;
     in.bases = bases;
+    in.sweeps = sweeps;
     in.index = &index;
     return in;
   }
@@ -692,6 +694,66 @@ TEST(PolicyLifecycle, ContinueReachedLoopClosureUrDropAndBlocked) {
   for (std::size_t k = 0; k < d8.candidate_count; ++k) EXPECT_NE(d8.candidates[k].submap, t4);
 }
 
+// A revisit flies the target's sweep (first scan pose → base → closing scan pose) and ends when
+// its last pose is reached in position and heading; a sweep pose reached with another heading
+// does not count, and a continued revisit flies only the rest of the sweep.
+TEST(PolicyLifecycle, ARevisitFliesTheTargetsSweepAndEndsAtItsEnd) {
+  World w;
+  const PolicyOptions o = TestOptions();
+  TestPolicy tp(o);
+  Policy& p = tp.policy;
+  // In the base frame; the turn (±0.6 rad) keeps the poses apart in heading, as reached_m
+  // (0.75 m) would not in position.
+  const Sweep sweep{Base(-0.3, -0.1, 0, -0.6), Base(0.3, 0.1, 0, 0.6)};
+  const auto sync = [&] { w.sweeps.assign(w.bases.size(), sweep); };
+  const auto close_here = [&](std::uint32_t word) {
+    w.Close(Base(w.current.position.x(), w.current.position.y(), w.current.position.z(),
+                 w.current.yaw_rad),
+            {word});
+    sync();
+  };
+  sync();
+  const Decision& d1 = w.Decide(p, 2.0);
+  ASSERT_EQ(d1.action, Action::kRevisit);
+  const auto t = d1.candidates[static_cast<std::size_t>(d1.chosen)].submap;
+  const geometry::Pose3 b = w.bases[t];
+  const PlanPose first = PlanPoseOf(b * sweep.first_in_base), base = PlanPoseOf(b),
+                 last = PlanPoseOf(b * sweep.last_in_base);
+  ASSERT_GE(d1.path.size(), 4U);
+  const std::size_t n = d1.path.size();
+  EXPECT_TRUE(SamePose(d1.path[n - 3], first));
+  EXPECT_TRUE(SamePose(d1.path[n - 2], base));
+  EXPECT_TRUE(SamePose(d1.path[n - 1], last));
+
+  // At the sweep's first position but facing away: not reached, the whole sweep again.
+  w.current = {first.position, first.yaw_rad + 90 * kDeg};
+  close_here(6);
+  const Decision& d2 = w.Decide(p, 2.0);
+  ASSERT_TRUE(d2.continuing);
+  ASSERT_GE(d2.path.size(), 3U);
+  EXPECT_TRUE(SamePose(d2.path[d2.path.size() - 3], first));
+
+  // At the base pose (0.2 m off, the heading 10° off): only base → last are left.
+  w.current = {base.position + Eigen::Vector3d(0.2, 0, 0), base.yaw_rad + 10 * kDeg};
+  close_here(7);
+  const Decision& d3 = w.Decide(p, 2.0);
+  ASSERT_TRUE(d3.continuing);
+  EXPECT_EQ(d3.candidates[0].submap, t);
+  ASSERT_GE(d3.path.size(), 2U);
+  EXPECT_TRUE(SamePose(d3.path.back(), last));
+  for (const PlanPose& q : d3.path) EXPECT_FALSE(SamePose(q, first));
+
+  // At the last pose's position facing away: still under way; facing it: the sweep is flown.
+  w.current = {last.position, last.yaw_rad - 90 * kDeg};
+  close_here(0);
+  EXPECT_TRUE(w.Decide(p, 2.0).continuing);
+  w.current = last;
+  close_here(1);
+  const Decision& d5 = w.Decide(p, 2.0);
+  EXPECT_EQ(d5.ended, static_cast<std::int32_t>(t));
+  EXPECT_EQ(d5.ended_reason, "target_reached");
+}
+
 // Decide allocates nothing of its own. Revisit decisions along the cached tree (free edges)
 // allocate nothing at all; a decision that calls NbvPlanner::Plan allocates exactly what the
 // same Plan call allocates on a twin planner (FCL's contact list on blocked samples).
@@ -840,13 +902,14 @@ TEST(Policy, OptionsFromTheDefaultConfiguration) {
   EXPECT_EQ(o.exclude_recent, 2U);
   EXPECT_EQ(o.cooldown_submaps, 5U);
   EXPECT_EQ(o.reached_m, 0.75);
+  EXPECT_DOUBLE_EQ(o.reached_rad, 20 * kDeg);
   EXPECT_EQ(o.virtual_odometry.odometry_xyh_variance, slam::Vec3(4.14e-3, 4.14e-3, 2.7e-5));
   EXPECT_EQ(o.virtual_odometry.absolute_zpr_variance, slam::Vec3(1e-5, 1e-8, 1e-8));
   EXPECT_EQ(o.virtual_odometry.virtual_velocity_mps, 0.5);
   EXPECT_DOUBLE_EQ(o.virtual_odometry.reference_duration_s, 100.0 / 10.0);
   EXPECT_EQ(o.max_submaps, 200U);
   EXPECT_EQ(o.max_path, static_cast<std::size_t>(hal::kMaxWaypoints));
-  EXPECT_EQ(o.max_revisit_path, 2001U);
+  EXPECT_EQ(o.max_revisit_path, 2000U + kSweepPoses);
   EXPECT_EQ(o.seed, 1U);
   std::vector<std::byte> memory(Policy::RequiredBytes(o));
   alloc::Arena arena(memory);

@@ -25,9 +25,12 @@ void CheckWithin20Percent(const char* what, double measured, double expected) {
 
 // Flies 1000 submaps of alternating lawnmower and perimeter surveys under `drift` and
 // dead-reckons them; submaps are runs of scans_per_submap scans from the first one dead
-// reckoning can place, as the pipeline makes them. Returns the variance of the within-submap
-// x/y drift (base scan to middle scan, per axis) through `mid_xy_variance`.
-void CheckCalibration(config::SimDrift drift, double* mid_xy_variance) {
+// reckoning can place, as the pipeline makes them. Ψ is measured between consecutive base
+// (middle) scans, the default slam.submap_anchor. The per-submap DVL step reaches dead reckoning
+// during a submap's first two scans (docs/hal.md), so within-submap drift is measured from its
+// third scan: to the middle scan (`mid_xy_variance`) and to the last one (`tail_xy_variance`),
+// per axis.
+void CheckCalibration(config::SimDrift drift, double* mid_xy_variance, double* tail_xy_variance) {
   config::Config c = glossy::testing::DefaultConfig();
   c.hal.sim.drift_model = drift;
   SimOptions o = SimOptionsFromConfig(c);
@@ -38,6 +41,7 @@ void CheckCalibration(config::SimDrift drift, double* mid_xy_variance) {
   hal::CommandSink& commands = sim;
   hal::SensorSource& sensors = sim;
   const std::uint32_t scans_per_submap = static_cast<std::uint32_t>(c.capacities.scans_per_submap);
+  const std::uint32_t first = 2, middle = scans_per_submap / 2, last = scans_per_submap - 1;
   hal::Trajectory perimeter, lawnmower;
   ASSERT_TRUE(MakeSurvey("perimeter", glossy::testing::TankWorld(), 0.3, perimeter).ok());
   ASSERT_TRUE(MakeSurvey("lawnmower", glossy::testing::TankWorld(), 0.3, lawnmower).ok());
@@ -45,9 +49,10 @@ void CheckCalibration(config::SimDrift drift, double* mid_xy_variance) {
   constexpr int kSubmaps = 1000;
   nav::DeadReckoning dr(glossy::testing::TankWorld().start_position.x(),
                         glossy::testing::TankWorld().start_position.y());
-  std::vector<Eigen::Vector3d> xyh_err, zpr_err, mid_err;
-  geometry::Pose3 prev_est, prev_true;
-  bool have_prev = false;
+  std::vector<Eigen::Vector3d> xyh_err, zpr_err, mid_err, tail_err;
+  geometry::Pose3 prev_est, prev_true;    // the previous base scan
+  geometry::Pose3 first_est, first_true;  // this submap's third scan
+  bool have_prev = false, have_first = false;
   std::uint32_t trajectories = 0;
   std::uint32_t placed = 0;  // scans dead reckoning could place
   hal::SensorSample s;
@@ -63,23 +68,32 @@ void CheckCalibration(config::SimDrift drift, double* mid_xy_variance) {
     const auto* scan = std::get_if<hal::SonarScan>(&s);
     if (scan == nullptr || !dr.Ready()) continue;
     const std::uint32_t index = placed++ % scans_per_submap;
-    if (index != 0 && index != scans_per_submap / 2) continue;
+    if (index != first && index != middle && index != last) continue;
     ASSERT_EQ(truth.Scan().seq, scan->seq);
     const geometry::Pose3 est = dr.Pose3At(scan->stamp_us);
     const geometry::Pose3 tru = hal::ToPose3(truth.Scan().vehicle);
-    if (index != 0) {  // the middle scan: drift since this submap's first scan
-      if (have_prev) {
-        mid_err.push_back(geometry::RelativeXYH(prev_est, est) -
-                          geometry::RelativeXYH(prev_true, tru));
-      }
+    const auto drift_since = [&](const geometry::Pose3& from_est,
+                                 const geometry::Pose3& from_true) {
+      Eigen::Vector3d e =
+          geometry::RelativeXYH(from_est, est) - geometry::RelativeXYH(from_true, tru);
+      e.z() = geometry::WrapAngle(e.z());
+      return e;
+    };
+    if (index == first) {
+      first_est = est;
+      first_true = tru;
+      have_first = true;
       continue;
     }
+    if (index == last) {
+      if (have_first) tail_err.push_back(drift_since(first_est, first_true));
+      continue;
+    }
+    // The middle (base) scan.
+    if (have_first) mid_err.push_back(drift_since(first_est, first_true));
     zpr_err.push_back(geometry::AbsoluteZPR(est) - geometry::AbsoluteZPR(tru));
     if (have_prev) {
-      Eigen::Vector3d e =
-          geometry::RelativeXYH(prev_est, est) - geometry::RelativeXYH(prev_true, tru);
-      e.z() = geometry::WrapAngle(e.z());
-      xyh_err.push_back(e);
+      xyh_err.push_back(drift_since(prev_est, prev_true));
       travelled += (tru.t - prev_true.t).head<2>().norm();
     }
     prev_est = est;
@@ -99,6 +113,7 @@ void CheckCalibration(config::SimDrift drift, double* mid_xy_variance) {
   const Eigen::Matrix3d psi = covariance(xyh_err);
   const Eigen::Matrix3d phi = covariance(zpr_err);
   const Eigen::Matrix3d mid = covariance(mid_err);
+  const Eigen::Matrix3d tail = covariance(tail_err);
   CheckWithin20Percent("Psi x", psi(0, 0), c.slam.odometry_xyh_variance[0]);
   CheckWithin20Percent("Psi y", psi(1, 1), c.slam.odometry_xyh_variance[1]);
   CheckWithin20Percent("Psi heading", psi(2, 2), c.slam.odometry_xyh_variance[2]);
@@ -108,33 +123,37 @@ void CheckCalibration(config::SimDrift drift, double* mid_xy_variance) {
   // Off-diagonal terms are small (the model is diagonal, as Ψ and Φ are).
   EXPECT_LT(std::fabs(psi(0, 1)) / std::sqrt(psi(0, 0) * psi(1, 1)), 0.2);
   *mid_xy_variance = 0.5 * (mid(0, 0) + mid(1, 1));
+  *tail_xy_variance = 0.5 * (tail(0, 0) + tail(1, 1));
   std::printf(
-      "%s: Psi diag %.4g %.4g %.4g (Table III %.4g %.4g %.4g), within-submap drift to "
-      "the middle scan %.3g m^2 %.3g rad^2\n",
+      "%s: Psi diag %.4g %.4g %.4g (Table III %.4g %.4g %.4g), within-submap drift from the "
+      "third scan to the middle %.3g m^2 %.3g rad^2, to the last %.3g m^2\n",
       drift == config::SimDrift::kPerSubmap ? "per_submap" : "continuous", psi(0, 0), psi(1, 1),
       psi(2, 2), c.slam.odometry_xyh_variance[0], c.slam.odometry_xyh_variance[1],
-      c.slam.odometry_xyh_variance[2], *mid_xy_variance, mid(2, 2));
+      c.slam.odometry_xyh_variance[2], *mid_xy_variance, mid(2, 2), *tail_xy_variance);
   std::printf("Phi diag %.4g %.4g %.4g (Table III %.4g %.4g %.4g)\n", phi(0, 0), phi(1, 1),
               phi(2, 2), c.slam.absolute_zpr_variance[0], c.slam.absolute_zpr_variance[1],
               c.slam.absolute_zpr_variance[2]);
 }
 
-// Continuous drift: half a submap's random walk lies between the base and the middle scan.
+// Continuous drift: the random walk runs through the submap (48 % of it from the third to the
+// middle scan, 97 % to the last).
 TEST(SimCalibration, ContinuousDriftMatchesPsiPerSubmapAndDriftsWithin) {
-  double mid = 0;
-  CheckCalibration(config::SimDrift::kContinuous, &mid);
+  double mid = 0, tail = 0;
+  CheckCalibration(config::SimDrift::kContinuous, &mid, &tail);
   const double psi = glossy::testing::DefaultConfig().slam.odometry_xyh_variance[0];
   EXPECT_GT(mid, 0.3 * psi);
   EXPECT_LT(mid, 0.7 * psi);
+  EXPECT_GT(tail, 0.7 * psi);
 }
 
 // Per-submap drift (the paper's simulation): the same Ψ between submaps, and none within one
 // beyond the AHRS's white heading noise.
 TEST(SimCalibration, PerSubmapDriftMatchesPsiPerSubmapAndHoldsWithin) {
-  double mid = 0;
-  CheckCalibration(config::SimDrift::kPerSubmap, &mid);
+  double mid = 0, tail = 0;
+  CheckCalibration(config::SimDrift::kPerSubmap, &mid, &tail);
   const double psi = glossy::testing::DefaultConfig().slam.odometry_xyh_variance[0];
   EXPECT_LT(mid, 0.01 * psi);
+  EXPECT_LT(tail, 0.01 * psi);  // the next submap's step stays out of this one's last scans
 }
 
 }  // namespace

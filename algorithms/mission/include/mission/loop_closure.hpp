@@ -87,6 +87,10 @@ struct LoopAttempt {
   /// rmse_m, inlier_ratio and inliers of ICP's first stage (the configured reach); degeneracy
   /// λ_min / λ_max, the smaller of both stages; consistency_chi2 of measured − predicted.
   double rmse_m = 0, inlier_ratio = 0, degeneracy = 0, consistency_chi2 = 0;
+  /// λ_min / λ_max of ICP's degeneracy Hessian restricted to x, y and heading (z, roll and
+  /// pitch held, as the absolute ZPR factors hold them), heading in metres at the target's
+  /// radius; the smaller of both stages. What the XYH loop factor depends on.
+  double degeneracy_xyh = 0;
   /// ū of the overlap in each cloud: mean |scan − base scan| / scans of the matched points;
   /// NaN (null in events.jsonl) when not computed: no Γ (a degenerate or non-invertible match).
   double drift_u_candidate = std::numeric_limits<double>::quiet_NaN();

@@ -346,7 +346,8 @@ class Pipeline {
   planning::NbvPlanner planner_;
   policy::Policy policy_;
   alloc::FixedVector<geometry::Pose3> bases_;
-  geometry::Pose3 correction_;  // estimated world ← dead-reckoning frame
+  alloc::FixedVector<policy::Sweep> sweeps_;  // each submap's sweep, for revisits
+  geometry::Pose3 correction_;                // estimated world ← dead-reckoning frame
   double u_r_ = 0, d_opt_ = 0;
   slam::Mat3 sigma_r_ = slam::Mat3::Zero();
   slam::Mat6 sigma_r_tangent_ = slam::Mat6::Zero();  // the newest pose's 6 × 6 marginal

@@ -104,6 +104,10 @@ class NbvPlanner {
   /// the waypoints (root first) and `tree_edges` with the tree edges reused.
   [[nodiscard]] Status RevisitPath(const PlanPose& candidate, CollisionChecker& cc,
                                    alloc::FixedVector<PlanPose>& out, int* tree_edges) noexcept;
+  /// The same to `goal`'s first pose, then through the rest of `goal` in order (a revisit that
+  /// flies a submap's sweep again); every edge collision-checked. `goal` must not be empty.
+  [[nodiscard]] Status RevisitPath(std::span<const PlanPose> goal, CollisionChecker& cc,
+                                   alloc::FixedVector<PlanPose>& out, int* tree_edges) noexcept;
 
   /// The tree (index 0 … size-1; the root is Root()).
   [[nodiscard]] std::span<const TreeNode> Nodes() const noexcept {

@@ -41,15 +41,25 @@ struct PolicyOptions {
   double alpha = 0.6;                  ///< Eq. 6.
   std::size_t exclude_recent = 2;      ///< The newest submaps are never candidates.
   std::size_t cooldown_submaps = 5;    ///< Revisited or failed: skipped for so many submaps.
-  double reached_m = 0.75;             ///< A revisit ends this close to its target.
+  double reached_m = 0.75;             ///< A sweep pose counts as reached this close …
+  double reached_rad = 0.35;  ///< … in heading as well (a revisit ends at its sweep's end).
   slam::VirtualOdometryModel virtual_odometry;
   std::size_t max_submaps = 200;  ///< capacities.max_submaps.
   std::size_t max_path = 64;      ///< Waypoints of a path (hal::kMaxWaypoints).
-  /// Poses of a whole revisit path before it is cut to max_path (capacities.rrt_max_nodes + 1:
-  /// a path along the cached tree has at most one pose per node and the candidate).
-  std::size_t max_revisit_path = 2001;
+  /// Poses of a whole revisit path before it is cut to max_path (capacities.rrt_max_nodes +
+  /// kSweepPoses: a path along the cached tree has at most one pose per node, then the sweep).
+  std::size_t max_revisit_path = 2003;
   std::uint64_t seed = 1;  ///< random_revisit's generator.
 };
+
+/// A submap's sweep, what the vehicle flew while it was built: its first and last scan poses in
+/// its base frame (the base pose is the third). A revisit flies it again, first → base → last,
+/// so that the submap built on the way back sees what the target saw (docs/policy.md).
+struct Sweep {
+  geometry::Pose3 first_in_base;
+  geometry::Pose3 last_in_base;
+};
+inline constexpr std::size_t kSweepPoses = 3;
 
 /// The options from the configuration.
 [[nodiscard]] PolicyOptions PolicyOptionsFromConfig(const config::Config& c);
@@ -57,7 +67,7 @@ struct PolicyOptions {
 /// What the vehicle does next.
 enum class Action : std::uint8_t {
   kExplore,   ///< Next-best-view: `path` is the best branch (root first).
-  kRevisit,   ///< `path` leads to the chosen candidate's base pose.
+  kRevisit,   ///< `path` leads to the chosen candidate's sweep and through it (or its base).
   kComplete,  ///< Exploration is complete (no branch worth planner.nbv_min_gain).
   kHold,      ///< No new path (the start pose is blocked in the map, or the back end is behind).
 };
@@ -105,6 +115,9 @@ struct DecisionInputs {
   slam::Mat6 sigma_r = slam::Mat6::Zero();  ///< … and its 6 × 6 tangent marginal.
   double u_r = 0;                           ///< U_r of Eq. 5.
   std::span<const geometry::Pose3> bases;   ///< Base pose estimate of every closed submap.
+  /// The sweep of every closed submap (as many as bases), or empty: a revisit then flies to the
+  /// target's base pose and ends there.
+  std::span<const Sweep> sweeps;
   const saliency::GlossyIndex* index = nullptr;
   /// Closed submaps already waiting behind this one for the back end: when it is not 0 the back
   /// end is behind, and the decision holds (kHold, "back_end_behind": no new path, the vehicle
@@ -150,7 +163,13 @@ class Policy {
   void EnsureRooted(Context& ctx);
   // GETREVISITTRAJECTORY, PROPAGATEVIRTUALODOM and GETSENSORINFOGAIN for `submap` into
   // decision_.candidates[slot]; an unreachable one enters the cool-down.
-  [[nodiscard]] Status Evaluate(Context& ctx, std::uint32_t submap, std::size_t slot);
+  // The path goes through the target's sweep from pose `from` on (SweepGoal).
+  [[nodiscard]] Status Evaluate(Context& ctx, std::uint32_t submap, std::size_t slot,
+                                std::size_t from = 0);
+  // The poses a revisit of `submap` flies through, in the world (first, base, last; only the
+  // base without a sweep); returns how many.
+  std::size_t SweepGoal(const DecisionInputs& in, std::uint32_t submap,
+                        std::array<planning::PlanPose, kSweepPoses>& goal) const noexcept;
   // Eq. 6 and 7 over the reachable candidates; returns the index of the best, or -1.
   std::int32_t Score() noexcept;
   // Copies candidate `slot`'s stored path prefix into path_ and starts or keeps the revisit.
@@ -178,6 +197,7 @@ class Policy {
   std::uint64_t held_behind_count_ = 0;
   std::int32_t target_ = -1;    // the submap being revisited
   bool target_closed_ = false;  // OnLoopClosure(target_) since the last Decide
+  std::size_t sweep_next_ = 0;  // the target's first sweep pose not yet reached
   std::uint64_t revisits_ = 0;
   std::mt19937_64 rng_;
 };

@@ -45,6 +45,10 @@ struct IcpResult {
                                     ///< normals are given (else of `hessian`), both taken with
                                     ///< the rotation about `centre`: the degeneracy measure,
                                     ///< independent of where the clouds sit.
+  Mat6 degeneracy_hessian = Mat6::Zero();  ///< The Hessian `eigenvalues` are of, [δt; δθ] with
+                                           ///< the rotation about `centre`.
+  double radius = 0;  ///< RMS distance of the target points from `centre` (m): the lever arm
+                      ///< that puts δθ in metres when directions are compared.
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< The target's centroid (target frame).
   double fitness = 0;  ///< PCL's fitness score: mean squared distance to the nearest target point.
   double rmse = 0;     ///< Over the correspondences used in the last iteration.

@@ -27,13 +27,12 @@ struct NoiseModel {
   /// Per-submap drift (config::SimDrift::kPerSubmap): submaps are runs of `steps_every_scans`
   /// sonar scans from the first one dead reckoning can place. For each submap after the first,
   /// one DVL sample's body x and y velocity is off by one draw of σ = `dvl_step_sigma_mps`: the
-  /// first DVL sample after the scan `dvl_step_lead_scans` + 1 before the submap's first, so the
-  /// previous submap's last `dvl_step_lead_scans` scans carry the step (a known flaw, docs/hal.md:
-  /// it belongs right after the last scan). The AHRS heading error steps by one draw of
-  /// `yaw_step_sigma_rad` at the first attitude sample after the previous submap's last scan.
-  /// No drift in between. steps_every_scans 0: continuous drift only.
+  /// first locked DVL sample after the previous submap's last scan (dead reckoning extrapolates
+  /// it at once, so the submap's first one or two scans carry part of the step; docs/hal.md).
+  /// The AHRS heading error steps by one draw of `yaw_step_sigma_rad` at the first attitude
+  /// sample after the previous submap's last scan. No drift in between. steps_every_scans 0:
+  /// continuous drift only.
   std::uint32_t steps_every_scans = 0;
-  std::uint32_t dvl_step_lead_scans = 1;
   double dvl_step_sigma_mps = 0;
   double yaw_step_sigma_rad = 0;
   double roll_sigma_rad = 0, pitch_sigma_rad = 0;
