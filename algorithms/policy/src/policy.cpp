@@ -136,6 +136,7 @@ Status Policy::Init(alloc::Arena& arena, const PolicyOptions& o) {
   target_ = -1;
   target_closed_ = false;
   sweep_next_ = 0;
+  sweep_sent_ = false;
   revisits_ = 0;
   decision_ = Decision{};
   ready_ = true;
@@ -276,7 +277,8 @@ void Policy::Revisit(std::size_t slot) noexcept {
   d.chosen = static_cast<std::int32_t>(slot);
   d.action = Action::kRevisit;
   const std::size_t keep = std::min(t.path_poses, options_.max_path);
-  (void)path_.Resize(keep);  // keep <= max_path, its capacity
+  sweep_sent_ = t.path_poses <= options_.max_path;  // not cut before the sweep's end
+  (void)path_.Resize(keep);                         // keep <= max_path, its capacity
   std::copy_n(candidate_paths_.begin() + static_cast<std::ptrdiff_t>(slot * options_.max_path),
               keep, path_.data());
   if (!d.continuing) {
@@ -294,6 +296,7 @@ void Policy::EndRevisit(std::uint32_t submaps, std::string_view why) noexcept {
   target_ = -1;
   target_closed_ = false;
   sweep_next_ = 0;
+  sweep_sent_ = false;
 }
 
 Status Policy::Candidates(Context& ctx) {
@@ -436,8 +439,10 @@ Result<const Decision*> Policy::Decide(const DecisionInputs& in, planning::NbvPl
     std::string_view end;
     std::array<PlanPose, kSweepPoses> goal;
     const std::size_t n = target < in.bases.size() ? SweepGoal(in, target, goal) : 0;
-    // Progress along the sweep: the furthest of its poses not yet passed that the vehicle is at.
-    for (std::size_t j = n; j > sweep_next_; --j) {
+    // Progress along the sweep, once the last decision sent the vehicle through all of it (its
+    // poses are often closer together than reached_m, so the vehicle is near all of them when
+    // it is near one): the furthest not yet passed that the vehicle is at.
+    for (std::size_t j = sweep_sent_ ? n : 0; j > sweep_next_; --j) {
       if ((in.current.position - goal[j - 1].position).norm() <= options_.reached_m &&
           std::fabs(geometry::WrapAngle(in.current.yaw_rad - goal[j - 1].yaw_rad)) <=
               options_.reached_rad) {

@@ -327,7 +327,9 @@ void SimHal::Step() noexcept {
     d.vx_mps = v_body.x() + dvl_bias_.x() + nz.dvl_white_sigma_mps * Gauss();
     d.vy_mps = v_body.y() + dvl_bias_.y() + nz.dvl_white_sigma_mps * Gauss();
     d.vz_mps = v_body.z() + dvl_bias_.z() + nz.dvl_white_sigma_mps * Gauss();
-    const bool step = dvl_step_due_;
+    // Only after a locked sample one period earlier: dead reckoning integrates by trapezoid
+    // from the previous sample, and after a gap a step would be multiplied by its length.
+    const bool step = dvl_step_due_ && dvl_previous_locked_;
     if (step) {  // integrated over one DVL period: a step of σ_v / f_dvl
       d.vx_mps += nz.dvl_step_sigma_mps * Gauss();
       d.vy_mps += nz.dvl_step_sigma_mps * Gauss();
@@ -342,12 +344,12 @@ void SimHal::Step() noexcept {
       d.vx_mps = d.vy_mps = d.vz_mps = 0;
     }
     d.stamp_us = Ordered(stamp, options_.dvl_period_us, d.seq);
-    if (Active(Kind::kDvlDropout) == nullptr) {
-      Send(d);
-      // Dead reckoning integrates only locked velocities: a step on a sample without lock (or one
-      // not sent) would be lost, so it waits for the next locked one.
-      if (step && d.bottom_lock) dvl_step_due_ = false;
-    }
+    const bool sent = Active(Kind::kDvlDropout) == nullptr;
+    if (sent) Send(d);
+    // Dead reckoning integrates only locked velocities: a step on a sample without lock, or one
+    // not sent, would be lost, so it waits for the next locked one.
+    if (step && sent && d.bottom_lock) dvl_step_due_ = false;
+    dvl_previous_locked_ = sent && d.bottom_lock;
   }
   if (time_us_ % options_.attitude_period_us == 0) {
     const double dts = static_cast<double>(options_.attitude_period_us) * 1e-6;

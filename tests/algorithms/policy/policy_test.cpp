@@ -103,7 +103,7 @@ PolicyOptions TestOptions(Method method = Method::kOurs) {
   o.virtual_odometry.reference_duration_s = 10;
   o.max_submaps = 32;
   o.max_path = static_cast<std::size_t>(hal::kMaxWaypoints);
-  o.max_revisit_path = 2001;
+  o.max_revisit_path = 2000 + kSweepPoses;
   o.seed = 1;
   return o;
 }
@@ -726,7 +726,7 @@ TEST(PolicyLifecycle, ARevisitFliesTheTargetsSweepAndEndsAtItsEnd) {
   EXPECT_TRUE(SamePose(d1.path[n - 1], last));
 
   // At the sweep's first position but facing away: not reached, the whole sweep again.
-  w.current = {first.position, first.yaw_rad + 90 * kDeg};
+  w.current = {first.position, first.yaw_rad - 90 * kDeg};
   close_here(6);
   const Decision& d2 = w.Decide(p, 2.0);
   ASSERT_TRUE(d2.continuing);

@@ -157,4 +157,34 @@ TEST(SimCalibration, PerSubmapDriftMatchesPsiPerSubmapAndHoldsWithin) {
 }
 
 }  // namespace
+// A DVL dropout across a submap's end: the step waits for a locked sample that follows another
+// one period before (dead reckoning integrates a sample by trapezoid from the one before it, so
+// a step on the first sample after the 20 s gap would count about 100 times). The vehicle
+// hovers; dead reckoning's error after 6 submaps is that of 5 steps of √Ψ_xy per axis.
+TEST(SimCalibration, PerSubmapStepAfterADvlDropoutIsNotMultipliedByTheGap) {
+  config::Config c = glossy::testing::DefaultConfig();
+  c.hal.sim.faults = "dvl_dropout:5:20";
+  SimOptions o = SimOptionsFromConfig(c);
+  ASSERT_EQ(o.faults.count, 1U);
+  o.seed = 7;
+  SimHal sim(glossy::testing::TankWorld(), o);
+  hal::LatestTruth truth;
+  sim.SetTruthSink(&truth);
+  hal::SensorSource& sensors = sim;
+  nav::DeadReckoning dr(glossy::testing::TankWorld().start_position.x(),
+                        glossy::testing::TankWorld().start_position.y());
+  hal::SensorSample s;
+  std::int64_t stamp = 0;
+  while (stamp < 61'000'000) {
+    ASSERT_EQ(sensors.Next(s, 0).outcome, hal::NextOutcome::kSample);
+    dr.OnSample(s);
+    std::visit([&](const auto& m) { stamp = std::max(stamp, m.stamp_us); }, s);
+  }
+  const hal::PoseXyzRpy est = dr.PoseAt(truth.Pose().stamp_us);
+  const hal::PoseXyzRpy& tru = truth.Pose().pose;
+  const Eigen::Vector2d error(est.x_m - tru.x_m, est.y_m - tru.y_m);
+  const double sigma = std::sqrt(5 * c.slam.odometry_xyh_variance[0]);  // per axis
+  EXPECT_LT(error.norm(), 4 * sigma) << error.transpose();
+}
+
 }  // namespace glossy::hal::sim

@@ -53,12 +53,13 @@ struct PolicyOptions {
 };
 
 /// A submap's sweep, what the vehicle flew while it was built: its first and last scan poses in
-/// its base frame (the base pose is the third). A revisit flies it again, first → base → last,
+/// its base frame (the base pose is between them). A revisit flies it again, first → base → last,
 /// so that the submap built on the way back sees what the target saw (docs/policy.md).
 struct Sweep {
   geometry::Pose3 first_in_base;
   geometry::Pose3 last_in_base;
 };
+/// Poses a revisit flies through at its end: the sweep's first, the base, the sweep's last.
 inline constexpr std::size_t kSweepPoses = 3;
 
 /// The options from the configuration.
@@ -198,6 +199,7 @@ class Policy {
   std::int32_t target_ = -1;    // the submap being revisited
   bool target_closed_ = false;  // OnLoopClosure(target_) since the last Decide
   std::size_t sweep_next_ = 0;  // the target's first sweep pose not yet reached
+  bool sweep_sent_ = false;     // the last revisit path went through the rest of the sweep
   std::uint64_t revisits_ = 0;
   std::mt19937_64 rng_;
 };

@@ -149,6 +149,7 @@ class SimHal final : public hal::SensorSource, public hal::CommandSink {
   std::uint32_t scans_since_ready_ = 0;
   std::array<bool, hal::kStreamCount> sent_{};
   bool dvl_step_due_ = false;
+  bool dvl_previous_locked_ = false;  // the last DVL period sent a sample with bottom lock
   bool yaw_step_due_ = false;
   std::int64_t time_us_ = 0;
   std::array<std::uint32_t, hal::kStreamCount> seq_{};
