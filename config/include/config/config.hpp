@@ -137,8 +137,8 @@ struct LoopClosureConfig {
   /// Γ gains drift_scale × Ψ × (ū_c + ū_q), ū where in its submap (in submap durations from
   /// the base scan) a cloud's overlap was seen: dead reckoning drifts inside a submap and no
   /// rigid fit removes that distortion (docs/loop-closures.md §10). 0: no drift term (the
-  /// default: the simulator's per-submap drift leaves none inside a submap but on its last
-  /// 4 scans, §11 and docs/hal.md).
+  /// default: the simulator's per-submap drift leaves none inside a submap but part of a step
+  /// on its first one or two scans, §11 and docs/hal.md).
   double drift_scale = 0;
   double normal_radius_m = 0;  ///< Target normals for point-to-plane ICP and degeneracy.
 };
