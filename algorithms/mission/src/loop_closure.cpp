@@ -131,6 +131,10 @@ LoopClosureOptions LoopClosureOptionsFromConfig(const config::Config& c) {
   o.icp.max_correspondence_m = static_cast<float>(l.icp_max_correspondence_m);
   o.icp.max_iterations = static_cast<int>(l.icp_max_iterations);
   o.icp.degeneracy_ratio = l.degeneracy_ratio;
+  // A closure measures x, y and heading; depth, roll and pitch have absolute factors. ICP holds
+  // them at the graph's prediction (Attempt sets the vertical), so that a match of walls
+  // without the floor is not refused as degenerate in depth.
+  o.icp.solve_xyh = true;
   o.min_inliers = static_cast<std::size_t>(l.min_inliers);
   o.min_inlier_ratio = l.min_inlier_ratio;
   o.max_rmse_m = l.max_rmse_m;
@@ -475,20 +479,20 @@ Result<LoopAttempt> LoopCloser::Attempt(std::uint32_t query, const Scored& candi
   GLOSSY_RETURN_IF_ERROR(target_.SetPoints(clouds[c].points));
   GLOSSY_RETURN_IF_ERROR(target_.ComputeNormals(options_.normal_radius_m, clouds[c].viewpoint));
   const std::span<const Eigen::Vector3f> source = clouds[query].points;
+  registration::IcpOptions icp_options = options_.icp;
+  icp_options.up = x_c.R.transpose() * Vec3::UnitZ();  // the world's vertical in c's frame
   Result<registration::IcpResult> icp =
-      registration::Align(source, target_.tree(), target_.normals(), ToMatrix(T_cq), options_.icp);
+      registration::Align(source, target_.tree(), target_.normals(), ToMatrix(T_cq), icp_options);
   if (!icp.ok()) return icp.status();
   const registration::IcpResult& coarse = *icp;
-  auto ratio = [](const registration::IcpResult& x) {
-    return x.eigenvalues[5] > 0 ? x.eigenvalues[0] / x.eigenvalues[5] : 0.0;
-  };
+  auto ratio = [](const registration::IcpResult& x) { return x.solved_ratio; };
   // Refinement from the converged result with the reach cut to 3 RMSE (in [r/10, r]): pairs
   // within the configured reach that are not true correspondences (parts only one cloud saw)
   // bias the first alignment (0.3° in yaw on the tank); 3σ of its residuals keeps the true ones.
   registration::IcpResult fine = coarse;
   const bool refined = coarse.converged && !coarse.degenerate;
   if (refined) {
-    registration::IcpOptions refine = options_.icp;
+    registration::IcpOptions refine = icp_options;
     const double reach = static_cast<double>(options_.icp.max_correspondence_m);
     refine.max_correspondence_m =
         static_cast<float>(std::clamp(3.0 * coarse.rmse, 0.1 * reach, reach));
@@ -522,9 +526,22 @@ Result<LoopAttempt> LoopCloser::Attempt(std::uint32_t query, const Scored& candi
   // [t_T]× δθ), δφ = R_Tᵀ δθ; then through the XYH Jacobian of L with respect to x_b.
   bool have_gamma = false;
   if (!degenerate) {
+    // With solve_xyh, the covariance of the solved motions P (XyhBasis): P (Pᵀ I P)⁻¹ Pᵀ, the
+    // held ones certain. P spans the same motions about c's origin as about the centroid
+    // (A⁻¹ P = P·[I, [c]×·up; 0, 1] in its columns: c × up is horizontal).
+    const Eigen::Matrix<double, 6, 3> P = registration::XyhBasis(icp_options.up);
+    const Mat3 Ir = P.transpose() * r.information * P;
     Eigen::LDLT<Mat6> ldlt(r.information);
-    if (ldlt.info() == Eigen::Success && ldlt.isPositive() && (ldlt.vectorD().array() > 0).all()) {
-      const Mat6 C = ldlt.solve(Mat6::Identity());
+    Eigen::LDLT<Mat3> ldlt_r(Ir);
+    const bool ok = options_.icp.solve_xyh
+                        ? ldlt_r.info() == Eigen::Success && ldlt_r.isPositive() &&
+                              (ldlt_r.vectorD().array() > 0).all()
+                        : ldlt.info() == Eigen::Success && ldlt.isPositive() &&
+                              (ldlt.vectorD().array() > 0).all();
+    if (ok) {
+      const Mat6 C = options_.icp.solve_xyh
+                         ? Mat6(P * ldlt_r.solve(Mat3::Identity()) * P.transpose())
+                         : Mat6(ldlt.solve(Mat6::Identity()));
       Mat6 K = Mat6::Zero();
       K.topLeftCorner<3, 3>() = x_c.R;
       K.topRightCorner<3, 3>() = -x_c.R * geometry::Hat(T.t);

@@ -14,6 +14,9 @@ namespace {
 using planning::PlanPose;
 
 constexpr std::size_t kSlack = 64;  // alignment padding per arena allocation
+// Decisions of one revisit that may stop its path at the sweep's first pose: after them a
+// vehicle that did not get there (an estimate off, a surface in the way) flies the whole path.
+constexpr std::size_t kWaitDecisions = 2;
 
 // Uniform integer in [0, n), n > 0, by rejection (the same on every standard library, unlike
 // std::uniform_int_distribution).
@@ -30,6 +33,17 @@ std::uint64_t UniformIndex(std::mt19937_64& rng, std::uint64_t n) noexcept {
 // roll = pitch = 0).
 PlanPose PlanPoseOf(const geometry::Pose3& base) noexcept {
   return {base.t, geometry::ToEulerZYX(base.R).yaw_rad};
+}
+
+// Whether the vehicle is at a pose: within reached_m and reached_rad of it.
+bool At(const PlanPose& vehicle, const PlanPose& pose, const PolicyOptions& o) noexcept {
+  return (vehicle.position - pose.position).norm() <= o.reached_m &&
+         std::fabs(geometry::WrapAngle(vehicle.yaw_rad - pose.yaw_rad)) <= o.reached_rad;
+}
+
+bool SamePose(const PlanPose& a, const PlanPose& b) noexcept {
+  return (a.position - b.position).norm() <= 1e-6 &&
+         std::fabs(geometry::WrapAngle(a.yaw_rad - b.yaw_rad)) <= 1e-6;
 }
 
 // Whether one candidate beats another: higher P_k, then higher S_s, then the older submap.
@@ -136,7 +150,7 @@ Status Policy::Init(alloc::Arena& arena, const PolicyOptions& o) {
   target_ = -1;
   target_closed_ = false;
   sweep_next_ = 0;
-  sweep_sent_ = false;
+  sweep_sent_ = 0;
   revisits_ = 0;
   decision_ = Decision{};
   ready_ = true;
@@ -212,14 +226,45 @@ Status Policy::Evaluate(Context& ctx, std::uint32_t submap, std::size_t slot, st
   std::array<PlanPose, kSweepPoses> goal;
   const std::size_t n = SweepGoal(ctx.in, submap, goal);
   from = std::min(from, n - 1);
+  const PlanPose& now = ctx.in.current;
+  // On the sweep (at the pose before `from`, or at its first one): straight through the rest,
+  // as the target's submap was flown, when that is free.
+  bool direct = false;
+  const bool on_sweep = from > 0 ? At(now, goal[from - 1], options_) : At(now, goal[0], options_);
+  if (on_sweep && scratch_.capacity() >= 1 + n - from) {
+    scratch_.Clear();
+    (void)scratch_.PushBack(now);
+    for (std::size_t j = from; j < n; ++j) {
+      if (!SamePose(goal[j], scratch_[scratch_.size() - 1])) (void)scratch_.PushBack(goal[j]);
+    }
+    direct = true;
+    for (std::size_t e = 0; direct && e + 1 < scratch_.size(); ++e) {
+      direct = ctx.cc.CheckEdge(scratch_[e], scratch_[e + 1]) == planning::Blocked::kNo;
+    }
+  }
   int tree_edges = 0;
-  if (!ctx.planner
-           .RevisitPath(std::span<const PlanPose>(goal.data() + from, n - from), ctx.cc, scratch_,
-                        &tree_edges)
-           .ok()) {
+  if (!direct && !ctx.planner
+                      .RevisitPath(std::span<const PlanPose>(goal.data() + from, n - from), ctx.cc,
+                                   scratch_, &tree_edges)
+                      .ok()) {
     // No collision-free path along the tree (or one too long to hold): a failed candidate.
     CoolDown(submap, ctx.in.submaps);
     return Status::Ok();
+  }
+  // What is sent: the whole path, or while the vehicle is not yet at the sweep's first pose
+  // the path up to it (the vehicle waits there for the next submap, so that the sweep is flown
+  // again as one submap). Scored on the whole path either way.
+  send_poses_[slot] = scratch_.size();
+  send_through_[slot] = n - from;
+  if (from == 0 && n > 1 && !on_sweep && (target_ < 0 || revisit_decisions_ < kWaitDecisions)) {
+    for (std::size_t i = static_cast<std::size_t>(std::max(tree_edges, 0)); i < scratch_.size();
+         ++i) {
+      if (SamePose(scratch_[i], goal[0])) {
+        send_poses_[slot] = i + 1;
+        send_through_[slot] = 1;
+        break;
+      }
+    }
   }
   t.reachable = true;
   t.path_poses = scratch_.size();
@@ -276,17 +321,21 @@ void Policy::Revisit(std::size_t slot) noexcept {
   t.chosen = true;
   d.chosen = static_cast<std::int32_t>(slot);
   d.action = Action::kRevisit;
-  const std::size_t keep = std::min(t.path_poses, options_.max_path);
-  sweep_sent_ = t.path_poses <= options_.max_path;  // not cut before the sweep's end
-  (void)path_.Resize(keep);                         // keep <= max_path, its capacity
+  const std::size_t send = std::min(t.path_poses, send_poses_[slot]);
+  const std::size_t keep = std::min(send, options_.max_path);
+  (void)path_.Resize(keep);  // keep <= max_path, its capacity
   std::copy_n(candidate_paths_.begin() + static_cast<std::ptrdiff_t>(slot * options_.max_path),
               keep, path_.data());
   if (!d.continuing) {
     target_ = static_cast<std::int32_t>(t.submap);
     target_closed_ = false;
     sweep_next_ = 0;
+    revisit_decisions_ = 0;
     ++revisits_;
   }
+  ++revisit_decisions_;
+  // Not cut before the last sweep pose it was to go through: progress can count up to there.
+  sweep_sent_ = send <= options_.max_path ? sweep_next_ + send_through_[slot] : sweep_next_;
 }
 
 void Policy::EndRevisit(std::uint32_t submaps, std::string_view why) noexcept {
@@ -296,7 +345,7 @@ void Policy::EndRevisit(std::uint32_t submaps, std::string_view why) noexcept {
   target_ = -1;
   target_closed_ = false;
   sweep_next_ = 0;
-  sweep_sent_ = false;
+  sweep_sent_ = 0;
 }
 
 Status Policy::Candidates(Context& ctx) {
@@ -439,13 +488,11 @@ Result<const Decision*> Policy::Decide(const DecisionInputs& in, planning::NbvPl
     std::string_view end;
     std::array<PlanPose, kSweepPoses> goal;
     const std::size_t n = target < in.bases.size() ? SweepGoal(in, target, goal) : 0;
-    // Progress along the sweep, once the last decision sent the vehicle through all of it (its
-    // poses are often closer together than reached_m, so the vehicle is near all of them when
-    // it is near one): the furthest not yet passed that the vehicle is at.
-    for (std::size_t j = sweep_sent_ ? n : 0; j > sweep_next_; --j) {
-      if ((in.current.position - goal[j - 1].position).norm() <= options_.reached_m &&
-          std::fabs(geometry::WrapAngle(in.current.yaw_rad - goal[j - 1].yaw_rad)) <=
-              options_.reached_rad) {
+    // Progress along the sweep, up to the last pose the last decision sent the vehicle through
+    // (its poses are often closer together than reached_m, so the vehicle is near all of them
+    // when it is near one): the furthest not yet passed that the vehicle is at.
+    for (std::size_t j = std::min(sweep_sent_, n); j > sweep_next_; --j) {
+      if (At(in.current, goal[j - 1], options_)) {
         sweep_next_ = j;
         break;
       }

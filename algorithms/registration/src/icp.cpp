@@ -56,7 +56,27 @@ Status Validate(const IcpOptions& o) {
   }
   if (o.min_correspondences < 3)
     return bad("min_correspondences", "at least 3", o.min_correspondences);
+  if (o.solve_xyh && o.method == IcpOptions::Method::kPointToPoint) {
+    return bad("solve_xyh", "false for point-to-point", 1.0);
+  }
+  if (o.solve_xyh && !(std::abs(o.up.norm() - 1.0) < 1e-6)) {
+    return bad("up", "a unit vector (its norm)", o.up.norm());
+  }
   return Status::Ok();
+}
+
+Eigen::Matrix<double, 6, 3> XyhBasis(const Eigen::Vector3d& up) {
+  // A horizontal axis from whichever of x, y is less aligned with up, then the third by the
+  // cross product.
+  const Eigen::Vector3d seed =
+      std::abs(up.x()) < std::abs(up.y()) ? Eigen::Vector3d::UnitX() : Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d h1 = (seed - seed.dot(up) * up).normalized();
+  const Eigen::Vector3d h2 = up.cross(h1);
+  Eigen::Matrix<double, 6, 3> P = Eigen::Matrix<double, 6, 3>::Zero();
+  P.block<3, 1>(0, 0) = h1;
+  P.block<3, 1>(0, 1) = h2;
+  P.block<3, 1>(3, 2) = up;
+  return P;
 }
 
 Mat4 AbsoluteTransform(const Mat4& transform, const Eigen::Vector3d& origin) {
@@ -91,6 +111,8 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
   double radius2 = 0;
   for (const Eigen::Vector3f& q : tp) radius2 += (q.cast<double>() - c).squaredNorm();
   r.radius = std::sqrt(radius2 / static_cast<double>(tp.size()));
+  const Eigen::Matrix<double, 6, 3> xyh =
+      o.solve_xyh ? XyhBasis(o.up) : Eigen::Matrix<double, 6, 3>::Zero();
   double prev_mse = -1;
 
   // One pass over the source: accumulate the linear system of the current iteration.
@@ -176,8 +198,14 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
     if (plane) {
       // Gauss-Newton step, halved until the point-to-plane error does not grow (at most 5
       // times): a full step from a poor start can overshoot and lose the overlap.
-      Eigen::LDLT<Mat6> ldlt(pass.H);
-      Vec6 x = -ldlt.solve(pass.g);
+      Vec6 x;
+      if (o.solve_xyh) {
+        // The step within the allowed motions: x = P y, (Pᵀ H P) y = −Pᵀ g.
+        const Eigen::Matrix3d Hr = xyh.transpose() * pass.H * xyh;
+        x = -xyh * Eigen::LDLT<Eigen::Matrix3d>(Hr).solve(xyh.transpose() * pass.g);
+      } else {
+        x = -Eigen::LDLT<Mat6>(pass.H).solve(pass.g);
+      }
       const double full_step = x.norm();
       const double current = pass.sse / static_cast<double>(pass.used);
       bool accepted = false;
@@ -239,9 +267,18 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
   r.degeneracy_hessian = target_normals.empty() ? pass.H : pass.H_plane;
   Eigen::SelfAdjointEigenSolver<Mat6> eig(r.degeneracy_hessian);
   r.eigenvalues = eig.eigenvalues();
+  // The weakest solved motion against the strongest of all six (so that a floor, which
+  // constrains none of the XYH motions, is degenerate for solve_xyh too).
+  double lmin = r.eigenvalues[0];
   const double lmax = r.eigenvalues[5];
+  if (o.solve_xyh) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig_b(
+        xyh.transpose() * r.degeneracy_hessian * xyh, Eigen::EigenvaluesOnly);
+    lmin = eig_b.eigenvalues()[0];
+  }
+  r.solved_ratio = lmax > 0 ? std::max(lmin, 0.0) / lmax : 0.0;
   r.degenerate = pass.used < static_cast<std::size_t>(o.min_correspondences) || !(lmax > 0) ||
-                 r.eigenvalues[0] < o.degeneracy_ratio * lmax;
+                 lmin < o.degeneracy_ratio * lmax;
   if (r.degenerate) r.converged = false;
   // PCL's fitness score: mean squared nearest-neighbour distance over all source points.
   const Eigen::Matrix3d R = r.transform.topLeftCorner<3, 3>();

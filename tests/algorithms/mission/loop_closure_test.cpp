@@ -639,10 +639,12 @@ registration::IcpResult IndependentIcp(const TestSubmap& candidate, const TestSu
   registration::Mat4 S = registration::Mat4::Identity();
   S.topLeftCorner<3, 3>() = seed.R;
   S.topRightCorner<3, 1>() = seed.t;
+  registration::IcpOptions coarse = o.icp;
+  coarse.up = x_c.R.transpose() * Vec3::UnitZ();  // x, y and heading solved, as in a closure
   const Result<registration::IcpResult> r1 =
-      registration::Align(query.points, target->tree(), target->normals(), S, o.icp);
+      registration::Align(query.points, target->tree(), target->normals(), S, coarse);
   EXPECT_TRUE(r1.ok() && r1->converged);
-  registration::IcpOptions fine = o.icp;
+  registration::IcpOptions fine = coarse;
   const double reach = static_cast<double>(o.icp.max_correspondence_m);
   fine.max_correspondence_m = static_cast<float>(std::clamp(3 * r1->rmse, reach / 10, reach));
   const Result<registration::IcpResult> r2 =
@@ -651,8 +653,9 @@ registration::IcpResult IndependentIcp(const TestSubmap& candidate, const TestSu
   return *r2;
 }
 
-// ICP's covariance (the inverse of its information, a perturbation T ← S(δ) T about the
-// candidate's origin) carried to L(x_c, x_c T) by numerical differentiation.
+// ICP's covariance (the inverse of its information over the motions it solves, x, y and the
+// rotation about the vertical, a perturbation T ← S(δ) T about the candidate's origin) carried to
+// L(x_c, x_c T) by numerical differentiation.
 Mat3 IcpCovarianceXyh(const registration::IcpResult& r, const Pose3& x_c) {
   const Pose3 T{geometry::ProjectToSO3(r.transform.topLeftCorner<3, 3>()),
                 r.transform.topRightCorner<3, 1>()};
@@ -667,7 +670,9 @@ Mat3 IcpCovarianceXyh(const registration::IcpResult& r, const Pose3& x_c) {
     d[k] = h;
     F.col(k) = (moved(d) - moved(-d)) / (2 * h);
   }
-  return F * r.information.inverse() * F.transpose();
+  const Eigen::Matrix<double, 6, 3> P = registration::XyhBasis(x_c.R.transpose() * Vec3::UnitZ());
+  const Mat3 information = P.transpose() * r.information * P;
+  return F * P * information.inverse() * P.transpose() * F.transpose();
 }
 
 // a ⪰ b up to `tolerance` × ‖b‖.

@@ -694,9 +694,12 @@ TEST(PolicyLifecycle, ContinueReachedLoopClosureUrDropAndBlocked) {
   for (std::size_t k = 0; k < d8.candidate_count; ++k) EXPECT_NE(d8.candidates[k].submap, t4);
 }
 
-// A revisit flies the target's sweep (first scan pose → base → closing scan pose) and ends when
-// its last pose is reached in position and heading; a sweep pose reached with another heading
-// does not count, and a continued revisit flies only the rest of the sweep.
+// A revisit flies the target's sweep (first scan pose → base → closing scan pose) as one
+// submap: the first path stops at the sweep's first pose (the vehicle waits there for the next
+// submap), and from there the sweep is flown straight. After kWaitDecisions (2) decisions that
+// did not get the vehicle there, the whole path is sent. The revisit ends when the last pose is
+// reached in position and heading; a sweep pose reached with another heading does not count,
+// and a continued revisit flies only the rest of the sweep.
 TEST(PolicyLifecycle, ARevisitFliesTheTargetsSweepAndEndsAtItsEnd) {
   World w;
   const PolicyOptions o = TestOptions();
@@ -712,6 +715,10 @@ TEST(PolicyLifecycle, ARevisitFliesTheTargetsSweepAndEndsAtItsEnd) {
             {word});
     sync();
   };
+  const auto has = [](const Decision& d, const PlanPose& q) {
+    return std::any_of(d.path.begin(), d.path.end(),
+                       [&](const PlanPose& x) { return SamePose(x, q); });
+  };
   sync();
   const Decision& d1 = w.Decide(p, 2.0);
   ASSERT_EQ(d1.action, Action::kRevisit);
@@ -719,29 +726,50 @@ TEST(PolicyLifecycle, ARevisitFliesTheTargetsSweepAndEndsAtItsEnd) {
   const geometry::Pose3 b = w.bases[t];
   const PlanPose first = PlanPoseOf(b * sweep.first_in_base), base = PlanPoseOf(b),
                  last = PlanPoseOf(b * sweep.last_in_base);
-  ASSERT_GE(d1.path.size(), 4U);
-  const std::size_t n = d1.path.size();
-  EXPECT_TRUE(SamePose(d1.path[n - 3], first));
-  EXPECT_TRUE(SamePose(d1.path[n - 2], base));
-  EXPECT_TRUE(SamePose(d1.path[n - 1], last));
+  // Sent up to the sweep's first pose; scored on the whole path, through the sweep.
+  ASSERT_GE(d1.path.size(), 2U);
+  EXPECT_TRUE(SamePose(d1.path.back(), first));
+  EXPECT_FALSE(has(d1, base));
+  EXPECT_FALSE(has(d1, last));
+  EXPECT_EQ(d1.candidates[static_cast<std::size_t>(d1.chosen)].path_poses, d1.path.size() + 2);
 
-  // At the sweep's first position but facing away: not reached, the whole sweep again.
+  // At the sweep's first position but facing away: not there; once more up to it.
   w.current = {first.position, first.yaw_rad - 90 * kDeg};
   close_here(6);
   const Decision& d2 = w.Decide(p, 2.0);
   ASSERT_TRUE(d2.continuing);
-  ASSERT_GE(d2.path.size(), 3U);
-  EXPECT_TRUE(SamePose(d2.path[d2.path.size() - 3], first));
+  EXPECT_TRUE(SamePose(d2.path.back(), first));
+  EXPECT_FALSE(has(d2, base));
+
+  // Still not there after two decisions: the whole path, through the sweep.
+  close_here(5);
+  const Decision& d3 = w.Decide(p, 2.0);
+  ASSERT_TRUE(d3.continuing);
+  ASSERT_GE(d3.path.size(), 3U);
+  const std::size_t n = d3.path.size();
+  EXPECT_TRUE(SamePose(d3.path[n - 3], first));
+  EXPECT_TRUE(SamePose(d3.path[n - 2], base));
+  EXPECT_TRUE(SamePose(d3.path[n - 1], last));
+
+  // At the first pose: straight through the rest of the sweep from where the vehicle is.
+  w.current = first;
+  close_here(4);
+  const Decision& d4 = w.Decide(p, 2.0);
+  ASSERT_TRUE(d4.continuing);
+  ASSERT_EQ(d4.path.size(), 3U);
+  EXPECT_TRUE(SamePose(d4.path[0], first));
+  EXPECT_TRUE(SamePose(d4.path[1], base));
+  EXPECT_TRUE(SamePose(d4.path[2], last));
 
   // At the base pose (0.2 m off, the heading 10° off): only base → last are left.
   w.current = {base.position + Eigen::Vector3d(0.2, 0, 0), base.yaw_rad + 10 * kDeg};
   close_here(7);
-  const Decision& d3 = w.Decide(p, 2.0);
-  ASSERT_TRUE(d3.continuing);
-  EXPECT_EQ(d3.candidates[0].submap, t);
-  ASSERT_GE(d3.path.size(), 2U);
-  EXPECT_TRUE(SamePose(d3.path.back(), last));
-  for (const PlanPose& q : d3.path) EXPECT_FALSE(SamePose(q, first));
+  const Decision& d5 = w.Decide(p, 2.0);
+  ASSERT_TRUE(d5.continuing);
+  EXPECT_EQ(d5.candidates[0].submap, t);
+  ASSERT_EQ(d5.path.size(), 2U);
+  EXPECT_TRUE(SamePose(d5.path.back(), last));
+  EXPECT_FALSE(has(d5, first));
 
   // At the last pose's position facing away: still under way; facing it: the sweep is flown.
   w.current = {last.position, last.yaw_rad - 90 * kDeg};
@@ -749,9 +777,9 @@ TEST(PolicyLifecycle, ARevisitFliesTheTargetsSweepAndEndsAtItsEnd) {
   EXPECT_TRUE(w.Decide(p, 2.0).continuing);
   w.current = last;
   close_here(1);
-  const Decision& d5 = w.Decide(p, 2.0);
-  EXPECT_EQ(d5.ended, static_cast<std::int32_t>(t));
-  EXPECT_EQ(d5.ended_reason, "target_reached");
+  const Decision& d7 = w.Decide(p, 2.0);
+  EXPECT_EQ(d7.ended, static_cast<std::int32_t>(t));
+  EXPECT_EQ(d7.ended_reason, "target_reached");
 }
 
 // Decide allocates nothing of its own. Revisit decisions along the cached tree (free edges)

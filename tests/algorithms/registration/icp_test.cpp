@@ -135,12 +135,18 @@ TEST(Icp, TrimmingIgnoresOutliers) {
   EXPECT_LT(e_trim, e_plain) << "the outliers pull the untrimmed estimate";
 }
 
-TEST(Icp, APlaneAgainstAShiftedPlaneIsDegenerate) {
+// A flat 1.5 m × 1.5 m patch at z = 0 on a 5 cm grid.
+std::vector<Eigen::Vector3f> FlatPatch() {
   std::vector<Eigen::Vector3f> plane;
   for (int i = 0; i < 30; ++i) {
     for (int j = 0; j < 30; ++j)
       plane.emplace_back(0.05f * static_cast<float>(i), 0.05f * static_cast<float>(j), 0.0f);
   }
+  return plane;
+}
+
+TEST(Icp, APlaneAgainstAShiftedPlaneIsDegenerate) {
+  const std::vector<Eigen::Vector3f> plane = FlatPatch();
   Target target(plane, 0.12f);
   const std::vector<Eigen::Vector3f> shifted =
       Transformed(plane, Eigen::Affine3f(Eigen::Translation3f(0.3f, 0.1f, 0.02f)));
@@ -154,6 +160,57 @@ TEST(Icp, APlaneAgainstAShiftedPlaneIsDegenerate) {
                                << r->eigenvalues.transpose();
     EXPECT_FALSE(r->converged) << "a degenerate match must not claim success";
   }
+}
+
+// Two vertical walls meeting at a corner, no floor: nothing constrains depth, so the six-motion
+// match is degenerate; solving x, y and the rotation about the vertical (depth, roll and pitch
+// held as the initial guess has them) recovers those three exactly, whatever the depth offset.
+TEST(Icp, WallsWithoutAFloorAreDegenerateInSixMotionsButNotInXyh) {
+  std::vector<Eigen::Vector3f> walls;
+  for (int i = 0; i < 40; ++i) {
+    for (int j = 0; j < 30; ++j) {
+      const float a = 0.05f * static_cast<float>(i), z = 0.05f * static_cast<float>(j);
+      walls.emplace_back(0.0f, a, z);
+      if (i > 0) walls.emplace_back(a, 0.0f, z);
+    }
+  }
+  Target target(walls, 0.12f);
+  const Eigen::Affine3f truth =
+      Eigen::Translation3f(0.04f, -0.03f, 0.0f) *
+      Eigen::AngleAxisf(2.0f * 3.14159265f / 180, Eigen::Vector3f::UnitZ());
+  const std::vector<Eigen::Vector3f> source = Transformed(walls, truth.inverse());
+  IcpOptions o;
+  o.method = IcpOptions::Method::kPointToPlane;
+  o.max_correspondence_m = 0.2f;
+  o.max_iterations = 100;
+  o.degeneracy_ratio = 1e-3;
+  const Result<IcpResult> six = Align(source, target.tree, target.normals, Mat4::Identity(), o);
+  ASSERT_TRUE(six.ok());
+  EXPECT_TRUE(six->degenerate) << "depth is unconstrained by vertical walls";
+  EXPECT_LT(six->solved_ratio, 1e-3);
+  o.solve_xyh = true;
+  for (const double dz : {0.0, 0.1}) {
+    Mat4 initial = Mat4::Identity();
+    initial(2, 3) = dz;
+    const Result<IcpResult> r = Align(source, target.tree, target.normals, initial, o);
+    ASSERT_TRUE(r.ok());
+    EXPECT_TRUE(r->converged) << dz;
+    EXPECT_FALSE(r->degenerate) << "ratio " << r->solved_ratio;
+    Mat4 expected = truth.matrix().cast<double>();
+    expected(2, 3) = dz;  // held where the initial guess put it
+    EXPECT_LT((r->transform - expected).norm(), 1e-3) << dz << "\n" << r->transform;
+    EXPECT_NEAR(r->transform(2, 3), dz, 1e-12);
+  }
+  // A floor alone constrains none of the three: degenerate against its own depth constraint.
+  const std::vector<Eigen::Vector3f> floor = FlatPatch();
+  Target floor_target(floor, 0.12f);
+  const std::vector<Eigen::Vector3f> moved =
+      Transformed(floor, Eigen::Affine3f(Eigen::Translation3f(0.1f, 0.05f, 0.0f)));
+  const Result<IcpResult> f =
+      Align(moved, floor_target.tree, floor_target.normals, Mat4::Identity(), o);
+  ASSERT_TRUE(f.ok());
+  EXPECT_TRUE(f->degenerate) << "ratio " << f->solved_ratio;
+  EXPECT_FALSE(f->converged);
 }
 
 TEST(Icp, BadArgumentsAndNoOverlap) {
@@ -270,6 +327,13 @@ TEST(Icp, OptionsAreRangeCheckedNamingTheField) {
   o = IcpOptions();
   o.min_correspondences = 2;
   EXPECT_FALSE(Validate(o).ok());
+  o = IcpOptions();
+  o.solve_xyh = true;  // point-to-point solves all six in closed form
+  EXPECT_EQ(Validate(o).message(), "icp: solve_xyh must be false for point-to-point, not 1");
+  o.method = IcpOptions::Method::kPointToPlane;
+  EXPECT_TRUE(Validate(o).ok());
+  o.up = Eigen::Vector3d(0, 0, 2);
+  EXPECT_EQ(Validate(o).message(), "icp: up must be a unit vector (its norm), not 2");
   Mat4 bad = Mat4::Identity();
   bad(0, 3) = std::numeric_limits<double>::quiet_NaN();
   EXPECT_FALSE(Align(surface, target.tree, {}, bad, IcpOptions()).ok());

@@ -85,7 +85,8 @@ struct LoopAttempt {
   slam::Vec3 measured_xyh = slam::Vec3::Zero();   ///< From ICP.
   slam::Mat3 covariance = slam::Mat3::Zero();     ///< Γ (after the floor).
   /// rmse_m, inlier_ratio and inliers of ICP's first stage (the configured reach); degeneracy
-  /// λ_min / λ_max, the smaller of both stages; consistency_chi2 of measured − predicted.
+  /// IcpResult::solved_ratio (x, y and heading against all six motions), the smaller of both
+  /// stages; consistency_chi2 of measured − predicted.
   double rmse_m = 0, inlier_ratio = 0, degeneracy = 0, consistency_chi2 = 0;
   /// λ_min / λ_max of ICP's degeneracy Hessian restricted to x, y and heading (z, roll and
   /// pitch held, as the absolute ZPR factors hold them), heading in metres at the target's

@@ -164,7 +164,10 @@ class Policy {
   void EnsureRooted(Context& ctx);
   // GETREVISITTRAJECTORY, PROPAGATEVIRTUALODOM and GETSENSORINFOGAIN for `submap` into
   // decision_.candidates[slot]; an unreachable one enters the cool-down.
-  // The path goes through the target's sweep from pose `from` on (SweepGoal).
+  // The path goes through the target's sweep from pose `from` on (SweepGoal); from its
+  // first pose on, when the vehicle is at the previous one, straight through the rest. Until the
+  // vehicle is at the sweep's first pose the path sent ends there (send_poses_): it waits for
+  // the next submap, so that the sweep is flown again as one submap, as the target was.
   [[nodiscard]] Status Evaluate(Context& ctx, std::uint32_t submap, std::size_t slot,
                                 std::size_t from = 0);
   // The poses a revisit of `submap` flies through, in the world (first, base, last; only the
@@ -199,7 +202,13 @@ class Policy {
   std::int32_t target_ = -1;    // the submap being revisited
   bool target_closed_ = false;  // OnLoopClosure(target_) since the last Decide
   std::size_t sweep_next_ = 0;  // the target's first sweep pose not yet reached
-  bool sweep_sent_ = false;     // the last revisit path went through the rest of the sweep
+  // Sweep poses the last revisit path went through (it may stop at the first, or be cut).
+  std::size_t sweep_sent_ = 0;
+  std::size_t revisit_decisions_ = 0;  // decisions that sent a path of the current revisit
+  // Per candidate slot: the poses of its path to send (the path up to the sweep's first pose,
+  // while the vehicle is not there yet), and the sweep poses that prefix goes through.
+  std::array<std::size_t, Decision::kMaxCandidates> send_poses_{};
+  std::array<std::size_t, Decision::kMaxCandidates> send_through_{};
   std::uint64_t revisits_ = 0;
   std::mt19937_64 rng_;
 };

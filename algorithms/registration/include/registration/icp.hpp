@@ -28,7 +28,18 @@ struct IcpOptions {
   double trim_fraction = 1.0;      ///< Keep this fraction of the closest pairs (trimmed ICP).
   double degeneracy_ratio = 1e-6;  ///< Degenerate when λ_min / λ_max of the Hessian is below.
   int min_correspondences = 6;     ///< At least 3.
+  /// Solve only the horizontal translation and the rotation about `up` (about the target's
+  /// centroid), the rest staying as `initial` has it; the degeneracy test is then on the
+  /// weakest of those three (solved_ratio). For vehicles whose depth, roll and pitch come from
+  /// absolute sensors, so that walls without the floor do not make a match degenerate in depth.
+  /// Point-to-plane only.
+  bool solve_xyh = false;
+  Eigen::Vector3d up = Eigen::Vector3d::UnitZ();  ///< The vertical in the target frame (unit).
 };
+
+/// The motions solve_xyh allows, as columns of [δt; δθ]: two horizontal translations
+/// (orthogonal to `up`) and the rotation about `up`. `up` must be a unit vector.
+[[nodiscard]] Eigen::Matrix<double, 6, 3> XyhBasis(const Eigen::Vector3d& up);
 
 /// Ok when every field of `o` is finite and in its range (documented at each field; epsilons
 /// non-negative, trim_fraction in (0, 1], degeneracy_ratio in [0, 1)); else an error naming the
@@ -47,6 +58,10 @@ struct IcpResult {
                                     ///< independent of where the clouds sit.
   Mat6 degeneracy_hessian = Mat6::Zero();  ///< The Hessian `eigenvalues` are of, [δt; δθ] with
                                            ///< the rotation about `centre`.
+  /// λ_min of degeneracy_hessian over the solved motions (all six, or XyhBasis with solve_xyh)
+  /// over its λ_max over all six: the quantity degeneracy_ratio bounds; 0 without a positive
+  /// eigenvalue.
+  double solved_ratio = 0;
   double radius = 0;  ///< RMS distance of the target points from `centre` (m): the lever arm
                       ///< that puts δθ in metres when directions are compared.
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< The target's centroid (target frame).
