@@ -120,6 +120,7 @@ void VisitFields(Config_& c, V& v) {
   v.Vector("loop_closure.covariance_floor_xyh", c.loop_closure.covariance_floor_xyh, 1e-12, 1.0);
   v.Real("loop_closure.drift_scale", c.loop_closure.drift_scale, 0.0, 100.0);
   v.Real("loop_closure.normal_radius_m", c.loop_closure.normal_radius_m, 0.01, 10.0);
+  v.Boolean("loop_closure.partial_closures", c.loop_closure.partial_closures);
 
   v.Integer("mission.submaps", c.mission.submaps, 1, 100000);
   v.Real("mission.max_duration_s", c.mission.max_duration_s, 1.0, 1e7);

@@ -4,6 +4,7 @@
 #include <fcntl.h>
 #include <unistd.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <bit>
 #include <cerrno>
@@ -211,6 +212,24 @@ LoopCheck CheckLoopClosure(const Eigen::Vector3d& measured_xyh, const geometry::
   LoopCheck c;
   c.xy_error_m = (measured_xyh.head<2>() - truth.head<2>()).norm();
   c.yaw_error_rad = std::fabs(geometry::WrapAngle(measured_xyh.z() - truth.z()));
+  c.correct = c.xy_error_m < max_xy_m && c.yaw_error_rad < max_yaw_rad;
+  return c;
+}
+
+LoopCheck CheckPartialLoopClosure(const Eigen::Vector3d& measured_xyh, const Eigen::Matrix3d& gamma,
+                                  const geometry::Pose3& true_a, const geometry::Pose3& true_b,
+                                  double max_xy_m, double max_yaw_rad) {
+  const geometry::Vec3 truth = geometry::RelativeXYH(true_a, true_b);
+  Eigen::Vector3d e = measured_xyh - truth;
+  e.z() = geometry::WrapAngle(e.z());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(0.5 * (gamma + gamma.transpose()));
+  for (int i = 0; i < 3; ++i) {
+    if (!(eig.eigenvalues()[i] < 1.0))
+      e -= eig.eigenvectors().col(i) * eig.eigenvectors().col(i).dot(e);
+  }
+  LoopCheck c;
+  c.xy_error_m = e.head<2>().norm();
+  c.yaw_error_rad = std::fabs(e.z());
   c.correct = c.xy_error_m < max_xy_m && c.yaw_error_rad < max_yaw_rad;
   return c;
 }

@@ -153,8 +153,9 @@ class EventWriter final : public mission::EventSink {
         ",\"degeneracy\":" + Num(a.degeneracy) + ",\"degeneracy_xyh\":" + Num(a.degeneracy_xyh) +
         ",\"consistency_chi2\":" + Num(a.consistency_chi2) + ",\"drift_u\":[" +
         Num(a.drift_u_candidate) + "," + Num(a.drift_u_query) + "]";
-    AppendFormat(out_, ",\"inliers\":%zu,\"iterations\":%d,\"converged\":%s}\n", a.inliers,
-                 a.iterations, a.converged ? "true" : "false");
+    AppendFormat(out_, ",\"inliers\":%zu,\"iterations\":%d,\"converged\":%s,\"partial\":%s}\n",
+                 a.inliers, a.iterations, a.converged ? "true" : "false",
+                 a.partial ? "true" : "false");
     if (a.accepted) accepted_.push_back(a);
   }
   void OnDecision(const policy::Decision& d) override {
@@ -959,11 +960,13 @@ int RunMission(const config::Config& c, alloc::MemoryPlan& plan, const MissionRu
       continue;
     }
     const LoopCheck check =
-        CheckLoopClosure(a.measured_xyh, truth_base[a.candidate], truth_base[a.query]);
+        a.partial ? CheckPartialLoopClosure(a.measured_xyh, a.covariance, truth_base[a.candidate],
+                                            truth_base[a.query])
+                  : CheckLoopClosure(a.measured_xyh, truth_base[a.candidate], truth_base[a.query]);
     (check.correct ? correct : wrong) += 1;
     if (closures.size() > 1) closures += ',';
-    AppendFormat(closures, "{\"query\":%u,\"candidate\":%u,\"correct\":%s,", a.query, a.candidate,
-                 check.correct ? "true" : "false");
+    AppendFormat(closures, "{\"query\":%u,\"candidate\":%u,\"partial\":%s,\"correct\":%s,", a.query,
+                 a.candidate, a.partial ? "true" : "false", check.correct ? "true" : "false");
     closures += "\"xy_error_m\":" + Num(check.xy_error_m) +
                 ",\"yaw_error_deg\":" + Num(check.yaw_error_rad * 180.0 / M_PI) + "}";
   }

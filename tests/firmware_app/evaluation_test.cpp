@@ -308,5 +308,33 @@ TEST(Evaluation, LoopClosureCheckAgainstAnalyticXyh) {
   EXPECT_FALSE(c.correct);
 }
 
+// A partial closure is judged in what it measures: the error along Γ's held direction (variance
+// ≥ 1) is removed, the rest judged as a full closure is.
+TEST(Evaluation, APartialLoopClosureIsJudgedInTheDirectionsItMeasures) {
+  constexpr double kDeg = std::numbers::pi / 180.0;
+  const geometry::Pose3 a = PoseOf(1, 2, 1.0, 0.01, -0.02, 90 * kDeg);
+  const geometry::Pose3 b = PoseOf(1, 5, 2.0, -0.03, 0.02, 100 * kDeg);  // (3, 0, 10°) from a
+  // Held along a's y (a wall ahead of it): a 0.5 m error in y does not count, one in x does.
+  Eigen::Matrix3d gamma = Eigen::Vector3d(1e-4, 100.0, 3e-6).asDiagonal();
+  const Eigen::Vector3d off_y(3.0, 0.5, 10.5 * kDeg), off_x(3.15, 0.5, 10 * kDeg);
+  EXPECT_FALSE(CheckLoopClosure(off_y, a, b).correct);
+  LoopCheck c = CheckPartialLoopClosure(off_y, gamma, a, b);
+  EXPECT_NEAR(c.xy_error_m, 0.0, 1e-12);
+  EXPECT_NEAR(c.yaw_error_rad, 0.5 * kDeg, 1e-12);
+  EXPECT_TRUE(c.correct);
+  c = CheckPartialLoopClosure(off_x, gamma, a, b);
+  EXPECT_NEAR(c.xy_error_m, 0.15, 1e-12);
+  EXPECT_FALSE(c.correct);
+  // Held along the diagonal of x and y: only the error across it counts.
+  const Eigen::Vector3d d = Eigen::Vector3d(1, 1, 0).normalized();
+  gamma = 100.0 * d * d.transpose() + 1e-4 * Eigen::Matrix3d::Identity();
+  c = CheckPartialLoopClosure(Eigen::Vector3d(3.3, 0.3, 10 * kDeg), gamma, a, b);
+  EXPECT_NEAR(c.xy_error_m, 0.0, 1e-9);
+  EXPECT_TRUE(c.correct);
+  c = CheckPartialLoopClosure(Eigen::Vector3d(3.1, -0.1, 10 * kDeg), gamma, a, b);
+  EXPECT_NEAR(c.xy_error_m, std::sqrt(0.02), 1e-9);
+  EXPECT_FALSE(c.correct);
+}
+
 }  // namespace
 }  // namespace glossy::firmware_app

@@ -58,6 +58,9 @@ registration::Mat4 ToMatrix(const Pose3& p) {
   return T;
 }
 
+// Γ's variance along the motion a partial match held (m² or rad² of [δt; δθ]): no information.
+constexpr double kHeldVariance = 1e2;
+
 // Γ never tighter than diag(floor) in any direction: the covariance whitened by the floor has
 // its eigenvalues raised to at least 1 (so Γ ⪰ diag(floor), in particular Γ_ii ≥ floor_i, and
 // Γ is unchanged wherever ICP's own uncertainty is already larger than the floor).
@@ -135,6 +138,7 @@ LoopClosureOptions LoopClosureOptionsFromConfig(const config::Config& c) {
   // them at the graph's prediction (Attempt sets the vertical), so that a match of walls
   // without the floor is not refused as degenerate in depth.
   o.icp.solve_xyh = true;
+  o.icp.hold_weak = l.partial_closures;
   o.min_inliers = static_cast<std::size_t>(l.min_inliers);
   o.min_inlier_ratio = l.min_inlier_ratio;
   o.max_rmse_m = l.max_rmse_m;
@@ -512,6 +516,9 @@ Result<LoopAttempt> LoopCloser::Attempt(std::uint32_t query, const Scored& candi
       std::llround(coarse.inlier_ratio * static_cast<double>(source.size())));
   a.iterations = coarse.iterations + (refined ? fine.iterations : 0);
   const bool degenerate = coarse.degenerate || fine.degenerate;
+  // Partial as the refined stage found it (the transform and information are its own; without
+  // a refinement it is the first stage).
+  a.partial = fine.held.squaredNorm() > 0;
   const bool converged = coarse.converged && fine.converged;
   a.converged = converged;
 
@@ -530,7 +537,24 @@ Result<LoopAttempt> LoopCloser::Attempt(std::uint32_t query, const Scored& candi
     // held ones certain. P spans the same motions about c's origin as about the centroid
     // (A⁻¹ P = P·[I, [c]×·up; 0, 1] in its columns: c × up is horizontal).
     const Eigen::Matrix<double, 6, 3> P = registration::XyhBasis(icp_options.up);
-    const Mat3 Ir = P.transpose() * r.information * P;
+    Mat3 Ir = P.transpose() * r.information * P;
+    if (a.partial) {
+      // The held motion h (about the centroid) about c's origin, δ_o = A⁻¹ δ_c with
+      // A⁻¹ = [I, [c]×; 0, I], in P's coordinates: u. The match says nothing along u: Γ's
+      // variance there is kHeldVariance, the other two keep their information.
+      const registration::Vec6& h = fine.held;
+      registration::Vec6 h_o = h;
+      h_o.head<3>() += geometry::Hat(r.centre) * h.tail<3>();
+      const Vec3 u = (P.transpose() * h_o).normalized();
+      const Vec3 q2 = (std::abs(u.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(u).normalized();
+      Mat3 Q;
+      Q << u, q2, u.cross(q2);
+      const Mat3 Iq = Q.transpose() * Ir * Q;
+      Mat3 strong = Mat3::Zero();  // the information without u, and 1 / kHeldVariance along it
+      strong(0, 0) = 1.0 / kHeldVariance;
+      strong.bottomRightCorner<2, 2>() = Iq.bottomRightCorner<2, 2>();
+      Ir = Q * strong * Q.transpose();
+    }
     Eigen::LDLT<Mat6> ldlt(r.information);
     Eigen::LDLT<Mat3> ldlt_r(Ir);
     const bool ok = options_.icp.solve_xyh

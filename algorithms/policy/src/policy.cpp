@@ -151,6 +151,7 @@ Status Policy::Init(alloc::Arena& arena, const PolicyOptions& o) {
   target_closed_ = false;
   sweep_next_ = 0;
   sweep_sent_ = 0;
+  revisit_decisions_ = 0;
   revisits_ = 0;
   decision_ = Decision{};
   ready_ = true;

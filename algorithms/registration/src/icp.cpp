@@ -59,6 +59,7 @@ Status Validate(const IcpOptions& o) {
   if (o.solve_xyh && o.method == IcpOptions::Method::kPointToPoint) {
     return bad("solve_xyh", "false for point-to-point", 1.0);
   }
+  if (o.hold_weak && !o.solve_xyh) return bad("hold_weak", "false without solve_xyh", 1.0);
   if (o.solve_xyh && !(std::abs(o.up.norm() - 1.0) < 1e-6)) {
     return bad("up", "a unit vector (its norm)", o.up.norm());
   }
@@ -200,9 +201,24 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
       // times): a full step from a poor start can overshoot and lose the overlap.
       Vec6 x;
       if (o.solve_xyh) {
-        // The step within the allowed motions: x = P y, (Pᵀ H P) y = −Pᵀ g.
+        // The step within the allowed motions: x = P y, (Pᵀ H P) y = −Pᵀ g; with hold_weak,
+        // none along a motion weaker than degeneracy_ratio × the strongest of all six.
         const Eigen::Matrix3d Hr = xyh.transpose() * pass.H * xyh;
-        x = -xyh * Eigen::LDLT<Eigen::Matrix3d>(Hr).solve(xyh.transpose() * pass.g);
+        const Eigen::Vector3d gr = xyh.transpose() * pass.g;
+        if (o.hold_weak) {
+          const double top =
+              Eigen::SelfAdjointEigenSolver<Mat6>(pass.H, Eigen::EigenvaluesOnly).eigenvalues()[5];
+          const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> e(Hr);
+          Eigen::Vector3d y = Eigen::Vector3d::Zero();
+          for (int i = 0; i < 3; ++i) {
+            const double l = e.eigenvalues()[i];
+            if (!(l >= o.degeneracy_ratio * top) || !(l > 0)) continue;
+            y -= e.eigenvectors().col(i) * (e.eigenvectors().col(i).dot(gr) / l);
+          }
+          x = xyh * y;
+        } else {
+          x = -xyh * Eigen::LDLT<Eigen::Matrix3d>(Hr).solve(gr);
+        }
       } else {
         x = -Eigen::LDLT<Mat6>(pass.H).solve(pass.g);
       }
@@ -272,9 +288,16 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
   double lmin = r.eigenvalues[0];
   const double lmax = r.eigenvalues[5];
   if (o.solve_xyh) {
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig_b(
-        xyh.transpose() * r.degeneracy_hessian * xyh, Eigen::EigenvaluesOnly);
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig_b(xyh.transpose() *
+                                                               r.degeneracy_hessian * xyh);
     lmin = eig_b.eigenvalues()[0];
+    // With hold_weak, one weak motion (the slide along a wall) was held: the result measures the
+    // other two. Its direction, a unit vector of [δt; δθ] about the centroid.
+    if (o.hold_weak && lmax > 0 && lmin < o.degeneracy_ratio * lmax &&
+        eig_b.eigenvalues()[1] >= o.degeneracy_ratio * lmax) {
+      r.held = xyh * eig_b.eigenvectors().col(0);
+      lmin = eig_b.eigenvalues()[1];
+    }
   }
   r.solved_ratio = lmax > 0 ? std::max(lmin, 0.0) / lmax : 0.0;
   r.degenerate = pass.used < static_cast<std::size_t>(o.min_correspondences) || !(lmax > 0) ||

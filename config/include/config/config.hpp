@@ -141,6 +141,9 @@ struct LoopClosureConfig {
   /// on its first one or two scans, §11 and docs/hal.md).
   double drift_scale = 0;
   double normal_radius_m = 0;  ///< Target normals for point-to-plane ICP and degeneracy.
+  /// A match with one of x, y, heading unconstrained (a wall alone: the slide along it) is kept
+  /// as a partial closure: ICP holds that motion and Γ carries no information along it.
+  bool partial_closures = false;
 };
 
 /// mission: how glossyd flies (ends).

@@ -65,5 +65,14 @@ struct LoopCheck {
                                          const geometry::Pose3& true_a,
                                          const geometry::Pose3& true_b, double max_xy_m = 0.1,
                                          double max_yaw_rad = 0.034906585039886591);
+/// The same for a partial closure (mission::LoopAttempt::partial), judged in what it measures:
+/// the error's components along Γ's eigenvectors of variance ≥ 1 (m² or rad²: the held motion)
+/// are removed first.
+[[nodiscard]] LoopCheck CheckPartialLoopClosure(const Eigen::Vector3d& measured_xyh,
+                                                const Eigen::Matrix3d& gamma,
+                                                const geometry::Pose3& true_a,
+                                                const geometry::Pose3& true_b,
+                                                double max_xy_m = 0.1,
+                                                double max_yaw_rad = 0.034906585039886591);
 
 }  // namespace glossy::firmware_app

@@ -185,16 +185,45 @@ const TestSubmap& SubmapD() {
   return s;
 }
 
-// Points of the floor plane (z = 3) seen from `base`: a 4 m × 4 m grid, 5 cm apart, offset by
-// `shift` (so that two submaps do not share points), σ = 5 mm.
-TestSubmap FloorSubmap(const Pose3& base, double shift, unsigned seed) {
+// A plane seen from `base` on a 5 cm grid with σ = 5 mm across it, offset by `shift` along the
+// grid (so that two submaps do not share points): a 4 m × 4 m floor at world z = 3 m, or a vertical
+// wall at world x = 2 m (4 m along y, 2.5 m high), which fixes x and heading and leaves the slide
+// along it (y) free.
+TestSubmap PlaneSubmap(const Pose3& base, double shift, unsigned seed, bool wall) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> noise(0.0, 0.005);
   TestSubmap s;
   s.base = base;
   for (int i = 0; i <= 80; ++i) {
-    for (int j = 0; j <= 80; ++j) {
-      const Vec3 w(-1.5 + 0.05 * i + shift, -2.0 + 0.05 * j + shift, 3.0 + noise(rng));
+    for (int j = 0; j <= (wall ? 50 : 80); ++j) {
+      const Vec3 w = wall
+                         ? Vec3(2.0 + noise(rng), -2.0 + 0.05 * i + shift, 0.5 + 0.05 * j)
+                         : Vec3(-1.5 + 0.05 * i + shift, -2.0 + 0.05 * j + shift, 3.0 + noise(rng));
+      s.points.push_back(base.Inverse().Transform(w).cast<float>());
+    }
+  }
+  return s;
+}
+TestSubmap FloorSubmap(const Pose3& base, double shift, unsigned seed) {
+  return PlaneSubmap(base, shift, seed, false);
+}
+TestSubmap WallSubmap(const Pose3& base, double shift, unsigned seed) {
+  return PlaneSubmap(base, shift, seed, true);
+}
+
+// An arc of a vertical cylinder (axis at world (−0.5, 0.3), radius 3.2 m, from −50° to +40°,
+// 0.5–3 m high, 5 cm spacing, σ = 5 mm radially): it fixes x and y and leaves the turn about
+// its axis free, a motion that mixes heading and translation in any base frame off the axis.
+TestSubmap ArcSubmap(const Pose3& base, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> noise(0.0, 0.005);
+  TestSubmap s;
+  s.base = base;
+  const double r = 3.2;
+  for (double a = -50 * kDeg; a <= 40 * kDeg; a += 0.05 / r) {
+    for (int j = 0; j <= 50; ++j) {
+      const double rr = r + noise(rng);
+      const Vec3 w(-0.5 + rr * std::cos(a), 0.3 + rr * std::sin(a), 0.5 + 0.05 * j);
       s.points.push_back(base.Inverse().Transform(w).cast<float>());
     }
   }
@@ -582,6 +611,87 @@ TEST(LoopClosure, SinglePlaneIsDegenerate) {
   EXPECT_EQ(at.list[0].reason, LoopRejection::kDegenerate);
   EXPECT_LT(at.list[0].degeneracy, 1e-3);
   EXPECT_EQ(Reason(c.closer.Stats(), LoopRejection::kDegenerate), 1u);
+}
+
+// Closes the last of `maps` with options `o`; the one attempt that makes (a default one when
+// there is not exactly one, after a failure).
+LoopAttempt OnlyAttempt(const std::vector<const TestSubmap*>& maps, Graph& g,
+                        const LoopClosureOptions& o) {
+  Closer c(o, kMaxPoints, 4);
+  Attempts at;
+  EXPECT_TRUE(CloseLast(c.closer, maps, g, at).ok());
+  EXPECT_EQ(at.count, 1u);
+  return at.count == 1 ? at.list[0] : LoopAttempt{};
+}
+
+// A wall alone: with partial closures (loop_closure.partial_closures) a closure that measures x and
+// heading, with y held at the prediction and Γ saying nothing along it; without them, degenerate.
+TEST(LoopClosure, AWallAloneIsAPartialClosure) {
+  const TestSubmap p0 = WallSubmap(Pose6(0, 0, 1.5, 0, 0, 0), 0.0, 1);
+  const TestSubmap p1 = WallSubmap(Pose6(0.3, 0.2, 1.5, 0, 0, 10), 0.025, 2);
+  const TestSubmap p2 = WallSubmap(Pose6(0.2, 0.1, 1.5, 0, 0, 5), 0.0125, 3);
+  const std::vector<const TestSubmap*> maps = {&p0, &p2, &p1};
+  const Vec3 truth = geometry::RelativeXYH(p0.base, p1.base);
+  for (const bool partial : {true, false}) {
+    Graph g(4);
+    BuildChain(g, Bases(maps), ChainBias(maps.size()));
+    const Vec3 predicted = geometry::RelativeXYH(g.graph.value(0), g.graph.value(2));
+    LoopClosureOptions o = DefaultOptions();
+    EXPECT_FALSE(o.icp.hold_weak)
+        << "partial closures are off by default (docs/loop-closures.md §14)";
+    o.icp.hold_weak = partial;
+    const LoopAttempt a = OnlyAttempt(maps, g, o);
+    if (!partial) {
+      EXPECT_EQ(a.reason, LoopRejection::kDegenerate);
+      EXPECT_FALSE(a.partial);
+      continue;
+    }
+    ASSERT_TRUE(a.accepted) << LoopRejectionName(a.reason);
+    EXPECT_TRUE(a.partial);
+    // x and heading measured; y where the prediction put it (the wall runs along y).
+    EXPECT_NEAR(a.measured_xyh.x(), truth.x(), 0.01);
+    EXPECT_NEAR(a.measured_xyh.z(), truth.z(), 0.1 * kDeg);
+    // Held along the wall at the wall's centroid, 2 m from the base: the heading's correction
+    // (0.6°) about that centroid moves the base by about 2 cm in y, no more.
+    EXPECT_NEAR(a.measured_xyh.y(), predicted.y(), 0.03);
+    EXPECT_GT(std::abs(a.measured_xyh.y() - truth.y()), 0.05);  // so that holding it shows
+    // Γ: one direction without information, along y; the others as tight as ICP makes them.
+    const Eigen::SelfAdjointEigenSolver<Mat3> eig(a.covariance);
+    EXPECT_GE(eig.eigenvalues()[2], 1.0);
+    EXPECT_LT(eig.eigenvalues()[1], 1e-3);
+    EXPECT_GT(std::abs(eig.eigenvectors().col(2).y()), 0.99);
+  }
+}
+
+// The held motion of a partial closure is a turn about the arc's axis: Γ's direction without
+// information must be that motion as the graph sees it (carried from ICP's centroid to the
+// candidate's origin), so that the measurement's error lies along it and nowhere else.
+TEST(LoopClosure, APartialClosureHoldsTheTurnAboutACurvedWallsAxis) {
+  const TestSubmap p0 = ArcSubmap(Pose6(0.4, 0.1, 1.5, 0, 0, 0), 1);
+  const TestSubmap p2 = ArcSubmap(Pose6(0.6, 0.3, 1.5, 0, 0, 5), 2);
+  const TestSubmap p1 = ArcSubmap(Pose6(0.7, 0.5, 1.5, 0, 0, 10), 3);
+  const std::vector<const TestSubmap*> maps = {&p0, &p2, &p1};
+  std::vector<Vec3> bias(3, Vec3::Zero());
+  bias[2] = Vec3(0.02, -0.03, 2.0 * kDeg);
+  Graph g(4);
+  BuildChain(g, Bases(maps), bias);
+  LoopClosureOptions o = DefaultOptions();
+  o.icp.hold_weak = true;
+  const LoopAttempt a = OnlyAttempt(maps, g, o);
+  ASSERT_TRUE(a.accepted) << LoopRejectionName(a.reason);
+  ASSERT_TRUE(a.partial);
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(a.covariance);
+  ASSERT_GE(eig.eigenvalues()[2], 1.0);
+  const Vec3 free = eig.eigenvectors().col(2);
+  // That direction is the turn about the axis: heading and the matching slide, not heading
+  // alone (the axis is 1.2 m from the query's base).
+  EXPECT_GT(free.head<2>().norm(), 0.3 * std::abs(free.z())) << free.transpose();
+  Vec3 e = a.measured_xyh - geometry::RelativeXYH(p0.base, p1.base);
+  e.z() = geometry::WrapAngle(e.z());
+  const Vec3 across = e - free * free.dot(e);
+  EXPECT_GT(std::abs(free.dot(e)), 0.01) << "the prediction's error along the held turn";
+  EXPECT_LT(across.head<2>().norm(), 5e-3) << e.transpose() << " / " << free.transpose();
+  EXPECT_LT(std::abs(across.z()), 0.05 * kDeg);
 }
 
 TEST(LoopClosure, ConfidentlyWrongSeedIsRejected) {

@@ -62,7 +62,10 @@ TEST(Pipeline, FitsTheLinesItDeclares) {
 }
 
 TEST(Pipeline, FrontEndClosesSubmapsWithoutAllocatingAndTheBackEndBuildsEq3) {
-  Fixture f({"capacities.scans_per_submap=20"});
+  // The chain alone: with partial closures one of the later submaps closes a loop with the first
+  // (docs/loop-closures.md §14), which would end the growth of U_r checked below; closures are
+  // the loop closer's tests' and the missions'.
+  Fixture f({"capacities.scans_per_submap=20", "loop_closure.partial_closures=false"});
   CountingSink sink;
   f.pipeline.SetEventSink(&sink);
   hal::SensorSample s;

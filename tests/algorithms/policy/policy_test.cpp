@@ -733,13 +733,14 @@ TEST(PolicyLifecycle, ARevisitFliesTheTargetsSweepAndEndsAtItsEnd) {
   EXPECT_FALSE(has(d1, last));
   EXPECT_EQ(d1.candidates[static_cast<std::size_t>(d1.chosen)].path_poses, d1.path.size() + 2);
 
-  // At the sweep's first position but facing away: not there; once more up to it.
-  w.current = {first.position, first.yaw_rad - 90 * kDeg};
+  // At the base pose: the last path stopped at the first pose, so the base does not count as
+  // reached (nor is the first, 34° off in heading); once more up to the first pose.
+  w.current = base;
   close_here(6);
   const Decision& d2 = w.Decide(p, 2.0);
   ASSERT_TRUE(d2.continuing);
   EXPECT_TRUE(SamePose(d2.path.back(), first));
-  EXPECT_FALSE(has(d2, base));
+  EXPECT_FALSE(has(d2, last));
 
   // Still not there after two decisions: the whole path, through the sweep.
   close_here(5);

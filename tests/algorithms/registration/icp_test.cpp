@@ -162,6 +162,22 @@ TEST(Icp, APlaneAgainstAShiftedPlaneIsDegenerate) {
   }
 }
 
+// A horizontal translation and a turn about the vertical (degrees).
+Eigen::Affine3f XyhMotion(float x, float y, float yaw_deg) {
+  return Eigen::Translation3f(x, y, 0.0f) *
+         Eigen::AngleAxisf(yaw_deg * 3.14159265f / 180, Eigen::Vector3f::UnitZ());
+}
+
+// Point-to-plane with the loop closer's degeneracy gate, reach 0.2 m, up to 100 iterations.
+IcpOptions WallOptions() {
+  IcpOptions o;
+  o.method = IcpOptions::Method::kPointToPlane;
+  o.max_correspondence_m = 0.2f;
+  o.max_iterations = 100;
+  o.degeneracy_ratio = 1e-3;
+  return o;
+}
+
 // Two vertical walls meeting at a corner, no floor: nothing constrains depth, so the six-motion
 // match is degenerate; solving x, y and the rotation about the vertical (depth, roll and pitch
 // held as the initial guess has them) recovers those three exactly, whatever the depth offset.
@@ -175,15 +191,9 @@ TEST(Icp, WallsWithoutAFloorAreDegenerateInSixMotionsButNotInXyh) {
     }
   }
   Target target(walls, 0.12f);
-  const Eigen::Affine3f truth =
-      Eigen::Translation3f(0.04f, -0.03f, 0.0f) *
-      Eigen::AngleAxisf(2.0f * 3.14159265f / 180, Eigen::Vector3f::UnitZ());
+  const Eigen::Affine3f truth = XyhMotion(0.04f, -0.03f, 2.0f);
   const std::vector<Eigen::Vector3f> source = Transformed(walls, truth.inverse());
-  IcpOptions o;
-  o.method = IcpOptions::Method::kPointToPlane;
-  o.max_correspondence_m = 0.2f;
-  o.max_iterations = 100;
-  o.degeneracy_ratio = 1e-3;
+  IcpOptions o = WallOptions();
   const Result<IcpResult> six = Align(source, target.tree, target.normals, Mat4::Identity(), o);
   ASSERT_TRUE(six.ok());
   EXPECT_TRUE(six->degenerate) << "depth is unconstrained by vertical walls";
@@ -211,6 +221,49 @@ TEST(Icp, WallsWithoutAFloorAreDegenerateInSixMotionsButNotInXyh) {
   ASSERT_TRUE(f.ok());
   EXPECT_TRUE(f->degenerate) << "ratio " << f->solved_ratio;
   EXPECT_FALSE(f->converged);
+}
+
+// One vertical wall (normal x): x and the rotation about the vertical are fixed, the slide
+// along it (y) is free. hold_weak keeps y where the initial guess had it and reports it as held;
+// without hold_weak the match is degenerate.
+TEST(Icp, HoldWeakKeepsTheSlideAlongAWallAtTheInitialGuess) {
+  std::vector<Eigen::Vector3f> wall;
+  for (int i = 0; i < 40; ++i) {
+    for (int j = 0; j < 30; ++j)
+      wall.emplace_back(0.0f, 0.05f * static_cast<float>(i), 0.05f * static_cast<float>(j));
+  }
+  Target target(wall, 0.12f);
+  const Eigen::Affine3f truth = XyhMotion(0.04f, 0.2f, 1.5f);
+  const std::vector<Eigen::Vector3f> source = Transformed(wall, truth.inverse());
+  IcpOptions o = WallOptions();
+  o.solve_xyh = true;
+  const Result<IcpResult> free = Align(source, target.tree, target.normals, Mat4::Identity(), o);
+  ASSERT_TRUE(free.ok());
+  EXPECT_TRUE(free->degenerate);
+  EXPECT_EQ(free->held.squaredNorm(), 0.0);
+  o.hold_weak = true;
+  const Result<IcpResult> r = Align(source, target.tree, target.normals, Mat4::Identity(), o);
+  ASSERT_TRUE(r.ok());
+  EXPECT_TRUE(r->converged);
+  EXPECT_FALSE(r->degenerate) << "ratio " << r->solved_ratio;
+  EXPECT_NEAR(std::abs(r->held[1]), 1.0, 1e-6) << r->held.transpose();  // δt_y
+  // The rotation and the offset from the wall are the truth's; every source point lies on it.
+  const Eigen::Matrix3d R = r->transform.topLeftCorner<3, 3>();
+  EXPECT_LT((R - truth.rotation().cast<double>()).norm(), 1e-4);
+  double worst = 0;
+  for (const Eigen::Vector3f& p : source) {
+    const Eigen::Vector3d q = R * p.cast<double>() + r->transform.topRightCorner<3, 1>();
+    worst = std::max(worst, std::abs(q.x()));
+  }
+  EXPECT_LT(worst, 1e-4);
+  // Along the wall nothing moved: the rotation about the centroid (0, 0.975, 0.725) is the only
+  // y motion (and the x steps turned by the later rotation steps, under 2 mm), so y is where
+  // that rotation alone puts it, not the truth's 0.2 m.
+  const Eigen::Vector3d c(0.0, 0.975, 0.725);
+  EXPECT_NEAR(r->transform(1, 3), (c - R * c).y(), 2e-3);
+  EXPECT_NEAR(r->transform(2, 3), 0.0, 1e-12);
+  o.solve_xyh = false;
+  EXPECT_EQ(Validate(o).message(), "icp: hold_weak must be false without solve_xyh, not 1");
 }
 
 TEST(Icp, BadArgumentsAndNoOverlap) {

@@ -99,6 +99,9 @@ struct LoopAttempt {
   std::size_t inliers = 0;
   int iterations = 0;
   bool converged = false;
+  /// ICP held one of x, y, heading (IcpResult::held; loop_closure.partial_closures): the match
+  /// measures the other two, and Γ has no information along the held one.
+  bool partial = false;
   bool accepted = false;
   LoopRejection reason = LoopRejection::kNone;
 };

@@ -35,6 +35,11 @@ struct IcpOptions {
   /// Point-to-plane only.
   bool solve_xyh = false;
   Eigen::Vector3d up = Eigen::Vector3d::UnitZ();  ///< The vertical in the target frame (unit).
+  /// With solve_xyh: a solved motion weaker than degeneracy_ratio × the strongest of all six
+  /// (the slide along a wall) is held at the initial guess instead of moving on noise, and when
+  /// it is the only one the result is not degenerate: IcpResult::held is that motion, and the
+  /// result measures the other two (a partial match).
+  bool hold_weak = false;
 };
 
 /// The motions solve_xyh allows, as columns of [δt; δθ]: two horizontal translations
@@ -62,6 +67,9 @@ struct IcpResult {
   /// over its λ_max over all six: the quantity degeneracy_ratio bounds; 0 without a positive
   /// eigenvalue.
   double solved_ratio = 0;
+  /// The one motion held (hold_weak), a unit vector of [δt; δθ] with the rotation about
+  /// `centre`; zero when none was. solved_ratio is then that of the other two.
+  Vec6 held = Vec6::Zero();
   double radius = 0;  ///< RMS distance of the target points from `centre` (m): the lever arm
                       ///< that puts δθ in metres when directions are compared.
   Eigen::Vector3d centre = Eigen::Vector3d::Zero();  ///< The target's centroid (target frame).
