@@ -75,6 +75,13 @@ Mat3 FloorCovariance(const Mat3& gamma, const Vec3& floor) {
   return 0.5 * (out + out.transpose());
 }
 
+// An LDLT that factored a positive definite matrix (every pivot > 0).
+template <class Ldlt>
+bool PositiveDefinite(const Ldlt& ldlt) {
+  return ldlt.info() == Eigen::Success && ldlt.isPositive() &&
+         (ldlt.vectorD().array() > 0).all();
+}
+
 double XyhDegeneracy(const registration::IcpResult& r) {
   // x, y and the rotation about z of [δt; δθ], the rotation as the arc at the target's radius.
   constexpr int kXyh[3] = {0, 1, 5};
@@ -535,37 +542,39 @@ Result<LoopAttempt> LoopCloser::Attempt(std::uint32_t query, const Scored& candi
   if (!degenerate) {
     // With solve_xyh, the covariance of the solved motions P (XyhBasis): P (Pᵀ I P)⁻¹ Pᵀ, the
     // held ones certain. P spans the same motions about c's origin as about the centroid
-    // (A⁻¹ P = P·[I, [c]×·up; 0, 1] in its columns: c × up is horizontal).
-    const Eigen::Matrix<double, 6, 3> P = registration::XyhBasis(icp_options.up);
-    Mat3 Ir = P.transpose() * r.information * P;
-    if (a.partial) {
-      // The held motion h (about the centroid) about c's origin, δ_o = A⁻¹ δ_c with
-      // A⁻¹ = [I, [c]×; 0, I], in P's coordinates: u. The match says nothing along u: Γ's
-      // variance there is kHeldVariance, the other two keep their information.
-      const registration::Vec6& h = fine.held;
-      registration::Vec6 h_o = h;
-      h_o.head<3>() += geometry::Hat(r.centre) * h.tail<3>();
-      const Vec3 u = (P.transpose() * h_o).normalized();
-      const Vec3 q2 = (std::abs(u.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(u).normalized();
-      Mat3 Q;
-      Q << u, q2, u.cross(q2);
-      const Mat3 Iq = Q.transpose() * Ir * Q;
-      Mat3 strong = Mat3::Zero();  // the information without u, and 1 / kHeldVariance along it
-      strong(0, 0) = 1.0 / kHeldVariance;
-      strong.bottomRightCorner<2, 2>() = Iq.bottomRightCorner<2, 2>();
-      Ir = Q * strong * Q.transpose();
+    // (A⁻¹ P = P·[I, [c]×·up; 0, 1] in its columns: c × up is horizontal). Otherwise I⁻¹.
+    Mat6 C = Mat6::Zero();
+    bool ok = false;
+    if (options_.icp.solve_xyh) {
+      const Eigen::Matrix<double, 6, 3> P = registration::XyhBasis(icp_options.up);
+      Mat3 Ir = P.transpose() * r.information * P;
+      if (a.partial) {
+        // The held motion h (about the centroid) about c's origin, δ_o = A⁻¹ δ_c with
+        // A⁻¹ = [I, [c]×; 0, I], in P's coordinates: u. The match says nothing along u: Γ's
+        // variance there is kHeldVariance, the other two keep their information.
+        const registration::Vec6& h = fine.held;
+        registration::Vec6 h_o = h;
+        h_o.head<3>() += geometry::Hat(r.centre) * h.tail<3>();
+        const Vec3 u = (P.transpose() * h_o).normalized();
+        const Vec3 q2 =
+            (std::abs(u.x()) < 0.9 ? Vec3::UnitX() : Vec3::UnitY()).cross(u).normalized();
+        Mat3 Q;
+        Q << u, q2, u.cross(q2);
+        const Mat3 Iq = Q.transpose() * Ir * Q;
+        Mat3 strong = Mat3::Zero();  // the information without u, and 1 / kHeldVariance along it
+        strong(0, 0) = 1.0 / kHeldVariance;
+        strong.bottomRightCorner<2, 2>() = Iq.bottomRightCorner<2, 2>();
+        Ir = Q * strong * Q.transpose();
+      }
+      const Eigen::LDLT<Mat3> ldlt(Ir);
+      ok = PositiveDefinite(ldlt);
+      if (ok) C = P * ldlt.solve(Mat3::Identity()) * P.transpose();
+    } else {
+      const Eigen::LDLT<Mat6> ldlt(r.information);
+      ok = PositiveDefinite(ldlt);
+      if (ok) C = ldlt.solve(Mat6::Identity());
     }
-    Eigen::LDLT<Mat6> ldlt(r.information);
-    Eigen::LDLT<Mat3> ldlt_r(Ir);
-    const bool ok = options_.icp.solve_xyh
-                        ? ldlt_r.info() == Eigen::Success && ldlt_r.isPositive() &&
-                              (ldlt_r.vectorD().array() > 0).all()
-                        : ldlt.info() == Eigen::Success && ldlt.isPositive() &&
-                              (ldlt.vectorD().array() > 0).all();
     if (ok) {
-      const Mat6 C = options_.icp.solve_xyh
-                         ? Mat6(P * ldlt_r.solve(Mat3::Identity()) * P.transpose())
-                         : Mat6(ldlt.solve(Mat6::Identity()));
       Mat6 K = Mat6::Zero();
       K.topLeftCorner<3, 3>() = x_c.R;
       K.topRightCorner<3, 3>() = -x_c.R * geometry::Hat(T.t);
