@@ -78,8 +78,7 @@ Mat3 FloorCovariance(const Mat3& gamma, const Vec3& floor) {
 // An LDLT that factored a positive definite matrix (every pivot > 0).
 template <class Ldlt>
 bool PositiveDefinite(const Ldlt& ldlt) {
-  return ldlt.info() == Eigen::Success && ldlt.isPositive() &&
-         (ldlt.vectorD().array() > 0).all();
+  return ldlt.info() == Eigen::Success && ldlt.isPositive() && (ldlt.vectorD().array() > 0).all();
 }
 
 double XyhDegeneracy(const registration::IcpResult& r) {
