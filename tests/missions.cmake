@@ -223,11 +223,13 @@ glossy_add_cli_test(glossyd.web_cannot_bind functional EXIT 1
 
 # Capacities set small on purpose (issue 16; docs/reliability.md, "Capacities"): each mission
 # degrades by its rule, says so in metrics.json's capacities (and the status), and is the clean
-# tank_ours_1 until the capacity first matters. A Cholesky factor too small for the fill of the
-# first loop closure (15, 7) refuses it and goes on; one too small for the chain ends the mission cleanly
+# tank_ours_1 until the capacity first matters. A Cholesky factor too small for the fill of
+# submap 14's closures (to 2, 3 and 5) refuses them and goes on (44 blocks run out at submap 16,
+# 52 refuse only at 15: measured with partial closures and D(Σ_allow) = 0.001, so re-measure
+# when the mission changes); one too small for the chain ends the mission cleanly
 # (capacity_exhausted) with its outputs; no room for loop closures refuses them; a small keypoint
 # capacity keeps the strongest.
-glossy_add_mission(tank_ours_1_blocks ${tank} ours 1 16 --set capacities.max_factor_blocks=16)
+glossy_add_mission(tank_ours_1_blocks ${tank} ours 1 16 --set capacities.max_factor_blocks=48)
 glossy_add_mission(tank_ours_1_chain ${tank} ours 1 12 --set capacities.max_factor_blocks=5)
 glossy_add_mission(tank_ours_1_closures ${tank} ours 1 16 --set capacities.max_loop_closures=0)
 glossy_add_mission(tank_ours_1_keypoints ${tank} ours 1 16

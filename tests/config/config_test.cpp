@@ -51,7 +51,7 @@ TEST(Config, DefaultHoldsTableIII) {
   EXPECT_EQ(c.capacities.scans_per_submap, 100u);
   EXPECT_EQ(c.policy.revisit_candidates, 3u);
   // D(Σ_allow) is calibrated (docs/policy.md); Table III's 10⁻¹ stays selectable.
-  EXPECT_DOUBLE_EQ(c.policy.allowed_d_opt, 0.004);
+  EXPECT_DOUBLE_EQ(c.policy.allowed_d_opt, 0.001);
   EXPECT_DOUBLE_EQ(c.policy.alpha, 0.6);
   EXPECT_DOUBLE_EQ(c.planner.virtual_velocity_mps, 0.5);
   EXPECT_EQ(c.slam.odometry_xyh_variance, (Vec3{4.14e-3, 4.14e-3, 0.027e-3}));

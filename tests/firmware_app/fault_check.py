@@ -10,7 +10,11 @@ mission (lockstep, the same noise), so the first submap whose odometry spans a h
 can be compared with CLEAN's submap of the same index. Checks:
 - FAULTY completed its submaps, without a collision or a per-scan heap allocation;
 - dead reckoning held its velocity and the odometry says so (dvl_hold_s > 0 in some submap);
-- that submap's U_r is larger than CLEAN's at the same index (Ψ grew with the hold);
+- the odometry factor into that submap (graph.g2o's EDGE_XYH_ODOMETRY k-1 k) is less informative
+  in x and y than CLEAN's at the same index (Ψ grew with the hold; the heading comes from the
+  AHRS and keeps its information). Not U_r: a loop
+  closure resets it, and once the earlier faults have changed the mission the two missions'
+  closures differ;
 - the counters of metrics.json's dead_reckoning and the HAL's refusals show each kind used
   (malformed: every stream refused samples for each reason hal::sim::Malform gives it).
 """
@@ -24,6 +28,16 @@ def load(d):
     t = json.load(open(os.path.join(d, "timings.json")))
     ev = [json.loads(line) for line in open(os.path.join(d, "events.jsonl"))]
     return m, t, [e for e in ev if e["event"] == "submap"]
+
+
+def odometry_information(d, k):
+    """The diagonal (x, y, heading) of the information of graph.g2o's odometry factor k-1 -> k."""
+    for line in open(os.path.join(d, "graph.g2o")):
+        f = line.split()
+        if f and f[0] == "EDGE_XYH_ODOMETRY" and int(f[1]) == k - 1 and int(f[2]) == k:
+            upper = [float(x) for x in f[6:12]]  # xx xy xh yy yh hh
+            return upper[0], upper[3], upper[5]
+    return None
 
 
 def main():
@@ -53,9 +67,17 @@ def main():
             k = first["submap"]
             if k >= len(subs_clean):
                 problems.append(f"the clean mission has no submap {k}")
-            elif not first["u_r"] > subs_clean[k]["u_r"]:
-                problems.append(f"submap {k}: U_r {first['u_r']} with {first['dvl_hold_s']} s "
-                                f"held, not above the clean mission's {subs_clean[k]['u_r']}")
+            else:
+                held_info = odometry_information(faulty_dir, k)
+                clean_info = odometry_information(clean_dir, k)
+                print(f"fault_check: odometry information into submap {k} (x, y, heading): "
+                      f"{held_info} with {first['dvl_hold_s']} s held, clean {clean_info}")
+                if held_info is None or clean_info is None:
+                    problems.append(f"no odometry factor {k - 1} -> {k} in graph.g2o")
+                elif not (held_info[0] < clean_info[0] and held_info[1] < clean_info[1]):
+                    problems.append(f"submap {k}: odometry information {held_info} with "
+                                    f"{first['dvl_hold_s']} s held, not below the clean "
+                                    f"mission's {clean_info} in x and y")
     if "dvl_lost_lock" in kinds and dr["dvl_without_lock"] == 0:
         problems.append("no DVL sample without lock was counted")
     if "ahrs_spike" in kinds and dr["attitude_spikes"] == 0:

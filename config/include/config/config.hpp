@@ -143,7 +143,7 @@ struct LoopClosureConfig {
   double normal_radius_m = 0;  ///< Target normals for point-to-plane ICP and degeneracy.
   /// A match with one of x, y, heading unconstrained (a wall alone: the slide along it) is kept
   /// as a partial closure: ICP holds that motion and Γ carries no information along it.
-  bool partial_closures = false;
+  bool partial_closures = true;
 };
 
 /// mission: how glossyd flies (ends).

@@ -637,8 +637,8 @@ TEST(LoopClosure, AWallAloneIsAPartialClosure) {
     BuildChain(g, Bases(maps), ChainBias(maps.size()));
     const Vec3 predicted = geometry::RelativeXYH(g.graph.value(0), g.graph.value(2));
     LoopClosureOptions o = DefaultOptions();
-    EXPECT_FALSE(o.icp.hold_weak)
-        << "partial closures are off by default (docs/loop-closures.md §14)";
+    EXPECT_TRUE(o.icp.hold_weak)
+        << "partial closures are on by default (docs/loop-closures.md §14)";
     o.icp.hold_weak = partial;
     const LoopAttempt a = OnlyAttempt(maps, g, o);
     if (!partial) {

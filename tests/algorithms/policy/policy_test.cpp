@@ -926,7 +926,7 @@ TEST(Policy, OptionsFromTheDefaultConfiguration) {
   const PolicyOptions o = PolicyOptionsFromConfig(c);
   EXPECT_EQ(o.method, Method::kOurs);
   EXPECT_EQ(o.revisit_candidates, 3U);
-  EXPECT_EQ(o.allowed_d_opt, 0.004);  // calibrated (docs/policy.md)
+  EXPECT_EQ(o.allowed_d_opt, 0.001);  // calibrated (docs/policy.md)
   EXPECT_EQ(o.alpha, 0.6);
   EXPECT_EQ(o.exclude_recent, 2U);
   EXPECT_EQ(o.cooldown_submaps, 5U);
