@@ -224,7 +224,7 @@ glossy_add_cli_test(glossyd.web_cannot_bind functional EXIT 1
 # Capacities set small on purpose (issue 16; docs/reliability.md, "Capacities"): each mission
 # degrades by its rule, says so in metrics.json's capacities (and the status), and is the clean
 # tank_ours_1 until the capacity first matters. A Cholesky factor too small for the fill of
-# submap 14's closures (to 2, 3 and 5) refuses them and goes on (44 blocks run out at submap 16,
+# submap 14's and 15's closures (6) refuses them and goes on (44 blocks run out at submap 16,
 # 52 refuse only at 15: measured with partial closures and D(Σ_allow) = 0.001, so re-measure
 # when the mission changes); one too small for the chain ends the mission cleanly
 # (capacity_exhausted) with its outputs; no room for loop closures refuses them; a small keypoint
