@@ -602,7 +602,7 @@ def poll_while_running(port, validators):
                        pm["submaps"] < pm["target_submaps"])
             # The snapshot is published every 10 scans and after each back end; during a back
             # end (seconds under the sanitizers) nothing is published, so a poll may see the
-            # same version: it never goes back, and it advances in most polls (checked below).
+            # same version: it never goes back, and it advances in a third of the polls (below).
             check(s1["version"] >= p["version"], "status version never decreases",
                   f"{what}: {p['version']} then {s1['version']}")
             if running:
@@ -647,11 +647,15 @@ def poll_while_running(port, validators):
         if m2["mode"] == "done":
             break
         time.sleep(max(0.0, POLL_INTERVAL_S - (time.monotonic() - t0)))
-    check(advanced_polls >= 3 and 2 * advanced_polls >= running_polls,
-          "status version advances in most polls while the mission runs",
+    # The snapshot is published every 10 scans: at --time-scale 2.5 that is every 0.4 s, so a
+    # poll every 0.25 s can see a new version in at most about 62 % of polls (30 of 47 on an idle
+    # machine, 23 of 48 once in a clean-clone CI run beside a build). A third is the bound: a
+    # status that stalls for whole seconds still fails it.
+    check(advanced_polls >= 3 and 3 * advanced_polls >= running_polls,
+          "status version advances in a third of the polls while the mission runs",
           f"{advanced_polls} of {running_polls} polls")
-    check(elapsed_advanced >= 3 and 2 * elapsed_advanced >= running_polls,
-          "mission.elapsed_s advances in most polls while the mission runs",
+    check(elapsed_advanced >= 3 and 3 * elapsed_advanced >= running_polls,
+          "mission.elapsed_s advances in a third of the polls while the mission runs",
           f"{elapsed_advanced} of {running_polls} polls")
     check(max_running_submaps >= 2, "submaps reaches 2 while the mission runs",
           f"highest submaps seen before mode done: {max_running_submaps} in {polls} polls")
@@ -660,7 +664,9 @@ def poll_while_running(port, validators):
         if not path.endswith(":ok"):
             note(f"{path} answered 503 {n} time(s) before its first 200")
     return {"polls": polls, "modes": modes_seen, "max_running_submaps": max_running_submaps,
-            "history_exact": f"{exact_history}/{history_checks}"}
+            "history_exact": f"{exact_history}/{history_checks}",
+            "advanced": f"{advanced_polls}/{running_polls}",
+            "elapsed_advanced": f"{elapsed_advanced}/{running_polls}"}
 
 
 def check_resources(port, schema):
@@ -875,7 +881,8 @@ def main():
         run = poll_while_running(port, validators)
         summary.append(f"polls while running: {run['polls']}; modes seen {run['modes']}; "
                        f"submaps reached {run['max_running_submaps']} before done; history == "
-                       f"submaps exactly in {run['history_exact']} polls")
+                       f"submaps exactly in {run['history_exact']} polls; version advanced in "
+                       f"{run['advanced']} and elapsed_s in {run['elapsed_advanced']} running polls")
         check(child.proc.poll() is None, "glossyd lingers after the mission",
               f"exited with {child.proc.poll()}")
         final, history, mem_names = check_done(port, validators)

@@ -102,20 +102,20 @@ std::size_t KdTree::RadiusSearch(const Eigen::Vector3f& q, float radius,
 
 void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k,
                      alloc::FixedVector<std::uint32_t>& indices,
-                     alloc::FixedVector<float>& sq_dists) const {
+                     alloc::FixedVector<float>& sq_dists, float max_sq_dist) const {
   indices.Clear();
   sq_dists.Clear();
-  if (points_.empty() || k == 0) return;
+  if (points_.empty() || k == 0 || !(max_sq_dist >= 0)) return;
   k = std::min({k, points_.size(), indices.capacity(), sq_dists.capacity()});
-  // A sorted list of the best k so far (insertion; k is small).
+  // A sorted list of the best k so far (insertion; k is small). Until it is full the bound is
+  // the worst distance admitted (a point at it included): a subtree whose plane is farther
+  // holds no point within it, so the bound changes no point found, only the leaves visited.
   std::uint32_t stack[64];
   float stack_bound[64];
   std::size_t top = 0;
   stack[top] = 0;
   stack_bound[top++] = 0;
-  auto worst = [&] {
-    return indices.size() < k ? std::numeric_limits<float>::infinity() : sq_dists.back();
-  };
+  auto worst = [&] { return indices.size() < k ? max_sq_dist : sq_dists.back(); };
   while (top > 0) {
     --top;
     if (stack_bound[top] > worst()) continue;
@@ -123,7 +123,7 @@ void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k,
     if (n.dim < 0) {
       for (std::uint32_t i = n.begin; i < n.end; ++i) {
         const float d2 = SqDist(sorted_[i], q);
-        if (d2 >= worst()) continue;
+        if (indices.size() < k ? d2 > max_sq_dist : d2 >= sq_dists.back()) continue;
         if (indices.size() < k) {
           (void)indices.PushBack(0);
           (void)sq_dists.PushBack(0);
@@ -149,10 +149,11 @@ void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k,
   }
 }
 
-bool KdTree::Nearest1(const Eigen::Vector3f& q, std::uint32_t* index, float* sq_dist) const {
+bool KdTree::Nearest1(const Eigen::Vector3f& q, std::uint32_t* index, float* sq_dist,
+                      float max_sq_dist) const {
   alloc::InlineVector<std::uint32_t, 1> i;
   alloc::InlineVector<float, 1> d;
-  Nearest(q, 1, i, d);
+  Nearest(q, 1, i, d, max_sq_dist);
   if (i.empty()) return false;
   *index = i[0];
   *sq_dist = d[0];

@@ -462,7 +462,7 @@ void LoopCloser::OverlapTimes(const SubmapCloud& candidate, const SubmapCloud& q
   for (std::uint32_t i = 0; i < query.points.size(); ++i) {
     std::uint32_t j = 0;
     float d2 = 0;
-    if (!target_.tree().Nearest1(R * query.points[i] + t, &j, &d2) || d2 > reach_sq) continue;
+    if (!target_.tree().Nearest1(R * query.points[i] + t, &j, &d2, reach_sq)) continue;
     sum_q += when(query, i);
     sum_c += when(candidate, j);
     ++n;

@@ -134,7 +134,7 @@ Result<IcpResult> Align(std::span<const Eigen::Vector3f> source, const features:
       const Eigen::Vector3d p = R * s.cast<double>() + t;
       std::uint32_t j;
       float d2;
-      if (!target.Nearest1(p.cast<float>(), &j, &d2) || d2 > max_d2) continue;
+      if (!target.Nearest1(p.cast<float>(), &j, &d2, max_d2)) continue;
       ++pass.inliers;
       if (static_cast<double>(d2) > trim_d2) continue;
       const Eigen::Vector3d q = tp[j].cast<double>() - c;

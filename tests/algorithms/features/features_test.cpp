@@ -75,6 +75,56 @@ TEST(KdTree, RadiusAndNearestEqualBruteForce) {
   }
 }
 
+// Nearest1 with a bound: the same point as Nearest(q, 1) (index and distance, duplicates
+// included) whenever that one is within the bound, and false otherwise; queries inside and far
+// outside the cloud, bounds from below to above the nearest distance, and exactly at it.
+TEST(KdTree, BoundedNearest1IsNearestWithinTheBound) {
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<float> u(-1, 1);
+  std::vector<Eigen::Vector3f> pts(2000);
+  for (auto& p : pts) p = Eigen::Vector3f(u(rng), u(rng), 0.2f * u(rng));
+  for (int i = 0; i < 40; ++i) pts.push_back(pts[static_cast<std::size_t>(i)]);  // duplicates
+  Tree t(pts.size());
+  ASSERT_TRUE(t.tree.Build(pts).ok());
+  int within = 0, beyond = 0;
+  for (int trial = 0; trial < 300; ++trial) {
+    const float spread = trial % 3 == 0 ? 4.0f : 1.0f;  // a third of the queries far outside
+    const Eigen::Vector3f q =
+        trial % 7 == 0 ? pts[static_cast<std::size_t>(trial)]
+                       : Eigen::Vector3f(spread * u(rng), spread * u(rng), spread * u(rng));
+    alloc::InlineVector<std::uint32_t, 1> idx;
+    alloc::InlineVector<float, 1> d;
+    t.tree.Nearest(q, 1, idx, d);
+    ASSERT_EQ(idx.size(), 1u);
+    float brute = std::numeric_limits<float>::infinity();
+    for (const Eigen::Vector3f& p : pts) brute = std::min(brute, (p - q).squaredNorm());
+    EXPECT_FLOAT_EQ(d[0], brute);
+    std::uint32_t j = 0;
+    float d2 = 0;
+    ASSERT_TRUE(t.tree.Nearest1(q, &j, &d2));  // unbounded: Nearest's
+    EXPECT_EQ(j, idx[0]);
+    EXPECT_EQ(d2, d[0]);
+    for (const float bound : {0.25f * d[0], 0.9f * d[0], d[0], 1.1f * d[0] + 1e-6f, 0.09f}) {
+      std::uint32_t jb = 0;
+      float d2b = 0;
+      const bool ok = t.tree.Nearest1(q, &jb, &d2b, bound);
+      EXPECT_EQ(ok, d[0] <= bound) << trial << " bound " << bound << " nearest " << d[0];
+      if (ok) {
+        ++within;
+        EXPECT_EQ(jb, idx[0]);
+        EXPECT_EQ(d2b, d[0]);
+      } else {
+        ++beyond;
+      }
+    }
+  }
+  EXPECT_GT(within, 300);
+  EXPECT_GT(beyond, 300);
+  std::uint32_t j = 0;
+  float d2 = 0;
+  EXPECT_FALSE(t.tree.Nearest1(pts[0], &j, &d2, -1.0f));  // a negative bound: none
+}
+
 TEST(KdTree, BuildAndSearchDoNotAllocateAndCapacityIsChecked) {
   std::vector<Eigen::Vector3f> pts(500);
   for (std::size_t i = 0; i < pts.size(); ++i) {

@@ -4,6 +4,7 @@
 #include <Eigen/Core>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <span>
 
 #include "alloc/arena.hpp"
@@ -35,14 +36,20 @@ class KdTree {
   std::size_t RadiusSearch(const Eigen::Vector3f& q, float radius,
                            alloc::FixedVector<std::uint32_t>& out) const;
 
-  /// The k nearest points to q, nearest first (fewer when the cloud is smaller): indices in
-  /// `indices`, squared distances in `sq_dists` (both resized to the count found; both need
-  /// capacity ≥ k).
+  /// The k nearest points to q, nearest first (fewer when the cloud is smaller, or when fewer
+  /// lie within max_sq_dist of q, squared): indices in `indices`, squared distances in
+  /// `sq_dists` (both resized to the count found; both need capacity ≥ k). The bound changes
+  /// none of the points found within it, only how far the search goes.
   void Nearest(const Eigen::Vector3f& q, std::size_t k, alloc::FixedVector<std::uint32_t>& indices,
-               alloc::FixedVector<float>& sq_dists) const;
+               alloc::FixedVector<float>& sq_dists,
+               float max_sq_dist = std::numeric_limits<float>::infinity()) const;
 
-  /// The nearest point (index) and its squared distance; false for an empty tree.
-  bool Nearest1(const Eigen::Vector3f& q, std::uint32_t* index, float* sq_dist) const;
+  /// The nearest point (index) and its squared distance among those within max_sq_dist of q
+  /// (squared); false when there is none (an empty tree, or nothing that close). The same point
+  /// as Nearest(q, 1) whenever that one is within the bound, but a query far from the cloud
+  /// stops at the bound instead of searching every leaf nearer than its nearest point.
+  bool Nearest1(const Eigen::Vector3f& q, std::uint32_t* index, float* sq_dist,
+                float max_sq_dist = std::numeric_limits<float>::infinity()) const;
 
   [[nodiscard]] std::size_t size() const { return points_.size(); }
   [[nodiscard]] std::span<const Eigen::Vector3f> points() const { return points_; }
