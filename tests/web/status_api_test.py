@@ -47,11 +47,11 @@ MISSION_TIMEOUT_S = 40  # from the port line to mode "done"
 SOCKET_TIMEOUT_S = 5
 POLL_INTERVAL_S = 0.25
 SUBMAPS = 4
-# A submap every 4 s of wall clock: the snapshot is published every 10 scans but not during a
-# back end (1.5-2 s under ASan), so the scans must take most of the time for the version to
-# advance in most polls. The simulator runs on glossyd's HAL thread and does not wait for a back
-# end, so at 5x (2 s a submap) an ASan build spent most of the time in back ends and the
-# version advanced in 20 of 108 polls (twice in four runs).
+# A submap every 4 s of wall clock. The front end publishes the snapshot every 10 scans (every
+# 0.4 s at 2.5x) and after every back end, whatever the back end is doing (docs/runtime.md).
+# At 5x (2 s a submap) an ASan build once saw the version advance in 20 of 108 polls (twice in
+# four runs), measured then over the shorter window between one poll's end and the next one's
+# start.
 TIME_SCALE = 2.5
 LINGER_S = 20
 SUBMAP_MISSION_S = 10.0  # 100 sonar scans at 10 Hz
@@ -600,14 +600,15 @@ def poll_while_running(port, validators):
             # mission time stops while glossyd writes its outputs, until mode "done").
             running = (pm["mode"] not in ("starting", "done") and m1["mode"] != "done" and
                        pm["submaps"] < pm["target_submaps"])
-            # The snapshot is published every 10 scans and after each back end; during a back
-            # end (seconds under the sanitizers) nothing is published, so a poll may see the
-            # same version: it never goes back, and it advances in a third of the polls (below).
+            # The snapshot is published every 10 scans and after each back end, so a poll may
+            # see the same version as the one before: it never goes back, and from one poll's
+            # last document to the next one's (a whole poll period, at least 0.25 s) it
+            # advances in most polls (below).
             check(s1["version"] >= p["version"], "status version never decreases",
                   f"{what}: {p['version']} then {s1['version']}")
             if running:
                 running_polls += 1
-                advanced_polls += s1["version"] > p["version"]
+                advanced_polls += s2["version"] > p["version"]
             for k in ("submaps", "scans"):
                 check(pm[k] <= m1[k], f"mission.{k} never decreases",
                       f"{what}: {pm[k]} then {m1[k]}")
@@ -615,7 +616,7 @@ def poll_while_running(port, validators):
                   pm["elapsed_s"] <= m1["elapsed_s"], "mission.elapsed_s never decreases",
                   f"{what}: {pm['elapsed_s']} then {m1['elapsed_s']}")
             if running:
-                elapsed_advanced += m1["elapsed_s"] > pm["elapsed_s"]
+                elapsed_advanced += m2["elapsed_s"] > pm["elapsed_s"]
             wr, pwr = (one(samples, "glossy_web_requests_total"),
                        one(psamples, "glossy_web_requests_total"))
             check(wr > pwr, "glossy_web_requests_total increases",
@@ -647,15 +648,16 @@ def poll_while_running(port, validators):
         if m2["mode"] == "done":
             break
         time.sleep(max(0.0, POLL_INTERVAL_S - (time.monotonic() - t0)))
-    # The snapshot is published every 10 scans: at --time-scale 2.5 that is every 0.4 s, so a
-    # poll every 0.25 s can see a new version in at most about 62 % of polls (30 of 47 on an idle
-    # machine, 23 of 48 once in a clean-clone CI run beside a build). A third is the bound: a
-    # status that stalls for whole seconds still fails it.
-    check(advanced_polls >= 3 and 3 * advanced_polls >= running_polls,
-          "status version advances in a third of the polls while the mission runs",
+    # A publication every 0.4 s (10 scans at --time-scale 2.5) and windows of a whole poll
+    # period (0.25 s and the requests' time; longer when requests are slow) give a new version
+    # in at least about 62 % of the polls, more with the back ends' publications; most polls is
+    # the bound. (Counted from the next poll's first document, the window was only the sleep
+    # between polls, and a clean-clone CI run beside a build saw 23 of 48.)
+    check(advanced_polls >= 3 and 2 * advanced_polls >= running_polls,
+          "status version advances in most polls while the mission runs",
           f"{advanced_polls} of {running_polls} polls")
-    check(elapsed_advanced >= 3 and 3 * elapsed_advanced >= running_polls,
-          "mission.elapsed_s advances in a third of the polls while the mission runs",
+    check(elapsed_advanced >= 3 and 2 * elapsed_advanced >= running_polls,
+          "mission.elapsed_s advances in most polls while the mission runs",
           f"{elapsed_advanced} of {running_polls} polls")
     check(max_running_submaps >= 2, "submaps reaches 2 while the mission runs",
           f"highest submaps seen before mode done: {max_running_submaps} in {polls} polls")

@@ -2,6 +2,7 @@
 #include "features/kdtree.hpp"
 
 #include <algorithm>
+#include <cmath>
 
 namespace glossy::features {
 namespace {
@@ -107,6 +108,7 @@ void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k,
   sq_dists.Clear();
   if (points_.empty() || k == 0 || !(max_sq_dist >= 0)) return;
   k = std::min({k, points_.size(), indices.capacity(), sq_dists.capacity()});
+  if (k == 0) return;  // no room to return anything
   // A sorted list of the best k so far (insertion; k is small). Until it is full the bound is
   // the worst distance admitted (a point at it included): a subtree whose plane is farther
   // holds no point within it, so the bound changes no point found, only the leaves visited.
@@ -123,7 +125,10 @@ void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k,
     if (n.dim < 0) {
       for (std::uint32_t i = n.begin; i < n.end; ++i) {
         const float d2 = SqDist(sorted_[i], q);
-        if (indices.size() < k ? d2 > max_sq_dist : d2 >= sq_dists.back()) continue;
+        // (An infinite distance is never a neighbour, as before the bound existed.)
+        if (indices.size() < k ? d2 > max_sq_dist || std::isinf(d2) : d2 >= sq_dists.back()) {
+          continue;
+        }
         if (indices.size() < k) {
           (void)indices.PushBack(0);
           (void)sq_dists.PushBack(0);

@@ -104,6 +104,19 @@ TEST(KdTree, BoundedNearest1IsNearestWithinTheBound) {
     ASSERT_TRUE(t.tree.Nearest1(q, &j, &d2));  // unbounded: Nearest's
     EXPECT_EQ(j, idx[0]);
     EXPECT_EQ(d2, d[0]);
+    // k = 5 with a bound: the unbounded five cut at the bound, in the same order.
+    alloc::InlineVector<std::uint32_t, 5> idx5, idx5b;
+    alloc::InlineVector<float, 5> d5, d5b;
+    t.tree.Nearest(q, 5, idx5, d5);
+    const float bound5 = d5[2];
+    t.tree.Nearest(q, 5, idx5b, d5b, bound5);
+    std::size_t expect5 = 0;
+    while (expect5 < 5 && d5[expect5] <= bound5) ++expect5;
+    ASSERT_EQ(idx5b.size(), expect5);
+    for (std::size_t k = 0; k < expect5; ++k) {
+      EXPECT_EQ(idx5b[k], idx5[k]);
+      EXPECT_EQ(d5b[k], d5[k]);
+    }
     for (const float bound : {0.25f * d[0], 0.9f * d[0], d[0], 1.1f * d[0] + 1e-6f, 0.09f}) {
       std::uint32_t jb = 0;
       float d2b = 0;
@@ -123,6 +136,7 @@ TEST(KdTree, BoundedNearest1IsNearestWithinTheBound) {
   std::uint32_t j = 0;
   float d2 = 0;
   EXPECT_FALSE(t.tree.Nearest1(pts[0], &j, &d2, -1.0f));  // a negative bound: none
+  EXPECT_FALSE(t.tree.Nearest1(pts[0], &j, &d2, std::numeric_limits<float>::quiet_NaN()));
 }
 
 TEST(KdTree, BuildAndSearchDoNotAllocateAndCapacityIsChecked) {
