@@ -2,7 +2,6 @@
 #include "features/kdtree.hpp"
 
 #include <algorithm>
-#include <cmath>
 
 namespace glossy::features {
 namespace {
@@ -125,10 +124,7 @@ void KdTree::Nearest(const Eigen::Vector3f& q, std::size_t k,
     if (n.dim < 0) {
       for (std::uint32_t i = n.begin; i < n.end; ++i) {
         const float d2 = SqDist(sorted_[i], q);
-        // (An infinite distance is never a neighbour, as before the bound existed.)
-        if (indices.size() < k ? d2 > max_sq_dist || std::isinf(d2) : d2 >= sq_dists.back()) {
-          continue;
-        }
+        if (indices.size() < k ? d2 > max_sq_dist : d2 >= sq_dists.back()) continue;
         if (indices.size() < k) {
           (void)indices.PushBack(0);
           (void)sq_dists.PushBack(0);

@@ -39,17 +39,18 @@ class KdTree {
   /// The k nearest points to q, nearest first (fewer when the cloud is smaller, or when fewer
   /// lie within max_sq_dist of q, squared): indices in `indices`, squared distances in
   /// `sq_dists` (both resized to the count found; both need capacity ≥ k). The bound changes
-  /// none of the points found within it, only how far the search goes.
+  /// none of the points found within it, only how far the search goes. The default, the
+  /// largest float, admits every finite distance (an infinite one is never a neighbour).
   void Nearest(const Eigen::Vector3f& q, std::size_t k, alloc::FixedVector<std::uint32_t>& indices,
                alloc::FixedVector<float>& sq_dists,
-               float max_sq_dist = std::numeric_limits<float>::infinity()) const;
+               float max_sq_dist = std::numeric_limits<float>::max()) const;
 
   /// The nearest point (index) and its squared distance among those within max_sq_dist of q
   /// (squared); false when there is none (an empty tree, or nothing that close). The same point
   /// as Nearest(q, 1) whenever that one is within the bound, but a query far from the cloud
   /// stops at the bound instead of searching every leaf nearer than its nearest point.
   bool Nearest1(const Eigen::Vector3f& q, std::uint32_t* index, float* sq_dist,
-                float max_sq_dist = std::numeric_limits<float>::infinity()) const;
+                float max_sq_dist = std::numeric_limits<float>::max()) const;
 
   [[nodiscard]] std::size_t size() const { return points_.size(); }
   [[nodiscard]] std::span<const Eigen::Vector3f> points() const { return points_; }
